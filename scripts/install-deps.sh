@@ -1,0 +1,20 @@
+#!/usr/bin/env bash
+# Installs every Debian package that building and testing fmloc needs. Idempotent; run as root.
+set -euo pipefail
+packages=(
+  build-essential cmake ninja-build pkg-config
+  libopenblas-openmp-dev      # GEMM; the OpenMP build so that our own OpenMP loops and BLAS share one pool
+  libjpeg62-turbo-dev libpng-dev zlib1g-dev   # decoding as Pillow does; gzip for the BPE file
+  libpcre2-dev                # Unicode \p{L} / \p{N} classes for the CLIP tokenizer
+  nlohmann-json3-dev libfmt-dev libcli11-dev
+  libgtest-dev libgmock-dev libbenchmark-dev
+)
+missing=()
+for p in "${packages[@]}"; do
+  dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")
+done
+if [ ${#missing[@]} -gt 0 ]; then
+  export DEBIAN_FRONTEND=noninteractive
+  apt-get update -qq
+  apt-get install -y -q --no-install-recommends "${missing[@]}"
+fi

@@ -1,0 +1,13 @@
+#pragma once
+// Whole-file reads and crash-safe writes (write to a temporary beside the target, fsync, rename),
+// so that an interrupted run never leaves a half-written output that looks complete.
+#include <filesystem>
+#include <string>
+#include <string_view>
+
+namespace fmloc {
+
+std::string read_file(const std::filesystem::path& path);  // throws fmloc::Error
+void write_file_atomic(const std::filesystem::path& path, std::string_view bytes);
+
+}  // namespace fmloc

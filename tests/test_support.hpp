@@ -1,0 +1,34 @@
+#pragma once
+// Helpers shared by the tests: where the reference data lives, scratch folders, running the CLI.
+#include <filesystem>
+#include <string>
+#include <vector>
+
+namespace fmloc::test {
+
+// ${FMLOC_SHARED_DIR}/testdata/clip, as configured by CMake (ctest passes it in the environment).
+std::filesystem::path clip_testdata();
+std::filesystem::path repo_data_dir();
+
+// A fresh empty folder under the system temp dir, removed when the object goes.
+class TempDir {
+ public:
+  TempDir();
+  ~TempDir();
+  const std::filesystem::path& path() const { return path_; }
+  std::filesystem::path operator/(const std::string& name) const { return path_ / name; }
+
+ private:
+  std::filesystem::path path_;
+};
+
+struct CommandResult {
+  int exit_code;
+  std::string out, err;
+};
+// Runs the fmloc executable with the given arguments (no shell), capturing stdout and stderr.
+CommandResult run_cli(const std::vector<std::string>& args);
+
+void write_bytes(const std::filesystem::path& path, const std::string& bytes);
+
+}  // namespace fmloc::test
