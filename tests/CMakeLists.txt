@@ -7,7 +7,8 @@ target_include_directories(fmloc_tests PRIVATE ${CMAKE_SOURCE_DIR}/src ${CMAKE_C
 target_link_libraries(fmloc_tests PRIVATE fmloc GTest::gtest GTest::gtest_main
                       nlohmann_json::nlohmann_json fmt::fmt)
 target_compile_definitions(fmloc_tests PRIVATE
-  FMLOC_CLI_PATH="$<TARGET_FILE:fmloc_cli>" FMLOC_REPO_DATA_DIR="${CMAKE_SOURCE_DIR}/data")
+  FMLOC_CLI_PATH="$<TARGET_FILE:fmloc_cli>" FMLOC_REPO_DATA_DIR="${CMAKE_SOURCE_DIR}/data"
+  FMLOC_CONFIGURED_SHARED_DIR="${FMLOC_SHARED_DIR}")
 add_dependencies(fmloc_tests fmloc_cli)
 # The reference data location is read at run time, so one build can be pointed elsewhere.
 gtest_discover_tests(fmloc_tests

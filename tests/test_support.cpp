@@ -15,8 +15,7 @@ namespace fmloc::test {
 
 std::filesystem::path clip_testdata() {
   const char* env = std::getenv("FMLOC_SHARED_DIR");
-  if (!env) throw std::runtime_error("FMLOC_SHARED_DIR is not set: run the tests through ctest");
-  return std::filesystem::path(env) / "testdata" / "clip";
+  return std::filesystem::path(env ? env : FMLOC_CONFIGURED_SHARED_DIR) / "testdata" / "clip";
 }
 
 std::filesystem::path repo_data_dir() { return FMLOC_REPO_DATA_DIR; }

@@ -6,7 +6,7 @@
 
 namespace fmloc::test {
 
-// ${FMLOC_SHARED_DIR}/testdata/clip, as configured by CMake (ctest passes it in the environment).
+// <shared>/testdata/clip: $FMLOC_SHARED_DIR if set (ctest sets it), else the folder CMake was configured with.
 std::filesystem::path clip_testdata();
 std::filesystem::path repo_data_dir();
 

@@ -252,25 +252,21 @@ void SafetensorsWriter::set_metadata(std::string key, std::string value) {
   metadata_[std::move(key)] = std::move(value);
 }
 
-std::string SafetensorsWriter::serialize() const {
-  nlohmann::ordered_json header = nlohmann::ordered_json::object();
-  if (!metadata_.empty()) header["__metadata__"] = metadata_;
+std::string SafetensorsWriter::header() const {
+  nlohmann::ordered_json json = nlohmann::ordered_json::object();
+  if (!metadata_.empty()) json["__metadata__"] = metadata_;
   for (const auto& e : entries_)
-    header[e.name] = {{"dtype", dtype_name(e.dtype)},
-                      {"shape", e.shape},
-                      {"data_offsets", {e.offset, e.offset + e.nbytes}}};
-  std::string json = header.dump();
-  json.append((8 - json.size() % 8) % 8, ' ');
+    json[e.name] = {{"dtype", dtype_name(e.dtype)}, {"shape", e.shape}, {"data_offsets", {e.offset, e.offset + e.nbytes}}};
+  std::string text = json.dump();
+  text.append((8 - text.size() % 8) % 8, ' ');
   std::string out(8, '\0');
-  const std::uint64_t len = json.size();
+  const std::uint64_t len = text.size();
   std::memcpy(out.data(), &len, 8);
-  out += json;
-  out += data_;
-  return out;
+  return out + text;
 }
 
-void SafetensorsWriter::write(const std::filesystem::path& path) const {
-  write_file_atomic(path, serialize());
-}
+std::string SafetensorsWriter::serialize() const { return header() + data_; }
+
+void SafetensorsWriter::write(const std::filesystem::path& path) const { write_file_atomic(path, {header(), data_}); }
 
 }  // namespace fmloc

@@ -64,7 +64,8 @@ class SafetensorsWriter {
   void add_i32(std::string name, std::vector<std::int64_t> shape,
                std::span<const std::int32_t> values);
   void set_metadata(std::string key, std::string value);
-  std::string serialize() const;
+  std::string serialize() const;  // the whole file
+  std::string header() const;     // length and JSON header, without the tensor data
   void write(const std::filesystem::path& path) const;  // atomic: temporary file, then rename
 
  private:

@@ -1,0 +1,25 @@
+#include "io/data_files.hpp"
+
+#include <cstdlib>
+#include <vector>
+
+#include "fmloc/error.hpp"
+
+namespace fmloc {
+
+std::filesystem::path find_data_file(const std::string& name) {
+  std::vector<std::filesystem::path> dirs;
+  if (const char* env = std::getenv("FMLOC_DATA_DIR")) dirs.emplace_back(env);
+  std::error_code ec;
+  const auto exe = std::filesystem::read_symlink("/proc/self/exe", ec);
+  if (!ec) dirs.push_back(exe.parent_path().parent_path() / "share" / "fmloc");
+  dirs.emplace_back(FMLOC_INSTALLED_DATA_DIR);
+  dirs.emplace_back(FMLOC_DATA_DIR);
+  for (const auto& dir : dirs)
+    if (std::filesystem::exists(dir / name)) return dir / name;
+  std::string searched;
+  for (const auto& dir : dirs) searched += (searched.empty() ? "" : ", ") + dir.string();
+  throw Error(name + ": data file not found (searched " + searched + "; set FMLOC_DATA_DIR)");
+}
+
+}  // namespace fmloc
