@@ -40,9 +40,13 @@ struct ClipGeometry {
 };
 
 // Image normalisation (after the resize of the shorter side to image_size and the centre crop).
+// The defaults are openai/CLIP's constants, rounded to float32 as torch does it (decimal to double,
+// then to float), as values read from a config file are.
 struct ImageNormalization {
-  std::array<float, 3> mean{0.48145466f, 0.4578275f, 0.40821073f};
-  std::array<float, 3> std{0.26862954f, 0.26130258f, 0.27577711f};
+  std::array<float, 3> mean{static_cast<float>(0.48145466), static_cast<float>(0.4578275),
+                            static_cast<float>(0.40821073)};
+  std::array<float, 3> std{static_cast<float>(0.26862954), static_cast<float>(0.26130258),
+                           static_cast<float>(0.27577711)};
 };
 
 }  // namespace fmloc
