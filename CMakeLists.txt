@@ -25,13 +25,9 @@ find_package(nlohmann_json 3 REQUIRED)
 find_package(fmt REQUIRED)
 find_package(CLI11 REQUIRED)
 pkg_check_modules(PCRE2 REQUIRED IMPORTED_TARGET libpcre2-8)
-# The OpenMP build of OpenBLAS: inside our own OpenMP loops it runs single-threaded, outside it uses
-# the same thread pool, so the two never oversubscribe the cores.
-find_library(OPENBLAS_LIBRARY NAMES openblas
-             PATHS /usr/lib/x86_64-linux-gnu/openblas-openmp /usr/lib/aarch64-linux-gnu/openblas-openmp
-             NO_DEFAULT_PATH)
-find_library(OPENBLAS_LIBRARY NAMES openblas REQUIRED)
-find_path(OPENBLAS_INCLUDE_DIR cblas.h PATH_SUFFIXES openblas-openmp openblas REQUIRED)
+# oneDNN (its OpenMP build): matmul kernels with prepacked weights; inside our own OpenMP loops it
+# runs single-threaded, so the two share one thread pool.
+find_package(dnnl CONFIG REQUIRED)
 
 add_compile_options(-Wall -Wextra -Wno-unused-parameter)
 if(FMLOC_NATIVE)
@@ -46,10 +42,9 @@ file(GLOB_RECURSE FMLOC_SOURCES CONFIGURE_DEPENDS src/*.cpp)
 list(FILTER FMLOC_SOURCES EXCLUDE REGEX "/src/cli/")
 add_library(fmloc ${FMLOC_SOURCES})
 target_include_directories(fmloc PUBLIC ${CMAKE_SOURCE_DIR}/include PRIVATE ${CMAKE_SOURCE_DIR}/src)
-target_include_directories(fmloc SYSTEM PRIVATE ${OPENBLAS_INCLUDE_DIR})
 target_link_libraries(fmloc
   PUBLIC OpenMP::OpenMP_CXX
-  PRIVATE ${OPENBLAS_LIBRARY} JPEG::JPEG PNG::PNG ZLIB::ZLIB PkgConfig::PCRE2 nlohmann_json::nlohmann_json fmt::fmt)
+  PRIVATE DNNL::dnnl JPEG::JPEG PNG::PNG ZLIB::ZLIB PkgConfig::PCRE2 nlohmann_json::nlohmann_json fmt::fmt)
 target_compile_definitions(fmloc PRIVATE FMLOC_DATA_DIR="${CMAKE_SOURCE_DIR}/data"
                                          FMLOC_INSTALLED_DATA_DIR="${CMAKE_INSTALL_PREFIX}/share/fmloc")
 

@@ -3,7 +3,7 @@
 set -euo pipefail
 packages=(
   build-essential cmake ninja-build pkg-config
-  libopenblas-openmp-dev      # GEMM; the OpenMP build so that our own OpenMP loops and BLAS share one pool
+  libdnnl-dev                 # oneDNN: the matmul kernels (OpenMP threading, like our own loops)
   libjpeg62-turbo-dev libpng-dev zlib1g-dev   # decoding as Pillow does; gzip for the BPE file
   libpcre2-dev                # Unicode \p{L} / \p{N} classes for the CLIP tokenizer
   nlohmann-json3-dev libfmt-dev libcli11-dev

@@ -201,11 +201,30 @@ void ClipWeights::token_embedding_row(std::int32_t id, float* out) const {
   }
 }
 
+void pack(Linear& layer, Epilogue epilogue, Activation activation = Activation::QuickGelu) {
+  layer.kernel = std::make_shared<LinearKernel>(layer, epilogue, activation);
+  layer.weight = {};
+}
+
+void pack_blocks(std::vector<BlockWeights>& blocks, Activation activation) {
+  for (BlockWeights& b : blocks) {
+    pack(b.qkv, Epilogue::Store);
+    pack(b.out_proj, Epilogue::Accumulate);
+    pack(b.fc1, Epilogue::Activate, activation);
+    pack(b.fc2, Epilogue::Accumulate);
+  }
+}
+
 ClipWeights load_clip_weights(const std::filesystem::path& path, WeightNames names, const ClipGeometry& g) {
   auto file = std::make_unique<SafetensorsFile>(path);
   FileSource source(*file, describe(g));
   ClipWeights w = build_weights(source, names, g);
   source.check_nothing_left();
+  pack(w.vision.patch_embed, Epilogue::Store);
+  pack(w.vision.projection, Epilogue::Store);
+  pack_blocks(w.vision.blocks, g.vision.activation);
+  pack(w.text.projection, Epilogue::Store);
+  pack_blocks(w.text.blocks, g.text.activation);
   w.file = std::move(file);
   return w;
 }

@@ -9,6 +9,7 @@
 #include <vector>
 
 #include "fmloc/clip_geometry.hpp"
+#include "clip/linear.hpp"
 #include "io/safetensors.hpp"
 
 namespace fmloc {
@@ -17,8 +18,12 @@ enum class WeightNames { HuggingFace, OpenClip };
 
 struct Linear {
   int in = 0, out = 0;
-  std::vector<float> weight;  // [out, in], row-major
+  std::vector<float> weight;  // [out, in], row-major; released once packed into the kernel
   std::vector<float> bias;    // [out], empty when the layer has none
+  std::shared_ptr<const LinearKernel> kernel = nullptr;
+
+  // y = x · Wᵀ + b, followed by the layer's epilogue (see LinearKernel).
+  void forward(const float* x, int rows, float* y) const { kernel->run(x, rows, y); }
 };
 
 struct LayerNormWeights {
@@ -69,7 +74,8 @@ struct TensorSpec {
 std::vector<TensorSpec> clip_tensor_specs(WeightNames names, const ClipGeometry& geometry);
 
 // Opens the safetensors file and loads it for the geometry, checking that every expected tensor is
-// present with a floating-point dtype and the expected shape, and that no unknown tensor is left.
+// present with a floating-point dtype and the expected shape, and that no unknown tensor is left;
+// then packs every layer into its matmul kernel.
 ClipWeights load_clip_weights(const std::filesystem::path& file, WeightNames names, const ClipGeometry& geometry);
 
 }  // namespace fmloc

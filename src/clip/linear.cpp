@@ -1,70 +1,115 @@
 #include "clip/linear.hpp"
 
-#include <cblas.h>
 #include <omp.h>
 
-#include <algorithm>
+#include <oneapi/dnnl/dnnl.hpp>
 #include <thread>
 
+#include "clip/clip_weights.hpp"
+#include "fmloc/error.hpp"
+
 namespace fmloc {
+namespace {
 
-void linear_matmul(const float* x, int rows, const Linear& layer, float* y, bool accumulate) {
-  // Each thread computes its own block of output columns with a single-threaded sgemm (OpenBLAS's
-  // OpenMP build stays single-threaded inside a parallel region): every thread packs only its slice
-  // of the weights, and the few rows of a small batch are not split into fragments.
-  const int in = layer.in, out = layer.out;
-  const float beta = accumulate ? 1.0f : 0.0f;
-  const int threads = std::min(omp_get_max_threads(), std::max(1, out / 64));
-#pragma omp parallel num_threads(threads)
-  {
-    const int t = omp_get_thread_num(), n = omp_get_num_threads();
-    const int block = (out + n - 1) / n;
-    const int first = std::min(out, ((block * t) + 15) / 16 * 16);
-    const int last = t == n - 1 ? out : std::min(out, ((block * (t + 1)) + 15) / 16 * 16);
-    if (last > first)
-      cblas_sgemm(CblasRowMajor, CblasNoTrans, CblasTrans, rows, last - first, in, 1.0f, x, in,
-                  layer.weight.data() + static_cast<std::size_t>(first) * in, in, beta, y + first, out);
+using dnnl::memory;
+using tag = memory::format_tag;
+using dt = memory::data_type;
+
+const dnnl::engine& cpu_engine() {
+  static const dnnl::engine engine(dnnl::engine::kind::cpu, 0);
+  return engine;
+}
+
+dnnl::algorithm eltwise_of(Activation activation) {
+  switch (activation) {
+    case Activation::QuickGelu: return dnnl::algorithm::eltwise_swish;  // x · sigmoid(alpha x), alpha = 1.702
+    case Activation::Gelu: return dnnl::algorithm::eltwise_gelu_erf;
+    case Activation::GeluTanh: return dnnl::algorithm::eltwise_gelu_tanh;
   }
+  return dnnl::algorithm::eltwise_gelu_erf;
 }
 
-void add_bias(float* y, int rows, const std::vector<float>& bias) {
-  if (bias.empty()) return;
-  const int n = static_cast<int>(bias.size());
-#pragma omp parallel for if (rows >= 64)
-  for (int r = 0; r < rows; ++r) {
-    float* yr = y + static_cast<std::size_t>(r) * n;
-#pragma omp simd
-    for (int c = 0; c < n; ++c) yr[c] += bias[c];
+}  // namespace
+
+struct LinearKernel::Impl {
+  memory::dim in, out;
+  dnnl::matmul matmul;
+  memory weights, bias;
+  bool has_bias;
+};
+
+LinearKernel::LinearKernel(const Linear& layer, Epilogue epilogue, Activation activation)
+    : impl_(std::make_unique<Impl>()) {
+  const memory::dim in = layer.in, out = layer.out;
+  // Rows are only known per call: DNNL_RUNTIME_DIM_VAL keeps one kernel for every batch size.
+  const memory::desc src({DNNL_RUNTIME_DIM_VAL, in}, dt::f32, tag::ab);
+  const memory::desc dst({DNNL_RUNTIME_DIM_VAL, out}, dt::f32, tag::ab);
+  const memory::desc weights_any({in, out}, dt::f32, tag::any);
+  const memory::desc bias_md({1, out}, dt::f32, tag::ab);
+  dnnl::post_ops post;
+  if (epilogue == Epilogue::Accumulate) post.append_sum(1.0f);
+  if (epilogue == Epilogue::Activate) post.append_eltwise(1.0f, eltwise_of(activation), activation == Activation::QuickGelu ? 1.702f : 0.0f, 0.0f);
+  dnnl::primitive_attr attr;
+  attr.set_post_ops(post);
+  const bool has_bias = !layer.bias.empty();
+  const auto desc = has_bias ? dnnl::matmul::desc(src, weights_any, bias_md, dst) : dnnl::matmul::desc(src, weights_any, dst);
+  const dnnl::matmul::primitive_desc pd(desc, attr, cpu_engine());
+
+  // W is [out, in] row-major, i.e. the [in, out] matrix oneDNN multiplies by in layout "ba".
+  dnnl::stream stream(cpu_engine());
+  memory plain({{in, out}, dt::f32, tag::ba}, cpu_engine(), const_cast<float*>(layer.weight.data()));
+  memory packed(pd.weights_desc(), cpu_engine());
+  dnnl::reorder(plain, packed).execute(stream, plain, packed);
+  memory bias;
+  if (has_bias) {
+    bias = memory(bias_md, cpu_engine());
+    std::copy(layer.bias.begin(), layer.bias.end(), static_cast<float*>(bias.get_data_handle()));
   }
+  stream.wait();
+  *impl_ = {in, out, dnnl::matmul(pd), packed, bias, has_bias};
 }
 
-void linear_forward(const float* x, int rows, const Linear& layer, float* y) {
-  linear_matmul(x, rows, layer, y);
-  add_bias(y, rows, layer.bias);
-}
+LinearKernel::~LinearKernel() = default;
 
-void linear_accumulate(const float* x, int rows, const Linear& layer, float* y) {
-  add_bias(y, rows, layer.bias);
-  linear_matmul(x, rows, layer, y, /*accumulate=*/true);
+void LinearKernel::run(const float* x, int rows, float* y) const {
+  if (rows == 0) return;
+  const Impl& k = *impl_;
+  const memory src({{rows, k.in}, dt::f32, tag::ab}, cpu_engine(), const_cast<float*>(x));
+  const memory dst({{rows, k.out}, dt::f32, tag::ab}, cpu_engine(), y);
+  dnnl::stream stream(cpu_engine());
+  std::unordered_map<int, memory> args = {{DNNL_ARG_SRC, src}, {DNNL_ARG_WEIGHTS, k.weights}, {DNNL_ARG_DST, dst}};
+  if (k.has_bias) args[DNNL_ARG_BIAS] = k.bias;
+  k.matmul.execute(stream, args);
+  stream.wait();
 }
 
 void gemm_nt(int m, int n, int k, float alpha, const float* a, int lda, const float* b, int ldb, float* c, int ldc) {
-  cblas_sgemm(CblasRowMajor, CblasNoTrans, CblasTrans, m, n, k, alpha, a, lda, b, ldb, 0.0f, c, ldc);
+  if (dnnl_sgemm('N', 'T', m, n, k, alpha, a, lda, b, ldb, 0.0f, c, ldc) != dnnl_success)
+    throw Error("oneDNN sgemm failed");
 }
 
 void gemm_nn(int m, int n, int k, const float* a, int lda, const float* b, int ldb, float* c, int ldc) {
-  cblas_sgemm(CblasRowMajor, CblasNoTrans, CblasNoTrans, m, n, k, 1.0f, a, lda, b, ldb, 0.0f, c, ldc);
+  if (dnnl_sgemm('N', 'N', m, n, k, 1.0f, a, lda, b, ldb, 0.0f, c, ldc) != dnnl_success)
+    throw Error("oneDNN sgemm failed");
 }
 
 void set_compute_threads(int threads) {
   if (threads <= 0) threads = static_cast<int>(std::thread::hardware_concurrency());
-  if (threads <= 0) threads = 1;
-  openblas_set_num_threads(threads);
-  omp_set_num_threads(threads);
+  omp_set_num_threads(threads > 0 ? threads : 1);
 }
 
-int compute_threads() { return omp_get_max_threads(); }
-
-const char* blas_core_name() { return openblas_get_corename(); }
+std::string kernel_isa() {
+  switch (dnnl::get_effective_cpu_isa()) {
+    case dnnl::cpu_isa::avx512_core_amx: return "avx512_core_amx";
+    case dnnl::cpu_isa::avx512_core_bf16: return "avx512_core_bf16";
+    case dnnl::cpu_isa::avx512_core_vnni: return "avx512_core_vnni";
+    case dnnl::cpu_isa::avx512_core: return "avx512_core";
+    case dnnl::cpu_isa::avx2_vnni: return "avx2_vnni";
+    case dnnl::cpu_isa::avx2: return "avx2";
+    case dnnl::cpu_isa::avx: return "avx";
+    case dnnl::cpu_isa::sse41: return "sse41";
+    default: return "other";
+  }
+}
 
 }  // namespace fmloc

@@ -1,28 +1,45 @@
 #pragma once
-// Dense layers on top of OpenBLAS sgemm.
-#include "clip/clip_weights.hpp"
+// Dense layers on oneDNN's matmul. Measured on these shapes (2 cores, AVX-512) it is 1.5x faster
+// than OpenBLAS sgemm at the 50 rows of one ViT-B/32 image and 1.1x at batch 8, so every weight
+// matrix is packed once at load into the layout oneDNN's kernel wants, with the bias and what
+// follows the product (activation, residual sum) fused into the same kernel.
+#include <memory>
+#include <string>
+
+#include "fmloc/clip_geometry.hpp"
 
 namespace fmloc {
 
-// y[rows, out] = x[rows, in] · W^T, or y += x · W^T with accumulate. The bias is not added.
-void linear_matmul(const float* x, int rows, const Linear& layer, float* y, bool accumulate = false);
-// y[r, :] += bias for each of rows rows.
-void add_bias(float* y, int rows, const std::vector<float>& bias);
-// y[rows, out] = x[rows, in] · W^T + b
-void linear_forward(const float* x, int rows, const Linear& layer, float* y);
-// y[rows, out] += x[rows, in] · W^T + b: the residual connections.
-void linear_accumulate(const float* x, int rows, const Linear& layer, float* y);
+struct Linear;
 
-// c[m, n] = alpha · a[m, k] · b[n, k]^T, with leading dimensions; the small per-head products of
-// attention, called from inside the OpenMP loop over heads (OpenBLAS then stays single-threaded).
+// What happens to x · Wᵀ + b before it is stored in y.
+enum class Epilogue {
+  Store,       // y = x · Wᵀ + b
+  Accumulate,  // y += x · Wᵀ + b (residual connections)
+  Activate,    // y = act(x · Wᵀ + b) (the first MLP layer)
+};
+
+// A matmul kernel for one layer, owning its packed weights. Rows (the batch) are given per call.
+class LinearKernel {
+ public:
+  LinearKernel(const Linear& layer, Epilogue epilogue, Activation activation = Activation::QuickGelu);
+  ~LinearKernel();
+  void run(const float* x, int rows, float* y) const;
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
+// c[m, n] = alpha · a[m, k] · b[n, k]ᵀ and c[m, n] = a[m, k] · b[k, n] (row-major, with leading
+// dimensions), by oneDNN's sgemm: the small per-head products of attention, called inside the
+// OpenMP loop over heads, where oneDNN runs them single-threaded.
 void gemm_nt(int m, int n, int k, float alpha, const float* a, int lda, const float* b, int ldb, float* c, int ldc);
-// c[m, n] = a[m, k] · b[k, n]
 void gemm_nn(int m, int n, int k, const float* a, int lda, const float* b, int ldb, float* c, int ldc);
 
-// The thread count OpenBLAS and our OpenMP loops use; 0 means all cores.
+// The thread count for oneDNN and our OpenMP loops; 0 means all cores.
 void set_compute_threads(int threads);
-int compute_threads();
-// Which kernel OpenBLAS picked for this CPU ("SkylakeX", "Haswell", ...).
-const char* blas_core_name();
+// The instruction set oneDNN's kernels use on this CPU ("avx512_core", "avx2", ...).
+std::string kernel_isa();
 
 }  // namespace fmloc

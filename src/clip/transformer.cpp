@@ -11,28 +11,6 @@
 namespace fmloc {
 namespace {
 
-void add_bias_and_activate(float* y, int rows, const std::vector<float>& bias, Activation activation) {
-  const int n = static_cast<int>(bias.size());
-#pragma omp parallel for
-  for (int r = 0; r < rows; ++r) {
-    float* yr = y + static_cast<std::size_t>(r) * n;
-    switch (activation) {
-      case Activation::QuickGelu:
-#pragma omp simd
-        for (int c = 0; c < n; ++c) yr[c] = vmath::quick_gelu(yr[c] + bias[c]);
-        break;
-      case Activation::Gelu:
-#pragma omp simd
-        for (int c = 0; c < n; ++c) yr[c] = vmath::gelu(yr[c] + bias[c]);
-        break;
-      case Activation::GeluTanh:
-#pragma omp simd
-        for (int c = 0; c < n; ++c) yr[c] = vmath::gelu_tanh(yr[c] + bias[c]);
-        break;
-    }
-  }
-}
-
 // Softmax of the first `valid` entries of a row in place; entries past it (masked) become 0.
 void softmax_row(float* row, int valid, int length) {
   float max = row[0];
@@ -49,7 +27,8 @@ void softmax_row(float* row, int valid, int length) {
   std::fill(row + valid, row + length, 0.0f);
 }
 
-// attention[rows, W] = concat over heads of softmax(q kᵀ / sqrt(hd) + mask) v, per segment.
+// attention[rows, W] = concat over heads of softmax(q kᵀ / sqrt(hd) + mask) v, per segment. OpenMP
+// splits the (segment, head) pairs across threads; each runs its two small products single-threaded.
 void attention(const float* qkv, std::span<const Segment> segments, int width, int heads, bool causal,
                float* out, TransformerWorkspace& workspace) {
   const int hd = width / heads, ld = 3 * width;
@@ -67,8 +46,7 @@ void attention(const float* qkv, std::span<const Segment> segments, int width, i
     float* p = scores + score_size * omp_get_thread_num();
     gemm_nt(len, len, hd, scale, q, ld, q + width, ld, p, len);
     for (int i = 0; i < len; ++i) softmax_row(p + static_cast<std::size_t>(i) * len, causal ? i + 1 : len, len);
-    gemm_nn(len, hd, len, p, len, q + 2 * width, ld, out + static_cast<std::size_t>(s.offset) * width + h * hd,
-            width);
+    gemm_nn(len, hd, len, p, len, q + 2 * width, ld, out + static_cast<std::size_t>(s.offset) * width + h * hd, width);
   }
 }
 
@@ -105,13 +83,12 @@ void run_transformer(std::span<const BlockWeights> blocks, const TowerGeometry& 
   float* hidden = workspace.hidden(r * g.mlp_hidden);
   for (const BlockWeights& b : blocks) {
     layer_norm(x, rows, g.width, b.ln_1, g.layer_norm_eps, normed);
-    linear_forward(normed, rows, b.qkv, qkv);
+    b.qkv.forward(normed, rows, qkv);
     attention(qkv, segments, g.width, g.heads, causal, attended, workspace);
-    linear_accumulate(attended, rows, b.out_proj, x);
+    b.out_proj.forward(attended, rows, x);  // adds to x
     layer_norm(x, rows, g.width, b.ln_2, g.layer_norm_eps, normed);
-    linear_matmul(normed, rows, b.fc1, hidden);
-    add_bias_and_activate(hidden, rows, b.fc1.bias, g.activation);
-    linear_accumulate(hidden, rows, b.fc2, x);
+    b.fc1.forward(normed, rows, hidden);  // with the activation
+    b.fc2.forward(hidden, rows, x);       // adds to x
   }
 }
 

@@ -1,6 +1,6 @@
 #pragma once
-// Element-wise math for the transformer, written branch-free so that GCC vectorises the loops that
-// call it (std::exp and std::erf would be scalar calls, a large share of an image encode).
+// Element-wise math for attention's softmax, written branch-free so that GCC vectorises the loops
+// that call it (std::exp would be a scalar call).
 #include <cmath>
 #include <cstdint>
 #include <cstring>
@@ -23,30 +23,6 @@ inline float exp(float x) {
   float scale;
   std::memcpy(&scale, &bits, sizeof scale);
   return p * scale;
-}
-
-// erf(x) with an absolute error below 5e-7 (Abramowitz & Stegun 7.1.26, 1.5e-7, plus float rounding):
-// a thousand times below what separates GELU from its tanh approximation.
-inline float erf(float x) {
-  const float a = std::fabs(x);
-  const float t = 1.0f / (1.0f + 0.3275911f * a);
-  float p = 1.061405429f;
-  p = p * t - 1.453152027f;
-  p = p * t + 1.421413741f;
-  p = p * t - 0.284496736f;
-  p = p * t + 0.254829592f;
-  const float y = 1.0f - p * t * vmath::exp(-a * a);
-  return std::copysign(y, x);
-}
-
-inline float quick_gelu(float x) { return x / (1.0f + vmath::exp(-1.702f * x)); }
-
-inline float gelu(float x) { return 0.5f * x * (1.0f + vmath::erf(x * 0.70710678118654752f)); }
-
-inline float gelu_tanh(float x) {
-  const float y = 0.7978845608028654f * (x + 0.044715f * x * x * x);
-  const float tanh_y = 1.0f - 2.0f / (vmath::exp(2.0f * y) + 1.0f);
-  return 0.5f * x * (1.0f + tanh_y);
 }
 
 }  // namespace fmloc::vmath

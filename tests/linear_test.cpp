@@ -1,0 +1,71 @@
+#include "clip/linear.hpp"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <random>
+
+#include "clip/clip_weights.hpp"
+
+namespace fmloc {
+namespace {
+
+// x · Wᵀ + b in double, as the reference for every epilogue.
+std::vector<double> reference_product(const std::vector<float>& x, int rows, const Linear& layer) {
+  std::vector<double> y(static_cast<std::size_t>(rows) * layer.out);
+  for (int r = 0; r < rows; ++r)
+    for (int o = 0; o < layer.out; ++o) {
+      double sum = layer.bias.empty() ? 0.0 : layer.bias[o];
+      for (int i = 0; i < layer.in; ++i) sum += double(x[r * layer.in + i]) * layer.weight[o * layer.in + i];
+      y[r * layer.out + o] = sum;
+    }
+  return y;
+}
+
+Linear random_layer(int in, int out, bool bias, std::mt19937& rng) {
+  std::normal_distribution<float> normal(0.0f, 1.0f);
+  Linear layer{in, out, std::vector<float>(static_cast<std::size_t>(in) * out), {}};
+  for (auto& w : layer.weight) w = normal(rng) / std::sqrt(float(in));
+  if (bias) layer.bias.assign(out, 0.0f);
+  for (auto& b : layer.bias) b = normal(rng);
+  return layer;
+}
+
+TEST(LinearKernel, EveryEpilogueMatchesItsDefinition) {
+  std::mt19937 rng(3);
+  std::normal_distribution<float> normal(0.0f, 1.5f);
+  struct Case {
+    Epilogue epilogue;
+    Activation activation;
+    double (*f)(double product, double before);
+  } cases[] = {
+      {Epilogue::Store, Activation::QuickGelu, [](double p, double) { return p; }},
+      {Epilogue::Accumulate, Activation::QuickGelu, [](double p, double y) { return y + p; }},
+      {Epilogue::Activate, Activation::QuickGelu, [](double p, double) { return p / (1 + std::exp(-1.702 * p)); }},
+      {Epilogue::Activate, Activation::Gelu, [](double p, double) { return 0.5 * p * (1 + std::erf(p / std::sqrt(2.0))); }},
+      {Epilogue::Activate, Activation::GeluTanh,
+       [](double p, double) { return 0.5 * p * (1 + std::tanh(0.7978845608028654 * (p + 0.044715 * p * p * p))); }},
+  };
+  for (const auto& c : cases)
+    for (int rows : {1, 7, 50}) {
+      const Linear layer = random_layer(48, 80, rows != 7, rng);
+      std::vector<float> x(static_cast<std::size_t>(rows) * layer.in), y(static_cast<std::size_t>(rows) * layer.out);
+      for (auto& v : x) v = normal(rng);
+      for (auto& v : y) v = normal(rng);
+      const std::vector<float> before = y;
+      const std::vector<double> product = reference_product(x, rows, layer);
+      LinearKernel(layer, c.epilogue, c.activation).run(x.data(), rows, y.data());
+      for (std::size_t i = 0; i < y.size(); ++i)
+        ASSERT_NEAR(y[i], c.f(product[i], before[i]), 1e-5 * (1 + std::abs(product[i])))
+            << "epilogue " << int(c.epilogue) << " activation " << activation_name(c.activation) << " rows " << rows;
+    }
+}
+
+TEST(LinearKernel, ZeroRowsIsANoOp) {
+  std::mt19937 rng(1);
+  const Linear layer = random_layer(4, 4, true, rng);
+  LinearKernel(layer, Epilogue::Store).run(nullptr, 0, nullptr);
+}
+
+}  // namespace
+}  // namespace fmloc
