@@ -70,6 +70,18 @@ TEST(ModelConfig, ReadsBothOpenClipLayouts) {
   EXPECT_FLOAT_EQ(hub.normalization->mean[0], 0.48145466f);
 }
 
+TEST(ModelConfig, DefaultNormalizationIsBitIdenticalToTheConfigFiles) {
+  // CLIP's constants without a preprocessor_config.json, and the same values read from one, must
+  // give the same float32 values (torch rounds decimal to double to float, as JSON parsing does).
+  const ImageNormalization from_file = read_hf_preprocessor_config(test::clip_testdata() / "tiny-a" / "preprocessor_config.json", 64);
+  const ImageNormalization defaults;
+  EXPECT_EQ(from_file.mean, defaults.mean);
+  EXPECT_EQ(from_file.std, defaults.std);
+  const OpenClipConfig hub = read_open_clip_config(test::clip_testdata() / "tiny-d" / "open_clip_config.json");
+  EXPECT_EQ(hub.normalization->mean, defaults.mean);
+  EXPECT_EQ(hub.normalization->std, defaults.std);
+}
+
 TEST(ModelConfig, BadValuesAreErrorsNamingFileAndKey) {
   TempDir dir;
   struct Case {

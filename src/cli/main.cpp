@@ -1,2 +1,44 @@
+// fmloc: vision-based robot localization with foundation models.
 #include <cstdio>
-int main() { std::puts("fmloc"); return 0; }
+#include <exception>
+#include <string>
+#include <vector>
+
+#include "cli/commands.hpp"
+#include "fmloc/error.hpp"
+
+namespace {
+
+constexpr const char* kUsage = R"(usage: fmloc <command> [options]
+
+commands:
+  embed     encode images and texts with a CLIP model, write a .safetensors file
+  tokenize  print CLIP token ids of each text, one JSON array per line
+  bench     benchmark the CLIP engine on a model with random weights (fmloc bench clip)
+
+Run fmloc <command> --help for the options of a command.
+)";
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  if (argc < 2 || std::string(argv[1]) == "--help" || std::string(argv[1]) == "-h") {
+    std::fputs(kUsage, argc < 2 ? stderr : stdout);
+    return argc < 2 ? 2 : 0;
+  }
+  const std::string command = argv[1];
+  const std::vector<std::string> args(argv + 2, argv + argc);
+  try {
+    if (command == "embed") return fmloc::cli::run_embed(args);
+    if (command == "tokenize") return fmloc::cli::run_tokenize(args);
+    if (command == "bench") return fmloc::cli::run_bench(args);
+    std::fprintf(stderr, "fmloc: unknown command '%s' (see fmloc --help)\n", command.c_str());
+    return 2;
+  } catch (const fmloc::Error& e) {
+    std::fprintf(stderr, "fmloc %s: error: %s\n", command.c_str(), e.what());
+    return 1;
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "fmloc %s: internal error: %s\n", command.c_str(), e.what());
+    return 3;
+  }
+}

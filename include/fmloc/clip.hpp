@@ -1,0 +1,109 @@
+#pragma once
+// fmloc's CLIP engine: loads a CLIP checkpoint folder as users download it (Hugging Face layout or
+// openai/OpenCLIP tensor names), tokenizes and preprocesses exactly as openai's reference code, and
+// encodes images and texts on the CPU.
+//
+//   fmloc::ClipModel model = fmloc::ClipModel::load("clip-vit-base-patch32");
+//   fmloc::Matrix text = model.encode_texts({"a photo of a chair"}).embeds;
+//   fmloc::Matrix image = model.encode_images({"office.jpg"}).embeds;
+//   fmloc::Matrix logits = fmloc::clip_logits(image, text, model.logit_scale_exp());
+#include <cstdint>
+#include <filesystem>
+#include <memory>
+#include <span>
+#include <string>
+#include <string_view>
+#include <vector>
+
+#include "fmloc/clip_geometry.hpp"
+#include "fmloc/error.hpp"
+
+namespace fmloc {
+
+// A row-major float32 matrix.
+struct Matrix {
+  int rows = 0, cols = 0;
+  std::vector<float> data;
+
+  Matrix() = default;
+  Matrix(int rows, int cols) : rows(rows), cols(cols), data(static_cast<std::size_t>(rows) * cols) {}
+  float* row(int r) { return data.data() + static_cast<std::size_t>(r) * cols; }
+  const float* row(int r) const { return data.data() + static_cast<std::size_t>(r) * cols; }
+};
+
+enum class WeightLayout {
+  Auto,         // Hugging Face when config.json and model.safetensors exist, else OpenCLIP
+  HuggingFace,  // config.json + model.safetensors (+ preprocessor_config.json, vocab.json, merges.txt)
+  OpenClip,     // open_clip_config.json + open_clip_model.safetensors
+};
+
+struct ClipOptions {
+  WeightLayout layout = WeightLayout::Auto;
+  int threads = 0;                            // 0: all cores
+  std::uint64_t max_image_pixels = 89478485;  // larger images are refused (decompression bombs)
+  int batch_size = 16;                        // images encoded per forward pass
+};
+
+// What was loaded, for logs and for recording a model's identity.
+struct ClipModelInfo {
+  std::filesystem::path directory;
+  WeightLayout layout;                  // HuggingFace or OpenClip, never Auto
+  std::filesystem::path weights_file;
+  std::filesystem::path config_file;
+  std::string tokenizer_source;         // "vocab.json + merges.txt" or the BPE file's path
+};
+
+struct TextEncoding {
+  std::vector<std::vector<std::int32_t>> input_ids;  // [T][context_length]: padded with 0, truncated keeping the end token
+  Matrix pooled;  // [T, text width]: ln_final at the end token
+  Matrix embeds;  // [T, embed_dim]: projected, not normalised
+};
+
+struct ImageEncoding {
+  Matrix pixel_values;  // [N, 3 * S * S]: the preprocessed model input, CHW per image
+  Matrix pooled;        // [N, vision width]: ln_post of the class token
+  Matrix embeds;        // [N, embed_dim]: projected, not normalised
+};
+
+class ClipModel {
+ public:
+  // Loads and validates the model folder; throws fmloc::Error naming the file and the problem.
+  static ClipModel load(const std::filesystem::path& directory, const ClipOptions& options = {});
+  ~ClipModel();
+  ClipModel(ClipModel&&) noexcept;
+  ClipModel& operator=(ClipModel&&) noexcept;
+
+  const ClipGeometry& geometry() const;
+  const ImageNormalization& normalization() const;
+  const ClipModelInfo& info() const;
+  void set_threads(int threads);  // 0: all cores
+  float logit_scale() const;      // as stored
+  float logit_scale_exp() const;  // exp(logit_scale), the factor of the logits
+
+  // [sot] + BPE ids + [eot], no padding, no truncation.
+  std::vector<std::int32_t> tokenize(std::string_view text) const;
+  // The model input for one text: context_length ids, padded with 0, truncated keeping eot last.
+  std::vector<std::int32_t> input_ids(std::string_view text) const;
+
+  // Encoding is serialised per model (each call uses all threads); calls from several threads are safe.
+  TextEncoding encode_texts(std::span<const std::string> texts);
+  // Encodes input id rows as input_ids() returns them (pooled at the first occurrence of the largest id).
+  TextEncoding encode_input_ids(std::vector<std::vector<std::int32_t>> input_ids);
+  ImageEncoding encode_images(std::span<const std::filesystem::path> images);
+  // Decodes and preprocesses one image file into 3 * S * S floats (CHW).
+  void preprocess_image(const std::filesystem::path& image, float* chw) const;
+  // Encodes already preprocessed images: pixel_values has N rows of 3 * S * S.
+  ImageEncoding encode_pixels(Matrix pixel_values);
+
+ private:
+  struct Impl;
+  explicit ClipModel(std::unique_ptr<Impl> impl);
+  std::unique_ptr<Impl> impl_;
+};
+
+// Rows divided by their L2 norm.
+Matrix normalize_rows(const Matrix& m);
+// logits_per_image [N, T] = scale · normalize(image) · normalize(text)ᵀ
+Matrix clip_logits(const Matrix& image_embeds, const Matrix& text_embeds, float scale);
+
+}  // namespace fmloc

@@ -1,0 +1,167 @@
+// fmloc bench clip: times the CLIP engine on a model of a given geometry with random weights,
+// written as a model folder and loaded through the normal loader, so it runs the code users run.
+#include <algorithm>
+#include <chrono>
+#include <cstdio>
+#include <fstream>
+#include <nlohmann/json.hpp>
+#include <random>
+#include <thread>
+
+#include <unistd.h>
+
+#include "cli/commands.hpp"
+#include "cli/model_options.hpp"
+#include "clip/linear.hpp"
+#include "clip/random_model.hpp"
+#include "io/data_files.hpp"
+
+namespace fmloc::cli {
+namespace {
+
+constexpr const char* kHelp = R"(usage: fmloc bench clip [--threads N] [--json] [--runs N] [geometry options]
+
+Writes a CLIP model with random weights (default: ViT-B/32) to a temporary folder, loads it and
+prints median timings: ms per image at batch 1, images/s at batch 8, ms to encode the 80 COCO
+prompts "a photo of a {label}.", and GFLOP/s. Without --threads it measures 1 thread and all cores.
+With --json it prints one JSON line per thread count.
+
+options:
+  --threads N        measure only with N threads
+  --runs N           timed repetitions per case (default 10); the median is reported
+  --json             machine-readable output
+  --image-size N --patch-size N --vision-width N --vision-layers N --vision-heads N
+  --text-width N --text-layers N --text-heads N --embed-dim N   geometry (default ViT-B/32)
+  --gelu             exact GELU instead of QuickGELU (LAION's OpenCLIP models)
+
+The matmul kernels are oneDNN's; ONEDNN_MAX_CPU_ISA limits the instruction set they use.
+)";
+
+// A temporary folder that is removed when the benchmark ends.
+struct TempModelDir {
+  std::filesystem::path path;
+  TempModelDir() {
+    std::string pattern = (std::filesystem::temp_directory_path() / "fmloc-bench-XXXXXX").string();
+    if (!::mkdtemp(pattern.data())) throw Error("cannot create a temporary directory under " + pattern);
+    path = pattern;
+  }
+  ~TempModelDir() {
+    std::error_code ec;
+    std::filesystem::remove_all(path, ec);
+  }
+};
+
+double tower_flops(const TowerGeometry& t, double tokens) {
+  const double w = t.width, h = t.mlp_hidden;
+  const double per_layer = 2 * tokens * w * 3 * w + 4 * tokens * tokens * w + 2 * tokens * w * w + 4 * tokens * w * h;
+  return per_layer * t.layers;
+}
+
+double image_flops(const ClipGeometry& g) {
+  const double patches = g.grid() * g.grid();
+  return 2 * patches * 3 * g.patch_size * g.patch_size * g.vision.width + tower_flops(g.vision, g.image_tokens()) +
+         2.0 * g.vision.width * g.embed_dim;
+}
+
+template <typename F>
+double median_ms(int runs, F&& f) {
+  std::vector<double> ms;
+  for (int i = 0; i < runs; ++i) {
+    const auto start = std::chrono::steady_clock::now();
+    f();
+    ms.push_back(std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count());
+  }
+  std::sort(ms.begin(), ms.end());
+  return ms[ms.size() / 2];
+}
+
+std::vector<std::string> coco_prompts() {
+  std::ifstream in(find_data_file("coco_labels.txt"));
+  std::vector<std::string> prompts;
+  for (std::string line; std::getline(in, line);)
+    if (!line.empty() && line[0] != '#') prompts.push_back("a photo of a " + line + ".");
+  return prompts;
+}
+
+}  // namespace
+
+int run_bench(const std::vector<std::string>& argv) {
+  const std::vector<std::string> geometry_options = {"image-size", "patch-size", "vision-width", "vision-layers",
+                                                     "vision-heads", "text-width", "text-layers", "text-heads",
+                                                     "embed-dim"};
+  std::vector<OptionSpec> specs = {{"threads", true}, {"runs", true}, {"json", false}, {"gelu", false}, {"help", false}};
+  for (const auto& name : geometry_options) specs.push_back({name, true});
+  const Args args("fmloc bench", argv, specs);
+  if (args.flag("help")) {
+    std::fputs(kHelp, stdout);
+    return 0;
+  }
+  if (args.positionals().size() != 1 || args.positionals()[0] != "clip")
+    throw Error("usage: fmloc bench clip [options] (see fmloc bench --help)");
+
+  ClipGeometry g = vit_b32_geometry();
+  g.image_size = args.positive_int("image-size", g.image_size);
+  g.patch_size = args.positive_int("patch-size", g.patch_size);
+  g.vision.width = args.positive_int("vision-width", g.vision.width);
+  g.vision.layers = args.positive_int("vision-layers", g.vision.layers);
+  g.vision.heads = args.positive_int("vision-heads", g.vision.heads);
+  g.vision.mlp_hidden = 4 * g.vision.width;
+  g.text.width = args.positive_int("text-width", g.text.width);
+  g.text.layers = args.positive_int("text-layers", g.text.layers);
+  g.text.heads = args.positive_int("text-heads", g.text.heads);
+  g.text.mlp_hidden = 4 * g.text.width;
+  g.embed_dim = args.positive_int("embed-dim", g.embed_dim);
+  if (args.flag("gelu")) g.vision.activation = g.text.activation = Activation::Gelu;
+  const int runs = args.positive_int("runs", 10);
+  const bool json = args.flag("json");
+
+  const int all_cores = std::max(1, static_cast<int>(std::thread::hardware_concurrency()));
+  std::vector<int> thread_counts = {1, all_cores};
+  if (args.last("threads")) thread_counts = {args.positive_int("threads", 1)};
+  thread_counts.erase(std::unique(thread_counts.begin(), thread_counts.end()), thread_counts.end());
+
+  TempModelDir dir;
+  write_random_clip_model(dir.path, g, 42);
+  ClipModel model = ClipModel::load(dir.path);
+  const int pixels_per_image = 3 * g.image_size * g.image_size;
+  Matrix batch8(8, pixels_per_image);
+  std::mt19937 rng(7);
+  std::normal_distribution<float> normal;
+  for (auto& v : batch8.data) v = normal(rng);
+  Matrix batch1(1, pixels_per_image);
+  std::copy_n(batch8.data.begin(), pixels_per_image, batch1.data.begin());
+  const std::vector<std::string> prompts = coco_prompts();
+  const auto prompt_ids = model.encode_texts(prompts).input_ids;
+  const double flops = image_flops(g);
+
+  if (!json)
+    std::printf("CLIP image %d/%d, vision width %d x %d layers, text width %d x %d layers; oneDNN kernels for %s; "
+                "median of %d runs\n",
+                g.image_size, g.patch_size, g.vision.width, g.vision.layers, g.text.width, g.text.layers,
+                kernel_isa().c_str(), runs);
+  for (int threads : thread_counts) {
+    model.set_threads(threads);
+    model.encode_pixels(batch8);  // warm-up: buffers reach their size, threads start
+    model.encode_input_ids(prompt_ids);
+    const double b1 = median_ms(runs, [&] { model.encode_pixels(batch1); });
+    const double b8 = median_ms(runs, [&] { model.encode_pixels(batch8); });
+    const double text = median_ms(runs, [&] { model.encode_input_ids(prompt_ids); });
+    const double images_per_s = 8 * 1000.0 / b8;
+    const double gflops_b1 = flops / b1 / 1e6, gflops_b8 = flops * 8 / b8 / 1e6;
+    if (json) {
+      const nlohmann::json line = {{"threads", threads},       {"image_ms_b1", b1},         {"images_per_s_b8", images_per_s},
+                                   {"text_ms_80", text},       {"gflops_b1", gflops_b1},   {"gflops_b8", gflops_b8},
+                                   {"prompts", prompts.size()}, {"image_gflop", flops / 1e9}, {"kernel_isa", kernel_isa()},
+                                   {"runs", runs}};
+      std::printf("%s\n", line.dump().c_str());
+    } else {
+      std::printf("threads %d: image batch 1 %.2f ms (%.0f GFLOP/s), batch 8 %.1f images/s (%.0f GFLOP/s), "
+                  "%zu prompts %.2f ms\n",
+                  threads, b1, gflops_b1, images_per_s, gflops_b8, prompts.size(), text);
+    }
+    std::fflush(stdout);
+  }
+  return 0;
+}
+
+}  // namespace fmloc::cli

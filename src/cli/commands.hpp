@@ -1,0 +1,14 @@
+#pragma once
+// One function per fmloc command; each takes the arguments after the command's name and returns
+// the exit status. Errors are thrown as fmloc::Error and printed by main.
+#include <string>
+#include <vector>
+
+namespace fmloc::cli {
+
+int run_embed(const std::vector<std::string>& args);
+int run_tokenize(const std::vector<std::string>& args);
+int run_bench(const std::vector<std::string>& args);
+
+
+}  // namespace fmloc::cli

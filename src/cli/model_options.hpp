@@ -1,0 +1,23 @@
+#pragma once
+// The options every command that loads a CLIP model shares.
+#include <vector>
+
+#include "cli/args.hpp"
+#include "fmloc/clip.hpp"
+
+namespace fmloc::cli {
+
+constexpr const char* kModelOptionsHelp = R"(  --model DIR        CLIP model folder (Hugging Face or OpenCLIP layout)
+  --layout NAME      auto (default), hf or open_clip: which weight file of the folder to load
+  --threads N        compute threads (default: all cores)
+  --batch-size N     images per forward pass (default 16)
+)";
+
+std::vector<OptionSpec> with_model_options(std::vector<OptionSpec> options);
+ClipOptions clip_options(const Args& args);
+ClipModel load_model(const Args& args);
+
+// Prints help and returns true when --help was given.
+bool print_help_if_asked(const Args& args, const char* help);
+
+}  // namespace fmloc::cli

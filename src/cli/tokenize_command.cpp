@@ -1,0 +1,43 @@
+// fmloc tokenize: CLIP token ids of each text, with start and end tokens, no padding, no truncation.
+#include <cstdio>
+
+#include "cli/commands.hpp"
+#include "cli/model_options.hpp"
+#include "clip/model_files.hpp"
+
+namespace fmloc::cli {
+
+int run_tokenize(const std::vector<std::string>& argv) {
+  static const char* kHelp = R"(usage: fmloc tokenize --model DIR [--] TEXT...
+
+Prints one JSON array of token ids per TEXT, with the start and end tokens, without padding or
+truncation. Every argument after -- is a TEXT, even one that starts with '-'.
+
+options:
+  --model DIR   model folder: its vocab.json + merges.txt, else CLIP's BPE file shipped with fmloc
+)";
+  const Args args("fmloc tokenize", argv, {{"model", true}, {"help", false}});
+  if (args.flag("help")) {
+    std::fputs(kHelp, stdout);
+    return 0;
+  }
+  const std::filesystem::path dir = args.required("model");
+  if (!std::filesystem::is_directory(dir)) throw Error(dir.string() + ": not a model directory");
+  std::string source;
+  const Tokenizer tokenizer = load_model_tokenizer(dir, source);
+  std::string out;
+  for (const auto& text : args.positionals()) {
+    out += '[';
+    bool first = true;
+    for (auto id : tokenizer.encode(text)) {
+      if (!first) out += ", ";
+      out += std::to_string(id);
+      first = false;
+    }
+    out += "]\n";
+  }
+  std::fwrite(out.data(), 1, out.size(), stdout);
+  return std::fflush(stdout) == 0 ? 0 : 1;
+}
+
+}  // namespace fmloc::cli
