@@ -6,8 +6,8 @@ packages=(
   libdnnl-dev                 # oneDNN: the matmul kernels (OpenMP threading, like our own loops)
   libjpeg62-turbo-dev libpng-dev zlib1g-dev   # decoding as Pillow does; gzip for the BPE file
   libpcre2-dev                # Unicode \p{L} / \p{N} classes for the CLIP tokenizer
-  nlohmann-json3-dev libfmt-dev libcli11-dev
-  libgtest-dev libgmock-dev libbenchmark-dev
+  nlohmann-json3-dev libfmt-dev
+  libgtest-dev libgmock-dev
 )
 missing=()
 for p in "${packages[@]}"; do

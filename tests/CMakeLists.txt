@@ -6,7 +6,7 @@ add_executable(fmloc_tests ${FMLOC_TEST_SOURCES} test_support.cpp)
 target_include_directories(fmloc_tests PRIVATE ${CMAKE_SOURCE_DIR}/src ${CMAKE_CURRENT_SOURCE_DIR})
 # The image tests write PNG and JPEG files with libpng and libjpeg themselves.
 target_link_libraries(fmloc_tests PRIVATE fmloc GTest::gtest GTest::gtest_main
-                      nlohmann_json::nlohmann_json fmt::fmt PNG::PNG JPEG::JPEG ZLIB::ZLIB)
+                      nlohmann_json::nlohmann_json PNG::PNG JPEG::JPEG ZLIB::ZLIB)
 target_compile_definitions(fmloc_tests PRIVATE
   FMLOC_CLI_PATH="$<TARGET_FILE:fmloc_cli>" FMLOC_REPO_DATA_DIR="${CMAKE_SOURCE_DIR}/data"
   FMLOC_CONFIGURED_SHARED_DIR="${FMLOC_SHARED_DIR}")

@@ -103,6 +103,9 @@ TEST(CliEmbed, BadInputFailsWithAClearMessage) {
       {{"embed", "--model", dir.string(), "--text", "x", "--out", out, "--layout", "onnx"}, "--layout"},
       {{"embed", "--model", dir.string(), "--txt", "x", "--out", out}, "unknown option --txt"},
       {{"embed", "--model", dir.string(), "--text"}, "--text needs a value"},
+      {{"embed", "--model", dir.string(), "--image", (test::clip_testdata() / "images" / "vpr_q1.jpg").string(),
+        "--max-pixels", "10000", "--out", out},
+       "vpr_q1.jpg"},
       {{"frobnicate"}, "unknown command"},
   };
   for (const auto& c : cases) {

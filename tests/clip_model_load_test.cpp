@@ -2,6 +2,8 @@
 // the file, the tensor or key, and what was expected.
 #include <gtest/gtest.h>
 
+#include <cstring>
+
 #include <nlohmann/json.hpp>
 
 #include "clip/random_model.hpp"
@@ -137,6 +139,33 @@ TEST(ClipModelLoad, OpenClipFolderWithoutVocabularyUsesTheShippedBpe) {
   EXPECT_NE(model.info().tokenizer_source.find("bpe_simple_vocab_16e6.txt.gz"), std::string::npos);
   EXPECT_EQ(model.geometry().vision.activation, Activation::Gelu);
   EXPECT_EQ(model.tokenize("a photo of a chair"), (std::vector<std::int32_t>{49406, 320, 1125, 539, 320, 4269, 49407}));
+}
+
+TEST(ClipModelLoad, Bf16WeightsLoad) {
+  // tiny-a's weights rounded to BF16: the outputs move by the rounding (about 3 significant digits),
+  // far less than a misread dtype would move them.
+  ModelCopy copy([](const SafetensorsFile& in, SafetensorsWriter& out) {
+    for (const auto& t : in.tensors()) {
+      std::vector<std::uint16_t> bf16;
+      for (float v : in.to_f32(t)) {
+        std::uint32_t bits;
+        std::memcpy(&bits, &v, 4);
+        bf16.push_back(static_cast<std::uint16_t>((bits + 0x7fffu + ((bits >> 16) & 1u)) >> 16));
+      }
+      out.add(t.name, DType::BF16, t.shape, {reinterpret_cast<const std::uint8_t*>(bf16.data()), bf16.size() * 2});
+    }
+  });
+  ClipModel model = ClipModel::load(copy.path());
+  const SafetensorsFile ref(test::clip_testdata() / "tiny-a" / "reference.safetensors");
+  const auto& pixels = ref.at("image.pixel_values");
+  Matrix input(static_cast<int>(pixels.shape[0]), static_cast<int>(pixels.numel() / pixels.shape[0]));
+  input.data = ref.to_f32(pixels);
+  const Matrix embeds = normalize_rows(model.encode_pixels(std::move(input)).embeds);
+  const auto expected = ref.to_f32(ref.at("image.embeds_norm"));
+  double worst = 0;
+  for (std::size_t i = 0; i < expected.size(); ++i) worst = std::max(worst, std::abs(double(embeds.data[i]) - expected[i]));
+  EXPECT_LT(worst, 0.05);
+  EXPECT_GT(worst, 0.0);  // the weights did change
 }
 
 TEST(ClipModelLoad, RandomModelOfAnyGeometryLoads) {

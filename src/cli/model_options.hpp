@@ -11,6 +11,7 @@ constexpr const char* kModelOptionsHelp = R"(  --model DIR        CLIP model fol
   --layout NAME      auto (default), hf or open_clip: which weight file of the folder to load
   --threads N        compute threads (default: all cores)
   --batch-size N     images per forward pass (default 16)
+  --max-pixels N     refuse images with more pixels (default 89478485, Pillow's limit)
 )";
 
 std::vector<OptionSpec> with_model_options(std::vector<OptionSpec> options);
