@@ -26,14 +26,8 @@ struct ClipModel::Impl {
   ClipWeights weights;
   Tokenizer tokenizer;
 
-  std::mutex mutex;  // guards the buffers below: one forward pass at a time
+  std::mutex mutex;  // guards the workspace: one forward pass at a time
   TransformerWorkspace workspace;
-  std::vector<float> activations, im2col, scratch;  // reused by every pass
-
-  float* grow(std::vector<float>& buffer, std::size_t n) {
-    if (buffer.size() < n) buffer.resize(n);
-    return buffer.data();
-  }
 
   void encode_text_batch(const std::vector<std::vector<std::int32_t>>& ids, int first, int count, TextEncoding& out);
   void encode_image_batch(const float* pixels, int count, float* pooled, float* embeds);
@@ -68,7 +62,7 @@ ClipModel ClipModel::load(const fs::path& dir, const ClipOptions& options) {
 
   ClipWeights weights = load_clip_weights(info.weights_file, hf ? WeightNames::HuggingFace : WeightNames::OpenClip, geometry);
   auto impl = std::unique_ptr<Impl>(new Impl{std::move(info), options, geometry, normalization, std::move(weights),
-                                             std::move(tokenizer), {}, {}, {}, {}, {}});
+                                             std::move(tokenizer), {}, {}});
   return ClipModel(std::move(impl));
 }
 
@@ -133,7 +127,7 @@ void ClipModel::Impl::encode_text_batch(const std::vector<std::vector<std::int32
     segments[i] = {rows, pooled_at + 1};
     rows += pooled_at + 1;
   }
-  float* x = grow(activations, static_cast<std::size_t>(rows) * w);
+  float* x = workspace.activations(static_cast<std::size_t>(rows) * w);
 #pragma omp parallel for
   for (int i = 0; i < count; ++i) {
     for (int p = 0; p < segments[i].length; ++p) {
@@ -144,7 +138,7 @@ void ClipModel::Impl::encode_text_batch(const std::vector<std::vector<std::int32
     }
   }
   run_transformer(weights.text.blocks, geometry.text, x, segments, /*causal=*/true, workspace);
-  float* last = grow(scratch, static_cast<std::size_t>(count) * w);
+  float* last = workspace.pooled(static_cast<std::size_t>(count) * w);
   for (int i = 0; i < count; ++i)
     std::copy_n(x + static_cast<std::size_t>(segments[i].offset + segments[i].length - 1) * w, w,
                 last + static_cast<std::size_t>(i) * w);
@@ -196,7 +190,7 @@ void ClipModel::Impl::encode_image_batch(const float* pixels, int count, float* 
   const int s = geometry.image_size, p = geometry.patch_size, grid = geometry.grid(), w = geometry.vision.width;
   const int tokens = geometry.image_tokens(), patch_len = 3 * p * p, n_patches = count * grid * grid;
   // im2col: one row per patch, ordered (channel, y, x) like the rows of conv1's weight.
-  float* cols = grow(im2col, static_cast<std::size_t>(n_patches) * patch_len);
+  float* cols = workspace.patches(static_cast<std::size_t>(n_patches) * patch_len);
 #pragma omp parallel for
   for (int q = 0; q < n_patches; ++q) {
     const int image = q / (grid * grid), py = (q / grid) % grid, px = q % grid;
@@ -207,11 +201,11 @@ void ClipModel::Impl::encode_image_batch(const float* pixels, int count, float* 
         std::copy_n(src, p, dst + (c * p + y) * p);
       }
   }
-  float* embedded = grow(scratch, static_cast<std::size_t>(n_patches) * w);
+  float* embedded = workspace.normed(static_cast<std::size_t>(n_patches) * w);  // free until the blocks run
   weights.vision.patch_embed.forward(cols, n_patches, embedded);
 
   // Class token first, then the patches, each plus its positional embedding.
-  float* x = grow(activations, static_cast<std::size_t>(count) * tokens * w);
+  float* x = workspace.activations(static_cast<std::size_t>(count) * tokens * w);
   const float* pos = weights.vision.positional_embedding.data();
   const float* cls = weights.vision.class_embedding.data();
 #pragma omp parallel for
@@ -225,7 +219,7 @@ void ClipModel::Impl::encode_image_batch(const float* pixels, int count, float* 
   std::vector<Segment> segments(count);
   for (int i = 0; i < count; ++i) segments[i] = {i * tokens, tokens};
   run_transformer(weights.vision.blocks, geometry.vision, x, segments, /*causal=*/false, workspace);
-  float* cls_out = grow(im2col, static_cast<std::size_t>(count) * w);
+  float* cls_out = workspace.pooled(static_cast<std::size_t>(count) * w);
   for (int i = 0; i < count; ++i) std::copy_n(x + static_cast<std::size_t>(i) * tokens * w, w, cls_out + static_cast<std::size_t>(i) * w);
   layer_norm(cls_out, count, w, weights.vision.ln_post, geometry.vision.layer_norm_eps, pooled);
   weights.vision.projection.forward(pooled, count, embeds);

@@ -14,21 +14,27 @@ struct Segment {
   int length = 0;
 };
 
-// Scratch buffers for one forward pass. They only grow, so that repeated calls allocate nothing.
+// Scratch buffers of a forward pass, one per role. They only grow, so that repeated calls allocate
+// (and touch fresh pages) only when a batch is larger than any before.
 class TransformerWorkspace {
  public:
+  // The transformer's own buffers.
   float* normed(std::size_t n) { return grow(normed_, n); }
   float* qkv(std::size_t n) { return grow(qkv_, n); }
   float* attention(std::size_t n) { return grow(attention_, n); }
   float* hidden(std::size_t n) { return grow(hidden_, n); }
   float* scores(std::size_t n) { return grow(scores_, n); }
+  // The towers' buffers around it: the residual stream, patches, pooled rows.
+  float* activations(std::size_t n) { return grow(activations_, n); }
+  float* patches(std::size_t n) { return grow(patches_, n); }
+  float* pooled(std::size_t n) { return grow(pooled_, n); }
 
  private:
   static float* grow(std::vector<float>& buffer, std::size_t n) {
     if (buffer.size() < n) buffer.resize(n);
     return buffer.data();
   }
-  std::vector<float> normed_, qkv_, attention_, hidden_, scores_;
+  std::vector<float> normed_, qkv_, attention_, hidden_, scores_, activations_, patches_, pooled_;
 };
 
 // LayerNorm of rows rows of width w, biased variance (PyTorch's), in float32.
