@@ -1,0 +1,170 @@
+#include "eval/report_writers.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <set>
+#include <vector>
+
+#include <fmt/format.h>
+#include <nlohmann/json.hpp>
+
+namespace fmloc {
+namespace {
+
+constexpr double kUndefined = std::numeric_limits<double>::quiet_NaN();
+
+std::vector<const RoomRow*> rows_of(const EvalResult& result) {
+  std::vector<const RoomRow*> rows;
+  for (const RoomRow& row : result.rooms) rows.push_back(&row);
+  rows.push_back(&result.total);
+  return rows;
+}
+
+std::string fixed(double value, int decimals) {
+  return std::isnan(value) ? "-" : fmt::format("{:.{}f}", value, decimals);
+}
+
+// A pipe or a line break in a room name would end the cell or the table.
+std::string markdown_cell(std::string_view text) {
+  std::string cell;
+  for (char c : text) {
+    if (c == '|') cell += "\\|";
+    else cell += c == '\n' || c == '\r' ? ' ' : c;
+  }
+  return cell;
+}
+
+std::string markdown_line(const std::vector<std::string>& cells) {
+  std::string line = "|";
+  for (const std::string& cell : cells) line += fmt::format(" {} |", markdown_cell(cell));
+  return line + "\n";
+}
+
+// The header, then the alignment row: the first column left, the numbers right.
+std::string markdown_header(const std::vector<std::string>& headers) {
+  std::vector<std::string> alignment(headers.size(), "---:");
+  alignment.front() = "---";
+  return markdown_line(headers) + markdown_line(alignment);
+}
+
+std::string csv_field(const std::string& text) {
+  if (text.find_first_of(",\"\r\n") == std::string::npos) return text;
+  std::string quoted = "\"";
+  for (char c : text) quoted += c == '"' ? std::string("\"\"") : std::string(1, c);
+  return quoted + "\"";
+}
+
+// The shortest text that reads back as the same double.
+std::string csv_number(double value) { return std::isnan(value) ? "" : fmt::format("{}", value); }
+
+nlohmann::json json_number(double value) { return std::isnan(value) ? nlohmann::json(nullptr) : nlohmann::json(value); }
+
+}  // namespace
+
+std::string to_markdown(const EvalResult& result, std::string_view title) {
+  std::string text = title.empty() ? "" : fmt::format("### {}\n\n", title);
+  std::vector<std::string> headers{"room", "queries", "localized", "mean error [m]", "median error [m]",
+                                   "room detection [%]"};
+  for (int n : result.options.recall_ns) headers.push_back(fmt::format("R@{}", n));
+  text += markdown_header(headers);
+  for (const RoomRow* row : rows_of(result)) {
+    std::vector<std::string> cells{row->room, std::to_string(row->queries), std::to_string(row->localized),
+                                   fixed(row->mean_error_m, 2), fixed(row->median_error_m, 2),
+                                   fixed(row->room_detection_pct, 1)};
+    for (double recall : row->recall_pct) cells.push_back(fixed(recall, 1));
+    text += markdown_line(cells);
+  }
+  if (!result.options.recall_ns.empty())
+    text += fmt::format("\nR@N: % of queries with one of their first N matches within {:.2f} m.\n",
+                        result.options.recall_distance_m);
+  if (result.total.unlabelled > 0)
+    text += fmt::format("\nQueries without a ground-truth room, left out of the room detection rate: {}.\n",
+                        result.total.unlabelled);
+  return text;
+}
+
+std::string to_csv(const EvalResult& result) {
+  std::string text = "room,queries,localized,unlabelled,mean_error_m,median_error_m,room_detection_pct";
+  for (int n : result.options.recall_ns) text += fmt::format(",recall_at_{}_pct", n);
+  text += "\n";
+  for (const RoomRow* row : rows_of(result)) {
+    text += fmt::format("{},{},{},{},{},{},{}", csv_field(row->room), row->queries, row->localized, row->unlabelled,
+                        csv_number(row->mean_error_m), csv_number(row->median_error_m),
+                        csv_number(row->room_detection_pct));
+    for (double recall : row->recall_pct) text += fmt::format(",{}", csv_number(recall));
+    text += "\n";
+  }
+  return text;
+}
+
+std::string to_json(const EvalResult& result) {
+  nlohmann::json rows = nlohmann::json::array();
+  for (const RoomRow* row : rows_of(result)) {
+    nlohmann::json recall = nlohmann::json::array();
+    for (double value : row->recall_pct) recall.push_back(json_number(value));
+    rows.push_back({{"room", row->room},
+                    {"queries", row->queries},
+                    {"localized", row->localized},
+                    {"unlabelled", row->unlabelled},
+                    {"mean_error_m", json_number(row->mean_error_m)},
+                    {"median_error_m", json_number(row->median_error_m)},
+                    {"room_detection_pct", json_number(row->room_detection_pct)},
+                    {"recall_pct", recall}});
+  }
+  const nlohmann::json options{{"recall_distance_m", result.options.recall_distance_m},
+                               {"recall_ns", result.options.recall_ns}};
+  return nlohmann::json{{"options", options}, {"rows", rows}}.dump(2) + "\n";
+}
+
+std::string comparison_markdown(std::span<const std::pair<std::string, EvalResult>> methods) {
+  std::set<std::string> rooms;
+  for (const auto& [name, result] : methods)
+    for (const RoomRow& row : result.rooms) rooms.insert(row.room);
+  std::vector<std::string> headers{"method"};
+  for (const std::string& room : rooms) {
+    headers.push_back(room + " mean error [m]");
+    headers.push_back(room + " room detection [%]");
+  }
+  headers.push_back("total mean error [m]");
+  headers.push_back("total room detection [%]");
+
+  // values[m]: per room, then the total, the mean error and the detection rate; undefined where a
+  // method saw no query of that room.
+  std::vector<std::vector<double>> values;
+  for (const auto& [name, result] : methods) {
+    std::vector<double>& line = values.emplace_back();
+    for (const std::string& room : rooms) {
+      const auto row = std::find_if(result.rooms.begin(), result.rooms.end(),
+                                    [&](const RoomRow& r) { return r.room == room; });
+      line.push_back(row == result.rooms.end() ? kUndefined : row->mean_error_m);
+      line.push_back(row == result.rooms.end() ? kUndefined : row->room_detection_pct);
+    }
+    line.push_back(result.total.mean_error_m);
+    line.push_back(result.total.room_detection_pct);
+  }
+
+  std::vector<std::vector<std::string>> cells(methods.size());
+  for (size_t m = 0; m < methods.size(); ++m) cells[m].push_back(methods[m].first);
+  for (size_t column = 0; column + 1 < headers.size(); ++column) {
+    const bool is_error = column % 2 == 0;
+    const int decimals = is_error ? 2 : 1;
+    double best = kUndefined;
+    for (const auto& line : values) {
+      const double v = line[column];
+      if (!std::isnan(v) && (std::isnan(best) || (is_error ? v < best : v > best))) best = v;
+    }
+    // Bold every method that ties with the best as printed; a lone method has nothing to beat.
+    const std::string best_text = fixed(best, decimals);
+    for (size_t m = 0; m < methods.size(); ++m) {
+      const std::string text = fixed(values[m][column], decimals);
+      cells[m].push_back(methods.size() > 1 && !std::isnan(best) && text == best_text ? "**" + text + "**" : text);
+    }
+  }
+
+  std::string text = markdown_header(headers);
+  for (const auto& line : cells) text += markdown_line(line);
+  return text;
+}
+
+}  // namespace fmloc
