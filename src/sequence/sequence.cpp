@@ -1,0 +1,433 @@
+#include "sequence/sequence.hpp"
+
+#include <fmt/format.h>
+
+#include <algorithm>
+#include <charconv>
+#include <cmath>
+#include <cstdint>
+#include <map>
+#include <system_error>
+
+#include "fmloc/error.hpp"
+#include "io/file_io.hpp"
+
+namespace fmloc {
+
+namespace fs = std::filesystem;
+
+bool Sequence::has_poses() const {
+  return !frames.empty() && std::ranges::all_of(frames, [](const Frame& f) { return f.pose.has_value(); });
+}
+
+bool Sequence::has_rooms() const {
+  return std::ranges::any_of(frames, [](const Frame& f) { return f.room.has_value(); });
+}
+
+const Frame* Sequence::find(std::string_view name) const {
+  const auto it = std::ranges::find(frames, name, &Frame::name);
+  return it == frames.end() ? nullptr : &*it;
+}
+
+double translation_distance(const Pose& a, const Pose& b) {
+  return std::hypot(a.t[0] - b.t[0], a.t[1] - b.t[1], a.t[2] - b.t[2]);
+}
+
+namespace {
+
+constexpr std::string_view kPosesFile = "poses.csv";
+constexpr std::string_view kTumImagesFile = "rgb.txt";
+constexpr std::string_view kTumPosesFile = "groundtruth.txt";
+constexpr std::array<std::string_view, 7> kPoseColumns = {"tx", "ty", "tz", "qx", "qy", "qz", "qw"};
+constexpr double kMaxQuaternionNormError = 1e-3;
+// Quaternions this close to unit are kept as written: dividing by a norm that is 1 up to rounding
+// would change their last bits, and then writing and reading back would not give the same numbers.
+constexpr double kUnitNormTolerance = 1e-12;
+constexpr std::int64_t kTumMaxGapNs = 20'000'000;
+
+// A field's text in a message: quoted, line breaks escaped so that the message stays one line.
+std::string as_quoted(std::string_view text) {
+  std::string out = "\"";
+  for (char c : text) {
+    if (c == '\n')
+      out += "\\n";
+    else if (c == '\r')
+      out += "\\r";
+    else
+      out += c;
+  }
+  return out + '"';
+}
+
+// A line of an input file, for messages: "<dir>/poses.csv:12: <problem>".
+struct Location {
+  const fs::path& file;
+  int line;
+
+  [[noreturn]] void fail(const std::string& problem) const {
+    throw Error(fmt::format("{}:{}: {}", file.string(), line, problem));
+  }
+};
+
+// The fields of one row of an input file and the line the row starts on.
+struct Record {
+  int line;
+  std::vector<std::string> fields;
+};
+
+std::string_view without_bom(std::string_view text) {
+  if (text.starts_with("\xEF\xBB\xBF")) text.remove_prefix(3);
+  return text;
+}
+
+// RFC 4180: comma-separated fields, a field quoted with " when it holds commas, quotes ("") or
+// line breaks. Rows end with LF or CRLF; empty rows are skipped.
+std::vector<Record> parse_csv(std::string_view text, const fs::path& file) {
+  text = without_bom(text);
+  std::vector<Record> records;
+  std::size_t i = 0;
+  int line = 1;
+  const auto at_row_end = [&] {
+    return i == text.size() || text[i] == '\n' || (text[i] == '\r' && (i + 1 == text.size() || text[i + 1] == '\n'));
+  };
+  const auto skip_row_end = [&] {
+    if (i < text.size() && text[i] == '\r') ++i;
+    if (i < text.size()) {
+      ++i;
+      ++line;
+    }
+  };
+  while (i < text.size()) {
+    if (at_row_end()) {
+      skip_row_end();
+      continue;
+    }
+    Record record{line, {}};
+    while (true) {
+      std::string field;
+      if (i < text.size() && text[i] == '"') {
+        const int opened_on = line;
+        for (++i;; ++i) {
+          if (i == text.size()) Location{file, opened_on}.fail("quoted field is never closed");
+          if (text[i] == '"') {
+            if (i + 1 == text.size() || text[i + 1] != '"') break;
+            ++i;  // "" stands for one quote
+          } else if (text[i] == '\n') {
+            ++line;
+          }
+          field += text[i];
+        }
+        ++i;  // the closing quote
+        if (!at_row_end() && text[i] != ',') Location{file, line}.fail("text after the closing quote of a field");
+      } else {
+        const std::size_t start = i;
+        for (; !at_row_end() && text[i] != ','; ++i)
+          if (text[i] == '"') Location{file, line}.fail("quote inside an unquoted field (quote the whole field)");
+        field = text.substr(start, i - start);
+      }
+      record.fields.push_back(std::move(field));
+      if (at_row_end()) break;
+      ++i;  // the comma
+    }
+    skip_row_end();
+    records.push_back(std::move(record));
+  }
+  return records;
+}
+
+// TUM's text files: whitespace-separated fields, lines starting with # are comments.
+std::vector<Record> parse_tum_text(std::string_view text) {
+  constexpr std::string_view kSpace = " \t\r\v\f";
+  text = without_bom(text);
+  std::vector<Record> records;
+  int line = 0;
+  for (std::size_t start = 0; start < text.size();) {
+    const std::size_t end = std::min(text.find('\n', start), text.size());
+    const std::string_view row = text.substr(start, end - start);
+    start = end + 1;
+    Record record{++line, {}};
+    for (std::size_t p = row.find_first_not_of(kSpace); p != std::string_view::npos;) {
+      const std::size_t q = row.find_first_of(kSpace, p);
+      record.fields.emplace_back(row.substr(p, q - p));
+      p = row.find_first_not_of(kSpace, q);
+    }
+    if (!record.fields.empty() && !record.fields.front().starts_with('#')) records.push_back(std::move(record));
+  }
+  return records;
+}
+
+double parse_number(std::string_view text, std::string_view column, const Location& where) {
+  double value = 0;
+  const auto [end, ec] = std::from_chars(text.data(), text.data() + text.size(), value);
+  if (ec == std::errc::result_out_of_range) where.fail(fmt::format("{} {} is out of range", column, as_quoted(text)));
+  if (ec != std::errc() || end != text.data() + text.size() || text.empty())
+    where.fail(fmt::format("{} {} is not a number", column, as_quoted(text)));
+  if (!std::isfinite(value)) where.fail(fmt::format("{} {} is not finite", column, as_quoted(text)));
+  return value;
+}
+
+// tx ty tz qx qy qz qw; the quaternion must be unit up to kMaxQuaternionNormError and is made unit.
+Pose make_pose(const std::array<double, 7>& v, const Location& where) {
+  Pose pose{{v[0], v[1], v[2]}, {v[3], v[4], v[5], v[6]}};
+  const double norm = std::sqrt(v[3] * v[3] + v[4] * v[4] + v[5] * v[5] + v[6] * v[6]);
+  if (!(std::abs(norm - 1) <= kMaxQuaternionNormError))
+    where.fail(
+        fmt::format("quaternion (qx, qy, qz, qw) = ({}, {}, {}, {}) has norm {}, not 1", v[3], v[4], v[5], v[6], norm));
+  if (std::abs(norm - 1) > kUnitNormTolerance)
+    for (double& c : pose.q) c /= norm;
+  return pose;
+}
+
+// TUM timestamps are decimal seconds; they are kept as integer nanoseconds so that the 20 ms limit
+// and ties between two poses are decided exactly. Digits past nanoseconds are ignored.
+std::int64_t parse_timestamp(std::string_view text, const Location& where) {
+  constexpr std::int64_t kMaxSeconds = 9'000'000'000;  // keeps nanoseconds within int64
+  const auto is_digits = [](std::string_view s) {
+    return std::ranges::all_of(s, [](char c) { return c >= '0' && c <= '9'; });
+  };
+  const std::size_t dot = text.find('.');
+  const std::string_view whole = text.substr(0, dot);
+  const std::string_view fraction = dot == std::string_view::npos ? "" : text.substr(dot + 1);
+  std::int64_t seconds = 0;
+  if (whole.empty() || !is_digits(whole) || !is_digits(fraction) ||
+      std::from_chars(whole.data(), whole.data() + whole.size(), seconds).ec != std::errc() || seconds > kMaxSeconds)
+    where.fail("timestamp " + as_quoted(text) + " is not a time in seconds");
+  std::int64_t nanoseconds = 0;
+  for (std::size_t k = 0; k < 9; ++k) nanoseconds = nanoseconds * 10 + (k < fraction.size() ? fraction[k] - '0' : 0);
+  return seconds * 1'000'000'000 + nanoseconds;
+}
+
+// Collects the frames of a listing, checking that each image exists and is listed once.
+class FrameList {
+ public:
+  explicit FrameList(const fs::path& dir) : dir_(dir) {}
+
+  void add(const Location& where, const std::string& name, std::optional<Pose> pose, std::optional<std::string> room) {
+    if (name.empty()) where.fail("empty image name");
+    const fs::path relative(name);
+    if (relative.is_absolute()) where.fail("image " + as_quoted(name) + " is not a path relative to the folder");
+    // "a.jpg" and "./a.jpg" are the same image.
+    const auto [first, fresh] = first_line_.try_emplace(relative.lexically_normal().string(), where.line);
+    if (!fresh) where.fail(fmt::format("image {} is listed twice (first on line {})", as_quoted(name), first->second));
+    Frame frame{name, dir_ / relative, std::move(pose), std::move(room)};
+    std::error_code ec;
+    if (!fs::is_regular_file(frame.image, ec)) where.fail("image " + as_quoted(name) + " does not exist");
+    frames_.push_back(std::move(frame));
+  }
+
+  std::vector<Frame> take() { return std::move(frames_); }
+
+ private:
+  const fs::path& dir_;
+  std::map<std::string, int> first_line_;  // normalised name -> line
+  std::vector<Frame> frames_;
+};
+
+// Where each column of poses.csv is.
+struct CsvColumns {
+  std::size_t count;
+  std::size_t image;
+  std::optional<std::array<std::size_t, 7>> pose;  // in the order of kPoseColumns
+  std::optional<std::size_t> room;
+};
+
+CsvColumns parse_header(const Record& header, const fs::path& file) {
+  const Location where{file, header.line};
+  std::map<std::string_view, std::size_t> index;
+  std::vector<std::string> unknown;
+  for (std::size_t c = 0; c < header.fields.size(); ++c) {
+    const std::string& name = header.fields[c];
+    if (name != "image" && name != "room" && std::ranges::find(kPoseColumns, name) == kPoseColumns.end())
+      unknown.push_back(as_quoted(name));
+    else if (!index.emplace(name, c).second)
+      where.fail("header names column " + name + " twice");
+  }
+  if (!unknown.empty())
+    where.fail(fmt::format("header has unknown columns {} (known: image, tx, ty, tz, qx, qy, qz, qw, room)",
+                           fmt::join(unknown, ", ")));
+  if (!index.contains("image")) where.fail("header has no image column");
+  CsvColumns columns{header.fields.size(), index.at("image"), std::nullopt, std::nullopt};
+  std::array<std::size_t, 7> pose{};
+  std::vector<std::string_view> missing;
+  for (std::size_t k = 0; k < kPoseColumns.size(); ++k) {
+    const auto it = index.find(kPoseColumns[k]);
+    if (it == index.end())
+      missing.push_back(kPoseColumns[k]);
+    else
+      pose[k] = it->second;
+  }
+  if (missing.empty())
+    columns.pose = pose;
+  else if (missing.size() < kPoseColumns.size())
+    where.fail(fmt::format("header lacks the pose columns {} (tx, ty, tz, qx, qy, qz, qw go together)",
+                           fmt::join(missing, ", ")));
+  if (index.contains("room")) columns.room = index.at("room");
+  return columns;
+}
+
+std::vector<Frame> read_poses_csv(const fs::path& dir) {
+  const fs::path file = dir / kPosesFile;
+  const std::vector<Record> records = parse_csv(read_file(file), file);
+  if (records.empty()) throw Error(file.string() + ": empty (expected the header image,tx,ty,tz,qx,qy,qz,qw)");
+  const CsvColumns columns = parse_header(records.front(), file);
+  if (records.size() == 1) throw Error(file.string() + ": lists no images");
+  FrameList frames(dir);
+  for (const Record& record : std::span(records).subspan(1)) {
+    const Location where{file, record.line};
+    if (record.fields.size() != columns.count)
+      where.fail(fmt::format("{} fields, the header has {}", record.fields.size(), columns.count));
+    std::optional<Pose> pose;
+    if (columns.pose) {
+      std::array<double, 7> values;
+      for (std::size_t k = 0; k < values.size(); ++k)
+        values[k] = parse_number(record.fields[(*columns.pose)[k]], kPoseColumns[k], where);
+      pose = make_pose(values, where);
+    }
+    std::optional<std::string> room;
+    if (columns.room && !record.fields[*columns.room].empty()) room = record.fields[*columns.room];
+    frames.add(where, record.fields[columns.image], pose, std::move(room));
+  }
+  return frames.take();
+}
+
+struct StampedPose {
+  std::int64_t time_ns;
+  Pose pose;
+};
+
+// The poses of groundtruth.txt, sorted by time.
+std::vector<StampedPose> read_tum_poses(const fs::path& file) {
+  std::vector<StampedPose> poses;
+  for (const Record& record : parse_tum_text(read_file(file))) {
+    const Location where{file, record.line};
+    if (record.fields.size() != 8)
+      where.fail(fmt::format("{} fields, expected 8 (timestamp tx ty tz qx qy qz qw)", record.fields.size()));
+    std::array<double, 7> values;
+    for (std::size_t k = 0; k < values.size(); ++k)
+      values[k] = parse_number(record.fields[k + 1], kPoseColumns[k], where);
+    poses.push_back({parse_timestamp(record.fields[0], where), make_pose(values, where)});
+  }
+  if (poses.empty()) throw Error(file.string() + ": lists no poses");
+  std::ranges::stable_sort(poses, {}, &StampedPose::time_ns);
+  return poses;
+}
+
+struct NearestPose {
+  const Pose& pose;
+  std::int64_t gap_ns;
+};
+
+// The pose nearest in time; of two equally near, the earlier.
+NearestPose nearest_pose(const std::vector<StampedPose>& poses, std::int64_t time_ns) {
+  const auto after = std::ranges::lower_bound(poses, time_ns, {}, &StampedPose::time_ns);
+  if (after != poses.begin()) {
+    const auto before = std::prev(after);
+    if (after == poses.end() || time_ns - before->time_ns <= after->time_ns - time_ns)
+      return {before->pose, time_ns - before->time_ns};
+  }
+  return {after->pose, after->time_ns - time_ns};
+}
+
+std::vector<Frame> read_tum(const fs::path& dir, const SequenceOptions& options) {
+  const fs::path images_file = dir / kTumImagesFile, poses_file = dir / kTumPosesFile;
+  std::optional<std::vector<StampedPose>> poses;
+  std::error_code ec;
+  if (fs::exists(poses_file, ec)) poses = read_tum_poses(poses_file);
+  const std::vector<Record> records = parse_tum_text(read_file(images_file));
+  if (records.empty()) throw Error(images_file.string() + ": lists no images");
+  FrameList frames(dir);
+  for (const Record& record : records) {
+    const Location where{images_file, record.line};
+    if (record.fields.size() != 2)
+      where.fail(fmt::format("{} fields, expected 2 (timestamp filename)", record.fields.size()));
+    const std::string& name = record.fields[1];
+    const std::int64_t time_ns = parse_timestamp(record.fields[0], where);
+    std::optional<Pose> pose;
+    if (poses) {
+      const NearestPose nearest = nearest_pose(*poses, time_ns);
+      if (nearest.gap_ns > kTumMaxGapNs) {
+        if (options.skip_unmatched_tum_frames) continue;
+        where.fail(fmt::format("image {} has no pose in {} within 20 ms (the nearest is {:.3f} ms away)",
+                               as_quoted(name), poses_file.string(), nearest.gap_ns / 1e6));
+      }
+      pose = nearest.pose;
+    }
+    frames.add(where, name, pose, std::nullopt);
+  }
+  std::vector<Frame> result = frames.take();
+  if (result.empty())
+    throw Error(fmt::format("{}: no image has a pose in {} within 20 ms", images_file.string(), poses_file.string()));
+  return result;
+}
+
+bool is_image_name(const fs::path& path) {
+  std::string extension = path.extension().string();
+  std::ranges::transform(extension, extension.begin(), [](char c) { return c >= 'A' && c <= 'Z' ? c - 'A' + 'a' : c; });
+  return extension == ".jpg" || extension == ".jpeg" || extension == ".png";
+}
+
+// The JPEG and PNG files of the folder itself, sorted by name byte by byte.
+std::vector<Frame> list_images(const fs::path& dir) {
+  std::error_code ec;
+  std::vector<std::string> names;
+  for (fs::directory_iterator it(dir, ec), end; !ec && it != end; it.increment(ec))
+    if (it->is_regular_file(ec) && is_image_name(it->path())) names.push_back(it->path().filename().string());
+  if (ec) throw Error(dir.string() + ": cannot list: " + ec.message());
+  if (names.empty()) throw Error(dir.string() + ": no poses.csv, no rgb.txt and no .jpg, .jpeg or .png images");
+  std::ranges::sort(names);
+  std::vector<Frame> frames;
+  for (const std::string& name : names) frames.push_back({name, dir / name, std::nullopt, std::nullopt});
+  return frames;
+}
+
+// A CSV field: quoted when it holds a comma, a quote or a line break.
+std::string csv_field(std::string_view text) {
+  if (text.find_first_of(",\"\r\n") == std::string_view::npos) return std::string(text);
+  std::string out = "\"";
+  for (char c : text) {
+    if (c == '"') out += '"';
+    out += c;
+  }
+  return out + '"';
+}
+
+}  // namespace
+
+Sequence read_sequence(const fs::path& dir, const SequenceOptions& options) {
+  std::error_code ec;
+  if (!fs::is_directory(dir, ec)) throw Error(dir.string() + ": not a folder");
+  Sequence sequence{dir, {}};
+  if (fs::exists(dir / kPosesFile, ec))
+    sequence.frames = read_poses_csv(dir);
+  else if (fs::exists(dir / kTumImagesFile, ec))
+    sequence.frames = read_tum(dir, options);
+  else
+    sequence.frames = list_images(dir);
+  if (options.require_poses && !sequence.has_poses())
+    throw Error(dir.string() + ": no poses (poses.csv with tx..qw columns or TUM groundtruth.txt); eval needs them");
+  return sequence;
+}
+
+void write_poses_csv(const fs::path& file, std::span<const Frame> frames) {
+  const bool with_poses = std::ranges::any_of(frames, [](const Frame& f) { return f.pose.has_value(); });
+  const bool with_rooms = std::ranges::any_of(frames, [](const Frame& f) { return f.room.has_value(); });
+  std::string text = with_poses ? "image,tx,ty,tz,qx,qy,qz,qw" : "image";
+  if (with_rooms) text += ",room";
+  text += '\n';
+  for (const Frame& frame : frames) {
+    text += csv_field(frame.name);
+    if (with_poses) {
+      if (!frame.pose)
+        throw Error(file.string() + ": frame " + as_quoted(frame.name) +
+                    " has no pose while others have (poses.csv has poses for all frames or none)");
+      // fmt's {} is the shortest text that reads back as the same double.
+      for (double v : frame.pose->t) text += fmt::format(",{}", v);
+      for (double v : frame.pose->q) text += fmt::format(",{}", v);
+    }
+    if (with_rooms) text += ',' + csv_field(frame.room.value_or(""));
+    text += '\n';
+  }
+  write_file_atomic(file, text);
+}
+
+}  // namespace fmloc

@@ -1,0 +1,63 @@
+#pragma once
+// An image sequence: the reference map (images with camera poses) or the query trajectory (poses
+// only for evaluation) of FM-Loc, with optional ground-truth room labels. A sequence is a folder in
+// one of three layouts, tried in this order:
+//  * poses.csv: an RFC-4180 header naming the columns image, tx, ty, tz, qx, qy, qz, qw and room in
+//    any order (image required, the seven pose columns all or none, room optional), one row per
+//    image. A UTF-8 BOM, CRLF line ends and blank lines are accepted; an empty room field means the
+//    frame has no room label.
+//  * TUM RGB-D: rgb.txt ("timestamp filename") and, optionally, groundtruth.txt ("timestamp tx ty tz
+//    qx qy qz qw"); each image takes the pose with the nearest timestamp, which must be within 20 ms.
+//  * a folder of images alone: its .jpg, .jpeg and .png files (any case), sorted by name, no poses.
+// Poses are camera-to-world in metres; quaternions are Hamilton, stored x, y, z, w.
+#include <array>
+#include <filesystem>
+#include <optional>
+#include <span>
+#include <string>
+#include <string_view>
+#include <vector>
+
+namespace fmloc {
+
+struct Pose {
+  std::array<double, 3> t;  // camera position in the world, metres
+  std::array<double, 4> q;  // camera-to-world rotation: x, y, z, w, unit norm
+};
+
+struct Frame {
+  std::string name;             // the image as written in poses.csv or rgb.txt, relative to the folder
+  std::filesystem::path image;  // the folder joined with name
+  std::optional<Pose> pose;
+  std::optional<std::string> room;
+};
+
+struct SequenceOptions {
+  bool require_poses = false;              // a sequence without poses is an error (evaluation needs them)
+  bool skip_unmatched_tum_frames = false;  // drop TUM images without a pose within 20 ms instead of failing
+};
+
+struct Sequence {
+  std::filesystem::path dir;
+  std::vector<Frame> frames;  // in file order
+
+  bool has_poses() const;                          // every frame has a pose
+  bool has_rooms() const;                          // some frame has a room label
+  const Frame* find(std::string_view name) const;  // the frame with this name, or nullptr
+};
+
+// Reads the folder in whichever layout it has. Throws fmloc::Error naming the file and line for bad
+// input: missing image files, duplicate images, unparsable or non-finite numbers, a wrong field
+// count, a wrong header, a quaternion whose norm is off 1 by more than 1e-3 (smaller errors are
+// normalised away), no images at all.
+Sequence read_sequence(const std::filesystem::path& dir, const SequenceOptions& options = {});
+
+// Writes the frames as poses.csv (atomically): pose columns when the frames have poses (all or
+// none), a room column when any frame has a room, names quoted where CSV needs it, numbers in the
+// shortest form that reads back to the same double.
+void write_poses_csv(const std::filesystem::path& file, std::span<const Frame> frames);
+
+// The Euclidean distance between the two camera positions, metres.
+double translation_distance(const Pose& a, const Pose& b);
+
+}  // namespace fmloc
