@@ -7,7 +7,7 @@ packages=(
   libjpeg62-turbo-dev libpng-dev zlib1g-dev   # decoding as Pillow does; gzip for the BPE file
   libpcre2-dev                # Unicode \p{L} / \p{N} classes for the CLIP tokenizer
   nlohmann-json3-dev libfmt-dev
-  libgtest-dev libgmock-dev
+  libgtest-dev libgmock-dev libbenchmark-dev
 )
 missing=()
 for p in "${packages[@]}"; do

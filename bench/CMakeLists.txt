@@ -1,0 +1,8 @@
+find_package(benchmark REQUIRED)
+file(GLOB FMLOC_BENCH_SOURCES CONFIGURE_DEPENDS *_bench.cpp)
+foreach(source ${FMLOC_BENCH_SOURCES})
+  get_filename_component(name ${source} NAME_WE)
+  add_executable(${name} ${source})
+  target_include_directories(${name} PRIVATE ${CMAKE_SOURCE_DIR}/src)
+  target_link_libraries(${name} PRIVATE fmloc benchmark::benchmark benchmark::benchmark_main)
+endforeach()
