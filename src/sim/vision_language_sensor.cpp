@@ -1,0 +1,75 @@
+#include "sim/vision_language_sensor.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <fmt/format.h>
+#include <numbers>
+#include <string_view>
+
+#include "fmloc/error.hpp"
+
+namespace fmloc {
+namespace {
+
+std::uint64_t splitmix64(std::uint64_t x) {
+  x += 0x9e3779b97f4a7c15ull;
+  x = (x ^ (x >> 30)) * 0xbf58476d1ce4e5b9ull;
+  x = (x ^ (x >> 27)) * 0x94d049bb133111ebull;
+  return x ^ (x >> 31);
+}
+
+std::uint64_t fnv1a(std::string_view s) {
+  std::uint64_t h = 0xcbf29ce484222325ull;
+  for (const char c : s) h = (h ^ static_cast<unsigned char>(c)) * 0x100000001b3ull;
+  return h;
+}
+
+// A standard normal value that depends on the key alone (Box-Muller on two hashes of it).
+double gaussian(std::uint64_t key) {
+  const double u1 = (static_cast<double>(splitmix64(key) >> 11) + 1) * 0x1.0p-53;  // (0, 1]
+  const double u2 = static_cast<double>(splitmix64(key ^ 0x5bd1e995ull) >> 11) * 0x1.0p-53;
+  return std::sqrt(-2 * std::log(u1)) * std::cos(2 * std::numbers::pi * u2);
+}
+
+void require(bool ok, const char* what, double value) {
+  if (!ok) throw Error(fmt::format("simulated vision-language sensor: {}, got {}", what, value));
+}
+
+}  // namespace
+
+SimulatedVisionLanguageSensor::SimulatedVisionLanguageSensor(const SyntheticWorld& world, SensorOptions options)
+    : world_(world), options_(options) {
+  require(options.fov_deg > 0 && options.fov_deg <= 360, "fov_deg must be in (0, 360]", options.fov_deg);
+  require(options.max_range_m > 0, "max_range_m must be positive", options.max_range_m);
+  require(options.noise_sigma >= 0, "noise_sigma must not be negative", options.noise_sigma);
+  require(options.saturation_rad > 0, "saturation_rad must be positive", options.saturation_rad);
+  const std::vector<std::string>& labels = world_.labels();
+  for (const WorldObject& o : world_.objects())
+    label_of_object_.push_back(static_cast<std::size_t>(std::find(labels.begin(), labels.end(), o.label) - labels.begin()));
+}
+
+std::vector<float> SimulatedVisionLanguageSensor::cosines(const SimFrame& frame, bool query_run) const {
+  const double yaw = frame_yaw(frame);
+  const double half_fov = options_.fov_deg / 2 * std::numbers::pi / 180;
+  std::vector<double> apparent(labels().size(), 0.0);
+  for (std::size_t i = 0; i < world_.objects().size(); ++i) {
+    const WorldObject& o = world_.objects()[i];
+    const auto& p = o.position_in(query_run);
+    const double dx = p[0] - frame.t[0], dy = p[1] - frame.t[1], dz = p[2] - frame.t[2];
+    const double d = std::sqrt(dx * dx + dy * dy + dz * dz);
+    if (d > options_.max_range_m || std::abs(std::remainder(std::atan2(dy, dx) - yaw, 2 * std::numbers::pi)) > half_fov ||
+        !world_.line_of_sight({frame.t[0], frame.t[1]}, {p[0], p[1]}))
+      continue;
+    double& a = apparent[label_of_object_[i]];
+    a = std::max(a, 2 * std::atan(o.size / (2 * d)));
+  }
+  const std::uint64_t frame_key = splitmix64(options_.seed ^ splitmix64(fnv1a(frame.name) + query_run));
+  std::vector<float> out(apparent.size());
+  for (std::size_t l = 0; l < out.size(); ++l) {
+    const double noise = options_.noise_sigma * gaussian(frame_key ^ fnv1a(labels()[l]));
+    out[l] = static_cast<float>(options_.base_cosine + options_.gain * (1 - std::exp(-apparent[l] / options_.saturation_rad)) + noise);
+  }
+  return out;
+}
+
+}  // namespace fmloc
