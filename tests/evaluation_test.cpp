@@ -6,18 +6,12 @@
 #include "eval/evaluation.hpp"
 #include "eval/report_writers.hpp"
 #include "fmloc/error.hpp"
+#include "test_support.hpp"
 
 namespace fmloc {
 namespace {
 
-std::string error_of(auto&& f) {
-  try {
-    f();
-  } catch (const Error& e) {
-    return e.what();
-  }
-  return "(no error)";
-}
+using test::error_of;
 
 EvalQuery query(std::array<double, 3> position, std::string room, std::vector<int> ranked_references) {
   return {{position, std::move(room)}, std::move(ranked_references)};

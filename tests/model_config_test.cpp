@@ -10,14 +10,7 @@ namespace {
 
 using test::TempDir;
 
-std::string error_of(auto&& f) {
-  try {
-    f();
-  } catch (const Error& e) {
-    return e.what();
-  }
-  return "(no error)";
-}
+using test::error_of;
 
 TEST(ModelConfig, ReadsHuggingFaceConfigs) {
   const ClipGeometry a = read_hf_config(test::clip_testdata() / "tiny-a" / "config.json");

@@ -4,6 +4,8 @@
 #include <string>
 #include <vector>
 
+#include "fmloc/error.hpp"
+
 namespace fmloc::test {
 
 // <shared>/testdata/clip: $FMLOC_SHARED_DIR if set (ctest sets it), else the folder CMake was configured with.
@@ -30,5 +32,16 @@ struct CommandResult {
 CommandResult run_cli(const std::vector<std::string>& args);
 
 void write_bytes(const std::filesystem::path& path, const std::string& bytes);
+
+// The message of the fmloc::Error that f throws, or "(no error)" when it throws none.
+template <typename F>
+std::string error_of(F&& f) {
+  try {
+    f();
+  } catch (const Error& e) {
+    return e.what();
+  }
+  return "(no error)";
+}
 
 }  // namespace fmloc::test
