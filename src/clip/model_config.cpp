@@ -181,10 +181,10 @@ OpenClipConfig read_open_clip_config(const std::filesystem::path& path) {
   const ConfigObject model = hub_layout ? top.child("model_cfg") : top;
   const ConfigObject vision = model.child("vision_cfg"), text = model.child("text_cfg");
 
-  vision.require_absent("timm_model_name", "timm image towers are not implemented");
-  text.require_absent("hf_model_name", "Hugging Face text towers are not implemented");
+  vision.require_absent("timm_model_name", "fmloc runs CLIP's own ViT image tower, not timm models");
+  text.require_absent("hf_model_name", "fmloc runs CLIP's own text tower, not Hugging Face language models");
   for (const ConfigObject* tower : {&vision, &text}) {
-    tower->require_absent("ls_init_value", "layer scale is not implemented");
+    tower->require_absent("ls_init_value", "fmloc's transformer has no layer scale");
     tower->require_default("attentional_pool", false);
     tower->require_default("no_ln_pre", false);
     tower->require_default("final_ln_after_pool", false);
