@@ -44,6 +44,7 @@ target_include_directories(fmloc PUBLIC ${CMAKE_SOURCE_DIR}/include PRIVATE ${CM
 target_link_libraries(fmloc
   PUBLIC OpenMP::OpenMP_CXX
   PRIVATE DNNL::dnnl JPEG::JPEG PNG::PNG ZLIB::ZLIB PkgConfig::PCRE2 nlohmann_json::nlohmann_json fmt::fmt)
+target_precompile_headers(fmloc PRIVATE <nlohmann/json.hpp> <filesystem> <string> <vector> <span>)
 target_compile_definitions(fmloc PRIVATE FMLOC_DATA_DIR="${CMAKE_SOURCE_DIR}/data"
                                          FMLOC_INSTALLED_DATA_DIR="${CMAKE_INSTALL_PREFIX}/share/fmloc")
 

@@ -11,6 +11,8 @@ target_compile_definitions(fmloc_tests PRIVATE
   FMLOC_CLI_PATH="$<TARGET_FILE:fmloc_cli>" FMLOC_REPO_DATA_DIR="${CMAKE_SOURCE_DIR}/data"
   FMLOC_CONFIGURED_SHARED_DIR="${FMLOC_SHARED_DIR}")
 add_dependencies(fmloc_tests fmloc_cli)
+# GoogleTest and nlohmann-json are parsed once, not once per test file (CI builds the suite twice).
+target_precompile_headers(fmloc_tests PRIVATE <gtest/gtest.h> <nlohmann/json.hpp> <filesystem> <string> <vector>)
 # The reference data location is read at run time, so one build can be pointed elsewhere.
 gtest_discover_tests(fmloc_tests
   PROPERTIES ENVIRONMENT "FMLOC_SHARED_DIR=${FMLOC_SHARED_DIR}"
