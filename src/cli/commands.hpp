@@ -10,5 +10,4 @@ int run_embed(const std::vector<std::string>& args);
 int run_tokenize(const std::vector<std::string>& args);
 int run_bench(const std::vector<std::string>& args);
 
-
 }  // namespace fmloc::cli
