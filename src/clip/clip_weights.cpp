@@ -11,17 +11,8 @@ namespace {
 
 using Shape = std::vector<std::int64_t>;
 
-std::string shape_string(const Shape& shape) {
-  std::string s = "[";
-  for (std::size_t i = 0; i < shape.size(); ++i) s += (i ? ", " : "") + std::to_string(shape[i]);
-  return s + "]";
-}
-
 bool is_known_buffer(const std::string& name) {
-  auto ends_with = [&](std::string_view suffix) {
-    return name.size() >= suffix.size() && name.compare(name.size() - suffix.size(), suffix.size(), suffix) == 0;
-  };
-  return ends_with("position_ids") || name == "attn_mask" || ends_with(".attn_mask");
+  return name.ends_with("position_ids") || name == "attn_mask" || name.ends_with(".attn_mask");
 }
 
 // Where build_weights gets its tensors: the checked file, or a recorder that lists what it asks for.

@@ -70,8 +70,8 @@ void write_random_clip_model(const std::filesystem::path& dir, const ClipGeometr
   for (const TensorSpec& spec : clip_tensor_specs(WeightNames::HuggingFace, g)) {
     std::size_t n = 1;
     for (auto d : spec.shape) n *= static_cast<std::size_t>(d);
-    const bool is_norm_weight = spec.name.find("norm") != std::string::npos && spec.name.ends_with(".weight");
-    const bool is_norm = spec.name.find("norm") != std::string::npos || spec.name.find("layrnorm") != std::string::npos;
+    const bool is_norm = spec.name.find("norm") != std::string::npos;  // also HF's "pre_layrnorm"
+    const bool is_norm_weight = is_norm && spec.name.ends_with(".weight");
     values.resize(n);
     for (auto& v : values) {
       state = state * 6364136223846793005ull + 1442695040888963407ull;

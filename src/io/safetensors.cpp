@@ -75,11 +75,13 @@ std::int64_t TensorInfo::numel() const {
   return n;
 }
 
-std::string TensorInfo::shape_string() const {
+std::string shape_string(std::span<const std::int64_t> shape) {
   std::string s = "[";
   for (std::size_t i = 0; i < shape.size(); ++i) s += (i ? ", " : "") + std::to_string(shape[i]);
   return s + "]";
 }
+
+std::string TensorInfo::shape_string() const { return fmloc::shape_string(shape); }
 
 SafetensorsFile::SafetensorsFile(const std::filesystem::path& path) : path_(path), file_(path) {
   const std::string where = path.string() + ": ";

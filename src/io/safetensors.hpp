@@ -80,6 +80,9 @@ class SafetensorsWriter {
   std::map<std::string, std::string> metadata_;
 };
 
+// "[3, 64, 64]", for messages about shapes.
+std::string shape_string(std::span<const std::int64_t> shape);
+
 float f16_to_f32(std::uint16_t h);
 float bf16_to_f32(std::uint16_t b);
 
