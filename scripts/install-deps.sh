@@ -7,6 +7,10 @@ packages=(
   libjpeg62-turbo-dev libpng-dev zlib1g-dev   # decoding as Pillow does; gzip for the BPE file
   libpcre2-dev                # Unicode \p{L} / \p{N} classes for the CLIP tokenizer
   nlohmann-json3-dev libfmt-dev
+  libsqlite3-dev              # the map file
+  libssl-dev                  # SHA-256 of images and model files (OpenSSL's libcrypto)
+  libcpp-httplib-dev          # language-model, embedding and Hugging Face hub servers over HTTP(S)
+  libtomlplusplus-dev         # --config files
   libgtest-dev libgmock-dev libbenchmark-dev
 )
 missing=()

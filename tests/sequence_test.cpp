@@ -113,6 +113,15 @@ TEST(SequenceCsvTest, LineNumbersCountLineBreaksInsideQuotes) {
   expect_error_at(read_error(dir.path()), dir / "poses.csv", 4, "image \"missing.jpg\" does not exist");
 }
 
+TEST(SequenceCsvTest, ListedImagesNeedNotExistWhenNotRequired) {
+  TempDir dir;
+  test::write_bytes(dir / "poses.csv", "image,tx,ty,tz,qx,qy,qz,qw\nmissing.jpg,1,2,3,0,0,0,1\n");
+  const Sequence sequence = read_sequence(dir.path(), {.require_image_files = false});
+  ASSERT_EQ(sequence.frames.size(), 1u);
+  EXPECT_EQ(sequence.frames[0].image, dir.path() / "missing.jpg");
+  EXPECT_NE(read_error(dir.path()).find("does not exist"), std::string::npos);
+}
+
 TEST(SequenceCsvTest, AcceptsBomCrlfAndBlankLines) {
   TempDir dir;
   make_images(dir, {"a.jpg", "b.jpg"});

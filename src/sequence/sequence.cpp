@@ -10,6 +10,7 @@
 #include <system_error>
 
 #include "fmloc/error.hpp"
+#include "io/csv.hpp"
 #include "io/file_io.hpp"
 
 namespace fmloc {
@@ -45,96 +46,6 @@ constexpr double kMaxQuaternionNormError = 1e-3;
 constexpr double kUnitNormTolerance = 1e-12;
 constexpr std::int64_t kTumMaxGapNs = 20'000'000;
 
-// A field's text in a message: quoted, line breaks escaped so that the message stays one line.
-std::string as_quoted(std::string_view text) {
-  std::string out = "\"";
-  for (char c : text) {
-    if (c == '\n')
-      out += "\\n";
-    else if (c == '\r')
-      out += "\\r";
-    else
-      out += c;
-  }
-  return out + '"';
-}
-
-// A line of an input file, for messages: "<dir>/poses.csv:12: <problem>".
-struct Location {
-  const fs::path& file;
-  int line;
-
-  [[noreturn]] void fail(const std::string& problem) const {
-    throw Error(fmt::format("{}:{}: {}", file.string(), line, problem));
-  }
-};
-
-// The fields of one row of an input file and the line the row starts on.
-struct Record {
-  int line;
-  std::vector<std::string> fields;
-};
-
-std::string_view without_bom(std::string_view text) {
-  if (text.starts_with("\xEF\xBB\xBF")) text.remove_prefix(3);
-  return text;
-}
-
-// RFC 4180: comma-separated fields, a field quoted with " when it holds commas, quotes ("") or
-// line breaks. Rows end with LF or CRLF; empty rows are skipped.
-std::vector<Record> parse_csv(std::string_view text, const fs::path& file) {
-  text = without_bom(text);
-  std::vector<Record> records;
-  std::size_t i = 0;
-  int line = 1;
-  const auto at_row_end = [&] {
-    return i == text.size() || text[i] == '\n' || (text[i] == '\r' && (i + 1 == text.size() || text[i + 1] == '\n'));
-  };
-  const auto skip_row_end = [&] {
-    if (i < text.size() && text[i] == '\r') ++i;
-    if (i < text.size()) {
-      ++i;
-      ++line;
-    }
-  };
-  while (i < text.size()) {
-    if (at_row_end()) {
-      skip_row_end();
-      continue;
-    }
-    Record record{line, {}};
-    while (true) {
-      std::string field;
-      if (i < text.size() && text[i] == '"') {
-        const int opened_on = line;
-        for (++i;; ++i) {
-          if (i == text.size()) Location{file, opened_on}.fail("quoted field is never closed");
-          if (text[i] == '"') {
-            if (i + 1 == text.size() || text[i + 1] != '"') break;
-            ++i;  // "" stands for one quote
-          } else if (text[i] == '\n') {
-            ++line;
-          }
-          field += text[i];
-        }
-        ++i;  // the closing quote
-        if (!at_row_end() && text[i] != ',') Location{file, line}.fail("text after the closing quote of a field");
-      } else {
-        const std::size_t start = i;
-        for (; !at_row_end() && text[i] != ','; ++i)
-          if (text[i] == '"') Location{file, line}.fail("quote inside an unquoted field (quote the whole field)");
-        field = text.substr(start, i - start);
-      }
-      record.fields.push_back(std::move(field));
-      if (at_row_end()) break;
-      ++i;  // the comma
-    }
-    skip_row_end();
-    records.push_back(std::move(record));
-  }
-  return records;
-}
-
 // TUM's text files: whitespace-separated fields, lines starting with # are comments.
 std::vector<Record> parse_tum_text(std::string_view text) {
   constexpr std::string_view kSpace = " \t\r\v\f";
@@ -154,16 +65,6 @@ std::vector<Record> parse_tum_text(std::string_view text) {
     if (!record.fields.empty() && !record.fields.front().starts_with('#')) records.push_back(std::move(record));
   }
   return records;
-}
-
-double parse_number(std::string_view text, std::string_view column, const Location& where) {
-  double value = 0;
-  const auto [end, ec] = std::from_chars(text.data(), text.data() + text.size(), value);
-  if (ec == std::errc::result_out_of_range) where.fail(fmt::format("{} {} is out of range", column, as_quoted(text)));
-  if (ec != std::errc() || end != text.data() + text.size() || text.empty())
-    where.fail(fmt::format("{} {} is not a number", column, as_quoted(text)));
-  if (!std::isfinite(value)) where.fail(fmt::format("{} {} is not finite", column, as_quoted(text)));
-  return value;
 }
 
 // tx ty tz qx qy qz qw; the quaternion must be unit up to kMaxQuaternionNormError and is made unit.
@@ -197,10 +98,11 @@ std::int64_t parse_timestamp(std::string_view text, const Location& where) {
   return seconds * 1'000'000'000 + nanoseconds;
 }
 
-// Collects the frames of a listing, checking that each image exists and is listed once.
+// Collects the frames of a listing, checking that each image is listed once and, unless told not
+// to, exists.
 class FrameList {
  public:
-  explicit FrameList(const fs::path& dir) : dir_(dir) {}
+  FrameList(const fs::path& dir, bool require_image_files) : dir_(dir), require_image_files_(require_image_files) {}
 
   void add(const Location& where, const std::string& name, std::optional<Pose> pose, std::optional<std::string> room) {
     if (name.empty()) where.fail("empty image name");
@@ -211,7 +113,7 @@ class FrameList {
     if (!fresh) where.fail(fmt::format("image {} is listed twice (first on line {})", as_quoted(name), first->second));
     Frame frame{name, dir_ / relative, std::move(pose), std::move(room)};
     std::error_code ec;
-    if (!fs::is_regular_file(frame.image, ec)) where.fail("image " + as_quoted(name) + " does not exist");
+    if (require_image_files_ && !fs::is_regular_file(frame.image, ec)) where.fail("image " + as_quoted(name) + " does not exist");
     frames_.push_back(std::move(frame));
   }
 
@@ -219,6 +121,7 @@ class FrameList {
 
  private:
   const fs::path& dir_;
+  bool require_image_files_;
   std::map<std::string, int> first_line_;  // normalised name -> line
   std::vector<Frame> frames_;
 };
@@ -265,13 +168,13 @@ CsvColumns parse_header(const Record& header, const fs::path& file) {
   return columns;
 }
 
-std::vector<Frame> read_poses_csv(const fs::path& dir) {
+std::vector<Frame> read_poses_csv(const fs::path& dir, const SequenceOptions& options) {
   const fs::path file = dir / kPosesFile;
   const std::vector<Record> records = parse_csv(read_file(file), file);
   if (records.empty()) throw Error(file.string() + ": empty (expected the header image,tx,ty,tz,qx,qy,qz,qw)");
   const CsvColumns columns = parse_header(records.front(), file);
   if (records.size() == 1) throw Error(file.string() + ": lists no images");
-  FrameList frames(dir);
+  FrameList frames(dir, options.require_image_files);
   for (const Record& record : std::span(records).subspan(1)) {
     const Location where{file, record.line};
     if (record.fields.size() != columns.count)
@@ -335,7 +238,7 @@ std::vector<Frame> read_tum(const fs::path& dir, const SequenceOptions& options)
   if (fs::exists(poses_file, ec)) poses = read_tum_poses(poses_file);
   const std::vector<Record> records = parse_tum_text(read_file(images_file));
   if (records.empty()) throw Error(images_file.string() + ": lists no images");
-  FrameList frames(dir);
+  FrameList frames(dir, options.require_image_files);
   for (const Record& record : records) {
     const Location where{images_file, record.line};
     if (record.fields.size() != 2)
@@ -380,17 +283,6 @@ std::vector<Frame> list_images(const fs::path& dir) {
   return frames;
 }
 
-// A CSV field: quoted when it holds a comma, a quote or a line break.
-std::string csv_field(std::string_view text) {
-  if (text.find_first_of(",\"\r\n") == std::string_view::npos) return std::string(text);
-  std::string out = "\"";
-  for (char c : text) {
-    if (c == '"') out += '"';
-    out += c;
-  }
-  return out + '"';
-}
-
 }  // namespace
 
 Sequence read_sequence(const fs::path& dir, const SequenceOptions& options) {
@@ -398,7 +290,7 @@ Sequence read_sequence(const fs::path& dir, const SequenceOptions& options) {
   if (!fs::is_directory(dir, ec)) throw Error(dir.string() + ": not a folder");
   Sequence sequence{dir, {}};
   if (fs::exists(dir / kPosesFile, ec))
-    sequence.frames = read_poses_csv(dir);
+    sequence.frames = read_poses_csv(dir, options);
   else if (fs::exists(dir / kTumImagesFile, ec))
     sequence.frames = read_tum(dir, options);
   else

@@ -18,12 +18,9 @@
 #include <string_view>
 #include <vector>
 
-namespace fmloc {
+#include "fmloc/pose.hpp"
 
-struct Pose {
-  std::array<double, 3> t;  // camera position in the world, metres
-  std::array<double, 4> q;  // camera-to-world rotation: x, y, z, w, unit norm
-};
+namespace fmloc {
 
 struct Frame {
   std::string name;             // the image as written in poses.csv or rgb.txt, relative to the folder
@@ -35,6 +32,7 @@ struct Frame {
 struct SequenceOptions {
   bool require_poses = false;              // a sequence without poses is an error (evaluation needs them)
   bool skip_unmatched_tum_frames = false;  // drop TUM images without a pose within 20 ms instead of failing
+  bool require_image_files = true;         // false: listed images need not exist (evaluation, the simulator)
 };
 
 struct Sequence {

@@ -1,0 +1,568 @@
+#include "map/map_store.hpp"
+
+#include <fmt/format.h>
+#include <sqlite3.h>
+
+#include <nlohmann/json.hpp>
+
+#include <algorithm>
+#include <bit>
+#include <cmath>
+#include <cstring>
+#include <map>
+#include <mutex>
+#include <string_view>
+#include <unordered_map>
+#include <unordered_set>
+#include <utility>
+
+#include "fmloc/error.hpp"
+#include "map/sqlite.hpp"
+
+namespace fmloc {
+
+namespace {
+
+using sqlite::Database;
+using sqlite::Statement;
+using sqlite::Transaction;
+
+// PRAGMA application_id: marks the SQLite file as an fmloc map ("FMLO").
+constexpr std::int64_t kApplicationId = 0x464D4C4F;
+// PRAGMA user_version: the layout below. A change to it increments the version, and an fmloc that
+// knows an older one refuses the file instead of misreading it.
+constexpr std::int64_t kFormatVersion = 1;
+
+// Float vectors are little-endian float32 blobs; string lists (room candidates, the room
+// vocabulary) are JSON arrays. A frame's pose columns are all NULL or all set, and so are its four
+// description columns. Positions count from 0 without gaps.
+constexpr const char* kSchema = R"sql(
+CREATE TABLE settings (key TEXT PRIMARY KEY NOT NULL, value NOT NULL);
+CREATE TABLE labels (position INTEGER PRIMARY KEY, text TEXT NOT NULL UNIQUE, embedding BLOB NOT NULL);
+CREATE TABLE frames (
+  position INTEGER PRIMARY KEY, name TEXT NOT NULL UNIQUE, path TEXT NOT NULL, sha256 TEXT NOT NULL,
+  tx REAL, ty REAL, tz REAL, qx REAL, qy REAL, qz REAL, qw REAL, true_room TEXT,
+  image_embedding BLOB, cosines BLOB, room TEXT, room_candidates TEXT);
+CREATE TABLE room_labels (text TEXT PRIMARY KEY NOT NULL, embedding BLOB NOT NULL);
+CREATE TABLE answers (key TEXT PRIMARY KEY NOT NULL, answer TEXT NOT NULL);
+)sql";
+
+static_assert(std::endian::native == std::endian::little, "float blobs are written in memory order");
+
+std::span<const std::byte> float_bytes(std::span<const float> values) { return std::as_bytes(values); }
+
+std::vector<float> floats_of(const Database& db, std::span<const std::byte> blob, std::string_view what) {
+  if (blob.size() % sizeof(float) != 0) {
+    throw db.error(fmt::format("{} is {} bytes, not a whole number of float32 values", what, blob.size()));
+  }
+  std::vector<float> values(blob.size() / sizeof(float));
+  if (!blob.empty()) std::memcpy(values.data(), blob.data(), blob.size());
+  return values;
+}
+
+// what: "frame 'a.png': image embedding", "label 'chair': embedding".
+void check_embedding_size(const Database& db, std::string_view what, std::size_t size, int embedding_dim) {
+  if (size != static_cast<std::size_t>(embedding_dim)) {
+    throw db.error(fmt::format("{} holds {} values, the map's embedding_dim is {}", what, size, embedding_dim));
+  }
+}
+
+void check_cosine_count(const Database& db, std::string_view frame, std::size_t size, std::int64_t label_count) {
+  if (size != static_cast<std::size_t>(label_count)) {
+    throw db.error(fmt::format("{}: cosines hold {} values, the map has {} labels", frame, size, label_count));
+  }
+}
+
+std::string json_list(const Database& db, std::string_view what, const std::vector<std::string>& items) {
+  try {
+    return nlohmann::json(items).dump();
+  } catch (const nlohmann::json::exception&) {
+    throw db.error(fmt::format("{}: a string is not valid UTF-8", what));
+  }
+}
+
+std::vector<std::string> parse_json_list(const Database& db, std::string_view what, const std::string& text) {
+  try {
+    return nlohmann::json::parse(text).get<std::vector<std::string>>();
+  } catch (const nlohmann::json::exception&) {
+    throw db.error(fmt::format("{} are not a JSON list of strings", what));
+  }
+}
+
+std::int64_t query_int(const Database& db, const char* sql) {
+  Statement statement(db, sql);
+  if (!statement.step()) throw db.error(fmt::format("no result for {}", sql));
+  return statement.column_int(0);
+}
+
+std::int64_t label_count(const Database& db) { return query_int(db, "SELECT count(*) FROM labels"); }
+std::int64_t frame_count(const Database& db) { return query_int(db, "SELECT count(*) FROM frames"); }
+
+// Makes sure the file is an fmloc map of a version this code reads; in a writable file that is
+// still empty (just created), creates the schema.
+void check_or_create_schema(Database& db, bool writable) {
+  Transaction transaction(db, writable ? Transaction::Kind::Write : Transaction::Kind::Read);
+  const std::int64_t application_id = query_int(db, "PRAGMA application_id");
+  const std::int64_t version = query_int(db, "PRAGMA user_version");
+  if (application_id == 0 && version == 0 && query_int(db, "SELECT count(*) FROM sqlite_master") == 0) {
+    if (!writable) throw db.error("an empty database, not an fmloc map");
+    db.exec(kSchema);
+    db.exec(
+        fmt::format("PRAGMA application_id = {}; PRAGMA user_version = {};", kApplicationId, kFormatVersion).c_str());
+  } else if (application_id != kApplicationId) {
+    throw db.error(fmt::format("an SQLite database but not an fmloc map (application_id {:#x})", application_id));
+  } else if (version > kFormatVersion) {
+    throw db.error(fmt::format("map format version {} is newer than this fmloc reads ({})", version, kFormatVersion));
+  } else if (version < 1) {
+    throw db.error(fmt::format("map format version {} is not valid", version));
+  }
+  transaction.commit();
+}
+
+// The settings table holds one row per MapSettings field.
+std::optional<MapSettings> read_settings(const Database& db) {
+  struct Value {
+    int type;
+    std::string text;
+    double real;
+    std::int64_t integer;
+  };
+  std::map<std::string, Value> values;
+  {
+    Statement select(db, "SELECT key, value FROM settings");
+    while (select.step()) {
+      values[select.column_text(0)] = {select.column_type(1), select.column_text(1), select.column_double(1),
+                                       select.column_int(1)};
+    }
+  }
+  if (values.empty()) return std::nullopt;
+
+  auto find = [&](const char* key) -> const Value& {
+    auto it = values.find(key);
+    if (it == values.end()) throw db.error(fmt::format("setting '{}' is missing", key));
+    return it->second;
+  };
+  auto text = [&](const char* key) {
+    const Value& value = find(key);
+    if (value.type != SQLITE_TEXT) throw db.error(fmt::format("setting '{}' is not text", key));
+    return value.text;
+  };
+  auto real = [&](const char* key) {
+    const Value& value = find(key);
+    if (value.type != SQLITE_FLOAT && value.type != SQLITE_INTEGER) {
+      throw db.error(fmt::format("setting '{}' is not a number", key));
+    }
+    return value.real;
+  };
+  auto integer = [&](const char* key) {
+    const Value& value = find(key);
+    if (value.type != SQLITE_INTEGER || value.integer != static_cast<int>(value.integer)) {
+      throw db.error(fmt::format("setting '{}' is not an integer", key));
+    }
+    return static_cast<int>(value.integer);
+  };
+
+  MapSettings settings;
+  settings.encoder_identity = text("encoder_identity");
+  settings.model_source = text("model_source");
+  settings.logit_scale_exp = static_cast<float>(real("logit_scale_exp"));
+  settings.embedding_dim = integer("embedding_dim");
+  settings.prompt_template = text("prompt_template");
+  settings.room_prompt_template = text("room_prompt_template");
+  settings.room_proposer = text("room_proposer");
+  settings.room_vocabulary = parse_json_list(db, "setting 'room_vocabulary'", text("room_vocabulary"));
+  settings.room_embedding_source = text("room_embedding_source");
+  settings.top_k = integer("top_k");
+  settings.room_candidates = integer("room_candidates");
+  settings.theta = real("theta");
+  if (settings.embedding_dim <= 0) throw db.error(fmt::format("setting 'embedding_dim' is {}", settings.embedding_dim));
+  return settings;
+}
+
+void write_settings(Database& db, const MapSettings& settings) {
+  // SQLite stores a NaN as NULL, so it would not come back.
+  if (std::isnan(settings.logit_scale_exp) || std::isnan(settings.theta)) {
+    throw db.error("cannot store settings with a NaN logit_scale_exp or theta");
+  }
+  if (settings.embedding_dim <= 0) {
+    throw db.error(fmt::format("cannot store settings with embedding_dim {}", settings.embedding_dim));
+  }
+  Statement insert(db, "INSERT INTO settings (key, value) VALUES (?1, ?2)");
+  auto text = [&](const char* key, std::string_view value) { insert.bind_text(1, key).bind_text(2, value).run(); };
+  auto real = [&](const char* key, double value) { insert.bind_text(1, key).bind_double(2, value).run(); };
+  auto integer = [&](const char* key, int value) { insert.bind_text(1, key).bind_int(2, value).run(); };
+  text("encoder_identity", settings.encoder_identity);
+  text("model_source", settings.model_source);
+  real("logit_scale_exp", settings.logit_scale_exp);
+  integer("embedding_dim", settings.embedding_dim);
+  text("prompt_template", settings.prompt_template);
+  text("room_prompt_template", settings.room_prompt_template);
+  text("room_proposer", settings.room_proposer);
+  text("room_vocabulary", json_list(db, "setting 'room_vocabulary'", settings.room_vocabulary));
+  text("room_embedding_source", settings.room_embedding_source);
+  integer("top_k", settings.top_k);
+  integer("room_candidates", settings.room_candidates);
+  real("theta", settings.theta);
+}
+
+MapSettings require_settings(const Database& db, std::string_view action) {
+  std::optional<MapSettings> settings = read_settings(db);
+  if (!settings) throw db.error(fmt::format("cannot {}: the map was never started (it has no settings)", action));
+  return *settings;
+}
+
+std::vector<MapLabel> read_labels(const Database& db, const char* sql, std::string_view kind) {
+  const std::optional<MapSettings> settings = read_settings(db);
+  std::vector<MapLabel> labels;
+  Statement select(db, sql);
+  while (select.step()) {
+    MapLabel label;
+    label.text = select.column_text(0);
+    if (!settings) throw db.error(fmt::format("{} '{}' is stored, but the map has no settings", kind, label.text));
+    const std::string what = fmt::format("{} '{}': embedding", kind, label.text);
+    label.embedding = floats_of(db, select.column_blob(1), what);
+    check_embedding_size(db, what, label.embedding.size(), settings->embedding_dim);
+    labels.push_back(std::move(label));
+  }
+  return labels;
+}
+
+bool has_nan(const Pose& pose) {
+  auto nan = [](double v) { return std::isnan(v); };
+  return std::ranges::any_of(pose.t, nan) || std::ranges::any_of(pose.q, nan);
+}
+
+std::string frame_what(const std::string& name) { return fmt::format("frame '{}'", name); }
+
+// Binds ?1 position, ?2..?8 the pose, ?9 true_room, ?10 name.
+void bind_frame(Statement& statement, int position, const MapFrame& frame) {
+  statement.bind_int(1, position);
+  for (int i = 0; i < 7; ++i) {
+    if (frame.pose) {
+      statement.bind_double(2 + i, i < 3 ? frame.pose->t[i] : frame.pose->q[i - 3]);
+    } else {
+      statement.bind_null(2 + i);
+    }
+  }
+  if (frame.true_room) {
+    statement.bind_text(9, *frame.true_room);
+  } else {
+    statement.bind_null(9);
+  }
+  statement.bind_text(10, frame.name);
+}
+
+}  // namespace
+
+struct MapStore::Impl {
+  Impl(Database db, Mode mode) : db(std::move(db)), mode(mode) {}
+
+  // Serializes the calls, so that a read of several statements sees one state and a store can be
+  // shared between threads.
+  std::unique_lock<std::mutex> lock() const { return std::unique_lock<std::mutex>(mutex); }
+  void require_writable(std::string_view action) const {
+    if (mode == Mode::ReadOnly) throw db.error(fmt::format("cannot {}: the map was opened read-only", action));
+  }
+
+  Database db;
+  Mode mode;
+  mutable std::mutex mutex;
+};
+
+MapStore::MapStore(std::unique_ptr<Impl> impl) : impl_(std::move(impl)) {}
+MapStore::~MapStore() = default;
+MapStore::MapStore(MapStore&&) noexcept = default;
+MapStore& MapStore::operator=(MapStore&&) noexcept = default;
+
+MapStore MapStore::open(const std::filesystem::path& file, Mode mode) {
+  const bool writable = mode == Mode::ReadWrite;
+  std::error_code ec;
+  if (!writable && !std::filesystem::exists(file, ec)) throw Error(fmt::format("{}: no such map file", file.string()));
+  // The store's own mutex already serializes calls; FULLMUTEX keeps the connection safe regardless.
+  const int flags =
+      SQLITE_OPEN_FULLMUTEX | (writable ? SQLITE_OPEN_READWRITE | SQLITE_OPEN_CREATE : SQLITE_OPEN_READONLY);
+  Database db(file, flags);
+  if (writable) db.exec("PRAGMA synchronous = FULL");  // a commit is on disk before it returns
+  check_or_create_schema(db, writable);
+  return MapStore(std::make_unique<Impl>(std::move(db), mode));
+}
+
+const std::filesystem::path& MapStore::file() const { return impl_->db.file(); }
+
+std::optional<MapSettings> MapStore::settings() const {
+  auto lock = impl_->lock();
+  return read_settings(impl_->db);
+}
+
+void MapStore::reset(const MapSettings& settings, std::span<const MapLabel> labels) {
+  auto lock = impl_->lock();
+  impl_->require_writable("reset the map");
+  Database& db = impl_->db;
+  std::unordered_set<std::string_view> texts;
+  for (const MapLabel& label : labels) {
+    if (!texts.insert(label.text).second) throw db.error(fmt::format("label '{}' is given twice", label.text));
+    check_embedding_size(db, fmt::format("label '{}': embedding", label.text), label.embedding.size(),
+                         settings.embedding_dim);
+  }
+  Transaction transaction(db, Transaction::Kind::Write);
+  db.exec(
+      "DELETE FROM frames; DELETE FROM labels; DELETE FROM room_labels; DELETE FROM answers; DELETE FROM settings;");
+  write_settings(db, settings);
+  Statement insert(db, "INSERT INTO labels (position, text, embedding) VALUES (?1, ?2, ?3)");
+  for (std::size_t i = 0; i < labels.size(); ++i) {
+    insert.bind_int(1, static_cast<std::int64_t>(i))
+        .bind_text(2, labels[i].text)
+        .bind_blob(3, float_bytes(labels[i].embedding));
+    insert.run();
+  }
+  transaction.commit();
+}
+
+std::vector<MapLabel> MapStore::labels() const {
+  auto lock = impl_->lock();
+  Transaction transaction(impl_->db, Transaction::Kind::Read);
+  std::vector<MapLabel> labels =
+      read_labels(impl_->db, "SELECT text, embedding FROM labels ORDER BY position", "label");
+  transaction.commit();
+  return labels;
+}
+
+void MapStore::append_labels(std::span<const MapLabel> labels, std::span<const std::vector<float>> new_cosines) {
+  auto lock = impl_->lock();
+  impl_->require_writable("append labels");
+  Database& db = impl_->db;
+  Transaction transaction(db, Transaction::Kind::Write);
+  const MapSettings settings = require_settings(db, "append labels");
+  const std::int64_t old_count = label_count(db);
+  const std::int64_t frames = frame_count(db);
+  if (new_cosines.size() != static_cast<std::size_t>(frames)) {
+    throw db.error(
+        fmt::format("cannot append labels: {} rows of new cosines for {} frames", new_cosines.size(), frames));
+  }
+
+  {
+    Statement exists(db, "SELECT 1 FROM labels WHERE text = ?1");
+    Statement insert(db, "INSERT INTO labels (position, text, embedding) VALUES (?1, ?2, ?3)");
+    std::int64_t position = old_count;
+    for (const MapLabel& label : labels) {
+      check_embedding_size(db, fmt::format("label '{}': embedding", label.text), label.embedding.size(),
+                           settings.embedding_dim);
+      exists.bind_text(1, label.text);
+      if (exists.step()) throw db.error(fmt::format("label '{}' is already in the map", label.text));
+      exists.reset();
+      insert.bind_int(1, position++).bind_text(2, label.text).bind_blob(3, float_bytes(label.embedding));
+      insert.run();
+    }
+  }
+
+  // The described frames' cosines, extended in memory first: no statement may read the table
+  // while it is being updated.
+  std::vector<std::pair<std::int64_t, std::vector<float>>> extended;
+  {
+    Statement select(db, "SELECT position, name, cosines FROM frames WHERE cosines IS NOT NULL ORDER BY position");
+    while (select.step()) {
+      const std::int64_t position = select.column_int(0);
+      const std::string frame = frame_what(select.column_text(1));
+      if (position < 0 || position >= frames) {
+        throw db.error(fmt::format("{}: position {} is outside 0..{}", frame, position, frames - 1));
+      }
+      std::vector<float> cosines = floats_of(db, select.column_blob(2), frame + ": cosines");
+      check_cosine_count(db, frame, cosines.size(), old_count);
+      const std::vector<float>& row = new_cosines[static_cast<std::size_t>(position)];
+      if (row.size() != labels.size()) {
+        throw db.error(fmt::format("{}: {} new cosines for {} new labels", frame, row.size(), labels.size()));
+      }
+      cosines.insert(cosines.end(), row.begin(), row.end());
+      extended.emplace_back(position, std::move(cosines));
+    }
+  }
+  Statement update(db, "UPDATE frames SET cosines = ?1 WHERE position = ?2");
+  for (const auto& [position, cosines] : extended) {
+    update.bind_blob(1, float_bytes(cosines)).bind_int(2, position);
+    update.run();
+  }
+  transaction.commit();
+}
+
+void MapStore::sync_frames(std::span<const MapFrame> frames) {
+  auto lock = impl_->lock();
+  impl_->require_writable("store frames");
+  Database& db = impl_->db;
+  std::unordered_map<std::string_view, const MapFrame*> wanted;
+  for (const MapFrame& frame : frames) {
+    if (!wanted.emplace(frame.name, &frame).second) {
+      throw db.error(fmt::format("frame '{}' is given twice", frame.name));
+    }
+    // SQLite stores a NaN as NULL, so it would not come back.
+    if (frame.pose && has_nan(*frame.pose)) {
+      throw db.error(fmt::format("frame '{}': the pose has a NaN value", frame.name));
+    }
+  }
+
+  Transaction transaction(db, Transaction::Kind::Write);
+  // A stored frame survives when it is wanted with the same image; any other goes, with its description.
+  std::vector<std::string> gone;
+  std::unordered_set<std::string> kept;
+  {
+    Statement select(db, "SELECT name, path, sha256 FROM frames");
+    while (select.step()) {
+      std::string name = select.column_text(0);
+      auto it = wanted.find(name);
+      if (it != wanted.end() && it->second->path == select.column_text(1) &&
+          it->second->sha256 == select.column_text(2)) {
+        kept.insert(std::move(name));
+      } else {
+        gone.push_back(std::move(name));
+      }
+    }
+  }
+  Statement remove(db, "DELETE FROM frames WHERE name = ?1");
+  for (const std::string& name : gone) {
+    remove.bind_text(1, name);
+    remove.run();
+  }
+  // Moves the kept frames to negative positions, so that every new position is free.
+  db.exec("UPDATE frames SET position = -1 - position");
+  Statement update(db,
+                   "UPDATE frames SET position = ?1, tx = ?2, ty = ?3, tz = ?4, qx = ?5, qy = ?6, qz = ?7, "
+                   "qw = ?8, true_room = ?9 WHERE name = ?10");
+  Statement insert(db,
+                   "INSERT INTO frames (position, tx, ty, tz, qx, qy, qz, qw, true_room, name, path, sha256) "
+                   "VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8, ?9, ?10, ?11, ?12)");
+  for (std::size_t i = 0; i < frames.size(); ++i) {
+    const MapFrame& frame = frames[i];
+    if (kept.contains(frame.name)) {
+      bind_frame(update, static_cast<int>(i), frame);
+      update.run();
+    } else {
+      bind_frame(insert, static_cast<int>(i), frame);
+      insert.bind_text(11, frame.path).bind_text(12, frame.sha256);
+      insert.run();
+    }
+  }
+  transaction.commit();
+}
+
+std::vector<StoredFrame> MapStore::frames() const {
+  auto lock = impl_->lock();
+  const Database& db = impl_->db;
+  Transaction transaction(impl_->db, Transaction::Kind::Read);
+  const std::optional<MapSettings> settings = read_settings(db);
+  const std::int64_t labels = label_count(db);
+  std::vector<StoredFrame> frames;
+  Statement select(db,
+                   "SELECT name, path, sha256, tx, ty, tz, qx, qy, qz, qw, true_room, "
+                   "image_embedding, cosines, room, room_candidates FROM frames ORDER BY position");
+  while (select.step()) {
+    StoredFrame stored;
+    MapFrame& frame = stored.frame;
+    frame.name = select.column_text(0);
+    frame.path = select.column_text(1);
+    frame.sha256 = select.column_text(2);
+    const std::string what = frame_what(frame.name);
+
+    int pose_nulls = 0;
+    for (int c = 3; c < 10; ++c) pose_nulls += select.is_null(c);
+    if (pose_nulls == 0) {
+      frame.pose =
+          Pose{{select.column_double(3), select.column_double(4), select.column_double(5)},
+               {select.column_double(6), select.column_double(7), select.column_double(8), select.column_double(9)}};
+    } else if (pose_nulls != 7) {
+      throw db.error(fmt::format("{}: the pose is incomplete", what));
+    }
+    if (!select.is_null(10)) frame.true_room = select.column_text(10);
+
+    int description_nulls = 0;
+    for (int c = 11; c < 15; ++c) description_nulls += select.is_null(c);
+    if (description_nulls == 0) {
+      if (!settings) throw db.error(fmt::format("{} has a description, but the map has no settings", what));
+      FrameDescription description;
+      description.image_embedding = floats_of(db, select.column_blob(11), what + ": image embedding");
+      check_embedding_size(db, what + ": image embedding", description.image_embedding.size(), settings->embedding_dim);
+      description.cosines = floats_of(db, select.column_blob(12), what + ": cosines");
+      check_cosine_count(db, what, description.cosines.size(), labels);
+      description.room = select.column_text(13);
+      description.room_candidates = parse_json_list(db, what + ": room candidates", select.column_text(14));
+      stored.description = std::move(description);
+    } else if (description_nulls != 4) {
+      throw db.error(fmt::format("{}: the description is incomplete", what));
+    }
+    frames.push_back(std::move(stored));
+  }
+  transaction.commit();
+  return frames;
+}
+
+void MapStore::put_descriptions(std::span<const std::pair<int, FrameDescription>> descriptions) {
+  auto lock = impl_->lock();
+  impl_->require_writable("store descriptions");
+  Database& db = impl_->db;
+  Transaction transaction(db, Transaction::Kind::Write);
+  const MapSettings settings = require_settings(db, "store descriptions");
+  const std::int64_t labels = label_count(db);
+  Statement name_of(db, "SELECT name FROM frames WHERE position = ?1");
+  Statement update(db,
+                   "UPDATE frames SET image_embedding = ?1, cosines = ?2, room = ?3, room_candidates = ?4 "
+                   "WHERE position = ?5");
+  for (const auto& [index, description] : descriptions) {
+    name_of.bind_int(1, index);
+    if (!name_of.step()) {
+      throw db.error(
+          fmt::format("cannot store a description for frame {}: the map has {} frames", index, frame_count(db)));
+    }
+    const std::string what = frame_what(name_of.column_text(0));
+    name_of.reset();
+    check_embedding_size(db, what + ": image embedding", description.image_embedding.size(), settings.embedding_dim);
+    check_cosine_count(db, what, description.cosines.size(), labels);
+    update.bind_blob(1, float_bytes(description.image_embedding))
+        .bind_blob(2, float_bytes(description.cosines))
+        .bind_text(3, description.room)
+        .bind_text(4, json_list(db, what + ": room candidates", description.room_candidates))
+        .bind_int(5, index);
+    update.run();
+  }
+  transaction.commit();
+}
+
+std::vector<MapLabel> MapStore::room_labels() const {
+  auto lock = impl_->lock();
+  Transaction transaction(impl_->db, Transaction::Kind::Read);
+  std::vector<MapLabel> labels =
+      read_labels(impl_->db, "SELECT text, embedding FROM room_labels ORDER BY text", "room label");
+  transaction.commit();
+  return labels;
+}
+
+void MapStore::put_room_labels(std::span<const MapLabel> labels) {
+  auto lock = impl_->lock();
+  impl_->require_writable("store room labels");
+  Database& db = impl_->db;
+  Transaction transaction(db, Transaction::Kind::Write);
+  const MapSettings settings = require_settings(db, "store room labels");
+  Statement insert(db, "INSERT INTO room_labels (text, embedding) VALUES (?1, ?2) ON CONFLICT (text) DO NOTHING");
+  for (const MapLabel& label : labels) {
+    check_embedding_size(db, fmt::format("room label '{}': embedding", label.text), label.embedding.size(),
+                         settings.embedding_dim);
+    insert.bind_text(1, label.text).bind_blob(2, float_bytes(label.embedding));
+    insert.run();
+  }
+  transaction.commit();
+}
+
+std::optional<std::string> MapStore::cached_answer(const std::string& key) const {
+  auto lock = impl_->lock();
+  Statement select(impl_->db, "SELECT answer FROM answers WHERE key = ?1");
+  select.bind_text(1, key);
+  if (!select.step()) return std::nullopt;
+  return select.column_text(0);
+}
+
+void MapStore::put_cached_answer(const std::string& key, const std::string& answer) {
+  auto lock = impl_->lock();
+  impl_->require_writable("store an answer");
+  Statement insert(impl_->db, "INSERT OR REPLACE INTO answers (key, answer) VALUES (?1, ?2)");
+  insert.bind_text(1, key).bind_text(2, answer);
+  insert.run();  // one statement outside a transaction is a transaction of its own
+}
+
+}  // namespace fmloc

@@ -1,0 +1,113 @@
+#pragma once
+// The map file: one SQLite database with a reference sequence's frames (names, image paths, content
+// hashes, poses, ground-truth rooms), what was computed for each (image embedding, the raw cosine
+// per object label, the room label) and everything needed to compare new images with them: the
+// settings and encoder identity they were computed with, the object labels with their text
+// embeddings, and the text embeddings of the room labels. Writes are transactions, so a map killed
+// at any moment holds every frame finished before and nothing half-written.
+#include <filesystem>
+#include <memory>
+#include <optional>
+#include <span>
+#include <string>
+#include <vector>
+
+#include "descriptor/frame_description.hpp"
+#include "fmloc/pose.hpp"
+
+namespace fmloc {
+
+// What makes the descriptors of a map comparable with each other and with a query's.
+struct MapSettings {
+  std::string encoder_identity;       // SceneEncoder::identity()
+  std::string model_source;           // the --model the map was built with: a folder or "synthetic:..."
+  float logit_scale_exp = 0;
+  int embedding_dim = 0;
+  std::string prompt_template;        // CLIP prompt for object and room labels: "a photo of a {}"
+  std::string room_prompt_template;   // what the room proposer is asked: "I think I see a {l1}, ..."
+  std::string room_proposer;          // the proposer's identity
+  std::vector<std::string> room_vocabulary;  // the built-in proposer's room labels, in file order
+  std::string room_embedding_source;  // where e(room) of eq. 4 comes from
+  int top_k = 5;
+  int room_candidates = 5;
+  double theta = 0.75;                // the default θ of localize
+  bool operator==(const MapSettings&) const = default;
+};
+
+// A label with the text embedding of its prompt.
+struct MapLabel {
+  std::string text;
+  std::vector<float> embedding;
+  bool operator==(const MapLabel&) const = default;
+};
+
+// A frame of the reference sequence as the map knows it.
+struct MapFrame {
+  std::string name;    // as in poses.csv, unique
+  std::string path;    // the image file it was read from
+  std::string sha256;  // lower-case hex of the image file's bytes
+  std::optional<Pose> pose;
+  std::optional<std::string> true_room;
+  bool operator==(const MapFrame&) const = default;
+};
+
+struct StoredFrame {
+  MapFrame frame;
+  std::optional<FrameDescription> description;  // absent until computed
+};
+
+// Calls are serialized, so one store may be shared by several threads. After a clean close the map
+// is the one file; a writer killed mid-transaction leaves a "-journal" beside it, which the next
+// ReadWrite open rolls back (a ReadOnly open refuses the map until then).
+class MapStore {
+ public:
+  enum class Mode {
+    ReadOnly,   // the file must exist and be a map; nothing is ever written
+    ReadWrite,  // creates an empty map when the file does not exist
+  };
+
+  // Throws fmloc::Error naming the file when it cannot be opened, is not an SQLite file, or is a
+  // database that is not an fmloc map (or of a newer format version).
+  static MapStore open(const std::filesystem::path& file, Mode mode);
+  ~MapStore();
+  MapStore(MapStore&&) noexcept;
+  MapStore& operator=(MapStore&&) noexcept;
+
+  const std::filesystem::path& file() const;
+
+  // Absent for a map that was never started.
+  std::optional<MapSettings> settings() const;
+  // Starts the map over: deletes every frame, label, room label and cached answer, stores the
+  // settings and the object labels. One transaction.
+  void reset(const MapSettings& settings, std::span<const MapLabel> labels);
+
+  std::vector<MapLabel> labels() const;  // in label order
+  // Appends labels (their text must be new) and extends every described frame's cosines with
+  // new_cosines[f], f indexing frames() (ignored for frames without a description; each row has
+  // labels.size() values). One transaction.
+  void append_labels(std::span<const MapLabel> labels, std::span<const std::vector<float>> new_cosines);
+
+  // Makes the stored frame list the given one, in its order: a stored frame with the same name,
+  // path and sha256 keeps its description (pose and room are updated), any other loses it; frames
+  // not in the list are deleted. One transaction.
+  void sync_frames(std::span<const MapFrame> frames);
+  std::vector<StoredFrame> frames() const;  // in the order of the last sync_frames
+  // Stores descriptions, each for frames()[index]. One transaction.
+  void put_descriptions(std::span<const std::pair<int, FrameDescription>> descriptions);
+
+  // Text embeddings of room labels (the proposer's vocabulary and every room chosen), by label.
+  std::vector<MapLabel> room_labels() const;  // sorted by text
+  void put_room_labels(std::span<const MapLabel> labels);  // a label already stored keeps its embedding
+
+  // A cache of answers from servers (language models, embedding APIs), under a key the caller
+  // derives from the request.
+  std::optional<std::string> cached_answer(const std::string& key) const;
+  void put_cached_answer(const std::string& key, const std::string& answer);
+
+ private:
+  struct Impl;
+  explicit MapStore(std::unique_ptr<Impl> impl);
+  std::unique_ptr<Impl> impl_;
+};
+
+}  // namespace fmloc

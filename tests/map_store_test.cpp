@@ -1,0 +1,588 @@
+#include "map/map_store.hpp"
+
+#include <gtest/gtest.h>
+#include <signal.h>
+#include <sqlite3.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <bit>
+#include <chrono>
+#include <cmath>
+#include <cstring>
+#include <limits>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include "fmloc/error.hpp"
+#include "io/file_io.hpp"
+#include "map/sqlite.hpp"
+#include "test_support.hpp"
+
+namespace fmloc {
+namespace {
+
+namespace fs = std::filesystem;
+using test::error_of;
+using test::TempDir;
+
+constexpr int kDim = 4;
+
+MapSettings make_settings(int dim = kDim) {
+  MapSettings settings;
+  settings.encoder_identity = "clip:ViT-B/32:abc123";
+  settings.model_source = "synthetic:office";
+  settings.logit_scale_exp = 100.0f / 3.0f;  // not exactly representable: checks the bits survive
+  settings.embedding_dim = dim;
+  settings.prompt_template = "a photo of a {}";
+  settings.room_prompt_template = "I think I see a {l1}, a {l2} and a {l3}. Which room am I in?";
+  settings.room_proposer = "vocabulary";
+  settings.room_vocabulary = {"kitchen", "office", "hall \"A\"", "café"};
+  settings.room_embedding_source = "clip-text";
+  settings.top_k = 3;
+  settings.room_candidates = 4;
+  settings.theta = 0.1 + 0.2;  // 0.30000000000000004
+  return settings;
+}
+
+std::vector<float> vector_of(int size, float seed) {
+  std::vector<float> values(size);
+  for (int i = 0; i < size; ++i) values[i] = std::sin(seed * 7.31f + static_cast<float>(i)) / 3.0f;
+  return values;
+}
+
+MapLabel make_label(const std::string& text, float seed, int dim = kDim) { return {text, vector_of(dim, seed)}; }
+
+MapFrame make_frame(const std::string& name, bool with_pose = true, std::optional<std::string> room = "office") {
+  MapFrame frame;
+  frame.name = name;
+  frame.path = "/data/seq/" + name;
+  frame.sha256 = std::string(64, 'a' + static_cast<char>(name.size() % 6));
+  if (with_pose) frame.pose = Pose{{1.0 / 3.0, -2.5, 1e-300}, {0.1, 0.2, 0.3, std::sqrt(1 - 0.14)}};
+  frame.true_room = std::move(room);
+  return frame;
+}
+
+FrameDescription make_description(int labels, float seed, int dim = kDim) {
+  return {vector_of(dim, seed), vector_of(labels, seed + 0.5f), "office", {"office", "kitchen", "hall"}};
+}
+
+bool same_bits(const std::vector<float>& a, const std::vector<float>& b) {
+  return a.size() == b.size() && std::memcmp(a.data(), b.data(), a.size() * sizeof(float)) == 0;
+}
+
+// A map with settings, labels "chair", "table", "lamp", three frames (b described) and a room label.
+struct SampleMap {
+  explicit SampleMap(const fs::path& file) : file(file) {
+    MapStore store = MapStore::open(file, MapStore::Mode::ReadWrite);
+    labels = {make_label("chair", 1), make_label("table", 2), make_label("lamp", 3)};
+    store.reset(make_settings(), labels);
+    frames = {make_frame("a.png"), make_frame("b.png", false, std::nullopt), make_frame("c.png")};
+    store.sync_frames(frames);
+    description = make_description(3, 4);
+    store.put_descriptions(std::vector<std::pair<int, FrameDescription>>{{1, description}});
+    store.put_room_labels(std::vector<MapLabel>{make_label("kitchen", 5)});
+  }
+  fs::path file;
+  std::vector<MapLabel> labels;
+  std::vector<MapFrame> frames;
+  FrameDescription description;
+};
+
+// Changes the file behind the store's back, as a corrupting tool or another program would.
+void run_sql(const fs::path& file, const char* sql) {
+  sqlite::Database db(file, SQLITE_OPEN_READWRITE | SQLITE_OPEN_CREATE);
+  db.exec(sql);
+}
+
+std::vector<std::string> folder_entries(const fs::path& dir) {
+  std::vector<std::string> names;
+  for (const auto& entry : fs::directory_iterator(dir)) names.push_back(entry.path().filename().string());
+  std::sort(names.begin(), names.end());
+  return names;
+}
+
+void expect_mentions(const std::string& message, const std::string& part) {
+  EXPECT_NE(message.find(part), std::string::npos) << message << "\nexpected it to mention " << part;
+  EXPECT_EQ(message.find('\n'), std::string::npos) << message;
+}
+
+TEST(MapStoreTest, NewMapIsEmpty) {
+  TempDir dir;
+  MapStore store = MapStore::open(dir / "map.sqlite", MapStore::Mode::ReadWrite);
+  EXPECT_TRUE(fs::exists(dir / "map.sqlite"));
+  EXPECT_EQ(store.file(), dir / "map.sqlite");
+  EXPECT_FALSE(store.settings());
+  EXPECT_TRUE(store.labels().empty());
+  EXPECT_TRUE(store.frames().empty());
+  EXPECT_TRUE(store.room_labels().empty());
+  EXPECT_FALSE(store.cached_answer("k"));
+}
+
+TEST(MapStoreTest, RoundTripsEverythingAfterReopen) {
+  TempDir dir;
+  const fs::path file = dir / "map.sqlite";
+  // Values whose bits must survive: -0, a subnormal, infinities, a NaN (blobs keep them all).
+  MapLabel odd{"odd",
+               {-0.0f, std::numeric_limits<float>::denorm_min(), -std::numeric_limits<float>::infinity(),
+                std::numeric_limits<float>::quiet_NaN()}};
+  const std::vector<MapLabel> labels = {make_label("chair", 1), odd, make_label("", 2)};
+  const std::vector<MapFrame> frames = {make_frame("a.png"), make_frame("b.png", false, std::nullopt),
+                                        make_frame("c.png", true, std::nullopt), make_frame("d.png", false, "")};
+  FrameDescription no_room{vector_of(kDim, 9), {0.25f, -0.0f, 1e-40f}, "", {}};
+  const FrameDescription described = make_description(3, 7);
+  {
+    MapStore store = MapStore::open(file, MapStore::Mode::ReadWrite);
+    store.reset(make_settings(), labels);
+    store.sync_frames(frames);
+    store.put_descriptions(std::vector<std::pair<int, FrameDescription>>{{0, described}, {3, no_room}});
+    store.put_room_labels(std::vector<MapLabel>{make_label("office", 3), make_label("kitchen", 4)});
+    store.put_cached_answer("gpt:abc", "kitchen\nnewline \"quoted\"");
+    store.put_cached_answer("empty", "");
+  }
+  EXPECT_EQ(folder_entries(dir.path()), std::vector<std::string>{"map.sqlite"});  // no journal left
+
+  for (MapStore::Mode mode : {MapStore::Mode::ReadOnly, MapStore::Mode::ReadWrite}) {
+    MapStore store = MapStore::open(file, mode);
+    ASSERT_TRUE(store.settings());
+    const MapSettings settings = *store.settings();
+    EXPECT_EQ(settings, make_settings());
+    EXPECT_EQ(std::bit_cast<std::uint32_t>(settings.logit_scale_exp), std::bit_cast<std::uint32_t>(100.0f / 3.0f));
+    EXPECT_EQ(std::bit_cast<std::uint64_t>(settings.theta), std::bit_cast<std::uint64_t>(0.1 + 0.2));
+
+    const std::vector<MapLabel> stored_labels = store.labels();
+    ASSERT_EQ(stored_labels.size(), labels.size());
+    for (std::size_t i = 0; i < labels.size(); ++i) {
+      EXPECT_EQ(stored_labels[i].text, labels[i].text);
+      EXPECT_TRUE(same_bits(stored_labels[i].embedding, labels[i].embedding)) << labels[i].text;
+    }
+
+    const std::vector<StoredFrame> stored = store.frames();
+    ASSERT_EQ(stored.size(), frames.size());
+    for (std::size_t i = 0; i < frames.size(); ++i) EXPECT_EQ(stored[i].frame, frames[i]) << i;
+    ASSERT_TRUE(stored[0].description);
+    EXPECT_EQ(*stored[0].description, described);
+    EXPECT_FALSE(stored[1].description);
+    EXPECT_FALSE(stored[2].description);
+    ASSERT_TRUE(stored[3].description);
+    EXPECT_TRUE(same_bits(stored[3].description->cosines, no_room.cosines));
+    EXPECT_EQ(stored[3].description->room, "");
+    EXPECT_TRUE(stored[3].description->room_candidates.empty());
+
+    EXPECT_EQ(store.room_labels(), (std::vector<MapLabel>{make_label("kitchen", 4), make_label("office", 3)}));
+    EXPECT_EQ(store.cached_answer("gpt:abc"), "kitchen\nnewline \"quoted\"");
+    EXPECT_EQ(store.cached_answer("empty"), "");
+    EXPECT_FALSE(store.cached_answer("other"));
+  }
+}
+
+TEST(MapStoreTest, SyncFramesKeepsLosesDeletesAndReorders) {
+  TempDir dir;
+  MapStore store = MapStore::open(dir / "map.sqlite", MapStore::Mode::ReadWrite);
+  store.reset(make_settings(), std::vector<MapLabel>{make_label("chair", 1)});
+  store.sync_frames(std::vector<MapFrame>{make_frame("a"), make_frame("b"), make_frame("c"), make_frame("d")});
+  std::vector<std::pair<int, FrameDescription>> descriptions;
+  for (int i = 0; i < 4; ++i) descriptions.emplace_back(i, make_description(1, static_cast<float>(i)));
+  store.put_descriptions(descriptions);
+
+  MapFrame a = make_frame("a", false, "kitchen");  // same image, new pose and room: keeps its description
+  MapFrame b = make_frame("b");
+  b.sha256 = std::string(64, 'f');  // the image changed: loses it
+  MapFrame c = make_frame("c");
+  c.path = "/elsewhere/c";  // moved: loses it
+  // d is dropped; e is new.
+  store.sync_frames(std::vector<MapFrame>{make_frame("e"), c, a, b});
+
+  const std::vector<StoredFrame> frames = store.frames();
+  ASSERT_EQ(frames.size(), 4u);
+  EXPECT_EQ(frames[0].frame, make_frame("e"));
+  EXPECT_FALSE(frames[0].description);
+  EXPECT_EQ(frames[1].frame, c);
+  EXPECT_FALSE(frames[1].description);
+  EXPECT_EQ(frames[2].frame, a);
+  ASSERT_TRUE(frames[2].description);
+  EXPECT_EQ(*frames[2].description, make_description(1, 0));
+  EXPECT_EQ(frames[3].frame, b);
+  EXPECT_FALSE(frames[3].description);
+
+  // put_descriptions indexes the new order.
+  store.put_descriptions(std::vector<std::pair<int, FrameDescription>>{{0, make_description(1, 8)}});
+  ASSERT_TRUE(store.frames()[0].description);
+  EXPECT_EQ(*store.frames()[0].description, make_description(1, 8));
+
+  store.sync_frames({});
+  EXPECT_TRUE(store.frames().empty());
+}
+
+TEST(MapStoreTest, RejectsBadWrites) {
+  TempDir dir;
+  SampleMap sample(dir / "map.sqlite");
+  MapStore store = MapStore::open(sample.file, MapStore::Mode::ReadWrite);
+  auto put = [&](int index, FrameDescription description) {
+    return error_of([&] {
+      store.put_descriptions(std::vector<std::pair<int, FrameDescription>>{{index, description}});
+    });
+  };
+  expect_mentions(put(3, make_description(3, 1)), "frame 3: the map has 3 frames");
+  expect_mentions(put(0, make_description(2, 1)), "frame 'a.png': cosines hold 2 values, the map has 3 labels");
+  expect_mentions(put(0, make_description(3, 1, kDim + 1)), "frame 'a.png': image embedding holds 5 values");
+  expect_mentions(error_of([&] {
+                    store.sync_frames(std::vector<MapFrame>{make_frame("x"), make_frame("x")});
+                  }),
+                  "frame 'x' is given twice");
+  expect_mentions(error_of([&] { store.reset(make_settings(), std::vector<MapLabel>{make_label("a", 1, 3)}); }),
+                  "label 'a': embedding holds 3 values, the map's embedding_dim is 4");
+  expect_mentions(error_of([&] { store.put_room_labels(std::vector<MapLabel>{make_label("hall", 1, 2)}); }),
+                  "room label 'hall': embedding holds 2 values");
+  MapFrame nan_pose = make_frame("y");
+  nan_pose.pose->q[2] = std::nan("");
+  expect_mentions(error_of([&] { store.sync_frames(std::vector<MapFrame>{nan_pose}); }),
+                  "frame 'y': the pose has a NaN value");
+  MapSettings nan_theta = make_settings();
+  nan_theta.theta = std::nan("");
+  expect_mentions(error_of([&] { store.reset(nan_theta, {}); }), "a NaN logit_scale_exp or theta");
+  EXPECT_EQ(store.frames().size(), 3u);
+  EXPECT_EQ(store.labels(), sample.labels);
+
+  MapStore fresh = MapStore::open(dir / "fresh.sqlite", MapStore::Mode::ReadWrite);
+  expect_mentions(error_of([&] { fresh.put_room_labels(std::vector<MapLabel>{make_label("hall", 1)}); }),
+                  "the map was never started");
+}
+
+TEST(MapStoreTest, AppendLabelsExtendsDescribedCosines) {
+  TempDir dir;
+  SampleMap sample(dir / "map.sqlite");
+  MapStore store = MapStore::open(sample.file, MapStore::Mode::ReadWrite);
+  const std::vector<MapLabel> added = {make_label("sofa", 6), make_label("plant", 7)};
+  // Frame 1 is the only one described; the other rows are ignored.
+  store.append_labels(added, std::vector<std::vector<float>>{{}, {0.5f, -0.25f}, {9.0f}});
+
+  std::vector<MapLabel> labels = sample.labels;
+  labels.insert(labels.end(), added.begin(), added.end());
+  EXPECT_EQ(store.labels(), labels);
+  const std::vector<StoredFrame> frames = store.frames();
+  ASSERT_TRUE(frames[1].description);
+  std::vector<float> cosines = sample.description.cosines;
+  cosines.insert(cosines.end(), {0.5f, -0.25f});
+  EXPECT_EQ(frames[1].description->cosines, cosines);
+  EXPECT_FALSE(frames[0].description);
+  EXPECT_FALSE(frames[2].description);
+  // New descriptions must now carry five cosines.
+  expect_mentions(error_of([&] {
+                    store.put_descriptions(std::vector<std::pair<int, FrameDescription>>{{0, make_description(3, 1)}});
+                  }),
+                  "cosines hold 3 values, the map has 5 labels");
+}
+
+TEST(MapStoreTest, FailedAppendLeavesTheMapUnchanged) {
+  TempDir dir;
+  SampleMap sample(dir / "map.sqlite");
+  MapStore store = MapStore::open(sample.file, MapStore::Mode::ReadWrite);
+  const std::vector<StoredFrame> before = store.frames();
+  // "sofa" is inserted before "table" is found to exist; the transaction must take it back.
+  const std::string message = error_of([&] {
+    store.append_labels(std::vector<MapLabel>{make_label("sofa", 6), make_label("table", 7)},
+                        std::vector<std::vector<float>>{{}, {1, 2}, {}});
+  });
+  expect_mentions(message, sample.file.string() + ": label 'table' is already in the map");
+  // A wrong row for a described frame fails after the labels were inserted.
+  expect_mentions(error_of([&] {
+                    store.append_labels(std::vector<MapLabel>{make_label("sofa", 6)},
+                                        std::vector<std::vector<float>>{{}, {1, 2}, {}});
+                  }),
+                  "frame 'b.png': 2 new cosines for 1 new labels");
+  expect_mentions(error_of([&] {
+                    store.append_labels(std::vector<MapLabel>{make_label("sofa", 6), make_label("sofa", 8)},
+                                        std::vector<std::vector<float>>{{}, {1, 2}, {}});
+                  }),
+                  "label 'sofa' is already in the map");
+  expect_mentions(error_of([&] { store.append_labels(std::vector<MapLabel>{make_label("sofa", 6)}, {}); }),
+                  "0 rows of new cosines for 3 frames");
+
+  EXPECT_EQ(store.labels(), sample.labels);
+  const std::vector<StoredFrame> after = store.frames();
+  ASSERT_EQ(after.size(), before.size());
+  for (std::size_t i = 0; i < after.size(); ++i) {
+    EXPECT_EQ(after[i].frame, before[i].frame);
+    EXPECT_EQ(after[i].description, before[i].description);
+  }
+  // The store still works after the rollbacks.
+  store.append_labels(std::vector<MapLabel>{make_label("sofa", 6)}, std::vector<std::vector<float>>{{}, {1}, {}});
+  EXPECT_EQ(store.labels().size(), 4u);
+}
+
+TEST(MapStoreTest, ResetStartsOver) {
+  TempDir dir;
+  SampleMap sample(dir / "map.sqlite");
+  MapStore store = MapStore::open(sample.file, MapStore::Mode::ReadWrite);
+  store.put_cached_answer("k", "v");
+  MapSettings settings = make_settings(2);
+  settings.encoder_identity = "other";
+  settings.room_vocabulary.clear();
+  const std::vector<MapLabel> labels = {make_label("desk", 1, 2)};
+  store.reset(settings, labels);
+  EXPECT_EQ(store.settings(), settings);
+  EXPECT_EQ(store.labels(), labels);
+  EXPECT_TRUE(store.frames().empty());
+  EXPECT_TRUE(store.room_labels().empty());
+  EXPECT_FALSE(store.cached_answer("k"));
+  expect_mentions(error_of([&] {
+                    store.reset(settings, std::vector<MapLabel>{labels[0], labels[0]});
+                  }),
+                  "label 'desk' is given twice");
+  EXPECT_EQ(store.labels(), labels);
+}
+
+TEST(MapStoreTest, RoomLabelsKeepTheirFirstEmbeddingAndAnswersAreReplaced) {
+  TempDir dir;
+  SampleMap sample(dir / "map.sqlite");
+  MapStore store = MapStore::open(sample.file, MapStore::Mode::ReadWrite);
+  store.put_room_labels(
+      std::vector<MapLabel>{make_label("office", 1), make_label("kitchen", 9), make_label("bath", 2)});
+  EXPECT_EQ(store.room_labels(),
+            (std::vector<MapLabel>{make_label("bath", 2), make_label("kitchen", 5), make_label("office", 1)}));
+  store.put_cached_answer("k", "first");
+  store.put_cached_answer("k", "second");
+  EXPECT_EQ(store.cached_answer("k"), "second");
+}
+
+TEST(MapStoreTest, ReadOnlyOnMissingFile) {
+  TempDir dir;
+  const fs::path file = dir / "missing.sqlite";
+  expect_mentions(error_of([&] { MapStore::open(file, MapStore::Mode::ReadOnly); }),
+                  file.string() + ": no such map file");
+  EXPECT_FALSE(fs::exists(file));
+  EXPECT_TRUE(folder_entries(dir.path()).empty());
+}
+
+TEST(MapStoreTest, RefusesFilesThatAreNotMaps) {
+  TempDir dir;
+  const fs::path text = dir / "notes.txt";
+  const std::string text_bytes = "image,tx,ty,tz,qx,qy,qz,qw\n" + std::string(2000, 'x');
+  test::write_bytes(text, text_bytes);
+  for (MapStore::Mode mode : {MapStore::Mode::ReadOnly, MapStore::Mode::ReadWrite}) {
+    expect_mentions(error_of([&] { MapStore::open(text, mode); }), text.string() + ": file is not a database");
+  }
+  EXPECT_EQ(read_file(text), text_bytes);
+
+  const fs::path other = dir / "other.sqlite";
+  run_sql(other, "CREATE TABLE t (x); INSERT INTO t VALUES (1);");
+  const std::string other_bytes = read_file(other);
+  for (MapStore::Mode mode : {MapStore::Mode::ReadOnly, MapStore::Mode::ReadWrite}) {
+    expect_mentions(error_of([&] { MapStore::open(other, mode); }),
+                    other.string() + ": an SQLite database but not an fmloc map");
+  }
+  EXPECT_EQ(read_file(other), other_bytes);
+
+  const fs::path empty = dir / "empty.sqlite";
+  test::write_bytes(empty, "");
+  expect_mentions(error_of([&] { MapStore::open(empty, MapStore::Mode::ReadOnly); }),
+                  empty.string() + ": an empty database, not an fmloc map");
+  EXPECT_EQ(fs::file_size(empty), 0u);
+}
+
+TEST(MapStoreTest, RefusesANewerFormatVersion) {
+  TempDir dir;
+  SampleMap sample(dir / "map.sqlite");
+  run_sql(sample.file, "PRAGMA user_version = 2");
+  for (MapStore::Mode mode : {MapStore::Mode::ReadOnly, MapStore::Mode::ReadWrite}) {
+    expect_mentions(error_of([&] { MapStore::open(sample.file, mode); }),
+                    sample.file.string() + ": map format version 2 is newer than this fmloc reads (1)");
+  }
+}
+
+TEST(MapStoreTest, RefusesATruncatedMap) {
+  TempDir dir;
+  const fs::path file = dir / "map.sqlite";
+  {
+    MapStore store = MapStore::open(file, MapStore::Mode::ReadWrite);
+    store.reset(make_settings(256), std::vector<MapLabel>{make_label("chair", 1, 256)});
+  }
+  const std::uintmax_t size = fs::file_size(file);
+  ASSERT_GE(size, 3 * 4096u);
+  for (std::uintmax_t cut : {size / 2, std::uintmax_t{60}}) {
+    fs::resize_file(file, cut);
+    for (MapStore::Mode mode : {MapStore::Mode::ReadOnly, MapStore::Mode::ReadWrite}) {
+      expect_mentions(error_of([&] { MapStore::open(file, mode); }),
+                      file.string() + ": database disk image is malformed");
+    }
+    EXPECT_EQ(fs::file_size(file), cut);
+  }
+}
+
+TEST(MapStoreTest, ReadOnlyNeverModifiesTheFile) {
+  TempDir dir;
+  SampleMap sample(dir / "map.sqlite");
+  const std::string bytes = read_file(sample.file);
+  const fs::file_time_type mtime = fs::last_write_time(sample.file);
+  std::this_thread::sleep_for(std::chrono::milliseconds(20));  // an mtime change would show
+  {
+    MapStore store = MapStore::open(sample.file, MapStore::Mode::ReadOnly);
+    EXPECT_TRUE(store.settings());
+    EXPECT_EQ(store.labels().size(), 3u);
+    EXPECT_EQ(store.frames().size(), 3u);
+    EXPECT_EQ(store.room_labels().size(), 1u);
+    EXPECT_FALSE(store.cached_answer("k"));
+    expect_mentions(error_of([&] { store.put_cached_answer("k", "v"); }), "the map was opened read-only");
+    expect_mentions(error_of([&] { store.reset(make_settings(), {}); }), "the map was opened read-only");
+    expect_mentions(error_of([&] { store.sync_frames({}); }), "the map was opened read-only");
+    expect_mentions(error_of([&] { store.put_descriptions({}); }), "the map was opened read-only");
+    expect_mentions(error_of([&] { store.append_labels({}, {}); }), "the map was opened read-only");
+    expect_mentions(error_of([&] { store.put_room_labels({}); }), "the map was opened read-only");
+    EXPECT_EQ(folder_entries(dir.path()), std::vector<std::string>{"map.sqlite"});
+  }
+  EXPECT_EQ(read_file(sample.file), bytes);
+  EXPECT_EQ(fs::last_write_time(sample.file), mtime);
+  EXPECT_EQ(folder_entries(dir.path()), std::vector<std::string>{"map.sqlite"});
+}
+
+TEST(MapStoreTest, DetectsCorruptBlobSizes) {
+  TempDir dir;
+  SampleMap sample(dir / "map.sqlite");
+  const std::string prefix = sample.file.string() + ": ";
+  auto frames_error = [&] { return error_of([&] { MapStore::open(sample.file, MapStore::Mode::ReadOnly).frames(); }); };
+  auto labels_error = [&] { return error_of([&] { MapStore::open(sample.file, MapStore::Mode::ReadOnly).labels(); }); };
+
+  run_sql(sample.file, "UPDATE frames SET cosines = zeroblob(8) WHERE name = 'b.png'");
+  expect_mentions(frames_error(), prefix + "frame 'b.png': cosines hold 2 values, the map has 3 labels");
+  run_sql(sample.file, "UPDATE frames SET cosines = zeroblob(12), image_embedding = zeroblob(7) WHERE name = 'b.png'");
+  expect_mentions(frames_error(),
+                  prefix + "frame 'b.png': image embedding is 7 bytes, not a whole number of float32 values");
+  run_sql(sample.file, "UPDATE frames SET image_embedding = zeroblob(20) WHERE name = 'b.png'");
+  expect_mentions(frames_error(),
+                  prefix + "frame 'b.png': image embedding holds 5 values, the map's embedding_dim is 4");
+  run_sql(sample.file, "UPDATE frames SET image_embedding = zeroblob(16), room = NULL WHERE name = 'b.png'");
+  expect_mentions(frames_error(), prefix + "frame 'b.png': the description is incomplete");
+  run_sql(sample.file, "UPDATE frames SET room = '', room_candidates = '[1' WHERE name = 'b.png'");
+  expect_mentions(frames_error(), prefix + "frame 'b.png': room candidates are not a JSON list of strings");
+  run_sql(sample.file, "UPDATE frames SET room_candidates = '[]', tx = NULL WHERE name = 'a.png'");
+  expect_mentions(frames_error(), prefix + "frame 'a.png': the pose is incomplete");
+
+  run_sql(sample.file, "UPDATE labels SET embedding = zeroblob(12) WHERE text = 'table'");
+  expect_mentions(labels_error(), prefix + "label 'table': embedding holds 3 values, the map's embedding_dim is 4");
+  run_sql(sample.file, "UPDATE room_labels SET embedding = zeroblob(20)");
+  expect_mentions(error_of([&] { MapStore::open(sample.file, MapStore::Mode::ReadOnly).room_labels(); }),
+                  prefix + "room label 'kitchen': embedding holds 5 values");
+  run_sql(sample.file, "DELETE FROM settings WHERE key = 'theta'");
+  expect_mentions(error_of([&] { MapStore::open(sample.file, MapStore::Mode::ReadOnly).settings(); }),
+                  prefix + "setting 'theta' is missing");
+}
+
+// A writer killed at any moment leaves the state of its last commit: every frame described by one
+// put_descriptions call, never a mix.
+TEST(MapStoreTest, KilledWriterLeavesTheLastCommittedState) {
+  TempDir dir;
+  const fs::path file = dir / "map.sqlite";
+  constexpr int kFrames = 100, kDimension = 64;
+  {
+    MapStore store = MapStore::open(file, MapStore::Mode::ReadWrite);
+    store.reset(make_settings(kDimension), std::vector<MapLabel>{make_label("chair", 1, kDimension)});
+    std::vector<MapFrame> frames;
+    for (int i = 0; i < kFrames; ++i) frames.push_back(make_frame(std::to_string(i) + ".png"));
+    store.sync_frames(frames);
+  }
+  const pid_t pid = ::fork();
+  ASSERT_GE(pid, 0);
+  if (pid == 0) {
+    try {
+      MapStore store = MapStore::open(file, MapStore::Mode::ReadWrite);
+      for (int round = 1;; ++round) {
+        std::vector<std::pair<int, FrameDescription>> descriptions;
+        for (int i = 0; i < kFrames; ++i) {
+          const float v = static_cast<float>(round);
+          descriptions.emplace_back(i, FrameDescription{std::vector<float>(kDimension, v), {v}, "office", {}});
+        }
+        store.put_descriptions(descriptions);
+      }
+    } catch (...) {
+    }
+    ::_exit(1);
+  }
+  std::this_thread::sleep_for(std::chrono::milliseconds(150));
+  ::kill(pid, SIGKILL);
+  int status = 0;
+  ::waitpid(pid, &status, 0);
+  ASSERT_TRUE(WIFSIGNALED(status)) << "the writer stopped by itself";
+
+  MapStore store = MapStore::open(file, MapStore::Mode::ReadWrite);
+  const std::vector<StoredFrame> frames = store.frames();
+  ASSERT_EQ(frames.size(), static_cast<std::size_t>(kFrames));
+  ASSERT_TRUE(frames[0].description) << "the writer committed nothing in 150 ms";
+  const float round = frames[0].description->cosines.at(0);
+  for (const StoredFrame& frame : frames) {
+    ASSERT_TRUE(frame.description) << frame.frame.name;
+    EXPECT_EQ(frame.description->cosines, std::vector<float>{round}) << frame.frame.name;
+    EXPECT_EQ(frame.description->image_embedding, std::vector<float>(kDimension, round)) << frame.frame.name;
+  }
+}
+
+// A process that dies after writing half a transaction into the file (SQLite spills it when its
+// page cache is full) leaves a hot journal: a read-only open refuses the map, a writable one rolls
+// the half back.
+TEST(MapStoreTest, InterruptedWriteIsRolledBack) {
+  TempDir dir;
+  SampleMap sample(dir / "map.sqlite");
+  const std::string bytes = read_file(sample.file);
+  const pid_t pid = ::fork();
+  ASSERT_GE(pid, 0);
+  if (pid == 0) {
+    sqlite::Database db(sample.file, SQLITE_OPEN_READWRITE);
+    db.exec("PRAGMA cache_size = 1; BEGIN; UPDATE frames SET path = 'half', image_embedding = zeroblob(100000);");
+    ::kill(::getpid(), SIGKILL);
+  }
+  int status = 0;
+  ::waitpid(pid, &status, 0);
+  ASSERT_TRUE(WIFSIGNALED(status));
+  const fs::path journal = sample.file.string() + "-journal";
+  ASSERT_TRUE(fs::exists(journal));
+  ASSERT_NE(read_file(sample.file), bytes) << "the transaction did not reach the file";
+
+  expect_mentions(error_of([&] { MapStore::open(sample.file, MapStore::Mode::ReadOnly); }),
+                  sample.file.string() + ": an interrupted write left a journal to roll back");
+  {
+    MapStore store = MapStore::open(sample.file, MapStore::Mode::ReadWrite);
+    const std::vector<StoredFrame> frames = store.frames();
+    ASSERT_EQ(frames.size(), 3u);
+    for (std::size_t i = 0; i < frames.size(); ++i) EXPECT_EQ(frames[i].frame, sample.frames[i]);
+    ASSERT_TRUE(frames[1].description);
+    EXPECT_EQ(*frames[1].description, sample.description);
+  }
+  EXPECT_FALSE(fs::exists(journal));
+  EXPECT_EQ(MapStore::open(sample.file, MapStore::Mode::ReadOnly).frames().size(), 3u);
+}
+
+TEST(MapStoreTest, ReadOnlyStoreIsSharedByThreads) {
+  TempDir dir;
+  SampleMap sample(dir / "map.sqlite");
+  const MapStore store = MapStore::open(sample.file, MapStore::Mode::ReadOnly);
+  std::vector<int> failures(4, 0);
+  std::vector<std::thread> threads;
+  for (int t = 0; t < 4; ++t) {
+    threads.emplace_back([&, t] {
+      for (int i = 0; i < 50; ++i) {
+        const std::vector<StoredFrame> frames = store.frames();
+        if (frames.size() != 3 || !frames[1].description || *frames[1].description != sample.description) ++failures[t];
+        if (store.labels() != sample.labels || !store.settings()) ++failures[t];
+      }
+    });
+  }
+  for (std::thread& thread : threads) thread.join();
+  EXPECT_EQ(failures, std::vector<int>(4, 0));
+}
+
+TEST(MapStoreTest, MovesAndMovedFromIsDestructible) {
+  TempDir dir;
+  SampleMap sample(dir / "map.sqlite");
+  MapStore a = MapStore::open(sample.file, MapStore::Mode::ReadOnly);
+  MapStore b = std::move(a);
+  EXPECT_EQ(b.labels(), sample.labels);
+  MapStore c = MapStore::open(dir / "other.sqlite", MapStore::Mode::ReadWrite);
+  c = std::move(b);
+  EXPECT_EQ(c.file(), sample.file);
+  EXPECT_EQ(c.frames().size(), 3u);
+}
+
+}  // namespace
+}  // namespace fmloc
