@@ -2,6 +2,7 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <limits>
 #include <vector>
@@ -96,6 +97,25 @@ TEST(Descriptor, RemovingOneOfTheTopFiveMovesTheSixthUpAndRenormalises) {
                                                {6, reduced_scores[5]},
                                                {0, reduced_scores[0]}}));
   EXPECT_GT(reduced[0].score, full[0].score);  // the sum shrank, so every remaining score grew
+}
+
+TEST(Descriptor, SoftmaxPartsReproduceTopKActive) {
+  const std::vector<float> cosines{0.21f, 0.25f, 0.19f, 0.27f, 0.25f, 0.30f, 0.22f};
+  const std::vector<int> active{0, 1, 2, 4, 6};
+  double max_logit = -std::numeric_limits<double>::infinity();
+  for (const int l : active) max_logit = std::max(max_logit, softmax_logit(cosines[l], kClipScale));
+  double sum = 0;
+  for (const int l : active) sum += softmax_term(cosines[l], kClipScale, max_logit);
+  std::vector<ObjectScore> expected;
+  for (const int l : active) expected.push_back({l, softmax_score(softmax_term(cosines[l], kClipScale, max_logit), sum)});
+  std::ranges::sort(expected, ranks_before);
+  EXPECT_EQ(top_k_active(cosines, active, kClipScale, 5), expected);  // bit for bit
+  EXPECT_EQ(expected[0].label, 1);  // labels 1 and 4 tie on the top score: the lower first
+  EXPECT_EQ(expected[1].label, 4);
+
+  EXPECT_TRUE(ranks_before({3, 0.5f}, {0, 0.25f}));
+  EXPECT_TRUE(ranks_before({0, 0.5f}, {1, 0.5f}));
+  EXPECT_FALSE(ranks_before({1, 0.5f}, {0, 0.5f}));
 }
 
 TEST(Descriptor, TopKActiveRejectsLabelsOutsideTheListOrOutOfOrder) {

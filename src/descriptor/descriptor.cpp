@@ -27,22 +27,17 @@ class Softmax {
  public:
   template <std::ranges::input_range Cosines>
   Softmax(const Cosines& cosines, float logit_scale_exp) : scale_(logit_scale_exp) {
-    for (const float cosine : cosines) max_logit_ = std::max(max_logit_, scale_ * cosine);
-    for (const float cosine : cosines) sum_ += std::exp(scale_ * cosine - max_logit_);
+    for (const float cosine : cosines) max_logit_ = std::max(max_logit_, softmax_logit(cosine, scale_));
+    for (const float cosine : cosines) sum_ += softmax_term(cosine, scale_, max_logit_);
   }
 
-  float operator()(float cosine) const { return static_cast<float>(std::exp(scale_ * cosine - max_logit_) / sum_); }
+  float operator()(float cosine) const { return softmax_score(softmax_term(cosine, scale_, max_logit_), sum_); }
 
  private:
-  double scale_;
+  float scale_;
   double max_logit_ = -std::numeric_limits<double>::infinity();
   double sum_ = 0;
 };
-
-// Ranks labels: the higher score first, on equal scores the lower label.
-bool ranks_before(const ObjectScore& a, const ObjectScore& b) {
-  return a.score > b.score || (a.score == b.score && a.label < b.label);
-}
 
 // Collects the k best of the scores offered, in O(log k) per offer: a heap whose front is the
 // worst one kept.
@@ -72,6 +67,18 @@ class BestK {
 };
 
 }  // namespace
+
+bool ranks_before(const ObjectScore& a, const ObjectScore& b) {
+  return a.score > b.score || (a.score == b.score && a.label < b.label);
+}
+
+// The product of two floats is exact in double, so the term is the same whether or not the
+// compiler fuses the product and the subtraction.
+double softmax_logit(float cosine, float logit_scale_exp) { return double(logit_scale_exp) * cosine; }
+
+double softmax_term(float cosine, float logit_scale_exp, double max_logit) {
+  return std::exp(softmax_logit(cosine, logit_scale_exp) - max_logit);
+}
 
 std::vector<float> label_scores(std::span<const float> cosines, float logit_scale_exp) {
   check_logit_scale(logit_scale_exp);

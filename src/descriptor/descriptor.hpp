@@ -20,6 +20,17 @@ std::vector<float> label_scores(std::span<const float> cosines, float logit_scal
 // The k best scores, best first; equal scores in label order. A k beyond the list gives all of it.
 std::vector<ObjectScore> top_k(std::span<const float> scores, int k);
 
+// The order of top_k: the higher score first, equal scores by the lower label.
+bool ranks_before(const ObjectScore& a, const ObjectScore& b);
+
+// The softmax of label_scores and top_k_active in its parts, for code that varies the active list
+// and must reproduce their floats exactly (the landmark study). Over a list of labels whose largest
+// softmax_logit is max_logit, a label's term is softmax_term, the sum adds the terms in list order
+// starting from 0, and a label's score is softmax_score(term, sum).
+double softmax_logit(float cosine, float logit_scale_exp);
+double softmax_term(float cosine, float logit_scale_exp, double max_logit);
+inline float softmax_score(double term, double sum) { return static_cast<float>(term / sum); }
+
 // top_k(label_scores(cosines of the active labels)) without gathering them: the softmax runs over
 // the active labels only (a landmark list, a list with labels removed), so the remaining labels
 // move up. active_labels must be strictly increasing indices into cosines; the result holds those
