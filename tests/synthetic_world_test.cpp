@@ -39,8 +39,8 @@ std::size_t index_of(const std::vector<std::string>& labels, const std::string& 
   return static_cast<std::size_t>(it - labels.begin());
 }
 
-std::vector<std::string> coco_labels() {
-  std::ifstream in(test::repo_data_dir() / "coco_labels.txt");
+std::vector<std::string> data_labels(const char* file) {
+  std::ifstream in(test::repo_data_dir() / file);
   std::vector<std::string> labels;
   for (std::string line; std::getline(in, line);)
     if (!line.empty() && line[0] != '#') labels.push_back(line);
@@ -110,6 +110,10 @@ TEST(SyntheticWorld, HasLandmarksRepeatedObjectsAndMovableObjects) {
         << label << " is unique, so no object of another kind may carry its label";
   }
   EXPECT_GE(unique_count.size(), 6u);
+  // The counts synthetic_world.hpp pins.
+  EXPECT_EQ(world.objects().size(), 93u);
+  EXPECT_EQ(unique_count.size(), 26u);
+  EXPECT_EQ(movable, 10);
   for (const char* landmark :
        {"projector screen", "whiteboard", "fire extinguisher", "living wall portrait", "exit sign", "dishwasher machine"})
     EXPECT_TRUE(unique_count.contains(landmark)) << landmark;
@@ -117,22 +121,24 @@ TEST(SyntheticWorld, HasLandmarksRepeatedObjectsAndMovableObjects) {
   EXPECT_GE(movable, 6);
 }
 
-TEST(SyntheticWorld, LabelsAreEveryObjectLabelOnceAndCocoDistractors) {
+TEST(SyntheticWorld, LabelsAreEveryObjectLabelOnceAndTheDefaultListsOtherLabels) {
   const SyntheticWorld world = SyntheticWorld::office_floor();
   const std::vector<std::string>& labels = world.labels();
   EXPECT_EQ(std::set<std::string>(labels.begin(), labels.end()).size(), labels.size());
   std::set<std::string> present;
   for (const WorldObject& o : world.objects()) present.insert(o.label);
-  for (const std::string& label : present) EXPECT_NE(std::find(labels.begin(), labels.end(), label), labels.end());
-  const std::vector<std::string> coco = coco_labels();
+  for (std::size_t i = 0; i < present.size(); ++i) EXPECT_TRUE(present.contains(labels[i])) << "object labels come first";
+  const std::vector<std::string> coco = data_labels("coco_labels.txt"), indoor = data_labels("indoor_labels.txt");
   ASSERT_EQ(coco.size(), 80u);
-  int distractors = 0;
-  for (const std::string& label : labels) {
-    if (present.contains(label)) continue;
-    ++distractors;
-    EXPECT_NE(std::find(coco.begin(), coco.end(), label), coco.end()) << label;
-  }
-  EXPECT_GE(distractors, 3);
+  // Like a real CLIP list (fmloc's default: COCO and the indoor labels), most labels name nothing
+  // on the floor: every label of those lists but near-synonyms of objects on it and ceiling light.
+  const std::set<std::string> left_out = {"office chair", "notice board", "shelf", "ceiling light"};
+  std::set<std::string> defaults(coco.begin(), coco.end());
+  defaults.insert(indoor.begin(), indoor.end());
+  for (const std::string& label : defaults)
+    EXPECT_EQ(std::find(labels.begin(), labels.end(), label) != labels.end(), !left_out.contains(label)) << label;
+  for (const std::string& label : labels) EXPECT_TRUE(present.contains(label) || defaults.contains(label)) << label;
+  EXPECT_EQ(labels.size(), 109u);  // as synthetic_world.hpp pins
   for (const char* label : {"chair", "cup", "laptop", "bottle", "refrigerator", "sink", "microwave", "dining table", "tv",
                             "potted plant", "clock"}) {
     EXPECT_TRUE(present.contains(label)) << label;
@@ -338,6 +344,7 @@ TEST(SyntheticWorldSensorOptions, OutOfRangeOptionsAreErrors) {
   EXPECT_THROW(SimulatedVisionLanguageSensor(world, {.max_range_m = -1}), Error);
   EXPECT_THROW(SimulatedVisionLanguageSensor(world, {.noise_sigma = -0.01}), Error);
   EXPECT_THROW(SimulatedVisionLanguageSensor(world, {.saturation_rad = 0}), Error);
+  EXPECT_THROW(SimulatedVisionLanguageSensor(world, {.room_gain = -0.01}), Error);
 }
 
 }  // namespace

@@ -117,6 +117,7 @@ std::vector<WorldObject> office_objects() {
       fixed_object("refrigerator", StaticUnique, 0.4, 5.8, 0.9, 1.8),
       fixed_object("dining table", StaticUnique, 5.0, 4.0, 0.4, 1.5),
       fixed_object("vase", StaticUnique, 5.0, 4.0, 0.9, 0.3),
+      fixed_object("coffee machine", StaticUnique, 7.7, 2.8, 1.0, 0.4),
       fixed_object("chair", Repeated, 4.2, 4.0, 0.5, 0.9),
       fixed_object("chair", Repeated, 5.8, 4.0, 0.5, 0.9),
       fixed_object("chair", Repeated, 5.0, 3.2, 0.5, 0.9),
@@ -139,6 +140,8 @@ std::vector<WorldObject> office_objects() {
       fixed_object("conference room table", StaticUnique, 14.0, 3.5, 0.4, 4.0),
       fixed_object("pinboard", Repeated, 8.05, 2.0, 1.5, 1.2),
       fixed_object("flipchart", StaticUnique, 18.8, 6.3, 1.2, 1.0),
+      fixed_object("filing cabinet", StaticUnique, 19.6, 1.0, 0.5, 0.8),
+      fixed_object("lamp", StaticUnique, 8.5, 6.5, 0.9, 0.5),
       fixed_object("chair", Repeated, 12.0, 2.6, 0.5, 0.9),
       fixed_object("chair", Repeated, 14.0, 2.6, 0.5, 0.9),
       fixed_object("chair", Repeated, 16.0, 2.6, 0.5, 0.9),
@@ -161,6 +164,9 @@ std::vector<WorldObject> office_objects() {
       fixed_object("living wall portrait", StaticUnique, 11.0, 7.05, 1.5, 2.0),
       fixed_object("exit sign", StaticUnique, 19.95, 8.5, 2.2, 0.4),
       fixed_object("bench", StaticUnique, 17.0, 7.3, 0.45, 1.5),
+      fixed_object("mirror", StaticUnique, 2.0, 7.05, 1.5, 1.0),
+      fixed_object("printer", StaticUnique, 9.0, 9.6, 0.5, 0.6),
+      fixed_object("poster", StaticUnique, 15.8, 7.05, 1.5, 0.9),
       fixed_object("door", Repeated, 2.0, 9.95, 1.0, 2.0),  // closed, to rooms off the map
       fixed_object("door", Repeated, 17.5, 9.95, 1.0, 2.0),
       fixed_object("trash can", Repeated, 19.6, 7.4, 0.35, 0.5),
@@ -173,6 +179,8 @@ std::vector<WorldObject> office_objects() {
       fixed_object("whiteboard", StaticUnique, 15.95, 12.3, 1.4, 1.8),
       fixed_object("couch", StaticUnique, 7.6, 10.6, 0.4, 1.8),
       fixed_object("book", StaticUnique, 6.3, 15.0, 1.2, 0.8),
+      fixed_object("bookshelf", StaticUnique, 6.3, 11.8, 1.0, 1.6),
+      fixed_object("water dispenser", StaticUnique, 15.6, 14.8, 0.6, 0.5),
       fixed_object("tv", Repeated, 6.05, 13.0, 1.5, 1.0),
       fixed_object("desk", Repeated, 8.5, 14.0, 0.4, 1.4),
       fixed_object("desk", Repeated, 12.5, 14.0, 0.4, 1.4),
@@ -199,8 +207,18 @@ std::vector<WorldObject> office_objects() {
   return objects;
 }
 
-// COCO labels of things that are nowhere on the floor: the scores a sensor gives them are noise.
-const std::vector<std::string> distractor_labels = {"bed", "toilet", "car", "umbrella", "pizza", "teddy bear"};
+// The labels of fmloc's default list (data/coco_labels.txt, data/indoor_labels.txt) that name
+// nothing on the floor, as a real CLIP label list holds them: the scores a sensor gives them are
+// noise. Left out: near-synonyms of objects on the floor (office chair, notice board, shelf) and
+// ceiling light, which every real room has but this world does not model.
+const std::vector<std::string> distractor_labels = {
+    "person", "bicycle", "car", "motorcycle", "airplane", "bus", "train", "truck", "boat", "traffic light",
+    "fire hydrant", "stop sign", "parking meter", "bird", "cat", "dog", "horse", "sheep", "cow", "elephant", "bear",
+    "zebra", "giraffe", "umbrella", "handbag", "tie", "suitcase", "frisbee", "skis", "snowboard", "sports ball", "kite",
+    "baseball bat", "baseball glove", "skateboard", "surfboard", "tennis racket", "wine glass", "fork", "knife",
+    "spoon", "banana", "apple", "sandwich", "orange", "broccoli", "carrot", "hot dog", "pizza", "donut", "cake", "bed",
+    "toilet", "remote", "cell phone", "scissors", "teddy bear", "hair drier", "toothbrush", "kitchen cabinet", "kettle",
+    "curtain", "staircase", "elevator door"};
 
 // The reference tour: hallway, a loop through the kitchen, the conference room, the office, and
 // back along the hallway to the exit.

@@ -11,12 +11,16 @@
 // office_floor() pins the layout (see the table in synthetic_world.cpp):
 //   rooms       kitchen [0,8]x[0,7], conference room [8,20]x[0,7], hallway [0,20]x[7,10],
 //               office [6,16]x[10,16]; the hallway joins each room through a 1.6 m door opening.
-//   objects     85: 18 static unique ones (the landmarks projector screen, whiteboard, fire
-//               extinguisher, living wall portrait, exit sign and dishwasher machine among them); 57
-//               repeated ones (chairs, windows, doors, clocks, potted plants, tvs, trash cans,
-//               radiators, pinboards in several rooms; desks, monitors, keyboards, mice in the office);
+//   objects     93: 26 static unique ones, 5 to 9 per room (the landmarks projector screen,
+//               whiteboard, fire extinguisher, living wall portrait, exit sign and dishwasher machine
+//               among them, and a mirror, printer, bookshelf, coffee machine...); 57 repeated ones
+//               (chairs, windows, doors, clocks, potted plants, tvs, trash cans, radiators, pinboards
+//               in several rooms; desks, monitors, keyboards, mice in the office);
 //               10 movable cups, laptops, bottles, plates, a bowl and a backpack, each in another room
-//               or at least 2 m away in the query run. Labels are COCO's where one fits.
+//               or at least 2 m away in the query run. Labels are COCO's or fmloc's indoor labels'
+//               (data/indoor_labels.txt) where one fits.
+//   labels      109: the 45 object labels, then 64 labels of fmloc's default list that name nothing
+//               on the floor, so that the sensor scores a list as long as a real CLIP user's.
 //   reference   200 poses evenly spaced (about 0.53 m) along a tour of all four rooms, heading along
 //               the tour with a uniform jitter of up to 5 degrees.
 //   query       100 poses along the same tour, each 0.5-1.5 m from the nearest reference pose (a
@@ -82,8 +86,9 @@ class SyntheticWorld {
   const std::vector<Room>& rooms() const { return rooms_; }
   const std::vector<WorldObject>& objects() const { return objects_; }
   const std::vector<WallSegment>& walls() const { return walls_; }
-  // The labels a sensor scores: every object label once, in the order of objects(), then a few
-  // COCO labels of things that are nowhere on the floor.
+  // The labels a sensor scores: every object label once, in the order of objects(), then the
+  // labels of fmloc's default list (COCO's and the indoor ones) of things that are nowhere on the
+  // floor, but for near-synonyms of objects on it and ceiling light.
   const std::vector<std::string>& labels() const { return labels_; }
   // The name of the room containing (x, y), or "" outside every room.
   std::string room_at(double x, double y) const;

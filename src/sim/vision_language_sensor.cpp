@@ -43,6 +43,7 @@ SimulatedVisionLanguageSensor::SimulatedVisionLanguageSensor(const SyntheticWorl
   require(options.max_range_m > 0, "max_range_m must be positive", options.max_range_m);
   require(options.noise_sigma >= 0, "noise_sigma must not be negative", options.noise_sigma);
   require(options.saturation_rad > 0, "saturation_rad must be positive", options.saturation_rad);
+  require(options.room_gain >= 0, "room_gain must not be negative", options.room_gain);
   const std::vector<std::string>& labels = world_.labels();
   for (const WorldObject& o : world_.objects())
     label_of_object_.push_back(static_cast<std::size_t>(std::find(labels.begin(), labels.end(), o.label) - labels.begin()));
@@ -63,13 +64,28 @@ std::vector<float> SimulatedVisionLanguageSensor::cosines(const SimFrame& frame,
     double& a = apparent[label_of_object_[i]];
     a = std::max(a, 2 * std::atan(o.size / (2 * d)));
   }
-  const std::uint64_t frame_key = splitmix64(options_.seed ^ splitmix64(fnv1a(frame.name) + query_run));
   std::vector<float> out(apparent.size());
-  for (std::size_t l = 0; l < out.size(); ++l) {
-    const double noise = options_.noise_sigma * gaussian(frame_key ^ fnv1a(labels()[l]));
-    out[l] = static_cast<float>(options_.base_cosine + options_.gain * (1 - std::exp(-apparent[l] / options_.saturation_rad)) + noise);
-  }
+  for (std::size_t l = 0; l < out.size(); ++l)
+    out[l] = static_cast<float>(options_.base_cosine + options_.gain * (1 - std::exp(-apparent[l] / options_.saturation_rad)) +
+                                noise(frame, query_run, labels()[l]));
   return out;
+}
+
+std::vector<float> SimulatedVisionLanguageSensor::room_cosines(const SimFrame& frame, bool query_run) const {
+  std::vector<float> out;
+  for (const Room& room : world_.rooms())
+    out.push_back(static_cast<float>(options_.base_cosine + (room.name == frame.room ? options_.room_gain : 0.0) +
+                                     noise(frame, query_run, room.name)));
+  return out;
+}
+
+float SimulatedVisionLanguageSensor::unseen_cosine(const SimFrame& frame, bool query_run, std::string_view text) const {
+  return static_cast<float>(options_.base_cosine + noise(frame, query_run, text));
+}
+
+double SimulatedVisionLanguageSensor::noise(const SimFrame& frame, bool query_run, std::string_view text) const {
+  const std::uint64_t frame_key = splitmix64(options_.seed ^ splitmix64(fnv1a(frame.name) + query_run));
+  return options_.noise_sigma * gaussian(frame_key ^ fnv1a(text));
 }
 
 }  // namespace fmloc

@@ -13,8 +13,15 @@
 // it, i.e. it is in the camera's room or seen through a door opening. Movable objects are at their
 // query positions in the query run. The defaults give CLIP-like cosines of 0.15-0.30 plus noise,
 // and a softmax at CLIP's logit scale that puts most but not all of its mass on the top few labels.
+//
+// Rooms: room_cosines gives what "a photo of a {room}" scores beyond the objects in view (the look
+// of the room itself), base_cosine + room_gain in the camera's room and base_cosine elsewhere, plus
+// the same kind of noise; unseen_cosine gives base_cosine plus noise for any other text. With the
+// default room_gain, SimulatedSceneEncoder's room texts put the camera's room first among the four
+// in about 90% of the frames (FM-Loc reports 84-89% on real data).
 #include <cstdint>
 #include <string>
+#include <string_view>
 #include <vector>
 
 #include "sim/synthetic_world.hpp"
@@ -29,6 +36,7 @@ struct SensorOptions {
   double gain = 0.15;            // what an object filling the view adds
   double saturation_rad = 0.1;   // the apparent size (rad) at which 63% of the gain is reached
   std::uint64_t seed = 11;
+  double room_gain = 0.02;       // what being in a room adds to the cosine of its name
 };
 
 class SimulatedVisionLanguageSensor {
@@ -39,6 +47,10 @@ class SimulatedVisionLanguageSensor {
   const std::vector<std::string>& labels() const { return world_.labels(); }
   // One cosine per label, in the order of labels(); identical for identical arguments.
   std::vector<float> cosines(const SimFrame& frame, bool query_run) const;
+  // One cosine per room, in the order of the world's rooms(); identical for identical arguments.
+  std::vector<float> room_cosines(const SimFrame& frame, bool query_run) const;
+  // base_cosine plus the noise of this frame and text: the cosine of a text that names nothing in view.
+  float unseen_cosine(const SimFrame& frame, bool query_run, std::string_view text) const;
   // exp(logit_scale) of openai's CLIP models: logits = 100 * cosine.
   float logit_scale_exp() const { return 100.0f; }
 
@@ -46,6 +58,8 @@ class SimulatedVisionLanguageSensor {
   SyntheticWorld world_;
   SensorOptions options_;
   std::vector<std::size_t> label_of_object_;  // index into labels() per object
+
+  double noise(const SimFrame& frame, bool query_run, std::string_view text) const;
 };
 
 }  // namespace fmloc
