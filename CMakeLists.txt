@@ -16,6 +16,8 @@ option(FMLOC_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitize
 set(FMLOC_SHARED_DIR "${CMAKE_SOURCE_DIR}/../shared" CACHE PATH
     "The shared folder with the reference test data (testdata/clip)")
 
+include(GNUInstallDirs)
+include(CMakePackageConfigHelpers)
 find_package(PkgConfig REQUIRED)
 find_package(OpenMP REQUIRED)
 find_package(JPEG REQUIRED)
@@ -23,12 +25,17 @@ find_package(PNG REQUIRED)
 find_package(ZLIB REQUIRED)
 find_package(nlohmann_json 3 REQUIRED)
 find_package(fmt REQUIRED)
+find_package(SQLite3 REQUIRED)
+find_package(OpenSSL REQUIRED COMPONENTS Crypto)
 pkg_check_modules(PCRE2 REQUIRED IMPORTED_TARGET libpcre2-8)
+pkg_check_modules(HTTPLIB REQUIRED IMPORTED_TARGET cpp-httplib)
+find_package(tomlplusplus REQUIRED)
 # oneDNN (its OpenMP build): matmul kernels with prepacked weights; inside our own OpenMP loops it
 # runs single-threaded, so the two share one thread pool.
 find_package(dnnl CONFIG REQUIRED)
 
-add_compile_options(-Wall -Wextra -Wno-unused-parameter)
+# Designated initializers of option structs leave the rest at their defaults on purpose.
+add_compile_options(-Wall -Wextra -Wno-unused-parameter -Wno-missing-field-initializers)
 if(FMLOC_NATIVE)
   add_compile_options(-march=native)
 endif()
@@ -40,13 +47,18 @@ endif()
 file(GLOB_RECURSE FMLOC_SOURCES CONFIGURE_DEPENDS src/*.cpp)
 list(FILTER FMLOC_SOURCES EXCLUDE REGEX "/src/cli/")
 add_library(fmloc ${FMLOC_SOURCES})
-target_include_directories(fmloc PUBLIC ${CMAKE_SOURCE_DIR}/include PRIVATE ${CMAKE_SOURCE_DIR}/src)
+add_library(fmloc::fmloc ALIAS fmloc)
+target_include_directories(fmloc PUBLIC $<BUILD_INTERFACE:${CMAKE_SOURCE_DIR}/include>
+                                        $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>
+                                 PRIVATE ${CMAKE_SOURCE_DIR}/src)
 target_link_libraries(fmloc
   PUBLIC OpenMP::OpenMP_CXX
-  PRIVATE DNNL::dnnl JPEG::JPEG PNG::PNG ZLIB::ZLIB PkgConfig::PCRE2 nlohmann_json::nlohmann_json fmt::fmt)
+  PRIVATE DNNL::dnnl JPEG::JPEG PNG::PNG ZLIB::ZLIB PkgConfig::PCRE2 nlohmann_json::nlohmann_json fmt::fmt
+          SQLite::SQLite3 OpenSSL::Crypto PkgConfig::HTTPLIB tomlplusplus::tomlplusplus)
 target_precompile_headers(fmloc PRIVATE <nlohmann/json.hpp> <filesystem> <string> <vector> <span>)
-target_compile_definitions(fmloc PRIVATE FMLOC_DATA_DIR="${CMAKE_SOURCE_DIR}/data"
-                                         FMLOC_INSTALLED_DATA_DIR="${CMAKE_INSTALL_PREFIX}/share/fmloc")
+# On the one file that uses them, so that installing elsewhere recompiles that file alone.
+set_source_files_properties(src/io/data_files.cpp PROPERTIES COMPILE_DEFINITIONS
+  "FMLOC_DATA_DIR=\"${CMAKE_SOURCE_DIR}/data\";FMLOC_INSTALLED_DATA_DIR=\"${CMAKE_INSTALL_FULL_DATADIR}/fmloc\"")
 
 file(GLOB FMLOC_CLI_SOURCES CONFIGURE_DEPENDS src/cli/*.cpp)
 add_executable(fmloc_cli ${FMLOC_CLI_SOURCES})
@@ -54,8 +66,19 @@ set_target_properties(fmloc_cli PROPERTIES OUTPUT_NAME fmloc)
 target_include_directories(fmloc_cli PRIVATE ${CMAKE_SOURCE_DIR}/src)
 target_link_libraries(fmloc_cli PRIVATE fmloc nlohmann_json::nlohmann_json)
 
-install(TARGETS fmloc_cli RUNTIME DESTINATION bin)
-install(DIRECTORY data/ DESTINATION share/fmloc)
+# cmake --install: the command, the data it needs, and the library with its public headers for
+# find_package(fmloc) (target fmloc::fmloc).
+install(TARGETS fmloc_cli RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
+install(DIRECTORY data/ DESTINATION ${CMAKE_INSTALL_DATADIR}/fmloc)
+install(TARGETS fmloc EXPORT fmlocTargets ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR})
+install(DIRECTORY include/fmloc DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
+install(EXPORT fmlocTargets NAMESPACE fmloc:: DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/fmloc)
+configure_package_config_file(cmake/fmlocConfig.cmake.in ${CMAKE_BINARY_DIR}/fmlocConfig.cmake
+                              INSTALL_DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/fmloc)
+write_basic_package_version_file(${CMAKE_BINARY_DIR}/fmlocConfigVersion.cmake COMPATIBILITY SameMinorVersion)
+install(FILES ${CMAKE_BINARY_DIR}/fmlocConfig.cmake ${CMAKE_BINARY_DIR}/fmlocConfigVersion.cmake
+        DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/fmloc)
+add_subdirectory(examples)
 
 if(FMLOC_BUILD_TESTS)
   enable_testing()

@@ -32,9 +32,10 @@ TempDir::~TempDir() {
   std::filesystem::remove_all(path_, ec);
 }
 
-CommandResult run_cli(const std::vector<std::string>& args) {
-  TempDir dir;
-  const auto out_path = dir / "stdout", err_path = dir / "stderr";
+namespace {
+
+pid_t spawn_cli(const std::vector<std::string>& args, const std::filesystem::path& out_path,
+                const std::filesystem::path& err_path) {
   pid_t pid = ::fork();
   if (pid == 0) {
     int out = ::open(out_path.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
@@ -50,6 +51,17 @@ CommandResult run_cli(const std::vector<std::string>& args) {
     ::execv(exe.c_str(), argv.data());
     ::_exit(127);
   }
+  return pid;
+}
+
+}  // namespace
+
+int start_cli(const std::vector<std::string>& args) { return spawn_cli(args, "/dev/null", "/dev/null"); }
+
+CommandResult run_cli(const std::vector<std::string>& args) {
+  TempDir dir;
+  const auto out_path = dir / "stdout", err_path = dir / "stderr";
+  const pid_t pid = spawn_cli(args, out_path, err_path);
   int status = 0;
   ::waitpid(pid, &status, 0);
   int code = WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);

@@ -1,6 +1,8 @@
 #include "cli/args.hpp"
 
 #include <algorithm>
+#include <charconv>
+#include <cmath>
 
 #include "fmloc/error.hpp"
 
@@ -75,6 +77,16 @@ int Args::positive_int(const std::string& name, int fallback) const {
   const int n = non_negative_int(name, fallback);
   if (n == 0) throw Error("--" + name + " must be at least 1");
   return n;
+}
+
+double Args::number(const std::string& name, double fallback) const {
+  auto v = last(name);
+  if (!v) return fallback;
+  double x = 0;
+  const auto [end, ec] = std::from_chars(v->data(), v->data() + v->size(), x);
+  if (ec != std::errc() || end != v->data() + v->size() || !std::isfinite(x))
+    throw Error("--" + name + " expects a number, got '" + *v + "'");
+  return x;
 }
 
 }  // namespace fmloc::cli

@@ -27,6 +27,7 @@ class Args {
   std::string required(const std::string& name) const;
   int positive_int(const std::string& name, int fallback) const;
   int non_negative_int(const std::string& name, int fallback) const;
+  double number(const std::string& name, double fallback) const;  // a finite decimal number
   const std::vector<std::string>& positionals() const { return positionals_; }
 
  private:

@@ -9,5 +9,10 @@ namespace fmloc::cli {
 int run_embed(const std::vector<std::string>& args);
 int run_tokenize(const std::vector<std::string>& args);
 int run_bench(const std::vector<std::string>& args);
+int run_map(const std::vector<std::string>& args);
+int run_localize(const std::vector<std::string>& args);
+int run_eval(const std::vector<std::string>& args);
+int run_landmarks(const std::vector<std::string>& args);
+int run_demo(const std::vector<std::string>& args);
 
 }  // namespace fmloc::cli

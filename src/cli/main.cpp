@@ -12,6 +12,11 @@ namespace {
 constexpr const char* kUsage = R"(usage: fmloc <command> [options]
 
 commands:
+  demo      map, localize, evaluate and learn landmarks on the synthetic office floor
+  map       build a map from a reference sequence (build), inspect it (info, export), add labels
+  localize  match a query sequence against a map, write RESULTS.csv
+  eval      the paper's table: mean error and room detection per room, Recall@N
+  landmarks learn which labels matter (leave-one-label-out), write a landmark list
   embed     encode images and texts with a CLIP model, write a .safetensors file
   tokenize  print CLIP token ids of each text, one JSON array per line
   bench     benchmark the CLIP engine on a model with random weights (fmloc bench clip)
@@ -29,6 +34,11 @@ int main(int argc, char** argv) {
   const std::string command = argv[1];
   const std::vector<std::string> args(argv + 2, argv + argc);
   try {
+    if (command == "demo") return fmloc::cli::run_demo(args);
+    if (command == "map") return fmloc::cli::run_map(args);
+    if (command == "localize") return fmloc::cli::run_localize(args);
+    if (command == "eval") return fmloc::cli::run_eval(args);
+    if (command == "landmarks") return fmloc::cli::run_landmarks(args);
     if (command == "embed") return fmloc::cli::run_embed(args);
     if (command == "tokenize") return fmloc::cli::run_tokenize(args);
     if (command == "bench") return fmloc::cli::run_bench(args);

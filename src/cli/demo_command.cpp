@@ -1,0 +1,91 @@
+// fmloc demo: the whole FM-Loc pipeline on the synthetic office floor, through the same commands a
+// user runs on real images, with a simulated vision-language sensor in place of CLIP.
+#include <fmt/format.h>
+
+#include <cstdio>
+#include <random>
+
+#include "cli/commands.hpp"
+#include "cli/args.hpp"
+#include "cli/model_options.hpp"
+#include "eval/report_writers.hpp"
+#include "eval/results_evaluation.hpp"
+#include "io/file_io.hpp"
+#include "sim/simulated_scene_encoder.hpp"
+
+namespace fmloc::cli {
+namespace {
+
+constexpr const char* kHelp = R"(usage: fmloc demo [--out-dir DIR]
+
+Runs map build, localize, eval and landmarks learn on the synthetic office floor (a kitchen, a
+hallway, a conference room and an office; 200 reference and 100 query poses; objects that stay,
+repeat and move) with a simulated vision-language sensor instead of CLIP, and prints the tables.
+The numbers are synthetic: they show the pipeline working, not how well CLIP localizes.
+
+options:
+  --out-dir DIR      where the sequences, map, results and tables go (default fmloc-demo)
+)";
+
+void heading(const std::string& text) { fmt::print("\n## {}\n\n", text); std::fflush(stdout); }
+
+// Every query matched to a reference drawn at random: the baseline a localizer must beat.
+EvalResult random_baseline(std::span<const MapFrame> references, const Sequence& queries) {
+  std::mt19937 random(1);
+  std::uniform_int_distribution<int> pick(0, static_cast<int>(references.size()) - 1);
+  std::vector<EvalFrame> reference_frames;
+  for (const MapFrame& f : references) reference_frames.push_back({f.pose->t, f.true_room.value_or("")});
+  std::vector<EvalQuery> eval_queries;
+  for (const Frame& f : queries.frames) eval_queries.push_back({{f.pose->t, f.room.value_or("")}, {pick(random)}});
+  return evaluate(eval_queries, reference_frames);
+}
+
+}  // namespace
+
+int run_demo(const std::vector<std::string>& argv) {
+  const Args args("fmloc demo", argv, {{"out-dir", true}, {"help", false}});
+  if (print_help_if_asked(args, kHelp)) return 0;
+  const std::filesystem::path dir = args.last("out-dir").value_or("fmloc-demo");
+  const std::string model(kSyntheticModel);
+  const SyntheticWorld world = SyntheticWorld::office_floor();
+  write_synthetic_sequences(world, dir);
+  std::string labels;
+  for (const std::string& label : world.labels()) labels += label + '\n';
+  write_file_atomic(dir / "labels.txt", labels);
+  const std::string map = (dir / "map.sqlite").string(), reference = (dir / "reference").string(),
+                    query = (dir / "query").string(), results = (dir / "results.csv").string(),
+                    landmarks = (dir / "landmarks.txt").string(),
+                    landmark_results = (dir / "landmarks" / "results.csv").string();
+  std::filesystem::create_directories(dir / "landmarks");
+
+  fmt::print("# fmloc demo: SYNTHETIC office floor, simulated sensor (not CLIP, not real images)\n\n"
+             "{} reference and {} query poses; files in {}\n",
+             world.reference_run().size(), world.query_run().size(), dir.string());
+  std::fflush(stdout);
+  run_map({"build", "--model", model, "--sequence", reference, "--labels", (dir / "labels.txt").string(), "--out", map,
+           "--rebuild"});
+  run_localize({"--map", map, "--sequence", query, "--out", results});
+  heading("Localization with every label (synthetic)");
+  run_eval({"--map", map, "--results", results, "--sequence", query});
+  heading("Landmark learning (synthetic)");
+  run_landmarks({"learn", "--map", map, "--sequence", query, "--out", landmarks});
+  run_localize({"--map", map, "--sequence", query, "--landmarks", landmarks, "--out", landmark_results});
+
+  const MapStore store = MapStore::open(map, MapStore::Mode::ReadOnly);
+  std::vector<MapFrame> references;
+  for (const StoredFrame& f : store.frames()) references.push_back(f.frame);
+  const Sequence queries = read_sequence(query, {.require_image_files = false});
+  const auto evaluated = [&](const std::string& file) {
+    return evaluate_results(references, read_results_csv(file), queries, file, {});
+  };
+  const std::vector<std::pair<std::string, EvalResult>> methods = {
+      {"FM-Loc, all labels", evaluated(results)},
+      {"FM-Loc, learned landmarks", evaluated(landmark_results)},
+      {"random match", random_baseline(references, queries)},
+  };
+  heading("Comparison (synthetic): mean error [m] / room detection [%]");
+  std::fputs(comparison_markdown(methods).c_str(), stdout);
+  return 0;
+}
+
+}  // namespace fmloc::cli

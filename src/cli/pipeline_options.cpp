@@ -1,0 +1,78 @@
+#include "cli/pipeline_options.hpp"
+
+#include <fmt/format.h>
+
+#include <cstdio>
+#include <unistd.h>
+
+#include "descriptor/label_list.hpp"
+#include "descriptor/room_proposer.hpp"
+#include "map/map_builder.hpp"
+#include "descriptor/scene_encoders.hpp"
+
+namespace fmloc::cli {
+
+std::vector<OptionSpec> with_encoder_options(std::vector<OptionSpec> options) {
+  return with_model_options(std::move(options));
+}
+
+std::vector<OptionSpec> with_descriptor_options(std::vector<OptionSpec> options) {
+  for (const char* name : {"labels", "extra-labels", "prompt", "top-k", "room-labels", "room-prompt", "room-candidates",
+                           "theta"})
+    options.push_back({name, true});
+  return options;
+}
+
+std::unique_ptr<SceneEncoder> open_encoder(const std::string& model, const Args& args) {
+  return open_scene_encoder(model, clip_options(args));
+}
+
+std::vector<std::string> object_labels(const Args& args) {
+  std::vector<std::string> labels = args.last("labels") ? read_label_file(*args.last("labels")) : default_object_labels();
+  for (const std::string& file : args.all("extra-labels"))
+    labels = extend_labels(std::move(labels), read_label_file(file), file);
+  return labels;
+}
+
+MapSettings descriptor_settings(const Args& args) {
+  MapSettings s = default_map_settings(args.required("model"));
+  s.prompt_template = args.last("prompt").value_or(s.prompt_template);
+  fill_prompt(s.prompt_template, "");  // a template without {} fails here
+  s.room_prompt_template = args.last("room-prompt").value_or(s.room_prompt_template);
+  s.top_k = args.positive_int("top-k", s.top_k);
+  fill_room_prompt(s.room_prompt_template, std::vector<std::string>(s.top_k));  // asks for no more than top-k objects
+  s.theta = args.number("theta", s.theta);
+  set_vocabulary_proposer(s, args.last("room-labels") ? read_label_file(*args.last("room-labels")) : s.room_vocabulary,
+                          args.positive_int("room-candidates", s.room_candidates));
+  return s;
+}
+
+MatchOptions match_options(const MapSettings& settings, const Args& args) {
+  MatchOptions o;
+  o.top_k = args.positive_int("top-k", settings.top_k);
+  o.theta = args.number("theta", settings.theta);
+  o.top_n = args.positive_int("top-n", o.top_n);
+  o.min_score = args.number("min-score", o.min_score);
+  return o;
+}
+
+MapQueries open_map_for_queries(const std::string& map_file, const Args& args) {
+  return MapQueries::open(LoadedMap::load(map_file), args.last("model"), clip_options(args));
+}
+
+std::vector<FrameDescription> describe_with_progress(MapQueries& queries, const Sequence& sequence, const char* what) {
+  return queries.describe(sequence.frames, [&](int done, int total, double seconds) {
+    print_progress(what, done, total, done, seconds);
+  });
+}
+
+void print_progress(const char* what, int done, int total, int encoded, double seconds) {
+  const double rate = seconds > 0 ? encoded / seconds : 0;
+  const std::string left = rate > 0 ? fmt::format(", {:.0f} s left", (total - done) / rate) : "";
+  const bool terminal = isatty(STDERR_FILENO);
+  std::fprintf(stderr, "%s%s: %d/%d images (%.0f%%), %.1f images/s%s%s", terminal ? "\r" : "", what, done, total,
+               total ? 100.0 * done / total : 100.0, rate, left.c_str(), terminal && done < total ? "" : "\n");
+  std::fflush(stderr);
+}
+
+}  // namespace fmloc::cli

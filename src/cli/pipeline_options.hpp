@@ -1,0 +1,57 @@
+#pragma once
+// The options the FM-Loc commands (map, localize, landmarks, demo) share: which vision-language
+// model, which labels and prompts, how descriptors are matched; and progress lines for long work.
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "cli/args.hpp"
+#include "cli/model_options.hpp"
+#include "descriptor/scene_encoder.hpp"
+#include "localize/map_queries.hpp"
+#include "map/map_store.hpp"
+
+namespace fmloc::cli {
+
+inline const std::string kEncoderOptionsHelp =
+    std::string("  --model DIR        CLIP model folder (Hugging Face or OpenCLIP layout), or synthetic:office-floor\n"
+                "                     for the simulated sensor of the synthetic world (see fmloc demo)\n") +
+    kModelTuningHelp;
+
+constexpr const char* kDescriptorOptionsHelp = R"(  --labels FILE      the object label list, one per line (default: data/coco_labels.txt and
+                     data/indoor_labels.txt)
+  --extra-labels FILE  labels added to the list; repeatable
+  --prompt TEXT      CLIP prompt of object and room labels, {} is the label (default "a photo of a {}")
+  --top-k N          objects per descriptor (default 5)
+  --room-labels FILE the built-in room proposer's vocabulary (default data/room_labels.txt)
+  --room-prompt TEXT the room proposer's prompt, {l1}..{l9} or {objects} are the top objects
+                     (default "I think I see a {l1}, {l2}, {l3}, {l4}, {l5} here. Therefore,
+                     this place is most probably a ")
+  --room-candidates N  room labels the proposer offers CLIP per image (default 5)
+  --theta X          room similarity threshold θ of eq. 4 (default 0.75; 1 turns the room term off)
+)";
+
+std::vector<OptionSpec> with_encoder_options(std::vector<OptionSpec> options);
+std::vector<OptionSpec> with_descriptor_options(std::vector<OptionSpec> options);
+
+// CLIP for a folder, the simulated sensor for "synthetic:...".
+std::unique_ptr<SceneEncoder> open_encoder(const std::string& model, const Args& args);
+
+// The object labels the options ask for.
+std::vector<std::string> object_labels(const Args& args);
+// The map settings the descriptor options ask for (the encoder's fields are left to map build).
+MapSettings descriptor_settings(const Args& args);
+
+// Matching options: the map's defaults, overridden by --top-k, --theta, --top-n, --min-score.
+MatchOptions match_options(const MapSettings& settings, const Args& args);
+
+// The map opened for new images with the command's --model and model options.
+MapQueries open_map_for_queries(const std::string& map_file, const Args& args);
+// Describes the frames, printing progress as `what`.
+std::vector<FrameDescription> describe_with_progress(MapQueries& queries, const Sequence& sequence, const char* what);
+
+// Prints "<what>: 64/200 images (32%), 10.5 images/s, 13 s left" to stderr, overwriting the line on
+// a terminal, one line per update otherwise.
+void print_progress(const char* what, int done, int total, int encoded, double seconds);
+
+}  // namespace fmloc::cli

@@ -1,0 +1,21 @@
+#pragma once
+// Evaluates a results file (any method's, in RESULTS.csv form) against the map's reference poses
+// and the query sequence's ground truth.
+#include <span>
+#include <string>
+#include <vector>
+
+#include "eval/evaluation.hpp"
+#include "localize/results_file.hpp"
+#include "map/map_store.hpp"
+#include "sequence/sequence.hpp"
+
+namespace fmloc {
+
+// Throws fmloc::Error naming results_source for a query of the results that is not in the query
+// sequence or has no rows, a reference that is not in the map, ranks out of order, and for a
+// reference or query without a pose.
+EvalResult evaluate_results(std::span<const MapFrame> references, std::span<const ResultRow> rows,
+                            const Sequence& queries, const std::string& results_source, const EvalOptions& options);
+
+}  // namespace fmloc

@@ -1,0 +1,86 @@
+#include "localize/map_matcher.hpp"
+
+#include <fmt/format.h>
+
+#include <algorithm>
+
+#include "fmloc/error.hpp"
+#include "landmarks/landmark_study.hpp"
+
+namespace fmloc {
+namespace {
+
+RoomTable room_table(const LoadedMap& map) {
+  RoomTable rooms;
+  for (const MapLabel& room : map.room_labels) rooms.add(room.text, room.embedding);
+  return rooms;
+}
+
+int room_index(const RoomTable& rooms, const std::string& room) {
+  if (room.empty()) return -1;
+  const auto it = std::ranges::find(rooms.labels, room);
+  if (it == rooms.labels.end()) throw Error(fmt::format("room label \"{}\" has no embedding in the map", room));
+  return static_cast<int>(it - rooms.labels.begin());
+}
+
+std::vector<Descriptor> reference_descriptors(const LoadedMap& map, const MatchOptions& options,
+                                              const RoomTable& rooms) {
+  std::vector<Descriptor> out;
+  out.reserve(map.frames.size());
+  for (const StoredFrame& frame : map.frames)
+    out.push_back(descriptor_of(*frame.description, map.settings.logit_scale_exp, options,
+                                room_index(rooms, frame.description->room)));
+  return out;
+}
+
+}  // namespace
+
+LoadedMap LoadedMap::load(const std::filesystem::path& file) {
+  const MapStore store = MapStore::open(file, MapStore::Mode::ReadOnly);
+  const std::optional<MapSettings> settings = store.settings();
+  if (!settings) throw Error(fmt::format("{}: the map was never built (run fmloc map build)", file.string()));
+  LoadedMap map{file, *settings, store.labels(), store.frames(), store.room_labels()};
+  const auto undescribed = std::ranges::count_if(map.frames, [](const StoredFrame& f) { return !f.description; });
+  if (undescribed > 0)
+    throw Error(fmt::format("{}: {} of {} frames are not described yet; run the same fmloc map build again to finish it",
+                            file.string(), undescribed, map.frames.size()));
+  if (map.frames.empty()) throw Error(fmt::format("{}: the map has no frames", file.string()));
+  return map;
+}
+
+Descriptor descriptor_of(const FrameDescription& description, float logit_scale_exp, const MatchOptions& options,
+                         int room) {
+  const Descriptor d{top_k(label_scores(description.cosines, logit_scale_exp), options.top_k), room};
+  return options.landmarks ? filter_to_landmarks(d, *options.landmarks) : d;
+}
+
+MapMatcher::MapMatcher(const LoadedMap& map, MatchOptions options)
+    : options_(std::move(options)),
+      logit_scale_exp_(map.settings.logit_scale_exp),
+      rooms_(room_table(map)),
+      references_(reference_descriptors(map, options_, rooms_)),
+      index_(references_, rooms_, options_.theta) {}
+
+Descriptor MapMatcher::query_descriptor(const FrameDescription& query) const {
+  return descriptor_of(query, logit_scale_exp_, options_, query.room.empty() ? -1 : 0);
+}
+
+std::vector<Match> MapMatcher::localize(const FrameDescription& query, std::span<const float> room_embedding) const {
+  RoomTable query_room;
+  if (!query.room.empty()) query_room.add(query.room, {room_embedding.begin(), room_embedding.end()});
+  return index_.top_n(query_descriptor(query), query_room, options_.top_n, options_.min_score);
+}
+
+std::vector<int> landmark_ids(const std::vector<std::string>& landmarks, const std::vector<MapLabel>& labels,
+                              const std::string& source) {
+  std::vector<int> ids;
+  for (const std::string& landmark : landmarks) {
+    const auto it = std::ranges::find(labels, landmark, &MapLabel::text);
+    if (it == labels.end()) throw Error(fmt::format("{}: landmark \"{}\" is not a label of the map", source, landmark));
+    ids.push_back(static_cast<int>(it - labels.begin()));
+  }
+  std::ranges::sort(ids);
+  return ids;
+}
+
+}  // namespace fmloc

@@ -1,0 +1,67 @@
+#pragma once
+// Matching against a map (paper, section III-B): the map's reference descriptors indexed once,
+// each query matched to its most similar references.
+#include <filesystem>
+#include <optional>
+#include <span>
+#include <string>
+#include <vector>
+
+#include "descriptor/frame_description.hpp"
+#include "map/map_store.hpp"
+#include "match/matcher.hpp"
+
+namespace fmloc {
+
+// Everything of a map localization reads, in memory; nothing refers back to the file.
+struct LoadedMap {
+  std::filesystem::path file;
+  MapSettings settings;
+  std::vector<MapLabel> labels;
+  std::vector<StoredFrame> frames;  // every one described
+  std::vector<MapLabel> room_labels;
+
+  // Throws fmloc::Error naming the file for a map that was never built or is unfinished.
+  static LoadedMap load(const std::filesystem::path& file);
+};
+
+struct MatchOptions {
+  int top_k = 5;
+  double theta = kDefaultRoomThreshold;
+  int top_n = 5;
+  double min_score = kNoMinScore;
+  // Landmark labels (ids into the map's labels): when set, every image's top-k keeps only these,
+  // with their scores unchanged.
+  std::optional<std::vector<int>> landmarks;
+};
+
+// An image's descriptor from its description: the top-k over every label (then filtered by the
+// landmarks), the room as `room` (an index into a RoomTable the caller keeps, -1 for none).
+Descriptor descriptor_of(const FrameDescription& description, float logit_scale_exp, const MatchOptions& options,
+                         int room);
+
+class MapMatcher {
+ public:
+  MapMatcher(const LoadedMap& map, MatchOptions options);
+
+  // The query's best references; empty when it is unknown (best score below min_score). The
+  // query's room embedding comes from its room label (room_embedding: its unit embedding, empty
+  // for none). Safe to call from several threads at once.
+  std::vector<Match> localize(const FrameDescription& query, std::span<const float> room_embedding) const;
+  Descriptor query_descriptor(const FrameDescription& query) const;
+  const MatchOptions& options() const { return options_; }
+
+ private:
+  MatchOptions options_;
+  float logit_scale_exp_;
+  RoomTable rooms_;
+  std::vector<Descriptor> references_;
+  ReferenceIndex index_;
+};
+
+// The label ids of `landmarks` in the map's list; a landmark that is not a map label is an error
+// naming `source`.
+std::vector<int> landmark_ids(const std::vector<std::string>& landmarks, const std::vector<MapLabel>& labels,
+                              const std::string& source);
+
+}  // namespace fmloc

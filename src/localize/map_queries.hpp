@@ -1,0 +1,37 @@
+#pragma once
+// A map opened for new images: the map in memory, the model it was built with, and a describer
+// that describes images exactly as the map's frames were described.
+#include <functional>
+#include <memory>
+#include <optional>
+#include <span>
+#include <string>
+#include <vector>
+
+#include "descriptor/describer.hpp"
+#include "descriptor/room_proposer.hpp"
+#include "descriptor/scene_encoder.hpp"
+#include "localize/map_matcher.hpp"
+
+namespace fmloc {
+
+struct MapQueries {
+  LoadedMap map;
+  std::unique_ptr<SceneEncoder> encoder;
+  std::unique_ptr<RoomProposer> proposer;
+  std::unique_ptr<Describer> describer;
+
+  // model replaces the map's recorded model source (a moved folder); its identity must be the
+  // map's. Throws fmloc::Error naming the map or the model.
+  static MapQueries open(LoadedMap map, const std::optional<std::string>& model, const ClipOptions& options);
+
+  // The sequence, with its images required when the encoder reads files.
+  Sequence read(const std::filesystem::path& dir, bool require_poses) const;
+  // Describes the frames in the encoder's batches; on_progress(done, total, seconds) after each.
+  std::vector<FrameDescription> describe(std::span<const Frame> frames,
+                                         const std::function<void(int, int, double)>& on_progress = {});
+  // The unit embedding of a description's room label (empty for none).
+  std::span<const float> room_embedding(const FrameDescription& description) const;
+};
+
+}  // namespace fmloc

@@ -1,0 +1,176 @@
+#include "map/map_builder.hpp"
+
+#include <fmt/format.h>
+
+#include <chrono>
+#include <map>
+
+#include "descriptor/describer.hpp"
+#include "descriptor/label_list.hpp"
+#include "descriptor/scene_encoders.hpp"
+#include "fmloc/error.hpp"
+#include "io/data_files.hpp"
+#include "io/sha256.hpp"
+#include "map/map_labels.hpp"
+
+namespace fmloc {
+namespace {
+
+// The map's labels may have grown by `map add-labels` since the build started: the build's list
+// must be where they begin.
+std::string labels_mismatch(const std::vector<std::string>& stored, const std::vector<std::string>& wanted) {
+  if (wanted.size() > stored.size())
+    return fmt::format("the map has {} object labels, the build {}", stored.size(), wanted.size());
+  for (std::size_t i = 0; i < wanted.size(); ++i)
+    if (stored[i] != wanted[i])
+      return fmt::format("object label {} is \"{}\" in the map, \"{}\" in this build", i + 1, stored[i], wanted[i]);
+  return "";
+}
+
+}  // namespace
+
+MapSettings default_map_settings(std::string model_source) {
+  MapSettings s;
+  s.model_source = std::move(model_source);
+  s.prompt_template = "a photo of a {}";
+  s.room_prompt_template = std::string(kDefaultRoomPrompt);
+  s.room_embedding_source = "the vision-language model's text encoder (the --prompt of each room label)";
+  set_vocabulary_proposer(s, read_label_file(find_data_file("room_labels.txt")), s.room_candidates);
+  return s;
+}
+
+void set_vocabulary_proposer(MapSettings& settings, std::vector<std::string> vocabulary, int candidates) {
+  settings.room_vocabulary = std::move(vocabulary);
+  settings.room_candidates = candidates;
+  settings.room_proposer = vocabulary_proposer_identity(settings.room_vocabulary.size(), candidates);
+}
+
+std::vector<std::string> default_object_labels() {
+  const std::filesystem::path indoor = find_data_file("indoor_labels.txt");
+  return extend_labels(read_label_file(find_data_file("coco_labels.txt")), read_label_file(indoor), indoor.string());
+}
+
+std::string frame_content_hash(const Frame& frame, const SceneEncoder& encoder) {
+  if (encoder.reads_image_files()) return sha256_file_hex(frame.image);
+  return sha256_hex(encoder.identity() + '\n' + frame.name);
+}
+
+std::unique_ptr<SceneEncoder> open_map_encoder(const std::filesystem::path& map_file, const MapSettings& settings,
+                                               const std::optional<std::string>& model, const ClipOptions& options) {
+  const std::string source = model.value_or(settings.model_source);
+  std::unique_ptr<SceneEncoder> encoder = open_scene_encoder(source, options);
+  if (encoder->identity() != settings.encoder_identity)
+    throw Error(fmt::format("model {} is not the one the map {} was built with ({} against the map's {})", source,
+                            map_file.string(), encoder->identity(), settings.encoder_identity));
+  return encoder;
+}
+
+std::string settings_mismatch(const MapSettings& stored, const MapSettings& wanted) {
+  auto differs = [](const char* what, const auto& a, const auto& b) {
+    return fmt::format("it was built with {} {}, this build asks for {}", what, a, b);
+  };
+  if (stored.encoder_identity != wanted.encoder_identity)
+    return fmt::format("its descriptors come from another model ({}, this build's model is {})",
+                       stored.encoder_identity, wanted.encoder_identity);
+  if (stored.prompt_template != wanted.prompt_template)
+    return differs("--prompt", '"' + stored.prompt_template + '"', '"' + wanted.prompt_template + '"');
+  if (stored.room_prompt_template != wanted.room_prompt_template)
+    return differs("--room-prompt", '"' + stored.room_prompt_template + '"', '"' + wanted.room_prompt_template + '"');
+  if (stored.room_proposer != wanted.room_proposer)
+    return differs("the room proposer", stored.room_proposer, wanted.room_proposer);
+  if (stored.room_vocabulary != wanted.room_vocabulary) return "it was built with another room vocabulary";
+  if (stored.room_embedding_source != wanted.room_embedding_source)
+    return differs("room embeddings from", stored.room_embedding_source, wanted.room_embedding_source);
+  if (stored.top_k != wanted.top_k) return differs("--top-k", stored.top_k, wanted.top_k);
+  if (stored.room_candidates != wanted.room_candidates)
+    return differs("--room-candidates", stored.room_candidates, wanted.room_candidates);
+  if (stored.theta != wanted.theta) return differs("--theta", stored.theta, wanted.theta);
+  return "";
+}
+
+std::unique_ptr<RoomProposer> make_vocabulary_proposer(const MapSettings& settings, const std::vector<MapLabel>& labels,
+                                                       const std::vector<MapLabel>& room_labels) {
+  const std::map<std::string, std::vector<float>> rooms = embeddings_by_text(room_labels);
+  std::vector<MapLabel> vocabulary;
+  for (const std::string& room : settings.room_vocabulary) {
+    const auto it = rooms.find(room);
+    if (it == rooms.end()) throw Error(fmt::format("room vocabulary label \"{}\" has no embedding in the map", room));
+    vocabulary.push_back({room, it->second});
+  }
+  return std::make_unique<VocabularyRoomProposer>(settings.room_vocabulary,
+                                                  embedding_matrix(vocabulary, settings.embedding_dim),
+                                                  embedding_matrix(labels, settings.embedding_dim),
+                                                  settings.room_candidates, "the map's room vocabulary");
+}
+
+MapBuildProgress build_map(const MapBuildRequest& request, SceneEncoder& encoder, const RoomProposerFactory& proposer,
+                           const std::function<void(const MapBuildProgress&)>& on_progress) {
+  MapSettings wanted = request.settings;
+  wanted.encoder_identity = encoder.identity();
+  wanted.logit_scale_exp = encoder.logit_scale_exp();
+  wanted.embedding_dim = encoder.embedding_dim();
+  if (request.labels.empty()) throw Error("map build: the object label list is empty");
+
+  // Every frame's hash before the map is touched: a missing or unreadable image fails here.
+  std::vector<MapFrame> frames;
+  for (const Frame& frame : request.sequence.frames)
+    frames.push_back({frame.name, frame.image.string(), frame_content_hash(frame, encoder), frame.pose, frame.room});
+
+  MapStore store = MapStore::open(request.map_file, MapStore::Mode::ReadWrite);
+  const std::optional<MapSettings> stored = store.settings();
+  bool start_over = !stored;
+  if (stored) {
+    std::string problem = settings_mismatch(*stored, wanted);
+    if (problem.empty()) problem = labels_mismatch(label_texts(store.labels()), request.labels);
+    if (!problem.empty() && !request.rebuild)
+      throw Error(fmt::format("{}: {}; pass --rebuild to start this map over", request.map_file.string(), problem));
+    start_over = !problem.empty();
+  }
+  if (start_over) {
+    std::vector<MapLabel> labels = encode_map_labels(encoder, request.labels, wanted.prompt_template);
+    std::vector<MapLabel> vocabulary = encode_map_labels(encoder, wanted.room_vocabulary, wanted.prompt_template);
+    store.reset(wanted, labels);
+    store.put_room_labels(vocabulary);
+  }
+  store.sync_frames(frames);
+
+  const MapSettings settings = *store.settings();
+  const std::vector<MapLabel> labels = store.labels();
+  std::unique_ptr<RoomProposer> room_proposer = proposer(settings, labels, store.room_labels());
+  Describer describer(encoder, *room_proposer, label_texts(labels), embedding_matrix(labels, settings.embedding_dim),
+                      embeddings_by_text(store.room_labels()),
+                      {settings.prompt_template, settings.room_prompt_template, settings.top_k});
+
+  const std::vector<StoredFrame> stored_frames = store.frames();
+  MapBuildProgress progress;
+  progress.total = static_cast<int>(stored_frames.size());
+  for (const StoredFrame& frame : stored_frames) progress.done += frame.description.has_value();
+  const auto start = std::chrono::steady_clock::now();
+  // Batches are fixed runs of the sequence, so that a resumed build encodes the same batches as an
+  // uninterrupted one and gets the same floats.
+  const int batch = std::max(1, encoder.batch_size());
+  for (int first = 0; first < progress.total; first += batch) {
+    std::vector<int> pending;
+    std::vector<Frame> inputs;
+    for (int f = first; f < std::min(first + batch, progress.total); ++f)
+      if (!stored_frames[f].description) {
+        pending.push_back(f);
+        inputs.push_back(request.sequence.frames[f]);
+      }
+    if (pending.empty()) continue;
+    std::vector<FrameDescription> descriptions = describer.describe(inputs);
+    std::vector<MapLabel> new_rooms;
+    for (const auto& [text, embedding] : describer.room_embeddings()) new_rooms.push_back({text, embedding});
+    store.put_room_labels(new_rooms);
+    std::vector<std::pair<int, FrameDescription>> rows;
+    for (std::size_t i = 0; i < pending.size(); ++i) rows.emplace_back(pending[i], std::move(descriptions[i]));
+    store.put_descriptions(rows);
+    progress.done += static_cast<int>(pending.size());
+    progress.encoded += static_cast<int>(pending.size());
+    progress.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+    if (on_progress) on_progress(progress);
+  }
+  return progress;
+}
+
+}  // namespace fmloc

@@ -1,0 +1,70 @@
+#pragma once
+// `fmloc map build`: describes every frame of a reference sequence into a map file, in batches that
+// are each stored in one transaction, so that a build killed at any moment resumes where it stopped
+// when run again, and gives the same map as an uninterrupted one.
+#include <filesystem>
+#include <functional>
+#include <memory>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "descriptor/room_proposer.hpp"
+#include "descriptor/scene_encoder.hpp"
+#include "map/map_store.hpp"
+#include "sequence/sequence.hpp"
+
+namespace fmloc {
+
+// The settings of a map built with the defaults: prompt "a photo of a {}", the paper's room
+// prompt, top-5 objects, 5 room candidates, θ = 0.75, the built-in proposer over the shipped room
+// vocabulary (data/room_labels.txt).
+MapSettings default_map_settings(std::string model_source);
+// Sets the built-in proposer's vocabulary and candidate count, and its identity with them.
+void set_vocabulary_proposer(MapSettings& settings, std::vector<std::string> vocabulary, int candidates);
+// The shipped object list: data/coco_labels.txt, then data/indoor_labels.txt.
+std::vector<std::string> default_object_labels();
+
+struct MapBuildRequest {
+  std::filesystem::path map_file;
+  Sequence sequence;
+  // The settings to build with; encoder_identity, logit_scale_exp and embedding_dim are the
+  // encoder's, filled in by build_map.
+  MapSettings settings;
+  std::vector<std::string> labels;  // the object list
+  bool rebuild = false;             // start over when the map was built with other settings
+};
+
+struct MapBuildProgress {
+  int done = 0, total = 0;  // frames with a description, of all
+  int encoded = 0;          // frames encoded by this run
+  double seconds = 0;       // since this run started encoding
+};
+
+// Makes the room proposer once the map's label and room embeddings are known: the built-in one
+// ranks the settings' room vocabulary with them.
+using RoomProposerFactory = std::function<std::unique_ptr<RoomProposer>(
+    const MapSettings& settings, const std::vector<MapLabel>& labels, const std::vector<MapLabel>& room_labels)>;
+
+// The built-in proposer over settings.room_vocabulary.
+std::unique_ptr<RoomProposer> make_vocabulary_proposer(const MapSettings& settings, const std::vector<MapLabel>& labels,
+                                                       const std::vector<MapLabel>& room_labels);
+
+// Throws fmloc::Error, before writing anything, when the map holds descriptors of other settings
+// (unless rebuild) and for settings that cannot work; image errors name the image.
+MapBuildProgress build_map(const MapBuildRequest& request, SceneEncoder& encoder, const RoomProposerFactory& proposer,
+                           const std::function<void(const MapBuildProgress&)>& on_progress);
+
+// The content hash a map records for a frame: of its image file, or for an encoder that reads no
+// files (the simulator) of the encoder's identity and the frame's name.
+std::string frame_content_hash(const Frame& frame, const SceneEncoder& encoder);
+
+// The encoder of a map: its recorded model source, or `model` when given (a moved folder), whose
+// identity must be the map's. Throws fmloc::Error naming the map and the model otherwise.
+std::unique_ptr<SceneEncoder> open_map_encoder(const std::filesystem::path& map_file, const MapSettings& settings,
+                                               const std::optional<std::string>& model, const ClipOptions& options);
+
+// Why a map with settings `stored` cannot take descriptors made with `wanted`, or "" when it can.
+std::string settings_mismatch(const MapSettings& stored, const MapSettings& wanted);
+
+}  // namespace fmloc

@@ -1,0 +1,281 @@
+// End-to-end tests of fmloc map, localize, eval and landmarks: the real executable on the tiny
+// reference CLIP model with real photographs, and on the synthetic world.
+#include <gtest/gtest.h>
+
+#include <signal.h>
+#include <sys/wait.h>
+
+#include <chrono>
+#include <thread>
+
+#include "io/file_io.hpp"
+#include "io/sha256.hpp"
+#include "test_support.hpp"
+
+namespace fmloc {
+namespace {
+
+namespace fs = std::filesystem;
+using test::run_cli;
+
+const char* const kReferenceImages[] = {"pillow_flower.jpg", "pillow_hopper.jpg", "pillow_dogs_progressive.jpg",
+                                        "vpr_q1.jpg", "pillow_transparent_rgba.png"};
+
+std::string model_dir() { return (test::clip_testdata() / "tiny-a").string(); }
+
+// A reference sequence of the shared photographs (repeated `copies` times under new names) on a
+// line, one metre apart, with rooms; and a query sequence of three other photographs.
+void write_sequences(const fs::path& dir, int copies = 1) {
+  const fs::path images = test::clip_testdata() / "images";
+  fs::create_directories(dir / "ref");
+  fs::create_directories(dir / "query");
+  std::string poses = "image,tx,ty,tz,qx,qy,qz,qw,room\n";
+  int x = 0;
+  for (int c = 0; c < copies; ++c)
+    for (const char* image : kReferenceImages) {
+      const std::string name = std::to_string(c) + "_" + image;
+      fs::copy_file(images / image, dir / "ref" / name);
+      const std::string room = x % 2 ? "office" : "kitchen";
+      poses += name + "," + std::to_string(x++) + ",0,0,0,0,0,1," + room + "\n";
+    }
+  test::write_bytes(dir / "ref" / "poses.csv", poses);
+  for (const char* image : {"pillow_hopper_gray.jpg", "derived_crop_235x224.png", "vpr_q3_portrait.jpg"})
+    fs::copy_file(images / image, dir / "query" / image);
+  test::write_bytes(dir / "query" / "poses.csv",
+                    "image,tx,ty,tz,qx,qy,qz,qw,room\n"
+                    "pillow_hopper_gray.jpg,1.2,0,0,0,0,0,1,office\n"
+                    "derived_crop_235x224.png,0.5,0,0,0,0,0,1,kitchen\n"
+                    "vpr_q3_portrait.jpg,3.1,0,0,0,0,0,1,office\n");
+}
+
+test::CommandResult build(const fs::path& dir, const std::string& map, std::vector<std::string> extra = {}) {
+  std::vector<std::string> args = {"map", "build", "--model", model_dir(), "--sequence", (dir / "ref").string(),
+                                   "--out", map};
+  args.insert(args.end(), extra.begin(), extra.end());
+  return run_cli(args);
+}
+
+std::string export_of(const std::string& map, const fs::path& csv) {
+  const auto result = run_cli({"map", "export", map, "--out", csv.string()});
+  EXPECT_EQ(result.exit_code, 0) << result.err;
+  return read_file(csv);
+}
+
+std::string localize(const fs::path& dir, const std::string& map, const fs::path& out, std::vector<std::string> extra = {}) {
+  std::vector<std::string> args = {"localize", "--map", map, "--sequence", (dir / "query").string(), "--out", out.string()};
+  args.insert(args.end(), extra.begin(), extra.end());
+  const auto result = run_cli(args);
+  EXPECT_EQ(result.exit_code, 0) << result.err;
+  return read_file(out);
+}
+
+int count_lines(const std::string& text) { return static_cast<int>(std::ranges::count(text, '\n')); }
+
+TEST(CliPipeline, BuildLocalizeEvaluateOnTheTinyModel) {
+  test::TempDir dir;
+  write_sequences(dir.path());
+  const std::string map = (dir / "map.sqlite").string();
+  const auto built = build(dir.path(), map);
+  ASSERT_EQ(built.exit_code, 0) << built.err;
+  EXPECT_NE(built.err.find("5/5 images (100%)"), std::string::npos) << built.err;
+
+  const auto info = run_cli({"map", "info", map});
+  ASSERT_EQ(info.exit_code, 0) << info.err;
+  EXPECT_NE(info.out.find("5 (5 described, 5 with poses)"), std::string::npos) << info.out;
+  EXPECT_NE(info.out.find("clip sha256:"), std::string::npos);
+  EXPECT_NE(info.out.find("kitchen 3, office 2"), std::string::npos) << info.out;
+
+  const std::string exported = export_of(map, dir / "export.csv");
+  EXPECT_EQ(count_lines(exported), 6);
+  EXPECT_TRUE(exported.starts_with("image,sha256,tx,ty,tz,qx,qy,qz,qw,true_room,room,room_candidates,objects,"));
+  EXPECT_LT(exported.find("0_pillow_dogs"), exported.find("0_pillow_flower"));  // sorted by name
+
+  const std::string results = localize(dir.path(), map, dir / "results.csv");
+  EXPECT_TRUE(results.starts_with("query,rank,reference,score,s_obj,s_room,room,objects,tx,ty,tz,qx,qy,qz,qw\n"));
+  EXPECT_EQ(count_lines(results), 1 + 3 * 5);  // three queries, top 5 each
+  const std::string top2 = localize(dir.path(), map, dir / "top2.csv", {"--top-n", "2"});
+  EXPECT_EQ(count_lines(top2), 1 + 3 * 2);
+  const std::string unknown = localize(dir.path(), map, dir / "unknown.csv", {"--min-score", "1000"});
+  EXPECT_EQ(count_lines(unknown), 1 + 3);
+  EXPECT_NE(unknown.find(",1,unknown,,,,"), std::string::npos) << unknown;
+
+  const auto eval = run_cli({"eval", "--map", map, "--results", (dir / "results.csv").string(), "--sequence",
+                             (dir / "query").string(), "--out-dir", (dir / "eval").string()});
+  ASSERT_EQ(eval.exit_code, 0) << eval.err;
+  EXPECT_NE(eval.out.find("| total | 3 | 3 |"), std::string::npos) << eval.out;
+  EXPECT_TRUE(fs::exists(dir / "eval" / "eval.csv"));
+  EXPECT_TRUE(fs::exists(dir / "eval" / "eval.json"));
+  const auto refused = run_cli({"eval", "--map", map, "--results", (dir / "unknown.csv").string(), "--sequence",
+                                (dir / "query").string()});
+  ASSERT_EQ(refused.exit_code, 0) << refused.err;
+  EXPECT_NE(refused.out.find("| total | 3 | 0 |"), std::string::npos) << refused.out;
+
+  // A second build of the same sequence encodes nothing and changes nothing.
+  const auto again = build(dir.path(), map);
+  ASSERT_EQ(again.exit_code, 0) << again.err;
+  EXPECT_NE(again.err.find("0 encoded now, 5 already described"), std::string::npos) << again.err;
+  EXPECT_EQ(export_of(map, dir / "export2.csv"), exported);
+}
+
+TEST(CliPipeline, AddLabelsEncodesOnlyTheNewLabels) {
+  test::TempDir dir;
+  write_sequences(dir.path());
+  const std::string map = (dir / "map.sqlite").string();
+  ASSERT_EQ(build(dir.path(), map).exit_code, 0);
+  const std::string before = export_of(map, dir / "before.csv");
+  test::write_bytes(dir / "new.txt", "# more\nwooden spoon\nflower vase\n");
+  const auto added = run_cli({"map", "add-labels", map, (dir / "new.txt").string()});
+  ASSERT_EQ(added.exit_code, 0) << added.err;
+  EXPECT_NE(added.err.find("2 labels added (114 in all), 5 frames rescored"), std::string::npos) << added.err;
+  const auto info = run_cli({"map", "info", map});
+  EXPECT_NE(info.out.find("object labels  114"), std::string::npos) << info.out;
+  // The image embeddings stay, the cosines grow.
+  const std::string after = export_of(map, dir / "after.csv");
+  EXPECT_NE(after, before);
+  // Adding a label the map has fails and leaves the map as it was.
+  const std::string bytes = sha256_file_hex(map);
+  const auto again = run_cli({"map", "add-labels", map, (dir / "new.txt").string()});
+  EXPECT_NE(again.exit_code, 0);
+  EXPECT_NE(again.err.find("wooden spoon"), std::string::npos) << again.err;
+  EXPECT_EQ(sha256_file_hex(map), bytes);
+  // The build's own command still resumes the grown map (its labels begin the map's list).
+  const auto rebuilt = build(dir.path(), map);
+  EXPECT_EQ(rebuilt.exit_code, 0) << rebuilt.err;
+  EXPECT_EQ(export_of(map, dir / "after2.csv"), after);
+}
+
+TEST(CliPipeline, RefusesAnotherModelWithoutRebuild) {
+  test::TempDir dir;
+  write_sequences(dir.path());
+  const std::string map = (dir / "map.sqlite").string();
+  ASSERT_EQ(build(dir.path(), map).exit_code, 0);
+  const std::string bytes = sha256_file_hex(map);
+  const auto other = run_cli({"map", "build", "--model", (test::clip_testdata() / "tiny-b").string(), "--sequence",
+                              (dir / "ref").string(), "--out", map});
+  EXPECT_EQ(other.exit_code, 1);
+  EXPECT_NE(other.err.find("another model"), std::string::npos) << other.err;
+  EXPECT_NE(other.err.find("--rebuild"), std::string::npos) << other.err;
+  EXPECT_EQ(sha256_file_hex(map), bytes);
+  const auto prompt = build(dir.path(), map, {"--prompt", "a picture of a {}"});
+  EXPECT_NE(prompt.err.find("--prompt"), std::string::npos) << prompt.err;
+  const auto rebuilt = run_cli({"map", "build", "--model", (test::clip_testdata() / "tiny-b").string(), "--sequence",
+                                (dir / "ref").string(), "--out", map, "--rebuild"});
+  EXPECT_EQ(rebuilt.exit_code, 0) << rebuilt.err;
+  // localize takes the model recorded in the map, and refuses a --model that is another one.
+  localize(dir.path(), map, dir / "r.csv");
+  const auto wrong = run_cli({"localize", "--map", map, "--sequence", (dir / "query").string(), "--out",
+                              (dir / "r2.csv").string(), "--model", model_dir()});
+  EXPECT_EQ(wrong.exit_code, 1);
+  EXPECT_NE(wrong.err.find("is not the one the map"), std::string::npos) << wrong.err;
+}
+
+TEST(CliPipeline, BadInputFailsClearlyAndLeavesTheMap) {
+  test::TempDir dir;
+  write_sequences(dir.path());
+  const std::string map = (dir / "map.sqlite").string();
+  ASSERT_EQ(build(dir.path(), map).exit_code, 0);
+  const std::string bytes = sha256_file_hex(map);
+  const auto expect_failure = [&](const test::CommandResult& r, const std::string& message) {
+    EXPECT_EQ(r.exit_code, 1) << r.err;
+    EXPECT_NE(r.err.find(message), std::string::npos) << r.err;
+    EXPECT_EQ(count_lines(r.err), 1) << r.err;
+    EXPECT_EQ(sha256_file_hex(map), bytes);
+  };
+  test::write_bytes(dir / "dup.txt", "chair\ntable\nchair\n");
+  expect_failure(build(dir.path(), map, {"--labels", (dir / "dup.txt").string()}), "dup.txt:3");
+  test::write_bytes(dir / "empty.txt", "# nothing\n\n");
+  expect_failure(build(dir.path(), map, {"--labels", (dir / "empty.txt").string()}), "empty.txt");
+  expect_failure(build(dir.path(), map, {"--top-k", "3"}), "{l4}");
+  expect_failure(build(dir.path(), map, {"--prompt", "no placeholder"}), "no placeholder");
+  expect_failure(run_cli({"localize", "--map", (dir / "missing.sqlite").string(), "--sequence",
+                          (dir / "query").string(), "--out", (dir / "r.csv").string()}),
+                 "missing.sqlite");
+  test::write_bytes(dir / "landmarks.txt", "no such label\n");
+  expect_failure(run_cli({"localize", "--map", map, "--sequence", (dir / "query").string(), "--out",
+                          (dir / "r.csv").string(), "--landmarks", (dir / "landmarks.txt").string()}),
+                 "no such label");
+  test::write_bytes(dir / "results.csv", "query,rank,reference,score\nx,1,y,2\n");
+  expect_failure(run_cli({"eval", "--map", map, "--results", (dir / "results.csv").string(), "--sequence",
+                          (dir / "query").string()}),
+                 "not a results file");
+  test::write_bytes(dir / "text.sqlite", "hello");
+  expect_failure(run_cli({"map", "info", (dir / "text.sqlite").string()}), "text.sqlite");
+
+  // A corrupt image fails the build naming it; the frames described before stay, and once the
+  // image is fixed the same command finishes the map.
+  test::write_bytes(dir / "ref" / "0_vpr_q1.jpg", "not a jpeg");
+  const auto corrupt = build(dir.path(), map);
+  EXPECT_EQ(corrupt.exit_code, 1);
+  EXPECT_NE(corrupt.err.find("0_vpr_q1.jpg"), std::string::npos) << corrupt.err;
+  EXPECT_EQ(run_cli({"map", "info", map}).exit_code, 0);
+  fs::copy_file(test::clip_testdata() / "images" / "vpr_q1.jpg", dir / "ref" / "0_vpr_q1.jpg",
+                fs::copy_options::overwrite_existing);
+  const auto fixed = build(dir.path(), map);
+  EXPECT_NE(fixed.err.find("1 encoded now, 4 already described"), std::string::npos) << fixed.err;
+}
+
+// Killing map build at any moment and running it again gives the map an uninterrupted build gives.
+TEST(CliPipeline, SigkilledBuildResumesToTheSameMap) {
+  test::TempDir dir;
+  write_sequences(dir.path(), 8);  // 40 frames
+  const std::vector<std::string> common = {"--batch-size", "2", "--threads", "1"};
+  const std::string whole = (dir / "whole.sqlite").string();
+  ASSERT_EQ(build(dir.path(), whole, common).exit_code, 0);
+  const std::string expected_export = export_of(whole, dir / "whole.csv");
+  const std::string expected_results = localize(dir.path(), whole, dir / "whole_results.csv");
+
+  bool resumed_a_partial_map = false;
+  for (const int delay_ms : {150, 300, 500, 800}) {
+    const std::string map = (dir / ("killed" + std::to_string(delay_ms) + ".sqlite")).string();
+    std::vector<std::string> args = {"map", "build", "--model", model_dir(), "--sequence", (dir / "ref").string(),
+                                     "--out", map};
+    args.insert(args.end(), common.begin(), common.end());
+    const int pid = test::start_cli(args);
+    std::this_thread::sleep_for(std::chrono::milliseconds(delay_ms));
+    ::kill(pid, SIGKILL);
+    ::waitpid(pid, nullptr, 0);
+    const auto resumed = build(dir.path(), map, common);
+    ASSERT_EQ(resumed.exit_code, 0) << resumed.err;
+    resumed_a_partial_map |= resumed.err.find(" 0 already described") == std::string::npos &&
+                             resumed.err.find(" 0 encoded now") == std::string::npos;
+    EXPECT_EQ(export_of(map, dir / "killed.csv"), expected_export) << delay_ms;
+    EXPECT_EQ(localize(dir.path(), map, dir / "killed_results.csv"), expected_results) << delay_ms;
+  }
+  EXPECT_TRUE(resumed_a_partial_map) << "no kill landed in the middle of a build";
+}
+
+TEST(CliPipeline, LandmarksLearnWritesTheList) {
+  test::TempDir dir;
+  write_sequences(dir.path());
+  const std::string map = (dir / "map.sqlite").string();
+  ASSERT_EQ(build(dir.path(), map).exit_code, 0);
+  const auto learned = run_cli({"landmarks", "learn", "--map", map, "--sequence", (dir / "query").string(), "--test",
+                                (dir / "query").string(), "--out", (dir / "landmarks.txt").string(), "--min-gain", "0"});
+  ASSERT_EQ(learned.exit_code, 0) << learned.err;
+  EXPECT_NE(learned.out.find("Room labels stay those of the full label list"), std::string::npos);
+  EXPECT_NE(learned.out.find("| label | mean error without it [m] | change [m] | landmark |"), std::string::npos);
+  EXPECT_EQ(count_lines(learned.out), 3 + 2 + 112 + 2 + 1) << learned.out;
+  EXPECT_NE(learned.out.find("Test on"), std::string::npos);
+  // Every label with a change >= 0 is a landmark at --min-gain 0, and localize takes the list.
+  EXPECT_TRUE(read_file(dir / "landmarks.txt").starts_with("# fmloc landmarks learn"));
+  localize(dir.path(), map, dir / "r.csv", {"--landmarks", (dir / "landmarks.txt").string()});
+}
+
+TEST(CliPipeline, DemoRunsEveryStageOnTheSyntheticWorld) {
+  test::TempDir dir;
+  const auto demo = run_cli({"demo", "--out-dir", dir.path().string()});
+  ASSERT_EQ(demo.exit_code, 0) << demo.err;
+  EXPECT_NE(demo.out.find("SYNTHETIC"), std::string::npos);
+  EXPECT_NE(demo.out.find("| FM-Loc, all labels |"), std::string::npos) << demo.out;
+  EXPECT_NE(demo.out.find("| random match |"), std::string::npos);
+  for (const char* file : {"map.sqlite", "results.csv", "eval.csv", "eval.json", "landmarks.txt", "reference/poses.csv"})
+    EXPECT_TRUE(fs::exists(dir / file)) << file;
+  // The commands work on the synthetic world's files like on any others.
+  const auto info = run_cli({"map", "info", (dir / "map.sqlite").string()});
+  ASSERT_EQ(info.exit_code, 0) << info.err;
+  EXPECT_NE(info.out.find("200 (200 described, 200 with poses)"), std::string::npos) << info.out;
+  EXPECT_NE(info.out.find("synthetic:office-floor"), std::string::npos);
+}
+
+}  // namespace
+}  // namespace fmloc
