@@ -1,0 +1,11 @@
+# The examples build inside fmloc's tree and, as a project of their own, against an installed
+# fmloc (cmake -S examples -B build-examples -DCMAKE_PREFIX_PATH=<prefix>): what CI checks.
+cmake_minimum_required(VERSION 3.25)
+project(fmloc_examples LANGUAGES CXX)
+set(CMAKE_CXX_STANDARD 20)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+if(NOT TARGET fmloc::fmloc)
+  find_package(fmloc REQUIRED)
+endif()
+add_executable(localize_image localize_image.cpp)
+target_link_libraries(localize_image PRIVATE fmloc::fmloc)
