@@ -64,7 +64,7 @@ file(GLOB FMLOC_CLI_SOURCES CONFIGURE_DEPENDS src/cli/*.cpp)
 add_executable(fmloc_cli ${FMLOC_CLI_SOURCES})
 set_target_properties(fmloc_cli PROPERTIES OUTPUT_NAME fmloc)
 target_include_directories(fmloc_cli PRIVATE ${CMAKE_SOURCE_DIR}/src)
-target_link_libraries(fmloc_cli PRIVATE fmloc nlohmann_json::nlohmann_json)
+target_link_libraries(fmloc_cli PRIVATE fmloc nlohmann_json::nlohmann_json fmt::fmt tomlplusplus::tomlplusplus)
 
 # cmake --install: the command, the data it needs, and the library with its public headers for
 # find_package(fmloc) (target fmloc::fmloc).

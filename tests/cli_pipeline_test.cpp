@@ -224,24 +224,29 @@ TEST(CliPipeline, SigkilledBuildResumesToTheSameMap) {
   const std::string expected_export = export_of(whole, dir / "whole.csv");
   const std::string expected_results = localize(dir.path(), whole, dir / "whole_results.csv");
 
-  bool resumed_a_partial_map = false;
-  for (const int delay_ms : {150, 300, 500, 800}) {
-    const std::string map = (dir / ("killed" + std::to_string(delay_ms) + ".sqlite")).string();
+  // Kill points: while the model loads, and once the build has stored 2, 10 and 30 of 40 frames
+  // (read from its progress lines), which lands the kill somewhere in the next batch.
+  for (const int after_frames : {0, 2, 10, 30}) {
+    const std::string map = (dir / ("killed" + std::to_string(after_frames) + ".sqlite")).string();
+    const fs::path progress = dir / "progress.txt";
     std::vector<std::string> args = {"map", "build", "--model", model_dir(), "--sequence", (dir / "ref").string(),
                                      "--out", map};
     args.insert(args.end(), common.begin(), common.end());
-    const int pid = test::start_cli(args);
-    std::this_thread::sleep_for(std::chrono::milliseconds(delay_ms));
+    const int pid = test::start_cli(args, progress);
+    const std::string wanted = "map build: " + std::to_string(after_frames) + "/40";
+    for (int waited_ms = 0; after_frames > 0 && waited_ms < 60'000; waited_ms += 5) {
+      if (fs::exists(progress) && read_file(progress).find(wanted) != std::string::npos) break;
+      std::this_thread::sleep_for(std::chrono::milliseconds(5));
+    }
     ::kill(pid, SIGKILL);
     ::waitpid(pid, nullptr, 0);
     const auto resumed = build(dir.path(), map, common);
     ASSERT_EQ(resumed.exit_code, 0) << resumed.err;
-    resumed_a_partial_map |= resumed.err.find(" 0 already described") == std::string::npos &&
-                             resumed.err.find(" 0 encoded now") == std::string::npos;
-    EXPECT_EQ(export_of(map, dir / "killed.csv"), expected_export) << delay_ms;
-    EXPECT_EQ(localize(dir.path(), map, dir / "killed_results.csv"), expected_results) << delay_ms;
+    if (after_frames > 0)
+      EXPECT_EQ(resumed.err.find(" 0 already described"), std::string::npos) << after_frames << ": " << resumed.err;
+    EXPECT_EQ(export_of(map, dir / "killed.csv"), expected_export) << after_frames;
+    EXPECT_EQ(localize(dir.path(), map, dir / "killed_results.csv"), expected_results) << after_frames;
   }
-  EXPECT_TRUE(resumed_a_partial_map) << "no kill landed in the middle of a build";
 }
 
 TEST(CliPipeline, LandmarksLearnWritesTheList) {

@@ -39,6 +39,7 @@ MapSettings make_settings(int dim = kDim) {
   settings.prompt_template = "a photo of a {}";
   settings.room_prompt_template = "I think I see a {l1}, a {l2} and a {l3}. Which room am I in?";
   settings.room_proposer = "vocabulary";
+  settings.room_proposer_options = R"({"url":"http://127.0.0.1:8080","model":"m"})";
   settings.room_vocabulary = {"kitchen", "office", "hall \"A\"", "café"};
   settings.room_embedding_source = "clip-text";
   settings.top_k = 3;

@@ -16,6 +16,7 @@
 #include "landmarks/landmark_study.hpp"
 #include "localize/map_matcher.hpp"
 #include "map/map_builder.hpp"
+#include "map/room_proposers.hpp"
 #include "map/map_labels.hpp"
 #include "sim/simulated_scene_encoder.hpp"
 #include "test_support.hpp"
@@ -62,10 +63,10 @@ struct Pipeline {
     SimulatedSceneEncoder encoder(world);
     const test::TempDir dir;
     build_map({dir / "map.sqlite", sequence_of(world.reference_run()), default_settings(), world.labels()}, encoder,
-              make_vocabulary_proposer, {});
+              {});
     map = LoadedMap::load(dir / "map.sqlite");
     const MapSettings& s = map.settings;
-    const std::unique_ptr<RoomProposer> proposer = make_vocabulary_proposer(s, map.labels, map.room_labels);
+    const std::unique_ptr<RoomProposer> proposer = make_room_proposer(s, map.labels, map.room_labels, nullptr);
     Describer describer(encoder, *proposer, label_texts(map.labels), embedding_matrix(map.labels, s.embedding_dim),
                         embeddings_by_text(map.room_labels), {s.prompt_template, s.room_prompt_template, s.top_k});
     queries = describer.describe(sequence_of(world.query_run()).frames);

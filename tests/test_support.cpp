@@ -56,7 +56,9 @@ pid_t spawn_cli(const std::vector<std::string>& args, const std::filesystem::pat
 
 }  // namespace
 
-int start_cli(const std::vector<std::string>& args) { return spawn_cli(args, "/dev/null", "/dev/null"); }
+int start_cli(const std::vector<std::string>& args, const std::filesystem::path& err_path) {
+  return spawn_cli(args, "/dev/null", err_path);
+}
 
 CommandResult run_cli(const std::vector<std::string>& args) {
   TempDir dir;

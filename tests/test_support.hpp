@@ -30,8 +30,9 @@ struct CommandResult {
 };
 // Runs the fmloc executable with the given arguments (no shell), capturing stdout and stderr.
 CommandResult run_cli(const std::vector<std::string>& args);
-// Starts the fmloc executable with stdout and stderr discarded; returns its process id.
-int start_cli(const std::vector<std::string>& args);
+// Starts the fmloc executable with stdout discarded and stderr written to err_path; returns its
+// process id.
+int start_cli(const std::vector<std::string>& args, const std::filesystem::path& err_path = "/dev/null");
 
 void write_bytes(const std::filesystem::path& path, const std::string& bytes);
 

@@ -25,7 +25,7 @@ void build_map(const std::filesystem::path& sequence_dir, const std::filesystem:
   std::unique_ptr<SceneEncoder> encoder =
       open_scene_encoder(options.model, {.threads = options.threads, .batch_size = options.batch_size});
   request.sequence = read_sequence(sequence_dir, {.require_image_files = encoder->reads_image_files()});
-  fmloc::build_map(request, *encoder, make_vocabulary_proposer, [&](const MapBuildProgress& p) {
+  fmloc::build_map(request, *encoder, [&](const MapBuildProgress& p) {
     if (options.on_progress) options.on_progress(p.done, p.total);
   });
 }

@@ -4,6 +4,10 @@
 #include <charconv>
 #include <cmath>
 
+#include <fmt/format.h>
+
+#include <toml++/toml.h>
+
 #include "fmloc/error.hpp"
 
 namespace fmloc::cli {
@@ -40,6 +44,7 @@ Args::Args(std::string command, const std::vector<std::string>& argv, const std:
       throw Error("--" + name + " needs a value");
     }
   }
+  if (const auto config = last("config")) merge_config(*config, options);
 }
 
 const std::vector<std::string>& Args::all(const std::string& name) const {
@@ -77,6 +82,34 @@ int Args::positive_int(const std::string& name, int fallback) const {
   const int n = non_negative_int(name, fallback);
   if (n == 0) throw Error("--" + name + " must be at least 1");
   return n;
+}
+
+void Args::merge_config(const std::string& file, const std::vector<OptionSpec>& options) {
+  toml::table table;
+  try {
+    table = toml::parse_file(file);
+  } catch (const toml::parse_error& e) {
+    throw Error(fmt::format("{}:{}: {}", file, e.source().begin.line, e.description()));
+  }
+  for (const auto& [key, node] : table) {
+    const std::string name(key.str());
+    const auto spec = std::ranges::find(options, name, &OptionSpec::name);
+    if (spec == options.end() || name == "config" || name == "help")
+      throw Error(fmt::format("{}: unknown key '{}' for {} (keys are the long options)", file, name, command_));
+    if (values_.contains(name) || flags_.contains(name)) continue;  // the command line wins
+    if (!spec->takes_value) {
+      if (!node.is_boolean()) throw Error(fmt::format("{}: '{}' must be true or false", file, name));
+      if (node.as_boolean()->get()) flags_.insert(name);
+    } else if (node.is_string()) {
+      values_[name].push_back(node.as_string()->get());
+    } else if (node.is_integer()) {
+      values_[name].push_back(std::to_string(node.as_integer()->get()));
+    } else if (node.is_floating_point()) {
+      values_[name].push_back(fmt::format("{}", node.as_floating_point()->get()));
+    } else {
+      throw Error(fmt::format("{}: '{}' must be a string or a number", file, name));
+    }
+  }
 }
 
 double Args::number(const std::string& name, double fallback) const {

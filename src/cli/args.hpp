@@ -31,6 +31,9 @@ class Args {
   const std::vector<std::string>& positionals() const { return positionals_; }
 
  private:
+  // Values from a TOML file (--config) for the options the command line did not give.
+  void merge_config(const std::string& file, const std::vector<OptionSpec>& options);
+
   std::string command_;
   std::map<std::string, std::vector<std::string>> values_;
   std::set<std::string> flags_;

@@ -63,8 +63,8 @@ double mean_error(const MapMatcher& localizer, const MapQueries& queries, const 
 
 int run_learn(const std::vector<std::string>& argv) {
   const Args args("fmloc landmarks learn", argv,
-                  with_encoder_options({{"map", true}, {"sequence", true}, {"out", true}, {"test", true},
-                                        {"min-gain", true}, {"top-k", true}, {"theta", true}}));
+                  with_llm_url(with_encoder_options({{"map", true}, {"sequence", true}, {"out", true}, {"test", true},
+                                        {"min-gain", true}, {"top-k", true}, {"theta", true}})));
   if (print_help_if_asked(args, kHelp.c_str())) return 0;
   const std::string out_file = args.required("out");
   const double min_gain = args.number("min-gain", kDefaultLandmarkGain);

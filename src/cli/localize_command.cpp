@@ -30,14 +30,16 @@ options:
   --top-k N          objects per descriptor when matching (default: the map's)
   --theta X          room threshold θ (default: the map's; 1 turns the room term off)
   --landmarks FILE   keep only these labels of each descriptor's top-k (fmloc landmarks learn)
+  --llm-url URL      where the map's language-model server is now, if it moved
+  --config FILE      a TOML file of these options, keys named like the long flags
 )") + kEncoderOptionsHelp;
 
 }  // namespace
 
 int run_localize(const std::vector<std::string>& argv) {
   const Args args("fmloc localize", argv,
-                  with_encoder_options({{"map", true}, {"sequence", true}, {"out", true}, {"top-n", true},
-                                        {"min-score", true}, {"top-k", true}, {"theta", true}, {"landmarks", true}}));
+                  with_llm_url(with_encoder_options({{"map", true}, {"sequence", true}, {"out", true}, {"top-n", true},
+                                        {"min-score", true}, {"top-k", true}, {"theta", true}, {"landmarks", true}})));
   if (print_help_if_asked(args, kHelp.c_str())) return 0;
   const std::string out_file = args.required("out");
   MapQueries queries = open_map_for_queries(args.required("map"), args);

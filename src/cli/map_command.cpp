@@ -87,7 +87,7 @@ int run_build(const std::vector<std::string>& argv) {
   request.rebuild = args.flag("rebuild");
   std::unique_ptr<SceneEncoder> encoder = open_encoder(request.settings.model_source, args);
   request.sequence = read_sequence(args.required("sequence"), {.require_image_files = encoder->reads_image_files()});
-  const MapBuildProgress done = build_map(request, *encoder, make_vocabulary_proposer, [](const MapBuildProgress& p) {
+  const MapBuildProgress done = build_map(request, *encoder, [](const MapBuildProgress& p) {
     print_progress("map build", p.done, p.total, p.encoded, p.seconds);
   });
   std::fprintf(stderr, "map build: %s: %d frames, %d encoded now, %d already described\n",

@@ -8,9 +8,16 @@
 #include "descriptor/label_list.hpp"
 #include "descriptor/room_proposer.hpp"
 #include "map/map_builder.hpp"
+#include "map/room_proposers.hpp"
 #include "descriptor/scene_encoders.hpp"
 
 namespace fmloc::cli {
+
+std::vector<OptionSpec> with_llm_url(std::vector<OptionSpec> options) {
+  options.push_back({"llm-url", true});
+  options.push_back({"config", true});
+  return options;
+}
 
 std::vector<OptionSpec> with_encoder_options(std::vector<OptionSpec> options) {
   return with_model_options(std::move(options));
@@ -18,9 +25,9 @@ std::vector<OptionSpec> with_encoder_options(std::vector<OptionSpec> options) {
 
 std::vector<OptionSpec> with_descriptor_options(std::vector<OptionSpec> options) {
   for (const char* name : {"labels", "extra-labels", "prompt", "top-k", "room-labels", "room-prompt", "room-candidates",
-                           "theta"})
+                           "theta", "llm-model", "llm-api", "llm-samples", "llm-temperature"})
     options.push_back({name, true});
-  return options;
+  return with_llm_url(std::move(options));
 }
 
 std::unique_ptr<SceneEncoder> open_encoder(const std::string& model, const Args& args) {
@@ -44,6 +51,17 @@ MapSettings descriptor_settings(const Args& args) {
   s.theta = args.number("theta", s.theta);
   set_vocabulary_proposer(s, args.last("room-labels") ? read_label_file(*args.last("room-labels")) : s.room_vocabulary,
                           args.positive_int("room-candidates", s.room_candidates));
+  if (const auto url = args.last("llm-url")) {
+    LlmRoomProposerOptions llm;
+    llm.base_url = *url;
+    llm.model = args.required("llm-model");
+    llm.api = parse_llm_api(args.last("llm-api").value_or("completions"));
+    llm.samples = args.positive_int("llm-samples", llm.samples);
+    llm.temperature = args.number("llm-temperature", llm.temperature);
+    set_llm_proposer(s, llm);
+  } else if (args.last("llm-model")) {
+    throw Error("--llm-model needs --llm-url (the server's base URL)");
+  }
   return s;
 }
 
@@ -57,7 +75,7 @@ MatchOptions match_options(const MapSettings& settings, const Args& args) {
 }
 
 MapQueries open_map_for_queries(const std::string& map_file, const Args& args) {
-  return MapQueries::open(LoadedMap::load(map_file), args.last("model"), clip_options(args));
+  return MapQueries::open(LoadedMap::load(map_file), args.last("model"), clip_options(args), args.last("llm-url"));
 }
 
 std::vector<FrameDescription> describe_with_progress(MapQueries& queries, const Sequence& sequence, const char* what) {

@@ -29,10 +29,22 @@ constexpr const char* kDescriptorOptionsHelp = R"(  --labels FILE      the objec
                      this place is most probably a ")
   --room-candidates N  room labels the proposer offers CLIP per image (default 5)
   --theta X          room similarity threshold θ of eq. 4 (default 0.75; 1 turns the room term off)
+  --llm-url URL      propose rooms with a language model on this OpenAI-compatible server
+                     (llama-server, Ollama, vLLM, OpenAI: http://127.0.0.1:8080, /v1 optional);
+                     the API key comes from FMLOC_LLM_API_KEY (else OPENAI_API_KEY); answers are
+                     cached in the map; the built-in proposer answers where the model names no room
+  --llm-model NAME   the server's model (required with --llm-url)
+  --llm-api NAME     completions (default) or chat
+  --llm-samples N    completions per image (default 5)
+  --llm-temperature T  sampling temperature (default 0.7)
+  --config FILE      a TOML file of these options, keys named like the long flags
+                     (llm-url = "http://..."); the command line wins
 )";
 
 std::vector<OptionSpec> with_encoder_options(std::vector<OptionSpec> options);
 std::vector<OptionSpec> with_descriptor_options(std::vector<OptionSpec> options);
+// --llm-url (the server of a map's language-model proposer, when it moved) and --config.
+std::vector<OptionSpec> with_llm_url(std::vector<OptionSpec> options);
 
 // CLIP for a folder, the simulated sensor for "synthetic:...".
 std::unique_ptr<SceneEncoder> open_encoder(const std::string& model, const Args& args);

@@ -5,14 +5,20 @@
 
 #include "map/map_builder.hpp"
 #include "map/map_labels.hpp"
+#include "map/room_proposers.hpp"
 
 namespace fmloc {
 
-MapQueries MapQueries::open(LoadedMap map, const std::optional<std::string>& model, const ClipOptions& options) {
-  MapQueries q{std::move(map), nullptr, nullptr, nullptr};
+MapQueries MapQueries::open(LoadedMap map, const std::optional<std::string>& model, const ClipOptions& options,
+                            const std::optional<std::string>& llm_url) {
+  MapQueries q{std::move(map), nullptr, nullptr, nullptr, nullptr, nullptr};
+  if (uses_llm_proposer(q.map.settings)) {
+    q.answer_store = std::make_unique<MapStore>(MapStore::open(q.map.file, MapStore::Mode::ReadWrite));
+    q.answers = std::make_unique<MapAnswerCache>(*q.answer_store);
+  }
   const MapSettings& s = q.map.settings;
   q.encoder = open_map_encoder(q.map.file, s, model, options);
-  q.proposer = make_vocabulary_proposer(s, q.map.labels, q.map.room_labels);
+  q.proposer = make_room_proposer(s, q.map.labels, q.map.room_labels, q.answers.get(), llm_url);
   q.describer = std::make_unique<Describer>(*q.encoder, *q.proposer, label_texts(q.map.labels),
                                             embedding_matrix(q.map.labels, s.embedding_dim),
                                             embeddings_by_text(q.map.room_labels),

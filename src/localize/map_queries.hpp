@@ -11,19 +11,25 @@
 #include "descriptor/describer.hpp"
 #include "descriptor/room_proposer.hpp"
 #include "descriptor/scene_encoder.hpp"
+#include "llm/openai_client.hpp"
 #include "localize/map_matcher.hpp"
 
 namespace fmloc {
 
 struct MapQueries {
   LoadedMap map;
+  std::unique_ptr<MapStore> answer_store;  // open only for a language-model proposer
+  std::unique_ptr<AnswerCache> answers;
   std::unique_ptr<SceneEncoder> encoder;
   std::unique_ptr<RoomProposer> proposer;
   std::unique_ptr<Describer> describer;
 
   // model replaces the map's recorded model source (a moved folder); its identity must be the
   // map's. Throws fmloc::Error naming the map or the model.
-  static MapQueries open(LoadedMap map, const std::optional<std::string>& model, const ClipOptions& options);
+  // A map with a language-model proposer is also opened for writing, to cache its answers; llm_url
+  // replaces the server the proposer was recorded with.
+  static MapQueries open(LoadedMap map, const std::optional<std::string>& model, const ClipOptions& options,
+                         const std::optional<std::string>& llm_url = std::nullopt);
 
   // The sequence, with its images required when the encoder reads files.
   Sequence read(const std::filesystem::path& dir, bool require_poses) const;

@@ -12,6 +12,7 @@
 #include "io/data_files.hpp"
 #include "io/sha256.hpp"
 #include "map/map_labels.hpp"
+#include "map/room_proposers.hpp"
 
 namespace fmloc {
 namespace {
@@ -88,22 +89,7 @@ std::string settings_mismatch(const MapSettings& stored, const MapSettings& want
   return "";
 }
 
-std::unique_ptr<RoomProposer> make_vocabulary_proposer(const MapSettings& settings, const std::vector<MapLabel>& labels,
-                                                       const std::vector<MapLabel>& room_labels) {
-  const std::map<std::string, std::vector<float>> rooms = embeddings_by_text(room_labels);
-  std::vector<MapLabel> vocabulary;
-  for (const std::string& room : settings.room_vocabulary) {
-    const auto it = rooms.find(room);
-    if (it == rooms.end()) throw Error(fmt::format("room vocabulary label \"{}\" has no embedding in the map", room));
-    vocabulary.push_back({room, it->second});
-  }
-  return std::make_unique<VocabularyRoomProposer>(settings.room_vocabulary,
-                                                  embedding_matrix(vocabulary, settings.embedding_dim),
-                                                  embedding_matrix(labels, settings.embedding_dim),
-                                                  settings.room_candidates, "the map's room vocabulary");
-}
-
-MapBuildProgress build_map(const MapBuildRequest& request, SceneEncoder& encoder, const RoomProposerFactory& proposer,
+MapBuildProgress build_map(const MapBuildRequest& request, SceneEncoder& encoder,
                            const std::function<void(const MapBuildProgress&)>& on_progress) {
   MapSettings wanted = request.settings;
   wanted.encoder_identity = encoder.identity();
@@ -136,7 +122,8 @@ MapBuildProgress build_map(const MapBuildRequest& request, SceneEncoder& encoder
 
   const MapSettings settings = *store.settings();
   const std::vector<MapLabel> labels = store.labels();
-  std::unique_ptr<RoomProposer> room_proposer = proposer(settings, labels, store.room_labels());
+  MapAnswerCache cache(store);
+  std::unique_ptr<RoomProposer> room_proposer = make_room_proposer(settings, labels, store.room_labels(), &cache);
   Describer describer(encoder, *room_proposer, label_texts(labels), embedding_matrix(labels, settings.embedding_dim),
                       embeddings_by_text(store.room_labels()),
                       {settings.prompt_template, settings.room_prompt_template, settings.top_k});

@@ -41,18 +41,11 @@ struct MapBuildProgress {
   double seconds = 0;       // since this run started encoding
 };
 
-// Makes the room proposer once the map's label and room embeddings are known: the built-in one
-// ranks the settings' room vocabulary with them.
-using RoomProposerFactory = std::function<std::unique_ptr<RoomProposer>(
-    const MapSettings& settings, const std::vector<MapLabel>& labels, const std::vector<MapLabel>& room_labels)>;
-
-// The built-in proposer over settings.room_vocabulary.
-std::unique_ptr<RoomProposer> make_vocabulary_proposer(const MapSettings& settings, const std::vector<MapLabel>& labels,
-                                                       const std::vector<MapLabel>& room_labels);
-
 // Throws fmloc::Error, before writing anything, when the map holds descriptors of other settings
 // (unless rebuild) and for settings that cannot work; image errors name the image.
-MapBuildProgress build_map(const MapBuildRequest& request, SceneEncoder& encoder, const RoomProposerFactory& proposer,
+// The room proposer is the one the settings name (map/room_proposers.hpp); its answers are cached
+// in the map.
+MapBuildProgress build_map(const MapBuildRequest& request, SceneEncoder& encoder,
                            const std::function<void(const MapBuildProgress&)>& on_progress);
 
 // The content hash a map records for a frame: of its image file, or for an encoder that reads no

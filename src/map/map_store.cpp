@@ -170,6 +170,7 @@ std::optional<MapSettings> read_settings(const Database& db) {
   settings.prompt_template = text("prompt_template");
   settings.room_prompt_template = text("room_prompt_template");
   settings.room_proposer = text("room_proposer");
+  settings.room_proposer_options = text("room_proposer_options");
   settings.room_vocabulary = parse_json_list(db, "setting 'room_vocabulary'", text("room_vocabulary"));
   settings.room_embedding_source = text("room_embedding_source");
   settings.top_k = integer("top_k");
@@ -198,6 +199,7 @@ void write_settings(Database& db, const MapSettings& settings) {
   text("prompt_template", settings.prompt_template);
   text("room_prompt_template", settings.room_prompt_template);
   text("room_proposer", settings.room_proposer);
+  text("room_proposer_options", settings.room_proposer_options);
   text("room_vocabulary", json_list(db, "setting 'room_vocabulary'", settings.room_vocabulary));
   text("room_embedding_source", settings.room_embedding_source);
   integer("top_k", settings.top_k);

@@ -26,6 +26,7 @@ struct MapSettings {
   std::string prompt_template;        // CLIP prompt for object and room labels: "a photo of a {}"
   std::string room_prompt_template;   // what the room proposer is asked: "I think I see a {l1}, ..."
   std::string room_proposer;          // the proposer's identity
+  std::string room_proposer_options;  // JSON of a language-model proposer's options, "" for the built-in one
   std::vector<std::string> room_vocabulary;  // the built-in proposer's room labels, in file order
   std::string room_embedding_source;  // where e(room) of eq. 4 comes from
   int top_k = 5;

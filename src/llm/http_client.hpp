@@ -1,0 +1,57 @@
+#pragma once
+// JSON over HTTP to language-model and embedding servers (OpenAI-compatible APIs: llama-server,
+// Ollama, vLLM, OpenAI). Busy servers and lost connections are retried with exponential backoff;
+// every other failure becomes a one-line fmloc::Error naming the server. The API key comes from the
+// environment only and never appears in a message.
+#include <cstddef>
+#include <functional>
+#include <memory>
+#include <string>
+#include <string_view>
+
+namespace fmloc {
+
+struct HttpOptions {
+  double connect_timeout_s = 10;
+  double read_timeout_s = 120;     // an answer slower than this fails (not retried: it would be as slow again)
+  int max_retries = 5;             // retries after 429, 5xx and lost connections
+  double initial_backoff_s = 0.5;  // the first wait, doubled for each retry
+  double max_backoff_s = 30;       // cap on every wait, a server's Retry-After included
+  int max_in_flight = 4;           // requests one client has open at once, over all threads
+};
+
+// FMLOC_LLM_API_KEY, else OPENAI_API_KEY; empty when neither is set.
+std::string llm_api_key_from_env();
+
+class HttpClient {
+ public:
+  // base_url: "http://host:port" or "https://...", optionally with a path prefix; a trailing "/v1"
+  // or "/" is dropped, since the endpoint paths carry it. The API key is read from the environment
+  // here. Throws fmloc::Error for a URL it cannot use or options out of range.
+  HttpClient(std::string_view base_url, HttpOptions options);
+  ~HttpClient();
+  HttpClient(HttpClient&&) noexcept;
+  HttpClient& operator=(HttpClient&&) noexcept;
+
+  // The URL without the "/v1" and trailing "/": "http://127.0.0.1:8080".
+  const std::string& base_url() const;
+  const HttpOptions& options() const;
+
+  // POSTs a JSON body to base_url() + path (path like "/v1/completions") and returns the body of
+  // the 2xx answer. model is what the request asks for, named when the server answers 404. Thread
+  // safe; waits while max_in_flight requests are open.
+  std::string post_json(const std::string& path, const std::string& body, const std::string& model);
+  // GETs base_url() + path, the same way.
+  std::string get(const std::string& path);
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
+// Runs task(0) ... task(count - 1) on up to max_parallel threads (the calling thread when that is
+// 1). After a task throws no new ones start; the exception of the lowest failed index is rethrown
+// once the running ones are done.
+void for_each_parallel(std::size_t count, int max_parallel, const std::function<void(std::size_t)>& task);
+
+}  // namespace fmloc

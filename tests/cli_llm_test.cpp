@@ -1,0 +1,132 @@
+// End-to-end tests of the language-model room proposer: map build and localize against a stand-in
+// OpenAI-compatible server on 127.0.0.1, with answers cached in the map.
+#include <gtest/gtest.h>
+
+#include <set>
+
+#include "io/file_io.hpp"
+#include "openai_test_server.hpp"
+#include "test_support.hpp"
+
+namespace fmloc {
+namespace {
+
+namespace fs = std::filesystem;
+using test::run_cli;
+
+void write_sequences(const fs::path& dir) {
+  const fs::path images = test::clip_testdata() / "images";
+  fs::create_directories(dir / "ref");
+  fs::create_directories(dir / "query");
+  std::string poses = "image,tx,ty,tz,qx,qy,qz,qw,room\n";
+  int x = 0;
+  for (const char* image : {"pillow_flower.jpg", "pillow_hopper.jpg", "vpr_q1.jpg"}) {
+    fs::copy_file(images / image, dir / "ref" / image);
+    poses += std::string(image) + "," + std::to_string(x++) + ",0,0,0,0,0,1,office\n";
+  }
+  test::write_bytes(dir / "ref" / "poses.csv", poses);
+  for (const char* image : {"pillow_hopper_gray.jpg", "vpr_q3_portrait.jpg"}) fs::copy_file(images / image, dir / "query" / image);
+}
+
+class CliLlm : public testing::Test {
+ protected:
+  void SetUp() override {
+    write_sequences(dir_.path());
+    // Answers in the shapes language models give; seed k picks one, so samples differ.
+    server_.set_answer([](const std::string& prompt, std::int64_t seed) -> std::string {
+      EXPECT_NE(prompt.find("I think I see a "), std::string::npos) << prompt;
+      const char* answers[] = {" kitchen.", " conference room", " the office\nbecause", " kitchen", " hallway, maybe"};
+      return answers[seed % 5];
+    });
+  }
+  std::vector<std::string> build_args(std::vector<std::string> extra = {}) {
+    std::vector<std::string> args = {"map", "build", "--model", (test::clip_testdata() / "tiny-a").string(),
+                                     "--sequence", (dir_ / "ref").string(), "--out", map()};
+    args.insert(args.end(), extra.begin(), extra.end());
+    return args;
+  }
+  std::string map() const { return (dir_ / "map.sqlite").string(); }
+  test::CommandResult localize(const std::string& out) {
+    return run_cli({"localize", "--map", map(), "--sequence", (dir_ / "query").string(), "--out", (dir_ / out).string()});
+  }
+
+  test::TempDir dir_;
+  test::OpenAiTestServer server_;
+};
+
+TEST_F(CliLlm, BuildAndLocalizeAskTheServerOnceAndCacheTheAnswers) {
+  const auto built = run_cli(build_args({"--llm-url", server_.url() + "/v1", "--llm-model", "test-model"}));
+  ASSERT_EQ(built.exit_code, 0) << built.err;
+  // One request per distinct prompt (images with the same top-5 share an answer), n = 5 each.
+  const auto distinct_prompts = [&](const std::string& path) {
+    std::set<std::string> prompts;
+    for (const nlohmann::json& b : server_.bodies(path)) prompts.insert(b["prompt"].get<std::string>());
+    return static_cast<int>(prompts.size());
+  };
+  EXPECT_EQ(server_.requests("/v1/completions"), distinct_prompts("/v1/completions"));
+  const nlohmann::json body = server_.bodies("/v1/completions").front();
+  EXPECT_EQ(body["n"], 5);
+  EXPECT_EQ(body["model"], "test-model");
+  EXPECT_TRUE(body["prompt"].get<std::string>().ends_with("Therefore, this place is most probably a "));
+
+  const auto info = run_cli({"map", "info", map()});
+  EXPECT_NE(info.out.find("openai-compatible completions " + server_.url()), std::string::npos) << info.out;
+
+  const auto first = localize("first.csv");
+  ASSERT_EQ(first.exit_code, 0) << first.err;
+  const int after_first = server_.requests("/v1/completions");
+  EXPECT_EQ(after_first, distinct_prompts("/v1/completions"));  // a prompt asked before is not asked again
+  const auto second = localize("second.csv");
+  ASSERT_EQ(second.exit_code, 0) << second.err;
+  EXPECT_EQ(server_.requests("/v1/completions"), after_first);  // every answer came from the map's cache
+  EXPECT_EQ(read_file(dir_ / "first.csv"), read_file(dir_ / "second.csv"));
+  const std::string results = read_file(dir_ / "first.csv");
+  EXPECT_TRUE(results.starts_with("query,rank,reference,score,s_obj,s_room,room,objects,tx,ty,tz,qx,qy,qz,qw\n"));
+  // The rooms come from the answers: "the office\\nbecause" -> office, "hallway, maybe" -> hallway.
+  const bool a_room_of_the_answers = results.find(",kitchen,") != std::string::npos ||
+                                     results.find(",conference room,") != std::string::npos ||
+                                     results.find(",office,") != std::string::npos ||
+                                     results.find(",hallway,") != std::string::npos;
+  EXPECT_TRUE(a_room_of_the_answers) << results;
+}
+
+TEST_F(CliLlm, ServerIgnoringNGetsOneRequestPerSample) {
+  server_.set_honour_n(false);
+  ASSERT_EQ(run_cli(build_args({"--llm-url", server_.url(), "--llm-model", "test-model", "--llm-samples", "3"})).exit_code, 0);
+  std::set<std::string> prompts;
+  for (const nlohmann::json& b : server_.bodies("/v1/completions")) prompts.insert(b["prompt"].get<std::string>());
+  EXPECT_EQ(server_.requests("/v1/completions"), 3 * static_cast<int>(prompts.size()));  // seeds k, k+1, k+2
+}
+
+TEST_F(CliLlm, ConfigFileGivesTheOptions) {
+  test::write_bytes(dir_ / "fmloc.toml", "llm-url = \"" + server_.url() + "\"\nllm-model = \"test-model\"\nllm-api = \"chat\"\n"
+                                         "llm-samples = 2\nllm-temperature = 0.5\n");
+  const auto built = run_cli(build_args({"--config", (dir_ / "fmloc.toml").string()}));
+  ASSERT_EQ(built.exit_code, 0) << built.err;
+  std::set<std::string> prompts;
+  for (const nlohmann::json& b : server_.bodies("/v1/chat/completions")) {
+    prompts.insert(b["messages"][0]["content"].get<std::string>());
+    EXPECT_EQ(b["temperature"], 0.5);
+    EXPECT_EQ(b["n"], 2);
+  }
+  EXPECT_GE(server_.requests("/v1/chat/completions"), 1);
+  EXPECT_EQ(server_.requests("/v1/chat/completions"), static_cast<int>(prompts.size()));
+  test::write_bytes(dir_ / "bad.toml", "llm-urll = \"x\"\n");
+  const auto bad = run_cli(build_args({"--config", (dir_ / "bad.toml").string()}));
+  EXPECT_EQ(bad.exit_code, 1);
+  EXPECT_NE(bad.err.find("unknown key 'llm-urll'"), std::string::npos) << bad.err;
+}
+
+TEST_F(CliLlm, AFailingServerStopsTheBuildWhichResumesLater) {
+  server_.fail_next(1, test::OpenAiTestServer::Failure::Unauthorized);
+  const auto failed = run_cli(build_args({"--llm-url", server_.url(), "--llm-model", "test-model"}));
+  EXPECT_EQ(failed.exit_code, 1);
+  EXPECT_NE(failed.err.find(server_.url()), std::string::npos) << failed.err;
+  EXPECT_NE(failed.err.find("401"), std::string::npos) << failed.err;
+  const auto resumed = run_cli(build_args({"--llm-url", server_.url(), "--llm-model", "test-model"}));
+  EXPECT_EQ(resumed.exit_code, 0) << resumed.err;
+  EXPECT_NE(resumed.err.find("3 encoded now"), std::string::npos) << resumed.err;
+}
+
+}  // namespace
+}  // namespace fmloc
