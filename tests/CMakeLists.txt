@@ -2,7 +2,7 @@ find_package(GTest REQUIRED)
 include(GoogleTest)
 
 file(GLOB FMLOC_TEST_SOURCES CONFIGURE_DEPENDS *_test.cpp)
-add_executable(fmloc_tests ${FMLOC_TEST_SOURCES} test_support.cpp openai_test_server.cpp)
+add_executable(fmloc_tests ${FMLOC_TEST_SOURCES} test_support.cpp openai_test_server.cpp hub_test_server.cpp)
 target_include_directories(fmloc_tests PRIVATE ${CMAKE_SOURCE_DIR}/src ${CMAKE_CURRENT_SOURCE_DIR})
 # The image tests write PNG and JPEG files with libpng and libjpeg themselves; the language-model
 # tests serve the OpenAI API with cpp-httplib.

@@ -14,5 +14,6 @@ int run_localize(const std::vector<std::string>& args);
 int run_eval(const std::vector<std::string>& args);
 int run_landmarks(const std::vector<std::string>& args);
 int run_demo(const std::vector<std::string>& args);
+int run_models(const std::vector<std::string>& args);
 
 }  // namespace fmloc::cli

@@ -17,6 +17,7 @@ commands:
   localize  match a query sequence against a map, write RESULTS.csv
   eval      the paper's table: mean error and room detection per room, Recall@N
   landmarks learn which labels matter (leave-one-label-out), write a landmark list
+  models    download a CLIP model from the Hugging Face hub (models pull REPO_ID)
   embed     encode images and texts with a CLIP model, write a .safetensors file
   tokenize  print CLIP token ids of each text, one JSON array per line
   bench     benchmark the CLIP engine on a model with random weights (fmloc bench clip)
@@ -42,6 +43,7 @@ int main(int argc, char** argv) {
     if (command == "embed") return fmloc::cli::run_embed(args);
     if (command == "tokenize") return fmloc::cli::run_tokenize(args);
     if (command == "bench") return fmloc::cli::run_bench(args);
+    if (command == "models") return fmloc::cli::run_models(args);
     std::fprintf(stderr, "fmloc: unknown command '%s' (see fmloc --help)\n", command.c_str());
     return 2;
   } catch (const fmloc::Error& e) {

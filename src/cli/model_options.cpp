@@ -2,6 +2,8 @@
 
 #include <cstdio>
 
+#include "hub/hub_client.hpp"
+
 namespace fmloc::cli {
 
 std::vector<OptionSpec> with_model_options(std::vector<OptionSpec> options) {
@@ -32,7 +34,9 @@ ClipOptions clip_options(const Args& args) {
   return options;
 }
 
-ClipModel load_model(const Args& args) { return ClipModel::load(args.required("model"), clip_options(args)); }
+ClipModel load_model(const Args& args) {
+  return ClipModel::load(resolve_model_dir(args.required("model")), clip_options(args));
+}
 
 bool print_help_if_asked(const Args& args, const char* help) {
   if (!args.flag("help")) return false;

@@ -4,6 +4,7 @@
 #include "cli/commands.hpp"
 #include "cli/model_options.hpp"
 #include "clip/model_files.hpp"
+#include "hub/hub_client.hpp"
 
 namespace fmloc::cli {
 
@@ -21,7 +22,7 @@ options:
     std::fputs(kHelp, stdout);
     return 0;
   }
-  const std::filesystem::path dir = args.required("model");
+  const std::filesystem::path dir = resolve_model_dir(args.required("model"));
   if (!std::filesystem::is_directory(dir)) throw Error(dir.string() + ": not a model directory");
   std::string source;
   const Tokenizer tokenizer = load_model_tokenizer(dir, source);

@@ -1,6 +1,7 @@
 #pragma once
-// Opens the vision-language model a --model names: a CLIP folder, or "synthetic:office-floor" for
-// the synthetic world's simulated sensor.
+// Opens the vision-language model a --model names: a CLIP folder, a Hugging Face repository id
+// already pulled into the cache (fmloc models pull; a folder of that name wins), or
+// "synthetic:office-floor" for the synthetic world's simulated sensor.
 #include <memory>
 #include <string>
 

@@ -1,0 +1,116 @@
+// fmloc models pull: downloads a CLIP model from a Hugging Face model repository and prints the
+// folder that --model takes.
+#include <fmt/format.h>
+#include <unistd.h>
+
+#include <chrono>
+#include <cstdio>
+#include <string>
+#include <vector>
+
+#include "cli/args.hpp"
+#include "cli/commands.hpp"
+#include "fmloc/error.hpp"
+#include "hub/hub_client.hpp"
+
+namespace fmloc::cli {
+namespace {
+
+constexpr const char* kHelp = R"(usage: fmloc models pull REPO_ID [--revision REV] [--dir DIR]
+
+Downloads a CLIP model from a Hugging Face model repository (e.g. openai/clip-vit-base-patch32)
+and prints the model folder on stdout, for --model. Fetches config.json, model.safetensors,
+preprocessor_config.json, vocab.json, merges.txt, tokenizer_config.json, special_tokens_map.json,
+open_clip_config.json and open_clip_model.safetensors, skipping those the repository lacks.
+Files go to the Hugging Face cache (shared with huggingface_hub and transformers) unless --dir is
+given. An interrupted download resumes on the next run; every file is checked against the size
+and sha256 the hub announces before it is put in place; complete files are not fetched again.
+
+options:
+  --revision REV   branch, tag or commit (default main)
+  --dir DIR        put the files straight into DIR instead of the cache
+
+environment:
+  HF_ENDPOINT      the hub (default https://huggingface.co)
+  HF_TOKEN         access token for private and gated repositories (sent only to the hub)
+  HF_HUB_CACHE     the cache (default $HF_HOME/hub, else ~/.cache/huggingface/hub)
+)";
+
+// 532 B, 1.1 kB, 6.9 MB, 1.7 GB.
+std::string human_size(double bytes) {
+  if (bytes < 1e3) return fmt::format("{:.0f} B", bytes);
+  if (bytes < 1e6) return fmt::format("{:.1f} kB", bytes / 1e3);
+  if (bytes < 1e9) return fmt::format("{:.1f} MB", bytes / 1e6);
+  return fmt::format("{:.2f} GB", bytes / 1e9);
+}
+
+// One line per file on stderr: redrawn in place on a terminal (at most 10 times a second),
+// written once when the file is done otherwise.
+class ProgressBar {
+ public:
+  ProgressBar() : terminal_(::isatty(2) == 1) {}
+
+  void operator()(const DownloadProgress& p) {
+    const auto now = std::chrono::steady_clock::now();
+    if (!p.finished && (!terminal_ || now - last_draw_ < std::chrono::milliseconds(100))) return;
+    last_draw_ = now;
+    const double rate = p.seconds > 0 ? (p.bytes_done - p.resumed_from) / p.seconds : 0;
+    std::string line = fmt::format("{:<28}", p.file);
+    if (p.bytes_total > 0) {
+      const int filled = static_cast<int>(20.0 * p.bytes_done / p.bytes_total);
+      line += fmt::format(" [{:#<{}}{:-<{}}] {} / {}", "", filled, "", 20 - filled, human_size(p.bytes_done),
+                          human_size(p.bytes_total));
+    } else {
+      line += fmt::format(" {}", human_size(p.bytes_done));
+    }
+    line += fmt::format("  {}/s", human_size(rate));
+    if (p.finished && p.resumed_from > 0) line += fmt::format(" (resumed at {})", human_size(p.resumed_from));
+    // On a terminal the line is cleared to its end, as a redraw may be shorter than the last.
+    std::fprintf(stderr, "%s%s%s%s", terminal_ ? "\r" : "", line.c_str(), terminal_ ? "\x1b[K" : "",
+                 p.finished ? "\n" : "");
+    std::fflush(stderr);
+  }
+
+ private:
+  bool terminal_;
+  std::chrono::steady_clock::time_point last_draw_{};
+};
+
+int run_pull(const std::vector<std::string>& argv) {
+  const Args args("fmloc models pull", argv, {{"revision", true}, {"dir", true}, {"help", false}});
+  if (args.flag("help")) {
+    std::fputs(kHelp, stdout);
+    return 0;
+  }
+  if (args.positionals().size() != 1)
+    throw Error(args.positionals().empty() ? "give the repository id, e.g. openai/clip-vit-base-patch32"
+                                           : "unexpected argument '" + args.positionals()[1] + "' (one REPO_ID)");
+  PullOptions options;
+  options.revision = args.last("revision").value_or("main");
+  options.local_dir = args.last("dir").value_or("");
+  if (args.last("dir") && options.local_dir.empty()) throw Error("--dir needs a folder");
+  ProgressBar bar;
+  options.progress = [&bar](const DownloadProgress& p) { bar(p); };
+  const PullResult result = pull_model(args.positionals()[0], options);
+  for (const PulledFile& f : result.files) {
+    if (f.state == PulledFileState::AlreadyComplete)
+      std::fprintf(stderr, "%-28s already complete (%s)\n", f.name.c_str(), human_size(f.size).c_str());
+    else if (f.state == PulledFileState::NotInRepository)
+      std::fprintf(stderr, "%-28s not in the repository, skipped\n", f.name.c_str());
+  }
+  std::printf("%s\n", result.model_dir.c_str());
+  return std::fflush(stdout) == 0 ? 0 : 1;
+}
+
+}  // namespace
+
+int run_models(const std::vector<std::string>& argv) {
+  if (argv.empty() || argv[0] == "--help" || argv[0] == "-h") {
+    std::fputs(kHelp, argv.empty() ? stderr : stdout);
+    return argv.empty() ? 2 : 0;
+  }
+  if (argv[0] == "pull") return run_pull({argv.begin() + 1, argv.end()});
+  throw Error("unknown subcommand '" + argv[0] + "' (see fmloc models --help)");
+}
+
+}  // namespace fmloc::cli

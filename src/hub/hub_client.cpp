@@ -1,0 +1,665 @@
+#include "hub/hub_client.hpp"
+
+#include <fcntl.h>
+#include <fmt/format.h>
+#include <httplib.h>
+#include <sys/file.h>
+#include <sys/stat.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <cctype>
+#include <cerrno>
+#include <chrono>
+#include <cstdlib>
+#include <cstring>
+#include <exception>
+#include <map>
+#include <memory>
+
+#include "fmloc/error.hpp"
+#include "io/file_io.hpp"
+#include "io/sha256.hpp"
+
+namespace fmloc {
+
+namespace fs = std::filesystem;
+
+const std::vector<std::string> kHubModelFiles = {
+    "config.json", "model.safetensors", "preprocessor_config.json", "vocab.json", "merges.txt",
+    "tokenizer_config.json", "special_tokens_map.json", "open_clip_config.json", "open_clip_model.safetensors"};
+
+namespace {
+
+constexpr int kMaxRedirects = 10;
+constexpr std::size_t kWriteBuffer = 1 << 20;
+
+std::string env(const char* name) {
+  const char* value = std::getenv(name);
+  return value ? value : "";
+}
+
+bool starts_with(const std::string& s, const char* prefix) { return s.rfind(prefix, 0) == 0; }
+
+// The hub's rules: NAME or ORG/NAME, each part of letters, digits, '-', '_' and '.', at most 96
+// long, neither starting nor ending with '-' or '.', without "--" or "..".
+bool is_valid_repo_id(const std::string& id) {
+  const std::size_t slash = id.find('/');
+  std::vector<std::string> parts{id.substr(0, slash)};
+  if (slash != std::string::npos) parts.push_back(id.substr(slash + 1));
+  for (const std::string& p : parts) {
+    if (p.empty() || p.size() > 96) return false;
+    if (!std::all_of(p.begin(), p.end(),
+                     [](unsigned char c) { return std::isalnum(c) || c == '-' || c == '_' || c == '.'; }))
+      return false;
+    if (p.front() == '-' || p.front() == '.' || p.back() == '-' || p.back() == '.') return false;
+    if (p.find("--") != std::string::npos || p.find("..") != std::string::npos) return false;
+  }
+  return true;
+}
+
+// Revisions become paths under refs/ (and snapshots/ when the hub names no commit): "main",
+// "v1.0" or "refs/pr/1", never one that climbs out.
+bool is_safe_relative_path(const std::string& s) {
+  if (s.empty() || s.front() == '/' || s.back() == '/') return false;
+  if (std::any_of(s.begin(), s.end(), [](unsigned char c) { return c < 0x20 || c == '\\'; })) return false;
+  std::size_t start = 0;
+  while (true) {
+    const std::size_t end = s.find('/', start);
+    const std::string part = s.substr(start, end - start);
+    if (part.empty() || part == "." || part == "..") return false;
+    if (end == std::string::npos) return true;
+    start = end + 1;
+  }
+}
+
+// A commit or ETag used as one file name.
+bool is_safe_name(const std::string& s) {
+  return !s.empty() && s != "." && s != ".." && std::all_of(s.begin(), s.end(), [](unsigned char c) {
+    return std::isalnum(c) || c == '-' || c == '_' || c == '.';
+  });
+}
+
+bool is_sha256_hex(const std::string& s) {
+  return s.size() == 64 && std::all_of(s.begin(), s.end(), [](unsigned char c) { return std::isxdigit(c); });
+}
+
+std::string unquote_etag(std::string etag) {
+  if (starts_with(etag, "W/")) etag.erase(0, 2);
+  if (etag.size() >= 2 && etag.front() == '"' && etag.back() == '"') etag = etag.substr(1, etag.size() - 2);
+  return etag;
+}
+
+std::string percent_encode(const std::string& s) {
+  std::string out;
+  for (unsigned char c : s) {
+    if (std::isalnum(c) || c == '-' || c == '_' || c == '.' || c == '~')
+      out += static_cast<char>(c);
+    else
+      out += fmt::format("%{:02X}", c);
+  }
+  return out;
+}
+
+std::optional<std::uint64_t> parse_size(const std::string& text) {
+  if (text.empty() || !std::all_of(text.begin(), text.end(), [](unsigned char c) { return std::isdigit(c); }))
+    return std::nullopt;
+  return std::stoull(text);
+}
+
+// START of a Content-Range header "bytes START-END/TOTAL".
+std::optional<std::uint64_t> range_start(const std::string& content_range) {
+  if (!starts_with(content_range, "bytes ")) return std::nullopt;
+  return parse_size(content_range.substr(6, content_range.find('-') - 6));
+}
+
+struct Url {
+  std::string origin;  // scheme://host[:port], what httplib::Client takes
+  std::string target;  // /path?query, sent as is
+};
+
+Url parse_url(const std::string& url) {
+  const std::size_t scheme_end = url.find("://");
+  const std::string scheme = scheme_end == std::string::npos ? "" : url.substr(0, scheme_end);
+  if (scheme != "http" && scheme != "https") throw Error(fmt::format("{}: not an http or https URL", url));
+  const std::size_t path_start = url.find_first_of("/?#", scheme_end + 3);
+  Url u{url.substr(0, path_start), path_start == std::string::npos ? "/" : url.substr(path_start)};
+  if (u.origin.size() == scheme_end + 3) throw Error(fmt::format("{}: URL without a host", url));
+  u.target = u.target.substr(0, u.target.find('#'));
+  if (u.target.empty() || u.target.front() != '/') u.target = "/" + u.target;
+  return u;
+}
+
+// A Location header as an absolute URL: absolute, scheme-relative, host-relative or path-relative.
+std::string resolve_location(const Url& base, const std::string& location) {
+  if (starts_with(location, "http://") || starts_with(location, "https://")) return location;
+  if (starts_with(location, "//")) return base.origin.substr(0, base.origin.find("://") + 1) + location;
+  if (starts_with(location, "/")) return base.origin + location;
+  const std::string path = base.target.substr(0, base.target.find('?'));
+  return base.origin + path.substr(0, path.rfind('/') + 1) + location;
+}
+
+bool is_redirect(int status) {
+  return status == 301 || status == 302 || status == 303 || status == 307 || status == 308;
+}
+
+// The origins a pull talks to, one keep-alive connection each. The token goes to the hub's own
+// origin only, never to the CDN its redirects point to.
+class Http {
+ public:
+  Http(std::string hub_origin, std::string token) : hub_origin_(std::move(hub_origin)), token_(std::move(token)) {}
+
+  httplib::Client& client(const std::string& origin) {
+    std::unique_ptr<httplib::Client>& c = clients_[origin];
+    if (!c) {
+      c = std::make_unique<httplib::Client>(origin);
+      if (!c->is_valid()) throw Error(fmt::format("{}: cannot open a connection to this URL", origin));
+      c->set_follow_location(false);  // the hub's redirect itself carries the checksum
+      c->set_url_encode(false);       // targets are encoded already (CDN URLs are signed)
+      c->set_decompress(false);
+      c->set_keep_alive(true);
+      c->set_connection_timeout(15);
+      c->set_read_timeout(60);
+    }
+    return *c;
+  }
+
+  httplib::Headers headers(const Url& url, std::uint64_t range_start) const {
+    // identity: Content-Length and the bytes are the file's own, not a compressed form.
+    httplib::Headers h{{"Accept-Encoding", "identity"}, {"User-Agent", "fmloc"}};
+    if (!token_.empty() && url.origin == hub_origin_) h.emplace("Authorization", "Bearer " + token_);
+    if (range_start > 0) h.emplace("Range", fmt::format("bytes={}-", range_start));
+    return h;
+  }
+
+  bool has_token() const { return !token_.empty(); }
+
+ private:
+  std::string hub_origin_, token_;
+  std::map<std::string, std::unique_ptr<httplib::Client>> clients_;
+};
+
+// An FILE.incomplete download, locked against a second pull writing it at the same time.
+class PartialFile {
+ public:
+  explicit PartialFile(fs::path path) : path_(std::move(path)) {
+    fd_ = ::open(path_.c_str(), O_WRONLY | O_CREAT | O_CLOEXEC, 0644);
+    if (fd_ < 0) throw Error(fmt::format("{}: cannot create: {}", path_.string(), std::strerror(errno)));
+    if (::flock(fd_, LOCK_EX | LOCK_NB) != 0) {
+      ::close(fd_);
+      throw Error(fmt::format("{}: another fmloc models pull is downloading this file", path_.string()));
+    }
+  }
+  ~PartialFile() {
+    try {
+      flush();
+      if (size() == 0) ::unlink(path_.c_str());  // nothing to resume: leave no empty file behind
+    } catch (const Error&) {
+    }
+    ::close(fd_);
+  }
+  PartialFile(const PartialFile&) = delete;
+  PartialFile& operator=(const PartialFile&) = delete;
+
+  std::uint64_t size() const {
+    struct stat st {};
+    if (::fstat(fd_, &st) != 0) throw Error(fmt::format("{}: cannot stat: {}", path_.string(), std::strerror(errno)));
+    return static_cast<std::uint64_t>(st.st_size);
+  }
+  // Keeps the first `offset` bytes; what follows is written after them.
+  void keep(std::uint64_t offset) {
+    buffer_.clear();
+    if (::ftruncate(fd_, static_cast<off_t>(offset)) != 0 || ::lseek(fd_, static_cast<off_t>(offset), SEEK_SET) < 0)
+      throw Error(fmt::format("{}: cannot truncate: {}", path_.string(), std::strerror(errno)));
+  }
+  void append(const char* data, std::size_t n) {
+    buffer_.append(data, n);
+    if (buffer_.size() >= kWriteBuffer) flush();
+  }
+  void flush() {
+    const char* p = buffer_.data();
+    std::size_t left = buffer_.size();
+    while (left > 0) {
+      const ssize_t n = ::write(fd_, p, left);
+      if (n < 0 && errno == EINTR) continue;
+      if (n <= 0) throw Error(fmt::format("{}: write failed: {}", path_.string(), std::strerror(errno)));
+      p += n;
+      left -= static_cast<std::size_t>(n);
+    }
+    buffer_.clear();
+  }
+  void sync() {
+    flush();
+    if (::fsync(fd_) != 0) throw Error(fmt::format("{}: write failed: {}", path_.string(), std::strerror(errno)));
+  }
+
+ private:
+  fs::path path_;
+  int fd_ = -1;
+  std::string buffer_;
+};
+
+// What the hub says about one file.
+struct RemoteFile {
+  std::string name;
+  bool exists = false;
+  std::string resolve_url;  // where the download starts (the hub redirects to its CDN afresh) and messages name
+  std::string etag;         // X-Linked-Etag (LFS: the sha256), else ETag (the git blob sha)
+  std::string sha256;       // verified when the hub gave it
+  std::optional<std::uint64_t> size;
+  std::string commit;  // X-Repo-Commit
+};
+
+class Puller {
+ public:
+  Puller(std::string repo_id, const PullOptions& options, std::string endpoint, std::string token)
+      : repo_(std::move(repo_id)),
+        options_(options),
+        endpoint_(std::move(endpoint)),
+        hub_origin_(parse_url(endpoint_).origin),
+        http_(hub_origin_, std::move(token)) {}
+
+  RemoteFile resolve(const std::string& file, const std::string& revision);
+  PulledFileState fetch(const RemoteFile& f, const fs::path& target);
+
+ private:
+  void download(const RemoteFile& f, PartialFile& out, std::uint64_t offset);
+  void report(const RemoteFile& f, std::uint64_t done, std::uint64_t resumed_from,
+              std::chrono::steady_clock::time_point start, bool finished) const;
+  // from_hub: the hub answered (not its CDN), so 401 and 403 are about the token.
+  Error http_error(const std::string& url, const httplib::Response& res, bool from_hub = true) const;
+
+  std::string repo_;
+  const PullOptions& options_;
+  std::string endpoint_, hub_origin_;
+  Http http_;
+};
+
+std::string describe(httplib::Error error) {
+  switch (error) {
+    case httplib::Error::Connection:
+      return "connection refused or host unreachable";
+    case httplib::Error::ConnectionTimeout:
+      return "connection timed out";
+    case httplib::Error::Read:
+      return "the connection broke while reading";
+    case httplib::Error::Write:
+      return "the connection broke while writing";
+    case httplib::Error::SSLConnection:
+      return "TLS handshake failed";
+    case httplib::Error::SSLLoadingCerts:
+      return "cannot load the system's CA certificates";
+    case httplib::Error::SSLServerVerification:
+      return "the server's TLS certificate is not trusted";
+    default:
+      return "HTTP client error: " + httplib::to_string(error);
+  }
+}
+
+Error unreachable(const std::string& url, httplib::Error error) {
+  return Error(fmt::format("cannot reach {}: {} (check the network and HF_ENDPOINT)", url, describe(error)));
+}
+
+Error Puller::http_error(const std::string& url, const httplib::Response& res, bool from_hub) const {
+  const std::string hub_says =
+      res.has_header("X-Error-Message") ? " (" + res.get_header_value("X-Error-Message") + ")" : "";
+  const std::string head = fmt::format("{}: HTTP {}{}", url, res.status, hub_says);
+  if (!from_hub) return Error(fmt::format("{} {}", head, res.reason));
+  if (res.status == 401 && http_.has_token())
+    return Error(fmt::format("{}: HF_TOKEN was not accepted for repository {}; check the token and the repository id",
+                             head, repo_));
+  if (res.status == 401)
+    return Error(fmt::format(
+        "{}: repository {} does not exist, or is private or gated: set HF_TOKEN to a token with access", head, repo_));
+  if (res.status == 403)
+    return Error(
+        fmt::format("{}: the token has no access to repository {} (for a gated repository, accept its "
+                    "conditions on its hub page first)",
+                    head, repo_));
+  return Error(fmt::format("{} {}", head, res.reason));
+}
+
+RemoteFile Puller::resolve(const std::string& file, const std::string& revision) {
+  RemoteFile f;
+  f.name = file;
+  f.resolve_url = fmt::format("{}/{}/resolve/{}/{}", endpoint_, repo_, percent_encode(revision), percent_encode(file));
+  std::string url = f.resolve_url;
+  for (int hop = 0; hop <= kMaxRedirects; ++hop) {
+    const Url u = parse_url(url);
+    const httplib::Result r = http_.client(u.origin).Head(u.target, http_.headers(u, 0));
+    if (!r) throw unreachable(f.resolve_url, r.error());
+    const httplib::Response& res = r.value();
+    if (f.commit.empty()) f.commit = res.get_header_value("X-Repo-Commit");
+    if (f.etag.empty() && res.has_header("X-Linked-Etag")) {
+      f.etag = unquote_etag(res.get_header_value("X-Linked-Etag"));
+      if (is_sha256_hex(f.etag)) f.sha256 = f.etag;
+    }
+    if (!f.size && res.has_header("X-Linked-Size")) f.size = parse_size(res.get_header_value("X-Linked-Size"));
+    if (res.status == 200) {
+      f.exists = true;
+      if (f.etag.empty()) f.etag = unquote_etag(res.get_header_value("ETag"));
+      if (!f.size) f.size = parse_size(res.get_header_value("Content-Length"));
+      return f;
+    }
+    if (is_redirect(res.status)) {
+      if (!res.has_header("Location"))
+        throw Error(fmt::format("{}: HTTP {} redirect without a Location", f.resolve_url, res.status));
+      // The hub redirects an LFS file to its CDN with the file's sha256 and size; other
+      // redirects (a renamed repository) lead to the hub again.
+      if (res.has_header("X-Linked-Etag")) {
+        f.exists = true;
+        return f;
+      }
+      url = resolve_location(u, res.get_header_value("Location"));
+      continue;
+    }
+    if (res.status == 404) return f;
+    throw http_error(f.resolve_url, res);
+  }
+  throw Error(fmt::format("{}: more than {} redirects", f.resolve_url, kMaxRedirects));
+}
+
+void Puller::report(const RemoteFile& f, std::uint64_t done, std::uint64_t resumed_from,
+                    std::chrono::steady_clock::time_point start, bool finished) const {
+  if (!options_.progress) return;
+  DownloadProgress p;
+  p.file = f.name;
+  p.bytes_done = done;
+  p.bytes_total = f.size.value_or(0);
+  p.resumed_from = resumed_from;
+  p.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  p.finished = finished;
+  options_.progress(p);
+}
+
+// Appends the bytes after `offset` to `out` (Range request), or rewrites it when the server
+// answers with the whole file.
+void Puller::download(const RemoteFile& f, PartialFile& out, std::uint64_t offset) {
+  const auto start = std::chrono::steady_clock::now();
+  // From the hub again rather than the CDN URL the metadata saw: signed CDN URLs expire while
+  // earlier files download.
+  std::string url = f.resolve_url;
+  bool restarted = false;
+  for (int hop = 0; hop <= kMaxRedirects; ++hop) {
+    const Url u = parse_url(url);
+    int status = 0;
+    bool accepted = false;  // a 200 or a 206 for the range asked for: the body is the file's
+    std::string location;
+    std::uint64_t done = offset, resumed_from = offset;
+    std::exception_ptr failure;
+    httplib::Response refused;
+    const httplib::Result r = http_.client(u.origin).Get(
+        u.target, http_.headers(u, offset),
+        [&](const httplib::Response& res) {
+          status = res.status;
+          location = res.get_header_value("Location");
+          try {
+            if (res.status == 200) {  // the whole file: start over
+              out.keep(0);
+              done = resumed_from = 0;
+              accepted = true;
+            } else if (res.status == 206 && offset > 0 &&
+                       range_start(res.get_header_value("Content-Range")) == offset) {
+              out.keep(offset);
+              accepted = true;
+            }
+          } catch (...) {
+            failure = std::current_exception();
+            return false;
+          }
+          if (!accepted) refused = res;
+          return accepted;
+        },
+        [&](const char* data, std::size_t n) {
+          try {
+            out.append(data, n);
+          } catch (...) {
+            failure = std::current_exception();
+            return false;
+          }
+          done += n;
+          report(f, done, resumed_from, start, false);
+          return true;
+        });
+    out.flush();  // what arrived stays for the next run to resume
+    if (failure) std::rethrow_exception(failure);
+    // CDN URLs are signed: messages name the hub's URL and the CDN's origin only.
+    const bool from_hub = u.origin == hub_origin_;
+    const std::string where = from_hub ? f.resolve_url : f.resolve_url + " (via " + u.origin + ")";
+    if (accepted) {
+      if (!r) {
+        const std::string total = f.size ? fmt::format(" of {}", *f.size) : "";
+        throw Error(fmt::format("{}: download interrupted after {}{} bytes ({}); run the command again to resume",
+                                where, done, total, describe(r.error())));
+      }
+      report(f, done, resumed_from, start, true);
+      return;
+    }
+    if (status == 0) throw unreachable(where, r.error());
+    if (is_redirect(status) && !location.empty()) {
+      url = resolve_location(u, location);
+      continue;
+    }
+    // 416 or a 206 for another range: the kept bytes do not fit the file, so fetch it whole.
+    if ((status == 416 || status == 206) && offset > 0 && !restarted) {
+      out.keep(0);
+      offset = 0;
+      restarted = true;
+      continue;
+    }
+    throw http_error(where, refused, from_hub);
+  }
+  throw Error(fmt::format("{}: more than {} redirects", f.resolve_url, kMaxRedirects));
+}
+
+// Whether `path` holds the file the hub describes (by size, and sha256 when known).
+bool is_complete(const RemoteFile& f, const fs::path& path) {
+  std::error_code ec;
+  if (!fs::is_regular_file(path, ec)) return false;
+  if (f.size && fs::file_size(path) != *f.size) return false;
+  return f.sha256.empty() || sha256_file_hex(path) == f.sha256;
+}
+
+PulledFileState Puller::fetch(const RemoteFile& f, const fs::path& target) {
+  if (is_complete(f, target)) return PulledFileState::AlreadyComplete;
+  fs::create_directories(target.parent_path());
+  fs::path partial = target;
+  partial += ".incomplete";
+  PartialFile out(partial);
+  std::uint64_t offset = out.size();
+  if (f.size && offset > *f.size) offset = 0;
+  if (f.size && offset == *f.size)
+    report(f, offset, offset, std::chrono::steady_clock::now(), true);
+  else
+    download(f, out, offset);
+  out.sync();
+
+  const std::uint64_t size = fs::file_size(partial);
+  if (f.size && size < *f.size)
+    throw Error(fmt::format("{}: download stopped after {} of {} bytes; run the command again to resume", f.resolve_url,
+                            size, *f.size));
+  if (f.size && size > *f.size) {
+    fs::remove(partial);
+    throw Error(fmt::format("{}: got {} bytes, the hub announced {}; removed the download, run the command again",
+                            f.resolve_url, size, *f.size));
+  }
+  if (!f.sha256.empty()) {
+    const std::string actual = sha256_file_hex(partial);
+    if (actual != f.sha256) {
+      fs::remove(partial);
+      throw Error(
+          fmt::format("{}: sha256 mismatch: expected {}, got {}; removed the corrupted download, run the "
+                      "command again",
+                      f.resolve_url, f.sha256, actual));
+    }
+  }
+  fs::rename(partial, target);
+  return PulledFileState::Downloaded;
+}
+
+// Replaces `link` by a symlink to `target` in one step.
+void replace_symlink(const fs::path& target, const fs::path& link) {
+  fs::path tmp = link;
+  tmp += ".tmp-" + std::to_string(::getpid());
+  fs::remove(tmp);
+  fs::create_symlink(target, tmp);
+  fs::rename(tmp, link);
+}
+
+std::string hub_endpoint() {
+  std::string endpoint = env("HF_ENDPOINT");
+  if (endpoint.empty()) endpoint = "https://huggingface.co";
+  while (!endpoint.empty() && endpoint.back() == '/') endpoint.pop_back();
+  try {
+    parse_url(endpoint);
+  } catch (const Error& e) {
+    throw Error(fmt::format("HF_ENDPOINT: {}", e.what()));
+  }
+  return endpoint;
+}
+
+std::string hub_token() {
+  std::string token = env("HF_TOKEN");
+  while (!token.empty() && std::isspace(static_cast<unsigned char>(token.back()))) token.pop_back();
+  while (!token.empty() && std::isspace(static_cast<unsigned char>(token.front()))) token.erase(0, 1);
+  if (std::any_of(token.begin(), token.end(), [](unsigned char c) { return c < 0x20 || c == 0x7f; }))
+    throw Error("HF_TOKEN contains control characters");
+  return token;
+}
+
+fs::path repo_cache_dir(const std::string& repo_id) {
+  std::string name = "models--" + repo_id;
+  if (const std::size_t slash = name.find('/'); slash != std::string::npos) name.replace(slash, 1, "--");
+  return hub_cache_dir() / name;
+}
+
+PullResult pull(const std::string& repo_id, const PullOptions& options) {
+  if (!is_valid_repo_id(repo_id))
+    throw Error(fmt::format(
+        "'{}' is not a Hugging Face repository id (expected ORG/NAME, e.g. openai/clip-vit-base-patch32)", repo_id));
+  if (!is_safe_relative_path(options.revision))
+    throw Error(fmt::format("'{}' is not a valid revision (a branch, tag or commit)", options.revision));
+  const std::string endpoint = hub_endpoint();
+  Puller puller(repo_id, options, endpoint, hub_token());
+
+  // Metadata first, so that a repository without a model fails before any large download. Once
+  // the hub names the commit, the other files are asked for at that commit: a push during the
+  // pull cannot mix two versions.
+  std::vector<RemoteFile> remote;
+  std::string revision = options.revision;
+  for (const std::string& file : kHubModelFiles) {
+    RemoteFile f = puller.resolve(file, revision);
+    if (is_safe_name(f.commit) && f.commit != revision) {
+      revision = f.commit;
+      if (f.exists) f = puller.resolve(file, revision);
+    }
+    remote.push_back(std::move(f));
+  }
+  auto has = [&](const char* name) {
+    return std::any_of(remote.begin(), remote.end(), [&](const RemoteFile& f) { return f.name == name && f.exists; });
+  };
+  if (!has("config.json") && !has("open_clip_config.json"))
+    throw Error(fmt::format("repository {} not found or has no CLIP model files at revision {} ({})", repo_id,
+                            options.revision, endpoint));
+  if (!(has("config.json") && has("model.safetensors")) &&
+      !(has("open_clip_config.json") && has("open_clip_model.safetensors"))) {
+    std::string found;
+    for (const RemoteFile& f : remote)
+      if (f.exists) found += (found.empty() ? "" : ", ") + f.name;
+    throw Error(
+        fmt::format("repository {} at revision {} has no complete CLIP model: it needs config.json + "
+                    "model.safetensors or open_clip_config.json + open_clip_model.safetensors, and has {}",
+                    repo_id, options.revision, found));
+  }
+
+  PullResult result;
+  result.commit = options.revision;
+  for (const RemoteFile& f : remote)
+    if (!f.commit.empty()) {
+      result.commit = f.commit;
+      break;
+    }
+  const bool to_cache = options.local_dir.empty();
+  if (to_cache && !is_safe_name(result.commit) && result.commit != options.revision)
+    throw Error(fmt::format("{}: the hub named an invalid commit '{}'", remote.front().resolve_url, result.commit));
+  const fs::path repo_dir = to_cache ? repo_cache_dir(repo_id) : fs::path();
+  const fs::path dir = to_cache ? repo_dir / "snapshots" / result.commit : fs::absolute(options.local_dir);
+
+  std::vector<fs::path> places;
+  for (const RemoteFile& f : remote) {
+    fs::path place;
+    if (f.exists) {
+      if (to_cache && !is_safe_name(f.etag))
+        throw Error(fmt::format("{}: the hub sent no usable ETag to name the file in the cache; use --dir instead",
+                                f.resolve_url));
+      place = to_cache ? repo_dir / "blobs" / f.etag : dir / f.name;
+      const PulledFileState state = puller.fetch(f, place);
+      result.files.push_back({f.name, state, fs::file_size(place)});
+    } else {
+      result.files.push_back({f.name, PulledFileState::NotInRepository, 0});
+    }
+    places.push_back(place);
+  }
+
+  // The snapshot appears only once every file is in place, so it is never a partial model.
+  if (to_cache) {
+    fs::create_directories(dir);
+    for (std::size_t i = 0; i < remote.size(); ++i)
+      if (remote[i].exists) replace_symlink(places[i].lexically_relative(dir), dir / remote[i].name);
+    if (result.commit != options.revision) {
+      const fs::path ref = repo_dir / "refs" / options.revision;
+      fs::create_directories(ref.parent_path());
+      write_file_atomic(ref, result.commit);
+    }
+  }
+  result.model_dir = dir;
+  return result;
+}
+
+}  // namespace
+
+fs::path hub_cache_dir() {
+  if (const std::string dir = env("HF_HUB_CACHE"); !dir.empty()) return fs::absolute(dir);
+  if (const std::string dir = env("HF_HOME"); !dir.empty()) return fs::absolute(fs::path(dir) / "hub");
+  if (const std::string dir = env("XDG_CACHE_HOME"); !dir.empty())
+    return fs::absolute(fs::path(dir) / "huggingface" / "hub");
+  if (const std::string dir = env("HOME"); !dir.empty()) return fs::path(dir) / ".cache" / "huggingface" / "hub";
+  throw Error("cannot find the Hugging Face cache: set HF_HUB_CACHE or HOME");
+}
+
+PullResult pull_model(const std::string& repo_id, const PullOptions& options) {
+  try {
+    return pull(repo_id, options);
+  } catch (const fs::filesystem_error& e) {  // a folder that cannot be created, a full disk
+    throw Error(fmt::format("{}: {}", e.path1().string(), e.code().message()));
+  }
+}
+
+std::optional<fs::path> find_pulled_model(const std::string& repo_id, const std::string& revision) {
+  if (!is_valid_repo_id(repo_id) || !is_safe_relative_path(revision)) return std::nullopt;
+  fs::path repo_dir;
+  try {
+    repo_dir = repo_cache_dir(repo_id);
+  } catch (const Error&) {
+    return std::nullopt;
+  }
+  std::string commit = revision;
+  const fs::path ref = repo_dir / "refs" / revision;
+  std::error_code ec;
+  if (fs::is_regular_file(ref, ec)) {
+    commit = read_file(ref);
+    while (!commit.empty() && std::isspace(static_cast<unsigned char>(commit.back()))) commit.pop_back();
+    if (!is_safe_name(commit)) return std::nullopt;
+  }
+  const fs::path snapshot = repo_dir / "snapshots" / commit;
+  if (!fs::is_directory(snapshot, ec)) return std::nullopt;
+  return snapshot;
+}
+
+std::filesystem::path resolve_model_dir(const std::string& model) {
+  std::error_code ec;
+  if (std::filesystem::is_directory(model, ec)) return model;
+  return find_pulled_model(model).value_or(std::filesystem::path(model));
+}
+
+}  // namespace fmloc

@@ -1,0 +1,218 @@
+#include "hub_test_server.hpp"
+
+#include <httplib.h>
+
+#include <chrono>
+#include <map>
+#include <mutex>
+#include <string_view>
+#include <thread>
+
+#include "io/mapped_file.hpp"
+#include "io/sha256.hpp"
+
+namespace fmloc::test {
+
+namespace {
+
+bool is_lfs(const std::string& file) {
+  return file.size() > 12 && file.compare(file.size() - 12, 12, ".safetensors") == 0;
+}
+
+// One httplib server listening on an ephemeral port of 127.0.0.1 in its own thread.
+struct RunningServer {
+  httplib::Server server;
+  int port = 0;
+  std::thread thread;
+
+  void start() {
+    port = server.bind_to_any_port("127.0.0.1");
+    if (port <= 0) throw std::runtime_error("test hub: cannot bind 127.0.0.1");
+    thread = std::thread([this] { server.listen_after_bind(); });
+  }
+  ~RunningServer() {
+    if (!thread.joinable()) return;
+    // stop() does nothing before the accept loop has started.
+    while (!server.is_running()) std::this_thread::sleep_for(std::chrono::milliseconds(1));
+    server.stop();
+    thread.join();
+  }
+};
+
+struct HubFile {
+  MappedFile mapped;
+  std::string_view bytes;
+  std::string sha256;
+};
+
+// Each file is mapped and hashed once per test run, which keeps every test fast.
+const HubFile& load_file(const std::filesystem::path& path) {
+  static std::mutex mutex;
+  static std::map<std::filesystem::path, HubFile> cache;
+  std::lock_guard lock(mutex);
+  auto it = cache.find(path);
+  if (it == cache.end()) {
+    HubFile file{MappedFile(path), {}, {}};
+    file.bytes = {reinterpret_cast<const char*>(file.mapped.data()), file.mapped.size()};
+    file.sha256 = sha256_hex(file.bytes);
+    it = cache.emplace(path, std::move(file)).first;
+  }
+  return it->second;
+}
+
+// Serves the bytes in place, not copied; httplib answers a Range request with 206 and its part.
+void serve_bytes(httplib::Response& res, std::string_view bytes) {
+  res.set_content_provider(bytes.size(), "application/octet-stream",
+                           [bytes](std::size_t offset, std::size_t length, httplib::DataSink& sink) {
+                             return sink.write(bytes.data() + offset, length);
+                           });
+}
+
+}  // namespace
+
+struct HubTestServer::Impl {
+  std::string repo_id;
+  std::map<std::string, const HubFile*> files;  // by name
+  std::map<std::string, const HubFile*> blobs;  // the LFS files by sha256
+
+  mutable std::mutex mutex;  // guards what follows: the servers' threads read and write it
+  CdnFault fault = CdnFault::None;
+  bool dropped_once = false;
+  int refuse_status = 0;
+  bool relative_redirects = false;
+  std::vector<std::string> cdn_ranges, hub_paths, hub_authorizations, cdn_authorizations;
+
+  RunningServer hub, cdn;
+
+  void serve_hub(const httplib::Request& req, httplib::Response& res) {
+    std::lock_guard lock(mutex);
+    hub_paths.push_back(req.path);
+    if (req.has_header("Authorization")) hub_authorizations.push_back(req.get_header_value("Authorization"));
+    if (refuse_status != 0) {
+      res.status = refuse_status;
+      res.set_header("X-Error-Message", "Access to this repository is restricted.");
+      return;
+    }
+    const std::string repo = req.matches[1], revision = req.matches[2], file = req.matches[3];
+    if (repo != repo_id || (revision != "main" && revision != kCommit)) {
+      res.status = 404;
+      res.set_header("X-Error-Code", repo != repo_id ? "RepositoryNotFound" : "RevisionNotFound");
+      return;
+    }
+    res.set_header("X-Repo-Commit", kCommit);
+    const auto it = files.find(file);
+    if (it == files.end()) {
+      res.status = 404;
+      res.set_header("X-Error-Code", "EntryNotFound");
+      return;
+    }
+    const std::string& sha = it->second->sha256;
+    const std::string etag = '"' + sha.substr(0, 40) + '"';
+    if (is_lfs(file)) {
+      const std::string cdn_path = "/cdn/" + sha;
+      res.set_redirect(relative_redirects ? cdn_path : "http://127.0.0.1:" + std::to_string(cdn.port) + cdn_path, 302);
+      res.set_header("X-Linked-Etag", "\"" + sha + "\"");
+      res.set_header("X-Linked-Size", std::to_string(it->second->bytes.size()));
+      res.set_header("ETag", etag);
+      return;
+    }
+    // The hub's ETag of a small file is its git blob sha1; the client does not check it.
+    res.set_header("ETag", etag);
+    serve_bytes(res, it->second->bytes);
+  }
+
+  void serve_cdn(const httplib::Request& req, httplib::Response& res) {
+    std::lock_guard lock(mutex);
+    const auto it = blobs.find(req.matches[1]);
+    if (it == blobs.end()) {
+      res.status = 404;
+      return;
+    }
+    if (req.method == "GET") cdn_ranges.push_back(req.get_header_value("Range"));
+    if (req.has_header("Authorization")) cdn_authorizations.push_back(req.get_header_value("Authorization"));
+    const std::string_view bytes = it->second->bytes;
+    if (fault == CdnFault::DropHalfwayOnce && req.method == "GET" && !dropped_once) {
+      dropped_once = true;
+      // Announces the whole length, sends half, then closes the connection.
+      res.set_content_provider(bytes.size(), "application/octet-stream",
+                               [bytes](std::size_t offset, std::size_t, httplib::DataSink& sink) {
+                                 sink.write(bytes.data() + offset, bytes.size() / 2 - offset);
+                                 return false;
+                               });
+      return;
+    }
+    if (fault == CdnFault::FlipOneByte) {
+      std::string flipped(bytes);
+      flipped[flipped.size() / 2] ^= 0x01;
+      res.set_content(flipped, "application/octet-stream");
+      return;
+    }
+    if (fault == CdnFault::IgnoreRange) {
+      // Without a length httplib leaves Range alone; the explicit 200 is what the client sees.
+      res.status = 200;
+      res.set_chunked_content_provider("application/octet-stream",
+                                       [bytes](std::size_t offset, httplib::DataSink& sink) {
+                                         sink.write(bytes.data() + offset, bytes.size() - offset);
+                                         sink.done();
+                                         return true;
+                                       });
+      return;
+    }
+    serve_bytes(res, bytes);
+  }
+};
+
+HubTestServer::HubTestServer(std::string repo_id, const std::filesystem::path& model_dir,
+                             const std::vector<std::string>& files)
+    : impl_(std::make_unique<Impl>()) {
+  impl_->repo_id = std::move(repo_id);
+  for (const std::string& name : files) {
+    const HubFile& file = load_file(model_dir / name);
+    impl_->files[name] = &file;
+    if (is_lfs(name)) impl_->blobs[file.sha256] = &file;
+  }
+  const char* kResolve = R"(/(.+)/resolve/([^/]+)/([^/]+))";
+  const char* kCdn = R"(/cdn/([0-9a-f]{64}))";
+  impl_->hub.server.Get(kResolve,
+                        [this](const httplib::Request& req, httplib::Response& res) { impl_->serve_hub(req, res); });
+  for (RunningServer* s : {&impl_->hub, &impl_->cdn})
+    s->server.Get(kCdn, [this](const httplib::Request& req, httplib::Response& res) { impl_->serve_cdn(req, res); });
+  impl_->hub.start();
+  impl_->cdn.start();
+}
+
+HubTestServer::~HubTestServer() = default;
+
+std::string HubTestServer::endpoint() const { return "http://127.0.0.1:" + std::to_string(impl_->hub.port); }
+
+void HubTestServer::set_cdn_fault(CdnFault fault) {
+  std::lock_guard lock(impl_->mutex);
+  impl_->fault = fault;
+}
+
+void HubTestServer::refuse_with(int status) {
+  std::lock_guard lock(impl_->mutex);
+  impl_->refuse_status = status;
+}
+
+void HubTestServer::set_relative_redirects(bool relative) {
+  std::lock_guard lock(impl_->mutex);
+  impl_->relative_redirects = relative;
+}
+
+std::vector<std::string> HubTestServer::cdn_ranges() const {
+  std::lock_guard lock(impl_->mutex);
+  return impl_->cdn_ranges;
+}
+
+std::vector<std::string> HubTestServer::hub_paths() const {
+  std::lock_guard lock(impl_->mutex);
+  return impl_->hub_paths;
+}
+
+std::vector<std::string> HubTestServer::authorizations(bool cdn) const {
+  std::lock_guard lock(impl_->mutex);
+  return cdn ? impl_->cdn_authorizations : impl_->hub_authorizations;
+}
+
+}  // namespace fmloc::test

@@ -1,0 +1,257 @@
+// End-to-end tests of `fmloc models pull`: the real executable against a stand-in hub on
+// 127.0.0.1 serving the tiny-a reference model under the Hugging Face URL layout.
+#include <gtest/gtest.h>
+
+#include <cstdlib>
+#include <memory>
+
+#include "clip/model_files.hpp"
+#include "hub/hub_client.hpp"
+#include "hub_test_server.hpp"
+#include "io/file_io.hpp"
+#include "io/sha256.hpp"
+#include "test_support.hpp"
+
+namespace fmloc {
+namespace {
+
+namespace fs = std::filesystem;
+using test::HubTestServer;
+using test::run_cli;
+
+constexpr const char* kRepo = "test-org/tiny-clip";
+const std::vector<std::string> kHfFiles = {"config.json", "model.safetensors", "preprocessor_config.json", "vocab.json",
+                                           "merges.txt"};
+
+fs::path tiny_a() { return test::clip_testdata() / "tiny-a"; }
+
+bool contains(const std::string& text, const std::string& part) { return text.find(part) != std::string::npos; }
+
+// Each test gets its own cache folder and hub; the environment is what the spawned fmloc reads.
+class ModelsPull : public testing::Test {
+ protected:
+  void SetUp() override {
+    ::setenv("HF_HUB_CACHE", cache_.path().c_str(), 1);
+    ::unsetenv("HF_TOKEN");
+  }
+  void TearDown() override {
+    for (const char* name : {"HF_HUB_CACHE", "HF_ENDPOINT", "HF_TOKEN"}) ::unsetenv(name);
+  }
+
+  // A hub whose repository kRepo has these files of tiny-a; HF_ENDPOINT points to it.
+  std::unique_ptr<HubTestServer> serve(const std::vector<std::string>& files = kHubModelFiles) {
+    auto server = std::make_unique<HubTestServer>(kRepo, tiny_a(), files);
+    ::setenv("HF_ENDPOINT", server->endpoint().c_str(), 1);
+    return server;
+  }
+  test::CommandResult pull(std::vector<std::string> extra = {}, const std::string& repo = kRepo) {
+    std::vector<std::string> args = {"models", "pull", repo};
+    args.insert(args.end(), extra.begin(), extra.end());
+    return run_cli(args);
+  }
+  fs::path repo_dir() const { return cache_.path() / "models--test-org--tiny-clip"; }
+  fs::path snapshot() const { return repo_dir() / "snapshots" / HubTestServer::kCommit; }
+
+  test::TempDir cache_;
+};
+
+TEST_F(ModelsPull, SnapshotLoadsAsAModelWithTheOriginalFiles) {
+  const auto hub = serve();
+  const auto r = pull();
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_EQ(r.out, snapshot().string() + "\n");
+  for (const std::string& file : kHubModelFiles) {
+    const fs::path link = snapshot() / file;
+    ASSERT_TRUE(fs::is_symlink(link)) << file;
+    EXPECT_TRUE(fs::read_symlink(link).is_relative()) << file;
+    EXPECT_EQ(fs::read_symlink(link).parent_path(), fs::path("../../blobs")) << file;
+    EXPECT_EQ(sha256_file_hex(link), sha256_file_hex(tiny_a() / file)) << file;
+  }
+  EXPECT_TRUE(fs::is_regular_file(repo_dir() / "blobs" / sha256_file_hex(tiny_a() / "model.safetensors")));
+  EXPECT_EQ(read_file(repo_dir() / "refs" / "main"), HubTestServer::kCommit);
+  EXPECT_TRUE(contains(r.err, "model.safetensors")) << r.err;
+  // After the first answer names the commit, the rest is asked for at that commit.
+  const auto paths = hub->hub_paths();
+  ASSERT_FALSE(paths.empty());
+  EXPECT_EQ(paths.front(), "/test-org/tiny-clip/resolve/main/config.json");
+  for (std::size_t i = 1; i < paths.size(); ++i) EXPECT_TRUE(contains(paths[i], HubTestServer::kCommit)) << paths[i];
+
+  test::TempDir out;
+  const auto embed = run_cli({"embed", "--model", snapshot().string(), "--threads", "1", "--text", "hello", "--out",
+                              (out / "e.safetensors").string()});
+  EXPECT_EQ(embed.exit_code, 0) << embed.err;
+}
+
+TEST_F(ModelsPull, FindPulledModelResolvesAfterAPull) {
+  const auto hub = serve(kHfFiles);
+  EXPECT_EQ(find_pulled_model(kRepo), std::nullopt);
+  ASSERT_EQ(pull().exit_code, 0);
+  EXPECT_EQ(find_pulled_model(kRepo), snapshot());
+  EXPECT_EQ(find_pulled_model(kRepo, HubTestServer::kCommit), snapshot());
+  EXPECT_EQ(find_pulled_model(kRepo, "v2"), std::nullopt);
+  EXPECT_EQ(find_pulled_model("test-org/other"), std::nullopt);
+  EXPECT_EQ(find_pulled_model("../test-org"), std::nullopt);
+  EXPECT_EQ(find_pulled_model(kRepo, "../main"), std::nullopt);
+  // --model takes the pulled repository id.
+  const auto tokens = run_cli({"tokenize", "--model", kRepo, "--", "hello"});
+  EXPECT_EQ(tokens.exit_code, 0) << tokens.err;
+  EXPECT_EQ(tokens.out, "[49406, 3306, 49407]\n");
+}
+
+TEST_F(ModelsPull, DirPutsTheFilesStraightIntoTheFolderAndRerunsSkipThem) {
+  const auto hub = serve(kHfFiles);
+  hub->set_relative_redirects(true);  // Location /cdn/... on the hub itself
+  test::TempDir dir;
+  auto r = pull({"--dir", dir.path().string()});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_EQ(r.out, dir.path().string() + "\n");
+  for (const std::string& file : kHfFiles) {
+    EXPECT_FALSE(fs::is_symlink(dir / file)) << file;
+    EXPECT_EQ(sha256_file_hex(dir / file), sha256_file_hex(tiny_a() / file)) << file;
+  }
+  EXPECT_EQ(std::distance(fs::directory_iterator(dir.path()), fs::directory_iterator()), 5);  // no .incomplete left
+  EXPECT_FALSE(fs::exists(repo_dir()));
+  EXPECT_EQ(hub->cdn_ranges(), std::vector<std::string>{""});
+
+  r = pull({"--dir", dir.path().string()});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_TRUE(contains(r.err, "model.safetensors            already complete")) << r.err;
+  EXPECT_EQ(hub->cdn_ranges().size(), 1u);  // nothing downloaded again
+}
+
+TEST_F(ModelsPull, SkipsFilesTheRepositoryLacks) {
+  const auto hub = serve(kHfFiles);
+  const auto r = pull();
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_TRUE(contains(r.err, "open_clip_model.safetensors  not in the repository, skipped")) << r.err;
+  EXPECT_TRUE(fs::exists(snapshot() / "model.safetensors"));
+  for (const char* missing : {"open_clip_config.json", "open_clip_model.safetensors", "tokenizer_config.json"})
+    EXPECT_FALSE(fs::exists(snapshot() / missing) || fs::is_symlink(snapshot() / missing)) << missing;
+}
+
+TEST_F(ModelsPull, OpenClipOnlyRepositoryIsAModelToo) {
+  const auto hub = serve({"open_clip_config.json", "open_clip_model.safetensors"});
+  const auto r = pull();
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_EQ(locate_model_files(snapshot(), WeightLayout::Auto).layout, WeightLayout::OpenClip);
+  EXPECT_EQ(sha256_file_hex(snapshot() / "open_clip_model.safetensors"),
+            sha256_file_hex(tiny_a() / "open_clip_model.safetensors"));
+}
+
+TEST_F(ModelsPull, InterruptedDownloadResumesWithARangeRequest) {
+  const auto hub = serve(kHfFiles);
+  hub->set_cdn_fault(HubTestServer::CdnFault::DropHalfwayOnce);
+  const std::string sha = sha256_file_hex(tiny_a() / "model.safetensors");
+  const fs::path partial = repo_dir() / "blobs" / (sha + ".incomplete");
+
+  auto r = pull();
+  EXPECT_EQ(r.exit_code, 1);
+  EXPECT_TRUE(contains(r.err, "model.safetensors")) << r.err;
+  EXPECT_TRUE(contains(r.err, "run the command again to resume")) << r.err;
+  ASSERT_TRUE(fs::exists(partial));
+  const std::uint64_t kept = fs::file_size(partial);
+  EXPECT_GT(kept, 0u);
+  EXPECT_LT(kept, fs::file_size(tiny_a() / "model.safetensors"));
+  EXPECT_FALSE(fs::exists(repo_dir() / "blobs" / sha));
+  EXPECT_FALSE(fs::exists(snapshot()));  // no half model
+
+  r = pull();
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_TRUE(contains(r.err, "resumed at")) << r.err;
+  EXPECT_EQ(hub->cdn_ranges(), (std::vector<std::string>{"", "bytes=" + std::to_string(kept) + "-"}));
+  EXPECT_FALSE(fs::exists(partial));
+  EXPECT_EQ(sha256_file_hex(snapshot() / "model.safetensors"), sha256_file_hex(tiny_a() / "model.safetensors"));
+}
+
+TEST_F(ModelsPull, RestartsWhenTheServerIgnoresTheRange) {
+  const auto hub = serve(kHfFiles);
+  hub->set_cdn_fault(HubTestServer::CdnFault::IgnoreRange);
+  test::TempDir dir;
+  test::write_bytes(dir / "model.safetensors.incomplete", std::string(1000, 'x'));
+  const auto r = pull({"--dir", dir.path().string()});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_EQ(hub->cdn_ranges(), std::vector<std::string>{"bytes=1000-"});
+  EXPECT_EQ(sha256_file_hex(dir / "model.safetensors"), sha256_file_hex(tiny_a() / "model.safetensors"));
+  EXPECT_FALSE(fs::exists(dir / "model.safetensors.incomplete"));
+}
+
+TEST_F(ModelsPull, CorruptedByteIsDetectedAndNothingIsLeftInPlace) {
+  const auto hub = serve(kHfFiles);
+  hub->set_cdn_fault(HubTestServer::CdnFault::FlipOneByte);
+  std::string flipped = read_file(tiny_a() / "model.safetensors");
+  flipped[flipped.size() / 2] ^= 0x01;
+  const std::string expected = sha256_file_hex(tiny_a() / "model.safetensors");
+
+  const auto r = pull();
+  EXPECT_EQ(r.exit_code, 1);
+  EXPECT_TRUE(
+      contains(r.err, "model.safetensors: sha256 mismatch: expected " + expected + ", got " + sha256_hex(flipped)))
+      << r.err;
+  EXPECT_FALSE(fs::exists(repo_dir() / "blobs" / expected));
+  EXPECT_FALSE(fs::exists(repo_dir() / "blobs" / (expected + ".incomplete")));
+  EXPECT_FALSE(fs::exists(snapshot()));
+  EXPECT_EQ(find_pulled_model(kRepo), std::nullopt);
+}
+
+TEST_F(ModelsPull, MissingRepositoryRevisionOrWeightsFailClearly) {
+  const auto hub = serve();
+  auto r = pull({}, "test-org/nope");
+  EXPECT_EQ(r.exit_code, 1);
+  EXPECT_TRUE(contains(r.err, "repository test-org/nope not found or has no CLIP model files at revision main"))
+      << r.err;
+  r = pull({"--revision", "v9"});
+  EXPECT_EQ(r.exit_code, 1);
+  EXPECT_TRUE(contains(r.err, "repository test-org/tiny-clip not found or has no CLIP model files at revision v9"))
+      << r.err;
+
+  const auto configs_only = serve({"config.json", "open_clip_config.json"});
+  r = pull();
+  EXPECT_EQ(r.exit_code, 1);
+  EXPECT_TRUE(contains(r.err, "has no complete CLIP model")) << r.err;
+  EXPECT_FALSE(fs::exists(repo_dir()));  // nothing fetched
+}
+
+TEST_F(ModelsPull, RefusedTokenIsNeverPrinted) {
+  const auto hub = serve();
+  hub->refuse_with(401);
+  ::setenv("HF_TOKEN", "hf_SecretToken123", 1);
+  auto r = pull();
+  EXPECT_EQ(r.exit_code, 1);
+  EXPECT_TRUE(contains(r.err, "/test-org/tiny-clip/resolve/main/config.json: HTTP 401")) << r.err;
+  EXPECT_TRUE(contains(r.err, "HF_TOKEN was not accepted")) << r.err;
+  EXPECT_FALSE(contains(r.out + r.err, "SecretToken")) << r.err;
+  EXPECT_EQ(hub->authorizations(false).front(), "Bearer hf_SecretToken123");
+
+  hub->refuse_with(403);
+  r = pull();
+  EXPECT_EQ(r.exit_code, 1);
+  EXPECT_TRUE(contains(r.err, "HTTP 403")) << r.err;
+  EXPECT_TRUE(contains(r.err, "gated")) << r.err;
+  EXPECT_FALSE(contains(r.out + r.err, "SecretToken")) << r.err;
+}
+
+TEST_F(ModelsPull, TokenGoesToTheHubButNotToItsCdn) {
+  const auto hub = serve(kHfFiles);
+  ::setenv("HF_TOKEN", "hf_SecretToken123", 1);
+  const auto r = pull();
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_FALSE(contains(r.out + r.err, "SecretToken")) << r.err;
+  EXPECT_EQ(hub->authorizations(false).size(), hub->hub_paths().size());
+  EXPECT_TRUE(hub->authorizations(true).empty());
+}
+
+TEST_F(ModelsPull, UnreachableServerAndBadArgumentsFailClearly) {
+  ::setenv("HF_ENDPOINT", "http://127.0.0.1:1", 1);
+  auto r = pull();
+  EXPECT_EQ(r.exit_code, 1);
+  EXPECT_TRUE(contains(r.err, "cannot reach http://127.0.0.1:1/test-org/tiny-clip/resolve/main/config.json")) << r.err;
+  r = pull({}, "../etc");
+  EXPECT_EQ(r.exit_code, 1);
+  EXPECT_TRUE(contains(r.err, "'../etc' is not a Hugging Face repository id")) << r.err;
+  r = run_cli({"models", "pull"});
+  EXPECT_EQ(r.exit_code, 1);
+  EXPECT_TRUE(contains(r.err, "give the repository id")) << r.err;
+}
+
+}  // namespace
+}  // namespace fmloc
