@@ -90,6 +90,26 @@ TEST_F(CliLlm, BuildAndLocalizeAskTheServerOnceAndCacheTheAnswers) {
   EXPECT_TRUE(a_room_of_the_answers) << results;
 }
 
+TEST_F(CliLlm, RoomEmbeddingsFromAnEmbeddingServerAreCachedInTheMap) {
+  const auto built = run_cli(build_args({"--embed-url", server_.url(), "--embed-model", "test-model"}));
+  ASSERT_EQ(built.exit_code, 0) << built.err;
+  const auto info = run_cli({"map", "info", map()});
+  EXPECT_NE(info.out.find("openai-compatible embeddings " + server_.url() + " model test-model"), std::string::npos)
+      << info.out;
+  const auto first = localize("first.csv");
+  ASSERT_EQ(first.exit_code, 0) << first.err;
+  const int asked = server_.requests("/v1/embeddings");
+  EXPECT_GE(asked, 1);  // one per distinct room label of references and queries
+  EXPECT_EQ(server_.requests("/v1/completions"), 0);
+  const auto second = localize("second.csv");
+  ASSERT_EQ(second.exit_code, 0) << second.err;
+  EXPECT_EQ(server_.requests("/v1/embeddings"), asked);
+  EXPECT_EQ(read_file(dir_ / "first.csv"), read_file(dir_ / "second.csv"));
+  const auto orphan = run_cli(build_args({"--embed-model", "test-model", "--rebuild"}));
+  EXPECT_EQ(orphan.exit_code, 1);
+  EXPECT_NE(orphan.err.find("--embed-model needs --embed-url"), std::string::npos) << orphan.err;
+}
+
 TEST_F(CliLlm, ServerIgnoringNGetsOneRequestPerSample) {
   server_.set_honour_n(false);
   ASSERT_EQ(run_cli(build_args({"--llm-url", server_.url(), "--llm-model", "test-model", "--llm-samples", "3"})).exit_code, 0);

@@ -42,6 +42,7 @@ MapSettings make_settings(int dim = kDim) {
   settings.room_proposer_options = R"({"url":"http://127.0.0.1:8080","model":"m"})";
   settings.room_vocabulary = {"kitchen", "office", "hall \"A\"", "café"};
   settings.room_embedding_source = "clip-text";
+  settings.room_embedding_options = R"({"model":"e","url":"http://127.0.0.1:8081"})";
   settings.top_k = 3;
   settings.room_candidates = 4;
   settings.theta = 0.1 + 0.2;  // 0.30000000000000004

@@ -76,7 +76,7 @@ struct Pipeline {
     options.top_k = s.top_k;
     options.theta = s.theta;
     options.top_n = 1;
-    const MapMatcher matcher(map, options);
+    const MapMatcher matcher(map, options, [&](const std::string& room) { return room_embeddings.at(room); });
     for (const FrameDescription& d : queries) matched.push_back(matcher.localize(d, room_embeddings.at(d.room)).front().reference);
   }
 

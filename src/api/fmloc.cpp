@@ -66,7 +66,7 @@ MatchOptions match_options(const LoadedMap& map, const LocalizerOptions& options
 
 Localizer::Localizer(const Map& map, const LocalizerOptions& options) {
   MapQueries queries = MapQueries::open(map.impl_->map, options.model, {.threads = options.threads});
-  MapMatcher matcher(queries.map, match_options(queries.map, options));
+  MapMatcher matcher(queries.map, match_options(queries.map, options), queries.room_embedder());
   impl_ = std::unique_ptr<Impl>(new Impl{std::move(queries), std::move(matcher), {}});
 }
 
@@ -81,8 +81,7 @@ Localization Localizer::localize(const std::filesystem::path& image) const {
   {
     const std::lock_guard lock(impl_->describe_mutex);
     description = std::move(impl_->queries.describe(std::span(&frame, 1)).front());
-    const std::span<const float> room = impl_->queries.room_embedding(description);
-    room_embedding.assign(room.begin(), room.end());
+    room_embedding = impl_->queries.room_embedding(description);
   }
   Localization out;
   out.room = description.room;

@@ -4,6 +4,7 @@
 #include <algorithm>
 #include <cstdio>
 #include <numeric>
+#include <utility>
 
 #include "cli/commands.hpp"
 #include "cli/pipeline_options.hpp"
@@ -82,7 +83,10 @@ int run_learn(const std::vector<std::string>& argv) {
   const std::vector<FrameDescription> learned = describe_with_progress(queries, learn, "landmarks learn");
 
   RoomTable rooms;
-  for (const auto& [text, embedding] : queries.describer->room_embeddings()) rooms.add(text, embedding);
+  for (const std::vector<FrameDescription>* described : {&std::as_const(references), &learned})
+    for (const FrameDescription& d : *described)
+      if (!d.room.empty() && std::ranges::find(rooms.labels, d.room) == rooms.labels.end())
+        rooms.add(d.room, queries.room_embedding(d));
   const LandmarkStudy study = landmark_study(study_frames(references, reference_poses, rooms),
                                              study_frames(learned, poses_of(learn), rooms), rooms,
                                              {queries.map.settings.logit_scale_exp, options.top_k, options.theta},
@@ -111,9 +115,9 @@ int run_learn(const std::vector<std::string>& argv) {
     const std::vector<FrameDescription> tested = describe_with_progress(queries, *test, "landmarks test");
     MatchOptions filtered = options;
     filtered.top_n = 1;
-    const double full = mean_error(MapMatcher(queries.map, filtered), queries, tested, *test);
+    const double full = mean_error(MapMatcher(queries.map, filtered, queries.room_embedder()), queries, tested, *test);
     filtered.landmarks = landmarks;
-    const double with_landmarks = mean_error(MapMatcher(queries.map, filtered), queries, tested, *test);
+    const double with_landmarks = mean_error(MapMatcher(queries.map, filtered, queries.room_embedder()), queries, tested, *test);
     fmt::print("Test on {} ({} queries): mean error {:.3f} m with every label, {:.3f} m with the {} landmarks ({:+.3f} m)\n",
                test->dir.string(), tested.size(), full, with_landmarks, landmarks.size(), with_landmarks - full);
   }

@@ -31,6 +31,7 @@ options:
   --theta X          room threshold θ (default: the map's; 1 turns the room term off)
   --landmarks FILE   keep only these labels of each descriptor's top-k (fmloc landmarks learn)
   --llm-url URL      where the map's language-model server is now, if it moved
+  --embed-url URL    where the map's embedding server is now, if it moved
   --config FILE      a TOML file of these options, keys named like the long flags
 )") + kEncoderOptionsHelp;
 
@@ -46,7 +47,7 @@ int run_localize(const std::vector<std::string>& argv) {
   MatchOptions options = match_options(queries.map.settings, args);
   if (const auto file = args.last("landmarks"))
     options.landmarks = landmark_ids(read_label_file(*file), queries.map.labels, *file);
-  const MapMatcher localizer(queries.map, options);
+  const MapMatcher localizer(queries.map, options, queries.room_embedder());
   const Sequence sequence = queries.read(args.required("sequence"), false);
   const std::vector<FrameDescription> descriptions = describe_with_progress(queries, sequence, "localize");
 

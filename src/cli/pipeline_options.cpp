@@ -8,6 +8,7 @@
 #include "descriptor/label_list.hpp"
 #include "descriptor/room_proposer.hpp"
 #include "map/map_builder.hpp"
+#include "map/room_embeddings.hpp"
 #include "map/room_proposers.hpp"
 #include "descriptor/scene_encoders.hpp"
 
@@ -15,6 +16,7 @@ namespace fmloc::cli {
 
 std::vector<OptionSpec> with_llm_url(std::vector<OptionSpec> options) {
   options.push_back({"llm-url", true});
+  options.push_back({"embed-url", true});
   options.push_back({"config", true});
   return options;
 }
@@ -25,7 +27,7 @@ std::vector<OptionSpec> with_encoder_options(std::vector<OptionSpec> options) {
 
 std::vector<OptionSpec> with_descriptor_options(std::vector<OptionSpec> options) {
   for (const char* name : {"labels", "extra-labels", "prompt", "top-k", "room-labels", "room-prompt", "room-candidates",
-                           "theta", "llm-model", "llm-api", "llm-samples", "llm-temperature"})
+                           "theta", "llm-model", "llm-api", "llm-samples", "llm-temperature", "embed-model"})
     options.push_back({name, true});
   return with_llm_url(std::move(options));
 }
@@ -62,6 +64,10 @@ MapSettings descriptor_settings(const Args& args) {
   } else if (args.last("llm-model")) {
     throw Error("--llm-model needs --llm-url (the server's base URL)");
   }
+  if (const auto url = args.last("embed-url"))
+    set_embedding_server(s, *url, args.required("embed-model"));
+  else if (args.last("embed-model"))
+    throw Error("--embed-model needs --embed-url (the server's base URL)");
   return s;
 }
 
@@ -75,7 +81,8 @@ MatchOptions match_options(const MapSettings& settings, const Args& args) {
 }
 
 MapQueries open_map_for_queries(const std::string& map_file, const Args& args) {
-  return MapQueries::open(LoadedMap::load(map_file), args.last("model"), clip_options(args), args.last("llm-url"));
+  return MapQueries::open(LoadedMap::load(map_file), args.last("model"), clip_options(args), args.last("llm-url"),
+                          args.last("embed-url"));
 }
 
 std::vector<FrameDescription> describe_with_progress(MapQueries& queries, const Sequence& sequence, const char* what) {

@@ -37,13 +37,16 @@ constexpr const char* kDescriptorOptionsHelp = R"(  --labels FILE      the objec
   --llm-api NAME     completions (default) or chat
   --llm-samples N    completions per image (default 5)
   --llm-temperature T  sampling temperature (default 0.7)
+  --embed-url URL    take e(room) of eq. 4 from this server's /v1/embeddings (as the paper took
+                     GPT-3's) instead of CLIP's text encoder; cached in the map
+  --embed-model NAME the embedding model (required with --embed-url)
   --config FILE      a TOML file of these options, keys named like the long flags
                      (llm-url = "http://..."); the command line wins
 )";
 
 std::vector<OptionSpec> with_encoder_options(std::vector<OptionSpec> options);
 std::vector<OptionSpec> with_descriptor_options(std::vector<OptionSpec> options);
-// --llm-url (the server of a map's language-model proposer, when it moved) and --config.
+// --llm-url and --embed-url (a map's servers, when they moved) and --config.
 std::vector<OptionSpec> with_llm_url(std::vector<OptionSpec> options);
 
 // CLIP for a folder, the simulated sensor for "synthetic:...".

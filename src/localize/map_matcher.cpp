@@ -10,9 +10,14 @@
 namespace fmloc {
 namespace {
 
-RoomTable room_table(const LoadedMap& map) {
+// The rooms of the references, each with its e(room).
+RoomTable room_table(const LoadedMap& map, const RoomEmbedding& room_embedding) {
   RoomTable rooms;
-  for (const MapLabel& room : map.room_labels) rooms.add(room.text, room.embedding);
+  for (const StoredFrame& frame : map.frames) {
+    const std::string& room = frame.description->room;
+    if (!room.empty() && std::ranges::find(rooms.labels, room) == rooms.labels.end())
+      rooms.add(room, room_embedding(room));
+  }
   return rooms;
 }
 
@@ -54,10 +59,10 @@ Descriptor descriptor_of(const FrameDescription& description, float logit_scale_
   return options.landmarks ? filter_to_landmarks(d, *options.landmarks) : d;
 }
 
-MapMatcher::MapMatcher(const LoadedMap& map, MatchOptions options)
+MapMatcher::MapMatcher(const LoadedMap& map, MatchOptions options, const RoomEmbedding& room_embedding)
     : options_(std::move(options)),
       logit_scale_exp_(map.settings.logit_scale_exp),
-      rooms_(room_table(map)),
+      rooms_(room_table(map, room_embedding)),
       references_(reference_descriptors(map, options_, rooms_)),
       index_(references_, rooms_, options_.theta) {}
 

@@ -2,6 +2,7 @@
 // Matching against a map (paper, section III-B): the map's reference descriptors indexed once,
 // each query matched to its most similar references.
 #include <filesystem>
+#include <functional>
 #include <optional>
 #include <span>
 #include <string>
@@ -40,9 +41,12 @@ struct MatchOptions {
 Descriptor descriptor_of(const FrameDescription& description, float logit_scale_exp, const MatchOptions& options,
                          int room);
 
+// e(room) of eq. 4 for a room label (map/room_embeddings.hpp).
+using RoomEmbedding = std::function<std::vector<float>(const std::string& room)>;
+
 class MapMatcher {
  public:
-  MapMatcher(const LoadedMap& map, MatchOptions options);
+  MapMatcher(const LoadedMap& map, MatchOptions options, const RoomEmbedding& room_embedding);
 
   // The query's best references; empty when it is unknown (best score below min_score). The
   // query's room embedding comes from its room label (room_embedding: its unit embedding, empty

@@ -10,9 +10,9 @@
 namespace fmloc {
 
 MapQueries MapQueries::open(LoadedMap map, const std::optional<std::string>& model, const ClipOptions& options,
-                            const std::optional<std::string>& llm_url) {
-  MapQueries q{std::move(map), nullptr, nullptr, nullptr, nullptr, nullptr};
-  if (uses_llm_proposer(q.map.settings)) {
+                            const std::optional<std::string>& llm_url, const std::optional<std::string>& embed_url) {
+  MapQueries q{std::move(map), nullptr, nullptr, nullptr, nullptr, nullptr, nullptr};
+  if (uses_llm_proposer(q.map.settings) || !q.map.settings.room_embedding_options.empty()) {
     q.answer_store = std::make_unique<MapStore>(MapStore::open(q.map.file, MapStore::Mode::ReadWrite));
     q.answers = std::make_unique<MapAnswerCache>(*q.answer_store);
   }
@@ -23,6 +23,7 @@ MapQueries MapQueries::open(LoadedMap map, const std::optional<std::string>& mod
                                             embedding_matrix(q.map.labels, s.embedding_dim),
                                             embeddings_by_text(q.map.room_labels),
                                             DescriberSettings{s.prompt_template, s.room_prompt_template, s.top_k});
+  q.rooms = std::make_unique<RoomEmbedder>(s, q.describer->room_embeddings(), q.answers.get(), embed_url);
   return q;
 }
 
@@ -45,9 +46,14 @@ std::vector<FrameDescription> MapQueries::describe(std::span<const Frame> frames
   return out;
 }
 
-std::span<const float> MapQueries::room_embedding(const FrameDescription& description) const {
+std::vector<float> MapQueries::room_embedding(const FrameDescription& description) const {
   if (description.room.empty()) return {};
-  return describer->room_embeddings().at(description.room);
+  return (*rooms)(description.room);
+}
+
+RoomEmbedding MapQueries::room_embedder() const {
+  RoomEmbedder* embedder = rooms.get();  // stays where it is when the MapQueries moves
+  return [embedder](const std::string& room) { return (*embedder)(room); };
 }
 
 }  // namespace fmloc

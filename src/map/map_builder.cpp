@@ -80,7 +80,7 @@ std::string settings_mismatch(const MapSettings& stored, const MapSettings& want
   if (stored.room_proposer != wanted.room_proposer)
     return differs("the room proposer", stored.room_proposer, wanted.room_proposer);
   if (stored.room_vocabulary != wanted.room_vocabulary) return "it was built with another room vocabulary";
-  if (stored.room_embedding_source != wanted.room_embedding_source)
+  if (stored.room_embedding_source != wanted.room_embedding_source || stored.room_embedding_options != wanted.room_embedding_options)
     return differs("room embeddings from", stored.room_embedding_source, wanted.room_embedding_source);
   if (stored.top_k != wanted.top_k) return differs("--top-k", stored.top_k, wanted.top_k);
   if (stored.room_candidates != wanted.room_candidates)

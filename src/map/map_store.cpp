@@ -173,6 +173,7 @@ std::optional<MapSettings> read_settings(const Database& db) {
   settings.room_proposer_options = text("room_proposer_options");
   settings.room_vocabulary = parse_json_list(db, "setting 'room_vocabulary'", text("room_vocabulary"));
   settings.room_embedding_source = text("room_embedding_source");
+  settings.room_embedding_options = text("room_embedding_options");
   settings.top_k = integer("top_k");
   settings.room_candidates = integer("room_candidates");
   settings.theta = real("theta");
@@ -202,6 +203,7 @@ void write_settings(Database& db, const MapSettings& settings) {
   text("room_proposer_options", settings.room_proposer_options);
   text("room_vocabulary", json_list(db, "setting 'room_vocabulary'", settings.room_vocabulary));
   text("room_embedding_source", settings.room_embedding_source);
+  text("room_embedding_options", settings.room_embedding_options);
   integer("top_k", settings.top_k);
   integer("room_candidates", settings.room_candidates);
   real("theta", settings.theta);

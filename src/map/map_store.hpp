@@ -29,6 +29,7 @@ struct MapSettings {
   std::string room_proposer_options;  // JSON of a language-model proposer's options, "" for the built-in one
   std::vector<std::string> room_vocabulary;  // the built-in proposer's room labels, in file order
   std::string room_embedding_source;  // where e(room) of eq. 4 comes from
+  std::string room_embedding_options; // JSON of an embedding server ({"url", "model"}), "" for CLIP's text encoder
   int top_k = 5;
   int room_candidates = 5;
   double theta = 0.75;                // the default θ of localize
