@@ -12,7 +12,7 @@ namespace fmloc {
 
 std::string fill_room_prompt(std::string_view prompt_template, std::span<const std::string> object_labels) {
   std::string out;
-  bool placeholder = false;
+  bool names_objects = false;
   for (std::size_t i = 0; i < prompt_template.size();) {
     const std::size_t open = prompt_template.find('{', i);
     const std::size_t close = open == std::string_view::npos ? open : prompt_template.find('}', open);
@@ -35,11 +35,11 @@ std::string fill_room_prompt(std::string_view prompt_template, std::span<const s
       i = close + 1;
       continue;
     }
-    placeholder = true;
+    names_objects = true;
     i = close + 1;
   }
-  if (!placeholder)
-    throw Error(fmt::format("room prompt \"{}\" has no {{l1}} ... {{l9}} or {{objects}} placeholder", prompt_template));
+  if (!names_objects)
+    throw Error(fmt::format("room prompt \"{}\" names no objects: use {{l1}} ... {{l9}} or {{objects}}", prompt_template));
   return out;
 }
 

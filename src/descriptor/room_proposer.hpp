@@ -18,7 +18,7 @@ namespace fmloc {
 inline constexpr std::string_view kDefaultRoomPrompt =
     "I think I see a {l1}, {l2}, {l3}, {l4}, {l5} here. Therefore, this place is most probably a ";
 
-// Throws fmloc::Error for a {lN} beyond the labels given, or a template without any placeholder.
+// Throws fmloc::Error for a {lN} beyond the labels given, or a template that names no objects.
 std::string fill_room_prompt(std::string_view prompt_template, std::span<const std::string> object_labels);
 
 // What a proposer is asked about one image.
