@@ -194,10 +194,14 @@ TEST(CliPipeline, BadInputFailsClearlyAndLeavesTheMap) {
   expect_failure(run_cli({"localize", "--map", map, "--sequence", (dir / "query").string(), "--out",
                           (dir / "r.csv").string(), "--landmarks", (dir / "landmarks.txt").string()}),
                  "no such label");
-  test::write_bytes(dir / "results.csv", "query,rank,reference,score\nx,1,y,2\n");
+  test::write_bytes(dir / "results.csv", "query,rank,match,score\nx,1,y,2\n");
   expect_failure(run_cli({"eval", "--map", map, "--results", (dir / "results.csv").string(), "--sequence",
                           (dir / "query").string()}),
                  "not a results file");
+  test::write_bytes(dir / "results.csv", "query,reference\nx,y\n");  // a predictions file of other queries
+  expect_failure(run_cli({"eval", "--map", map, "--results", (dir / "results.csv").string(), "--sequence",
+                          (dir / "query").string()}),
+                 "query \"x\" is not in the query sequence");
   test::write_bytes(dir / "text.sqlite", "hello");
   expect_failure(run_cli({"map", "info", (dir / "text.sqlite").string()}), "text.sqlite");
 

@@ -418,6 +418,90 @@ TEST(SequenceFolderTest, RejectsFoldersWithoutImages) {
   EXPECT_EQ(read_error(dir / "notes.txt"), (dir / "notes.txt").string() + ": not a folder");
 }
 
+TEST(SequenceLayoutTest, TellsWhichLayoutTheFolderHad) {
+  TempDir csv, tum, images;
+  make_images(csv, {"a.jpg"});
+  test::write_bytes(csv / "poses.csv", "image\na.jpg\n");
+  make_images(tum, {"a.png"});
+  test::write_bytes(tum / "rgb.txt", "1.0 a.png\n");
+  make_images(images, {"a.jpg"});
+  EXPECT_EQ(read_sequence(csv.path()).layout, SequenceLayout::PosesCsv);
+  EXPECT_EQ(read_sequence(tum.path()).layout, SequenceLayout::TumRgbd);
+  EXPECT_EQ(read_sequence(images.path()).layout, SequenceLayout::ImageFolder);
+}
+
+// Names as gmberton's VPR-datasets-downloader writes them (Pitts30k, Tokyo 24/7, St Lucia, ...).
+constexpr char kVprFull[] = "@0543256.96@4180019.62@10@S@037.75802@-122.51009@@@@@@@@@.jpg";
+constexpr char kVprPano[] = "@0584353.04@4477032.06@17@T@040.44213@-079.99889@abc123@3@150@@@@@@.jpg";
+
+TEST(SequenceVprTest, ReadsUtmPositionsFromImageNames) {
+  TempDir dir;
+  make_images(dir, {kVprPano, kVprFull, "@-12.5@3e2@.PNG", "notes.txt"});
+  const Sequence sequence = read_sequence(dir.path(), {.require_poses = true});
+  EXPECT_EQ(sequence.layout, SequenceLayout::VprDatasets);
+  ASSERT_EQ(sequence.frames.size(), 3u);
+  EXPECT_EQ(sequence.frames[0].name, "@-12.5@3e2@.PNG");  // sorted by name byte by byte
+  expect_pose(sequence.frames[0], {-12.5, 300, 0}, {0, 0, 0, 1});
+  EXPECT_EQ(sequence.frames[1].name, kVprFull);
+  EXPECT_EQ(sequence.frames[1].image, dir / kVprFull);
+  expect_pose(sequence.frames[1], {543256.96, 4180019.62, 0}, {0, 0, 0, 1});  // no orientation: identity
+  EXPECT_EQ(sequence.frames[2].name, kVprPano);
+  expect_pose(sequence.frames[2], {584353.04, 4477032.06, 0}, {0, 0, 0, 1});
+  EXPECT_FALSE(sequence.has_rooms());
+  EXPECT_TRUE(sequence.has_poses());
+  EXPECT_NEAR(translation_distance(*sequence.frames[1].pose, *sequence.frames[2].pose),
+              std::hypot(584353.04 - 543256.96, 4477032.06 - 4180019.62), 1e-6);
+}
+
+TEST(SequenceVprTest, PosesCsvWinsOverNames) {
+  TempDir dir;
+  make_images(dir, {kVprFull});
+  test::write_bytes(dir / "poses.csv", std::string("image\n") + kVprFull + "\n");
+  const Sequence sequence = read_sequence(dir.path());
+  EXPECT_EQ(sequence.layout, SequenceLayout::PosesCsv);
+  EXPECT_FALSE(sequence.has_poses());
+}
+
+TEST(SequenceVprTest, EveryImageMustCarryCoordinatesOnceOneDoes) {
+  TempDir dir;
+  make_images(dir, {kVprFull, "thumbnail.jpg"});
+  EXPECT_EQ(read_error(dir.path()),
+            (dir / "thumbnail.jpg").string() +
+                ": no UTM coordinates in the name (@utm_east@utm_north@...@.jpg), unlike \"" + kVprFull +
+                "\" (a VPR-datasets folder holds only such images)");
+}
+
+TEST(SequenceVprTest, RejectsNamesWithoutEastAndNorth) {
+  struct Case {
+    std::string name, problem;
+  };
+  const std::vector<Case> cases = {
+      {"@abc@4180019.62@10@S@@@@@@@@@@@.jpg", "utm_east \"abc\" is not a number"},
+      {"@@4180019.62@.jpg", "utm_east \"\" is not a number"},
+      {"@543256.96@ 4180019.62@.jpg", "utm_north \" 4180019.62\" is not a number"},
+      {"@543256.96@nan@.jpg", "utm_north \"nan\" is not a number"},
+      {"@543256.96@4180019.62.jpg", "the name has no utm_north field"},
+      {"@543256.96.jpg", "the name has no utm_east field"},
+  };
+  for (const Case& c : cases) {
+    SCOPED_TRACE(c.name);
+    TempDir dir;
+    make_images(dir, {kVprFull, c.name});
+    EXPECT_EQ(read_error(dir.path()), (dir / c.name).string() + ": " + c.problem +
+                                          " (VPR-datasets names are @utm_east@utm_north@...@.jpg)");
+  }
+}
+
+TEST(SequenceVprTest, DatasetRootSaysWhichFolderGoesWhere) {
+  TempDir dir;
+  make_images(dir, {std::string("database/") + kVprFull, std::string("queries/") + kVprPano});
+  EXPECT_EQ(read_error(dir.path()), dir.path().string() + ": a VPR dataset's root (database/ and queries/, no images): pass " +
+                                        (dir / "database").string() + " to map build and " +
+                                        (dir / "queries").string() + " to localize and eval");
+  EXPECT_EQ(read_sequence(dir / "database").frames.size(), 1u);
+  EXPECT_EQ(read_sequence(dir / "queries").layout, SequenceLayout::VprDatasets);
+}
+
 TEST(SequenceWriteTest, RoundTripKeepsEveryFrameExactly) {
   TempDir dir;
   make_images(dir, {"kitchen/001.jpg", "a,\"b\".png", "hall.jpg"});

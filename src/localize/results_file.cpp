@@ -6,6 +6,8 @@
 #include <algorithm>
 #include <array>
 #include <charconv>
+#include <map>
+#include <optional>
 
 #include "fmloc/error.hpp"
 #include "io/csv.hpp"
@@ -16,6 +18,63 @@ namespace {
 
 constexpr std::string_view kHeader = "query,rank,reference,score,s_obj,s_room,room,objects,tx,ty,tz,qx,qy,qz,qw";
 constexpr std::size_t kFields = 15;
+
+int parse_rank(const std::string& text, const Location& where) {
+  int rank = 0;
+  const auto [end, ec] = std::from_chars(text.data(), text.data() + text.size(), rank);
+  if (ec != std::errc() || end != text.data() + text.size() || rank < 1)
+    where.fail(fmt::format("rank {} is not a positive integer", as_quoted(text)));
+  return rank;
+}
+
+// Where the columns of a predictions file are.
+struct PredictionColumns {
+  std::size_t query, reference;
+  std::optional<std::size_t> rank, score;
+};
+
+PredictionColumns parse_prediction_header(const Record& header, const std::filesystem::path& file) {
+  const Location where{file, header.line};
+  std::map<std::string_view, std::size_t> index;
+  for (std::size_t c = 0; c < header.fields.size(); ++c) {
+    const std::string& name = header.fields[c];
+    if ((name == "query" || name == "reference" || name == "rank" || name == "score") && !index.emplace(name, c).second)
+      where.fail("header names column " + name + " twice");
+  }
+  for (std::string_view required : {"query", "reference"})
+    if (!index.contains(required))
+      where.fail(fmt::format("not a results file: the header has no {} column (expected {}, or a predictions header "
+                             "with query and reference columns)",
+                             required, kHeader));
+  const auto optional = [&](std::string_view name) {
+    const auto it = index.find(name);
+    return it == index.end() ? std::nullopt : std::optional(it->second);
+  };
+  return {index.at("query"), index.at("reference"), optional("rank"), optional("score")};
+}
+
+std::vector<ResultRow> read_predictions(std::span<const Record> records, const std::filesystem::path& file) {
+  const PredictionColumns columns = parse_prediction_header(records.front(), file);
+  std::map<std::string, int> rows_of_query;  // for ranks in row order
+  std::vector<ResultRow> rows;
+  for (const Record& record : records.subspan(1)) {
+    const Location where{file, record.line};
+    const std::vector<std::string>& f = record.fields;
+    if (f.size() != records.front().fields.size())
+      where.fail(fmt::format("{} fields, the header has {}", f.size(), records.front().fields.size()));
+    ResultRow row;
+    row.query = f[columns.query];
+    const int row_order = ++rows_of_query[row.query];
+    row.rank = columns.rank ? parse_rank(f[*columns.rank], where) : row_order;
+    const std::string& reference = f[columns.reference];
+    if (!reference.empty() && reference != kUnknownReference) {
+      row.reference = reference;
+      if (columns.score) row.score = {parse_number(f[*columns.score], "score", where), 0, 0};
+    }
+    rows.push_back(std::move(row));
+  }
+  return rows;
+}
 
 }  // namespace
 
@@ -42,8 +101,11 @@ void write_results_csv(const std::filesystem::path& file, std::span<const Result
 
 std::vector<ResultRow> read_results_csv(const std::filesystem::path& file) {
   const std::vector<Record> records = parse_csv(read_file(file), file);
-  if (records.empty() || fmt::format("{}", fmt::join(records.front().fields, ",")) != kHeader)
-    throw Error(fmt::format("{}: not a results file (expected the header {})", file.string(), kHeader));
+  if (records.empty())
+    throw Error(fmt::format("{}: empty (expected the header {}, or a predictions header with query and reference "
+                            "columns)",
+                            file.string(), kHeader));
+  if (fmt::format("{}", fmt::join(records.front().fields, ",")) != kHeader) return read_predictions(records, file);
   std::vector<ResultRow> rows;
   for (std::size_t r = 1; r < records.size(); ++r) {
     const Record& record = records[r];
@@ -52,9 +114,7 @@ std::vector<ResultRow> read_results_csv(const std::filesystem::path& file) {
     if (f.size() != kFields) where.fail(fmt::format("{} fields, expected {}", f.size(), kFields));
     ResultRow row;
     row.query = f[0];
-    const auto [end, ec] = std::from_chars(f[1].data(), f[1].data() + f[1].size(), row.rank);
-    if (ec != std::errc() || end != f[1].data() + f[1].size() || row.rank < 1)
-      where.fail(fmt::format("rank {} is not a positive integer", as_quoted(f[1])));
+    row.rank = parse_rank(f[1], where);
     if (f[2] != kUnknownReference) {
       row.reference = f[2];
       row.score = {parse_number(f[3], "score", where), parse_number(f[4], "s_obj", where),

@@ -4,6 +4,11 @@
 // `room` is the query's room label, `objects` its top-k as label:score;..., the pose that of the
 // matched reference (the position estimate). A query whose best score is below --min-score has one
 // row with reference "unknown" and empty score and pose fields.
+//
+// `fmloc eval` also reads any method's plain predictions: a CSV whose header is not the one above
+// but names a `query` and a `reference` column (any order, other columns ignored), optionally
+// `rank` (a positive integer; without it a query's ranks are 1, 2, ... in row order) and `score`.
+// A reference "unknown" or empty means the method refused the query.
 #include <filesystem>
 #include <optional>
 #include <span>
@@ -33,7 +38,9 @@ std::string objects_field(std::span<const ObjectScore> objects, std::span<const 
 
 // Writes the rows (atomically).
 void write_results_csv(const std::filesystem::path& file, std::span<const ResultRow> rows);
-// Throws fmloc::Error naming the file and line for a wrong header, field count or number.
+// RESULTS.csv, or a predictions file whose rows carry only query, rank, reference and score (its
+// s_obj and s_room are 0). Throws fmloc::Error naming the file and line for a wrong header, field
+// count, rank or number.
 std::vector<ResultRow> read_results_csv(const std::filesystem::path& file);
 
 }  // namespace fmloc

@@ -270,16 +270,57 @@ bool is_image_name(const fs::path& path) {
 }
 
 // The JPEG and PNG files of the folder itself, sorted by name byte by byte.
-std::vector<Frame> list_images(const fs::path& dir) {
+std::vector<std::string> list_images(const fs::path& dir) {
   std::error_code ec;
   std::vector<std::string> names;
   for (fs::directory_iterator it(dir, ec), end; !ec && it != end; it.increment(ec))
     if (it->is_regular_file(ec) && is_image_name(it->path())) names.push_back(it->path().filename().string());
   if (ec) throw Error(dir.string() + ": cannot list: " + ec.message());
+  if (names.empty() && fs::is_directory(dir / "database", ec) && fs::is_directory(dir / "queries", ec))
+    throw Error(fmt::format("{}: a VPR dataset's root (database/ and queries/, no images): pass {} to map build and "
+                            "{} to localize and eval",
+                            dir.string(), (dir / "database").string(), (dir / "queries").string()));
   if (names.empty()) throw Error(dir.string() + ": no poses.csv, no rgb.txt and no .jpg, .jpeg or .png images");
   std::ranges::sort(names);
+  return names;
+}
+
+constexpr std::string_view kVprNameForm = "@utm_east@utm_north@...@.jpg";
+
+bool is_vpr_name(std::string_view name) { return name.starts_with('@'); }
+
+// A VPR-datasets image at (east, north, 0) with the identity rotation; its name is
+// @utm_east@utm_north@... and the fields after north are not needed.
+Frame vpr_frame(const fs::path& dir, const std::string& name) {
+  const fs::path image = dir / name;
+  std::string_view rest = std::string_view(name).substr(1);
+  std::array<double, 2> position{};
+  for (std::size_t k = 0; k < position.size(); ++k) {
+    const std::string_view axis = k == 0 ? "utm_east" : "utm_north";
+    const std::size_t end = rest.find('@');
+    if (end == std::string_view::npos)
+      throw Error(fmt::format("{}: the name has no {} field (VPR-datasets names are {})", image.string(), axis,
+                              kVprNameForm));
+    const std::string_view text = rest.substr(0, end);
+    const auto [stop, ec] = std::from_chars(text.data(), text.data() + text.size(), position[k]);
+    if (ec != std::errc() || stop != text.data() + text.size() || text.empty() || !std::isfinite(position[k]))
+      throw Error(fmt::format("{}: {} {} is not a number (VPR-datasets names are {})", image.string(), axis,
+                              as_quoted(text), kVprNameForm));
+    rest.remove_prefix(end + 1);
+  }
+  return {name, image, Pose{{position[0], position[1], 0}, {0, 0, 0, 1}}, std::nullopt};
+}
+
+std::vector<Frame> read_vpr_folder(const fs::path& dir, const std::vector<std::string>& names) {
+  const auto vpr = std::ranges::find_if(names, is_vpr_name);
   std::vector<Frame> frames;
-  for (const std::string& name : names) frames.push_back({name, dir / name, std::nullopt, std::nullopt});
+  for (const std::string& name : names) {
+    if (!is_vpr_name(name))
+      throw Error(fmt::format("{}: no UTM coordinates in the name ({}), unlike {} (a VPR-datasets folder holds only "
+                              "such images)",
+                              (dir / name).string(), kVprNameForm, as_quoted(*vpr)));
+    frames.push_back(vpr_frame(dir, name));
+  }
   return frames;
 }
 
@@ -289,12 +330,18 @@ Sequence read_sequence(const fs::path& dir, const SequenceOptions& options) {
   std::error_code ec;
   if (!fs::is_directory(dir, ec)) throw Error(dir.string() + ": not a folder");
   Sequence sequence{dir, {}};
-  if (fs::exists(dir / kPosesFile, ec))
+  if (fs::exists(dir / kPosesFile, ec)) {
     sequence.frames = read_poses_csv(dir, options);
-  else if (fs::exists(dir / kTumImagesFile, ec))
+  } else if (fs::exists(dir / kTumImagesFile, ec)) {
+    sequence.layout = SequenceLayout::TumRgbd;
     sequence.frames = read_tum(dir, options);
-  else
-    sequence.frames = list_images(dir);
+  } else if (const std::vector<std::string> names = list_images(dir); std::ranges::any_of(names, is_vpr_name)) {
+    sequence.layout = SequenceLayout::VprDatasets;
+    sequence.frames = read_vpr_folder(dir, names);
+  } else {
+    sequence.layout = SequenceLayout::ImageFolder;
+    for (const std::string& name : names) sequence.frames.push_back({name, dir / name, std::nullopt, std::nullopt});
+  }
   if (options.require_poses && !sequence.has_poses())
     throw Error(dir.string() + ": no poses (poses.csv with tx..qw columns or TUM groundtruth.txt); eval needs them");
   return sequence;

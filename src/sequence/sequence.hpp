@@ -1,7 +1,7 @@
 #pragma once
 // An image sequence: the reference map (images with camera poses) or the query trajectory (poses
 // only for evaluation) of FM-Loc, with optional ground-truth room labels. A sequence is a folder in
-// one of three layouts, tried in this order:
+// one of four layouts, tried in this order:
 //  * poses.csv: an RFC-4180 header naming the columns image, tx, ty, tz, qx, qy, qz, qw and room in
 //    any order (image required, the seven pose columns all or none, room optional), one row per
 //    image. A UTF-8 BOM, CRLF line ends and blank lines are accepted; an empty room field means the
@@ -9,6 +9,13 @@
 //  * TUM RGB-D: rgb.txt ("timestamp filename") and, optionally, groundtruth.txt ("timestamp tx ty tz
 //    qx qy qz qw"); each image takes the pose with the nearest timestamp, which must be within 20 ms.
 //  * a folder of images alone: its .jpg, .jpeg and .png files (any case), sorted by name, no poses.
+//  * VPR datasets (the layout of gmberton's VPR-datasets-downloader, e.g. pitts30k/images/test/
+//    database/ or .../queries/): a folder of images alone whose names carry UTM coordinates,
+//    @utm_east@utm_north@zone@letter@lat@lon@pano_id@...@.jpg (fields after north may be empty).
+//    It is recognised by its image names: once one starts with '@', every one must carry east and
+//    north, or reading fails naming the image. The pose is (east, north, 0) in UTM metres with the
+//    identity rotation: the names carry no orientation. The dataset root itself (database/ and
+//    queries/, no images) is refused with a message saying which folder goes where.
 // Poses are camera-to-world in metres; quaternions are Hamilton, stored x, y, z, w.
 #include <array>
 #include <filesystem>
@@ -35,9 +42,13 @@ struct SequenceOptions {
   bool require_image_files = true;         // false: listed images need not exist (evaluation, the simulator)
 };
 
+// Which layout a folder had. VPR datasets are evaluated the way VPR papers do (Recall@N at 25 m).
+enum class SequenceLayout { PosesCsv, TumRgbd, ImageFolder, VprDatasets };
+
 struct Sequence {
   std::filesystem::path dir;
   std::vector<Frame> frames;  // in file order
+  SequenceLayout layout = SequenceLayout::PosesCsv;
 
   bool has_poses() const;                          // every frame has a pose
   bool has_rooms() const;                          // some frame has a room label
@@ -47,7 +58,7 @@ struct Sequence {
 // Reads the folder in whichever layout it has. Throws fmloc::Error naming the file and line for bad
 // input: missing image files, duplicate images, unparsable or non-finite numbers, a wrong field
 // count, a wrong header, a quaternion whose norm is off 1 by more than 1e-3 (smaller errors are
-// normalised away), no images at all.
+// normalised away), no images at all, an image of a VPR-datasets folder without UTM coordinates.
 Sequence read_sequence(const std::filesystem::path& dir, const SequenceOptions& options = {});
 
 // Writes the frames as poses.csv (atomically): pose columns when the frames have poses (all or
