@@ -30,6 +30,8 @@ find_package(OpenSSL REQUIRED COMPONENTS Crypto)
 pkg_check_modules(PCRE2 REQUIRED IMPORTED_TARGET libpcre2-8)
 pkg_check_modules(HTTPLIB REQUIRED IMPORTED_TARGET cpp-httplib)
 find_package(tomlplusplus REQUIRED)
+# ORB keypoints, descriptor matching and RANSAC for the local-feature score.
+find_package(OpenCV 4 REQUIRED COMPONENTS core imgproc features2d calib3d)
 # oneDNN (its OpenMP build): matmul kernels with prepacked weights; inside our own OpenMP loops it
 # runs single-threaded, so the two share one thread pool.
 find_package(dnnl CONFIG REQUIRED)
@@ -54,7 +56,8 @@ target_include_directories(fmloc PUBLIC $<BUILD_INTERFACE:${CMAKE_SOURCE_DIR}/in
 target_link_libraries(fmloc
   PUBLIC OpenMP::OpenMP_CXX
   PRIVATE DNNL::dnnl JPEG::JPEG PNG::PNG ZLIB::ZLIB PkgConfig::PCRE2 nlohmann_json::nlohmann_json fmt::fmt
-          SQLite::SQLite3 OpenSSL::Crypto PkgConfig::HTTPLIB tomlplusplus::tomlplusplus)
+          SQLite::SQLite3 OpenSSL::Crypto PkgConfig::HTTPLIB tomlplusplus::tomlplusplus
+          opencv_core opencv_imgproc opencv_features2d opencv_calib3d)
 target_precompile_headers(fmloc PRIVATE <nlohmann/json.hpp> <filesystem> <string> <vector> <span>)
 # On the one file that uses them, so that installing elsewhere recompiles that file alone.
 set_source_files_properties(src/io/data_files.cpp PROPERTIES COMPILE_DEFINITIONS

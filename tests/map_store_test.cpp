@@ -388,11 +388,91 @@ TEST(MapStoreTest, RefusesFilesThatAreNotMaps) {
 TEST(MapStoreTest, RefusesANewerFormatVersion) {
   TempDir dir;
   SampleMap sample(dir / "map.sqlite");
-  run_sql(sample.file, "PRAGMA user_version = 2");
+  run_sql(sample.file, "PRAGMA user_version = 3");
   for (MapStore::Mode mode : {MapStore::Mode::ReadOnly, MapStore::Mode::ReadWrite}) {
     expect_mentions(error_of([&] { MapStore::open(sample.file, mode); }),
-                    sample.file.string() + ": map format version 2 is newer than this fmloc reads (1)");
+                    sample.file.string() + ": map format version 3 is newer than this fmloc reads (2)");
   }
+}
+
+LocalFeatures make_features(int count, float seed) {
+  LocalFeatures f;
+  f.width = 640;
+  f.height = 480;
+  for (int i = 0; i < count; ++i) {
+    f.points.push_back(seed + i);
+    f.points.push_back(seed * 2 + i);
+    for (int b = 0; b < 32; ++b) f.descriptors.push_back(static_cast<std::uint8_t>(seed * 10 + i * 32 + b));
+  }
+  return f;
+}
+
+long missing(const std::vector<std::optional<LocalFeatures>>& features) {
+  return std::ranges::count_if(features, [](const auto& f) { return !f.has_value(); });
+}
+
+TEST(MapStoreTest, LocalFeaturesStayWithTheirFramesImage) {
+  TempDir dir;
+  MapStore store = MapStore::open(dir / "map.sqlite", MapStore::Mode::ReadWrite);
+  store.reset(make_settings(), std::vector<MapLabel>{make_label("chair", 1)});
+  store.sync_frames(std::vector<MapFrame>{make_frame("a"), make_frame("b"), make_frame("c")});
+  store.put_local_features("orb x", std::vector<std::pair<int, LocalFeatures>>{{0, make_features(3, 1)},
+                                                                               {2, make_features(0, 2)}});
+  std::vector<std::optional<LocalFeatures>> features = store.local_features("orb x");
+  ASSERT_EQ(features.size(), 3u);
+  EXPECT_EQ(features[0], make_features(3, 1));
+  EXPECT_FALSE(features[1]);
+  EXPECT_EQ(features[2], make_features(0, 2));
+  // Another extractor's features are not these.
+  EXPECT_EQ(missing(store.local_features("orb y")), 3);
+
+  // They follow a reordering and go with a changed image or a dropped frame.
+  MapFrame c = make_frame("c");
+  c.sha256 = std::string(64, 'f');
+  store.sync_frames(std::vector<MapFrame>{c, make_frame("b"), make_frame("a")});
+  features = MapStore::open(dir / "map.sqlite", MapStore::Mode::ReadOnly).local_features("orb x");
+  ASSERT_EQ(features.size(), 3u);
+  EXPECT_FALSE(features[0]);
+  EXPECT_FALSE(features[1]);
+  EXPECT_EQ(features[2], make_features(3, 1));
+  store.sync_frames(std::vector<MapFrame>{make_frame("b")});
+  store.sync_frames(std::vector<MapFrame>{make_frame("b"), make_frame("a")});
+  EXPECT_EQ(missing(store.local_features("orb x")), 2);
+
+  expect_mentions(error_of([&] {
+                    store.put_local_features("orb x", std::vector<std::pair<int, LocalFeatures>>{{5, make_features(1, 1)}});
+                  }),
+                  "cannot store local features for frame 5: the map has 2 frames");
+  store.put_local_features("orb x", std::vector<std::pair<int, LocalFeatures>>{{0, make_features(2, 3)}});
+  store.reset(make_settings(), std::vector<MapLabel>{make_label("chair", 1)});
+  store.sync_frames(std::vector<MapFrame>{make_frame("b")});
+  EXPECT_FALSE(store.local_features("orb x")[0]);  // reset starts over
+}
+
+TEST(MapStoreTest, CorruptLocalFeaturesNameTheFrame) {
+  TempDir dir;
+  SampleMap sample(dir / "map.sqlite");
+  MapStore::open(sample.file, MapStore::Mode::ReadWrite)
+      .put_local_features("orb", std::vector<std::pair<int, LocalFeatures>>{{2, make_features(4, 1)}});
+  run_sql(sample.file, "UPDATE local_features SET features = substr(features, 1, 30)");
+  expect_mentions(error_of([&] { MapStore::open(sample.file, MapStore::Mode::ReadOnly).local_features("orb"); }),
+                  sample.file.string() + ": frame 'c.png': local features");
+}
+
+TEST(MapStoreTest, AVersionOneMapGainsLocalFeaturesWhenOpenedForWriting) {
+  TempDir dir;
+  SampleMap sample(dir / "map.sqlite");
+  run_sql(sample.file, "DROP TABLE local_features; PRAGMA user_version = 1");
+  // Read-only it stays as it is: a map without local features.
+  EXPECT_EQ(missing(MapStore::open(sample.file, MapStore::Mode::ReadOnly).local_features("orb")), 3);
+  MapStore store = MapStore::open(sample.file, MapStore::Mode::ReadWrite);
+  EXPECT_EQ(*store.frames()[1].description, sample.description);
+  store.put_local_features("orb", std::vector<std::pair<int, LocalFeatures>>{{1, make_features(2, 1)}});
+  EXPECT_EQ(store.local_features("orb")[1], make_features(2, 1));
+  sqlite::Database db(sample.file, SQLITE_OPEN_READONLY);
+  sqlite::Statement version(db, "PRAGMA user_version");
+  ASSERT_TRUE(version.step());
+  EXPECT_EQ(version.column_int(0), 2);
 }
 
 TEST(MapStoreTest, RefusesATruncatedMap) {

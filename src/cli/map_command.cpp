@@ -40,6 +40,8 @@ options:
   --sequence DIR     the reference sequence
   --out MAP          the map file (created, or resumed)
   --rebuild          start the map over when it holds descriptors of other settings
+  --no-local-features  skip the ORB keypoints local and joint matching verify against (they are
+                     extracted by default; the same build without this flag adds them later)
 )") + kEncoderOptionsHelp + kDescriptorOptionsHelp;
 
 constexpr const char* kInfoHelp = R"(usage: fmloc map info MAP
@@ -78,20 +80,23 @@ std::string positional_map(const Args& args, const char* usage) {
 
 int run_build(const std::vector<std::string>& argv) {
   const Args args("fmloc map build", argv,
-                  with_descriptor_options(with_encoder_options({{"sequence", true}, {"out", true}, {"rebuild", false}})));
+                  with_descriptor_options(with_encoder_options({{"sequence", true}, {"out", true}, {"rebuild", false}, {"no-local-features", false}})));
   if (print_help_if_asked(args, kBuildHelp.c_str())) return 0;
   MapBuildRequest request;
   request.map_file = args.required("out");
   request.settings = descriptor_settings(args);
   request.labels = object_labels(args);
   request.rebuild = args.flag("rebuild");
+  request.local_features = !args.flag("no-local-features");
   std::unique_ptr<SceneEncoder> encoder = open_encoder(request.settings.model_source, args);
   request.sequence = read_sequence(args.required("sequence"), {.require_image_files = encoder->reads_image_files()});
   const MapBuildProgress done = build_map(request, *encoder, [](const MapBuildProgress& p) {
-    print_progress("map build", p.done, p.total, p.encoded, p.seconds);
+    print_progress("map build", p.done, p.total, p.processed, p.seconds);
   });
-  std::fprintf(stderr, "map build: %s: %d frames, %d encoded now, %d already described\n",
-               request.map_file.string().c_str(), done.total, done.encoded, done.total - done.encoded);
+  const std::string features = done.featured > 0 ? fmt::format(", local features for {}", done.featured) : "";
+  std::fprintf(stderr, "map build: %s: %d frames, %d encoded now, %d already described%s\n",
+               request.map_file.string().c_str(), done.total, done.encoded, done.total - done.encoded,
+               features.c_str());
   return 0;
 }
 
@@ -127,6 +132,9 @@ int run_info(const std::vector<std::string>& argv) {
   fmt::print("room prompt    \"{}\"\n", s->room_prompt_template);
   fmt::print("room embedding {}\n", s->room_embedding_source);
   fmt::print("theta          {}\n", s->theta);
+  const std::string extractor = local_feature_identity(LocalFeatureOptions{});
+  const auto with_features = std::ranges::count_if(store.local_features(extractor), [](const auto& f) { return f.has_value(); });
+  fmt::print("local features {} of {} frames ({})\n", with_features, frames.size(), extractor);
   fmt::print("true rooms     {}\n", counts(true_rooms));
   fmt::print("rooms found    {}\n", counts(rooms));
   return 0;

@@ -13,6 +13,7 @@
 #include "fmloc/clip.hpp"
 #include "image/decode.hpp"
 #include "image/preprocess.hpp"
+#include "io/parallel.hpp"
 
 namespace fmloc {
 
@@ -155,18 +156,7 @@ void ClipModel::preprocess_image(const fs::path& image, float* chw) const {
 ImageEncoding ClipModel::encode_images(std::span<const fs::path> images) {
   const int s = impl_->geometry.image_size;
   Matrix pixels(static_cast<int>(images.size()), 3 * s * s);
-  // Decoding is independent per image; errors are rethrown after the loop (no exceptions may leave it).
-  std::vector<std::string> errors(images.size());
-#pragma omp parallel for schedule(dynamic)
-  for (int i = 0; i < pixels.rows; ++i) {
-    try {
-      preprocess_image(images[i], pixels.row(i));
-    } catch (const std::exception& e) {
-      errors[i] = e.what();
-    }
-  }
-  for (const auto& e : errors)
-    if (!e.empty()) throw Error(e);
+  parallel_for(pixels.rows, [&](int i) { preprocess_image(images[i], pixels.row(i)); });
   return encode_pixels(std::move(pixels));
 }
 

@@ -9,7 +9,9 @@
 #include "descriptor/label_list.hpp"
 #include "descriptor/scene_encoders.hpp"
 #include "fmloc/error.hpp"
+#include "features/local_features.hpp"
 #include "io/data_files.hpp"
+#include "io/parallel.hpp"
 #include "io/sha256.hpp"
 #include "map/map_labels.hpp"
 #include "map/room_proposers.hpp"
@@ -129,31 +131,52 @@ MapBuildProgress build_map(const MapBuildRequest& request, SceneEncoder& encoder
                       {settings.prompt_template, settings.room_prompt_template, settings.top_k});
 
   const std::vector<StoredFrame> stored_frames = store.frames();
+  const bool with_features = request.local_features && encoder.reads_image_files();
+  const LocalFeatureOptions feature_options;
+  const std::string extractor = local_feature_identity(feature_options);
+  std::vector<std::optional<LocalFeatures>> stored_features = store.local_features(extractor);
+  const auto complete = [&](int f) { return stored_frames[f].description && (!with_features || stored_features[f]); };
   MapBuildProgress progress;
   progress.total = static_cast<int>(stored_frames.size());
-  for (const StoredFrame& frame : stored_frames) progress.done += frame.description.has_value();
+  for (int f = 0; f < progress.total; ++f) progress.done += complete(f);
   const auto start = std::chrono::steady_clock::now();
   // Batches are fixed runs of the sequence, so that a resumed build encodes the same batches as an
   // uninterrupted one and gets the same floats.
   const int batch = std::max(1, encoder.batch_size());
   for (int first = 0; first < progress.total; first += batch) {
-    std::vector<int> pending;
+    std::vector<int> pending, pending_features;
     std::vector<Frame> inputs;
-    for (int f = first; f < std::min(first + batch, progress.total); ++f)
+    int incomplete = 0;
+    for (int f = first; f < std::min(first + batch, progress.total); ++f) {
+      incomplete += !complete(f);
       if (!stored_frames[f].description) {
         pending.push_back(f);
         inputs.push_back(request.sequence.frames[f]);
       }
-    if (pending.empty()) continue;
-    std::vector<FrameDescription> descriptions = describer.describe(inputs);
-    std::vector<MapLabel> new_rooms;
-    for (const auto& [text, embedding] : describer.room_embeddings()) new_rooms.push_back({text, embedding});
-    store.put_room_labels(new_rooms);
-    std::vector<std::pair<int, FrameDescription>> rows;
-    for (std::size_t i = 0; i < pending.size(); ++i) rows.emplace_back(pending[i], std::move(descriptions[i]));
-    store.put_descriptions(rows);
-    progress.done += static_cast<int>(pending.size());
+      if (with_features && !stored_features[f]) pending_features.push_back(f);
+    }
+    if (incomplete == 0) continue;
+    if (!pending.empty()) {
+      std::vector<FrameDescription> descriptions = describer.describe(inputs);
+      std::vector<MapLabel> new_rooms;
+      for (const auto& [text, embedding] : describer.room_embeddings()) new_rooms.push_back({text, embedding});
+      store.put_room_labels(new_rooms);
+      std::vector<std::pair<int, FrameDescription>> rows;
+      for (std::size_t i = 0; i < pending.size(); ++i) rows.emplace_back(pending[i], std::move(descriptions[i]));
+      store.put_descriptions(rows);
+    }
+    if (!pending_features.empty()) {
+      std::vector<std::pair<int, LocalFeatures>> rows(pending_features.size());
+      parallel_for(static_cast<int>(rows.size()), [&](int i) {
+        const int f = pending_features[i];
+        rows[i] = {f, extract_local_features(request.sequence.frames[f].image, feature_options)};
+      });
+      store.put_local_features(extractor, rows);
+    }
+    progress.done += incomplete;
     progress.encoded += static_cast<int>(pending.size());
+    progress.featured += static_cast<int>(pending_features.size());
+    progress.processed += incomplete;
     progress.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
     if (on_progress) on_progress(progress);
   }

@@ -33,11 +33,16 @@ struct MapBuildRequest {
   MapSettings settings;
   std::vector<std::string> labels;  // the object list
   bool rebuild = false;             // start over when the map was built with other settings
+  // Extract each image's local features too (for local and joint matching); ignored for an
+  // encoder that reads no image files (the simulator).
+  bool local_features = true;
 };
 
 struct MapBuildProgress {
-  int done = 0, total = 0;  // frames with a description, of all
-  int encoded = 0;          // frames encoded by this run
+  int done = 0, total = 0;  // frames with a description (and local features, when asked for), of all
+  int encoded = 0;          // frames described by this run
+  int featured = 0;         // frames given local features by this run
+  int processed = 0;        // frames this run described or gave local features, for the rate
   double seconds = 0;       // since this run started encoding
 };
 

@@ -31,7 +31,13 @@ using sqlite::Transaction;
 constexpr std::int64_t kApplicationId = 0x464D4C4F;
 // PRAGMA user_version: the layout below. A change to it increments the version, and an fmloc that
 // knows an older one refuses the file instead of misreading it.
-constexpr std::int64_t kFormatVersion = 1;
+// Version 2 added local_features; a version-1 map opened for writing gets the table.
+constexpr std::int64_t kFormatVersion = 2;
+
+// A frame's local features (features/local_features.hpp), by frame name, with the identity of the
+// extractor that made them.
+#define LOCAL_FEATURES_TABLE \
+  "CREATE TABLE local_features (name TEXT PRIMARY KEY NOT NULL, extractor TEXT NOT NULL, features BLOB NOT NULL);"
 
 // Float vectors are little-endian float32 blobs; string lists (room candidates, the room
 // vocabulary) are JSON arrays. A frame's pose columns are all NULL or all set, and so are its four
@@ -45,7 +51,7 @@ CREATE TABLE frames (
   image_embedding BLOB, cosines BLOB, room TEXT, room_candidates TEXT);
 CREATE TABLE room_labels (text TEXT PRIMARY KEY NOT NULL, embedding BLOB NOT NULL);
 CREATE TABLE answers (key TEXT PRIMARY KEY NOT NULL, answer TEXT NOT NULL);
-)sql";
+)sql" LOCAL_FEATURES_TABLE;
 
 static_assert(std::endian::native == std::endian::little, "float blobs are written in memory order");
 
@@ -115,6 +121,9 @@ void check_or_create_schema(Database& db, bool writable) {
     throw db.error(fmt::format("map format version {} is newer than this fmloc reads ({})", version, kFormatVersion));
   } else if (version < 1) {
     throw db.error(fmt::format("map format version {} is not valid", version));
+  } else if (version == 1 && writable) {
+    db.exec(LOCAL_FEATURES_TABLE);
+    db.exec(fmt::format("PRAGMA user_version = {};", kFormatVersion).c_str());
   }
   transaction.commit();
 }
@@ -310,7 +319,8 @@ void MapStore::reset(const MapSettings& settings, std::span<const MapLabel> labe
   }
   Transaction transaction(db, Transaction::Kind::Write);
   db.exec(
-      "DELETE FROM frames; DELETE FROM labels; DELETE FROM room_labels; DELETE FROM answers; DELETE FROM settings;");
+      "DELETE FROM frames; DELETE FROM labels; DELETE FROM room_labels; DELETE FROM answers; DELETE FROM settings; "
+      "DELETE FROM local_features;");
   write_settings(db, settings);
   Statement insert(db, "INSERT INTO labels (position, text, embedding) VALUES (?1, ?2, ?3)");
   for (std::size_t i = 0; i < labels.size(); ++i) {
@@ -421,9 +431,12 @@ void MapStore::sync_frames(std::span<const MapFrame> frames) {
     }
   }
   Statement remove(db, "DELETE FROM frames WHERE name = ?1");
+  Statement remove_features(db, "DELETE FROM local_features WHERE name = ?1");
   for (const std::string& name : gone) {
     remove.bind_text(1, name);
     remove.run();
+    remove_features.bind_text(1, name);
+    remove_features.run();
   }
   // Moves the kept frames to negative positions, so that every new position is free.
   db.exec("UPDATE frames SET position = -1 - position");
@@ -524,6 +537,50 @@ void MapStore::put_descriptions(std::span<const std::pair<int, FrameDescription>
         .bind_text(4, json_list(db, what + ": room candidates", description.room_candidates))
         .bind_int(5, index);
     update.run();
+  }
+  transaction.commit();
+}
+
+std::vector<std::optional<LocalFeatures>> MapStore::local_features(const std::string& extractor) const {
+  auto lock = impl_->lock();
+  const Database& db = impl_->db;
+  Transaction transaction(impl_->db, Transaction::Kind::Read);
+  std::vector<std::optional<LocalFeatures>> features(frame_count(db));
+  // A version-1 map opened read-only has no such table: none of its frames has local features.
+  if (query_int(db, "SELECT count(*) FROM sqlite_master WHERE name = 'local_features'") == 1) {
+    Statement select(db,
+                     "SELECT f.position, f.name, l.features FROM frames f JOIN local_features l ON l.name = f.name "
+                     "WHERE l.extractor = ?1");
+    select.bind_text(1, extractor);
+    while (select.step()) {
+      const std::string source = fmt::format("{}: {}: local features", db.file().string(), frame_what(select.column_text(1)));
+      const std::span<const std::byte> blob = select.column_blob(2);
+      features.at(select.column_int(0)) =
+          parse_local_features({reinterpret_cast<const char*>(blob.data()), blob.size()}, source);
+    }
+  }
+  transaction.commit();
+  return features;
+}
+
+void MapStore::put_local_features(const std::string& extractor,
+                                  std::span<const std::pair<int, LocalFeatures>> features) {
+  auto lock = impl_->lock();
+  impl_->require_writable("store local features");
+  Database& db = impl_->db;
+  Transaction transaction(db, Transaction::Kind::Write);
+  Statement name_of(db, "SELECT name FROM frames WHERE position = ?1");
+  Statement upsert(db, "INSERT OR REPLACE INTO local_features (name, extractor, features) VALUES (?1, ?2, ?3)");
+  for (const auto& [index, frame_features] : features) {
+    name_of.bind_int(1, index);
+    if (!name_of.step()) {
+      throw db.error(
+          fmt::format("cannot store local features for frame {}: the map has {} frames", index, frame_count(db)));
+    }
+    const std::string bytes = serialize_local_features(frame_features);
+    upsert.bind_text(1, name_of.column_text(0)).bind_text(2, extractor).bind_blob(3, std::as_bytes(std::span(bytes)));
+    name_of.reset();
+    upsert.run();
   }
   transaction.commit();
 }

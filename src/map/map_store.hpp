@@ -2,7 +2,8 @@
 // The map file: one SQLite database with a reference sequence's frames (names, image paths, content
 // hashes, poses, ground-truth rooms), what was computed for each (image embedding, the raw cosine
 // per object label, the room label) and everything needed to compare new images with them: the
-// settings and encoder identity they were computed with, the object labels with their text
+// settings and encoder identity they were computed with, each frame's local features (keypoints
+// for geometric verification), the object labels with their text
 // embeddings, and the text embeddings of the room labels. Writes are transactions, so a map killed
 // at any moment holds every frame finished before and nothing half-written.
 #include <filesystem>
@@ -13,6 +14,7 @@
 #include <vector>
 
 #include "descriptor/frame_description.hpp"
+#include "features/local_features.hpp"
 #include "fmloc/pose.hpp"
 
 namespace fmloc {
@@ -96,6 +98,12 @@ class MapStore {
   std::vector<StoredFrame> frames() const;  // in the order of the last sync_frames
   // Stores descriptions, each for frames()[index]. One transaction.
   void put_descriptions(std::span<const std::pair<int, FrameDescription>> descriptions);
+
+  // The local features of frames()[f] that `extractor` (local_feature_identity) made, nullopt where
+  // there are none of that extractor. They stay with a frame as long as its image does.
+  std::vector<std::optional<LocalFeatures>> local_features(const std::string& extractor) const;
+  // Stores features, each for frames()[index], replacing those of another extractor. One transaction.
+  void put_local_features(const std::string& extractor, std::span<const std::pair<int, LocalFeatures>> features);
 
   // Text embeddings of room labels (the proposer's vocabulary and every room chosen), by label.
   std::vector<MapLabel> room_labels() const;  // sorted by text
