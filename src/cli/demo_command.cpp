@@ -18,7 +18,8 @@ namespace {
 
 constexpr const char* kHelp = R"(usage: fmloc demo [--out-dir DIR]
 
-Runs map build, localize, eval and landmarks learn on the synthetic office floor (a kitchen, a
+Runs map build, localize, eval, landmarks learn and eval --compare (semantic, local-feature,
+joint and CLIP-global matching) on the synthetic office floor (a kitchen, a
 hallway, a conference room and an office; 200 reference and 100 query poses; objects that stay,
 repeat and move) with a simulated vision-language sensor instead of CLIP, and prints the tables.
 The numbers are synthetic: they show the pipeline working, not how well CLIP localizes.
@@ -85,6 +86,8 @@ int run_demo(const std::vector<std::string>& argv) {
   };
   heading("Comparison (synthetic): mean error [m] / room detection [%]");
   std::fputs(comparison_markdown(methods).c_str(), stdout);
+  heading("Semantic, local-feature, joint and CLIP-global matching (synthetic; simulated local features)");
+  run_eval({"--compare", "--map", map, "--sequence", query, "--out-dir", dir.string()});
   return 0;
 }
 

@@ -2,11 +2,14 @@
 
 #include <fmt/format.h>
 
+#include <algorithm>
+#include <chrono>
 #include <cstdio>
 #include <unistd.h>
 
 #include "descriptor/label_list.hpp"
 #include "descriptor/room_proposer.hpp"
+#include "localize/local_score_sources.hpp"
 #include "map/map_builder.hpp"
 #include "map/room_embeddings.hpp"
 #include "map/room_proposers.hpp"
@@ -78,6 +81,42 @@ MatchOptions match_options(const MapSettings& settings, const Args& args) {
   o.top_n = args.positive_int("top-n", o.top_n);
   o.min_score = args.number("min-score", o.min_score);
   return o;
+}
+
+std::vector<OptionSpec> with_ranking_options(std::vector<OptionSpec> options) {
+  for (const char* name : {"top-n", "min-score", "top-k", "theta", "local-candidates", "local-scores"})
+    options.push_back({name, true});
+  options.push_back({"online", false});
+  options.push_back({"local-scores-are-distances", false});
+  return options;
+}
+
+RankingOptions ranking_options(const MatchOptions& match, const Args& args) {
+  RankingOptions o;
+  o.top_n = match.top_n;
+  o.min_score = match.min_score;
+  o.local_candidates = args.positive_int("local-candidates", o.local_candidates);
+  o.normalization = args.flag("online") ? LocalNormalization::Online : LocalNormalization::Trajectory;
+  return o;
+}
+
+std::unique_ptr<LocalScores> local_scores_for(const LoadedMap& map, const Sequence& queries, const Args& args) {
+  const LocalScoreSource source{args.last("local-scores"), args.flag("local-scores-are-distances")};
+  const auto start = std::chrono::steady_clock::now();
+  return open_local_scores(map, queries, source, [&](int done, int total) {
+    print_progress("local features", done, total, done,
+                   std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count());
+  });
+}
+
+std::function<void(int, int)> verification_progress(const char* what) {
+  const auto start = std::chrono::steady_clock::now();
+  return [what = std::string(what) + " verify", start](int done, int total) {
+    // One line per 5% on a log file, every query on a terminal.
+    if (!isatty(STDERR_FILENO) && done != total && done % std::max(1, total / 20) != 0) return;
+    print_progress(what.c_str(), done, total, done,
+                   std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count());
+  };
 }
 
 MapQueries open_map_for_queries(const std::string& map_file, const Args& args) {

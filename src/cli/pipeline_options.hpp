@@ -1,6 +1,7 @@
 #pragma once
 // The options the FM-Loc commands (map, localize, landmarks, demo) share: which vision-language
 // model, which labels and prompts, how descriptors are matched; and progress lines for long work.
+#include <functional>
 #include <memory>
 #include <string>
 #include <vector>
@@ -9,6 +10,7 @@
 #include "cli/model_options.hpp"
 #include "descriptor/scene_encoder.hpp"
 #include "localize/map_queries.hpp"
+#include "localize/method_rankings.hpp"
 #include "map/map_store.hpp"
 
 namespace fmloc::cli {
@@ -59,6 +61,15 @@ MapSettings descriptor_settings(const Args& args);
 
 // Matching options: the map's defaults, overridden by --top-k, --theta, --top-n, --min-score.
 MatchOptions match_options(const MapSettings& settings, const Args& args);
+
+// Those options and the local and joint ones: --online, --local-candidates, --local-scores,
+// --local-scores-are-distances.
+std::vector<OptionSpec> with_ranking_options(std::vector<OptionSpec> options);
+RankingOptions ranking_options(const MatchOptions& match, const Args& args);
+// S_pat for the queries (localize/local_score_sources.hpp), with progress on stderr.
+std::unique_ptr<LocalScores> local_scores_for(const LoadedMap& map, const Sequence& queries, const Args& args);
+// Progress of the verification of candidate sets, as `what`.
+std::function<void(int, int)> verification_progress(const char* what);
 
 // The map opened for new images with the command's --model and model options.
 MapQueries open_map_for_queries(const std::string& map_file, const Args& args);

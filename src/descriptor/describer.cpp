@@ -4,28 +4,10 @@
 
 #include <cmath>
 
+#include "descriptor/embedding_math.hpp"
 #include "fmloc/error.hpp"
 
 namespace fmloc {
-namespace {
-
-std::vector<float> unit(const float* values, int n) {
-  double norm = 0;
-  for (int i = 0; i < n; ++i) norm += double(values[i]) * values[i];
-  norm = std::sqrt(norm);
-  std::vector<float> out(values, values + n);
-  if (norm > 0)
-    for (float& v : out) v = static_cast<float>(v / norm);
-  return out;
-}
-
-double dot(std::span<const float> a, std::span<const float> b) {
-  double sum = 0;
-  for (std::size_t i = 0; i < a.size(); ++i) sum += double(a[i]) * b[i];
-  return sum;
-}
-
-}  // namespace
 
 Describer::Describer(SceneEncoder& encoder, RoomProposer& proposer, std::vector<std::string> labels,
                      Matrix label_embeddings, std::map<std::string, std::vector<float>> room_embeddings,
@@ -61,7 +43,7 @@ void Describer::add_missing_room_embeddings(const std::vector<std::vector<std::s
   if (missing.empty()) return;
   const Matrix embeddings = encoder_.encode_labels(missing, settings_.prompt_template);
   for (std::size_t i = 0; i < missing.size(); ++i)
-    room_embeddings_.emplace(missing[i], unit(embeddings.row(static_cast<int>(i)), embeddings.cols));
+    room_embeddings_.emplace(missing[i], unit_vector({embeddings.row(static_cast<int>(i)), static_cast<std::size_t>(embeddings.cols)}));
 }
 
 std::vector<FrameDescription> Describer::describe(std::span<const Frame> frames) {

@@ -117,6 +117,40 @@ std::string to_json(const EvalResult& result) {
   return nlohmann::json{{"options", options}, {"rows", rows}}.dump(2) + "\n";
 }
 
+namespace {
+
+struct Column {
+  int decimals;
+  bool lower_is_better;
+};
+
+// One line per method: its name, then values[m] as the columns say; the best value of each column
+// is bold, every method that ties with it as printed too (a lone method has nothing to beat).
+std::string comparison_table(const std::vector<std::string>& headers,
+                             std::span<const std::pair<std::string, EvalResult>> methods,
+                             const std::vector<std::vector<double>>& values, const std::vector<Column>& columns) {
+  std::vector<std::vector<std::string>> cells(methods.size());
+  for (size_t m = 0; m < methods.size(); ++m) cells[m].push_back(methods[m].first);
+  for (size_t column = 0; column < columns.size(); ++column) {
+    const auto [decimals, lower_is_better] = columns[column];
+    double best = kUndefined;
+    for (const auto& line : values) {
+      const double v = line[column];
+      if (!std::isnan(v) && (std::isnan(best) || (lower_is_better ? v < best : v > best))) best = v;
+    }
+    const std::string best_text = fixed(best, decimals);
+    for (size_t m = 0; m < methods.size(); ++m) {
+      const std::string text = fixed(values[m][column], decimals);
+      cells[m].push_back(methods.size() > 1 && !std::isnan(best) && text == best_text ? "**" + text + "**" : text);
+    }
+  }
+  std::string text = markdown_header(headers);
+  for (const auto& line : cells) text += markdown_line(line);
+  return text;
+}
+
+}  // namespace
+
 std::string comparison_markdown(std::span<const std::pair<std::string, EvalResult>> methods) {
   std::set<std::string> rooms;
   for (const auto& [name, result] : methods)
@@ -144,27 +178,29 @@ std::string comparison_markdown(std::span<const std::pair<std::string, EvalResul
     line.push_back(result.total.room_detection_pct);
   }
 
-  std::vector<std::vector<std::string>> cells(methods.size());
-  for (size_t m = 0; m < methods.size(); ++m) cells[m].push_back(methods[m].first);
-  for (size_t column = 0; column + 1 < headers.size(); ++column) {
-    const bool is_error = column % 2 == 0;
-    const int decimals = is_error ? 2 : 1;
-    double best = kUndefined;
-    for (const auto& line : values) {
-      const double v = line[column];
-      if (!std::isnan(v) && (std::isnan(best) || (is_error ? v < best : v > best))) best = v;
-    }
-    // Bold every method that ties with the best as printed; a lone method has nothing to beat.
-    const std::string best_text = fixed(best, decimals);
-    for (size_t m = 0; m < methods.size(); ++m) {
-      const std::string text = fixed(values[m][column], decimals);
-      cells[m].push_back(methods.size() > 1 && !std::isnan(best) && text == best_text ? "**" + text + "**" : text);
-    }
-  }
+  std::vector<Column> columns;
+  for (std::size_t c = 0; c + 1 < headers.size(); ++c) columns.push_back(c % 2 == 0 ? Column{2, true} : Column{1, false});
+  return comparison_table(headers, methods, values, columns);
+}
 
-  std::string text = markdown_header(headers);
-  for (const auto& line : cells) text += markdown_line(line);
-  return text;
+std::string recall_comparison_markdown(std::span<const std::pair<std::string, EvalResult>> methods) {
+  if (methods.empty()) return "";
+  const EvalOptions& options = methods.front().second.options;
+  std::vector<std::string> headers{"method", "mean error [m]", "median error [m]", "room detection [%]"};
+  std::vector<Column> columns{{2, true}, {2, true}, {1, false}};
+  for (const int n : options.recall_ns) {
+    headers.push_back(fmt::format("R@{} [%]", n));
+    columns.push_back({1, false});
+  }
+  std::vector<std::vector<double>> values;
+  for (const auto& [name, result] : methods) {
+    std::vector<double>& line = values.emplace_back();
+    line = {result.total.mean_error_m, result.total.median_error_m, result.total.room_detection_pct};
+    line.insert(line.end(), result.total.recall_pct.begin(), result.total.recall_pct.end());
+  }
+  return comparison_table(headers, methods, values, columns) +
+         fmt::format("\nR@N: % of queries with one of their first N matches within {:.2f} m.\n",
+                     options.recall_distance_m);
 }
 
 }  // namespace fmloc

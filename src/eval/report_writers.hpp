@@ -25,4 +25,8 @@ std::string to_json(const EvalResult& result);
 // total a mean-error and a room-detection column; the best value of each column is bold.
 std::string comparison_markdown(std::span<const std::pair<std::string, EvalResult>> methods);
 
+// One line per method over all queries: mean and median error, room detection and Recall@N (the
+// options of the first method), the best of each column bold, and a note on the distance.
+std::string recall_comparison_markdown(std::span<const std::pair<std::string, EvalResult>> methods);
+
 }  // namespace fmloc

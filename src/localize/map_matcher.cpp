@@ -38,6 +38,13 @@ std::vector<Descriptor> reference_descriptors(const LoadedMap& map, const MatchO
   return out;
 }
 
+// The query's room as the one entry of a table (normalised as the references' are).
+RoomTable query_room_table(const FrameDescription& query, std::span<const float> room_embedding) {
+  RoomTable table;
+  if (!query.room.empty()) table.add(query.room, {room_embedding.begin(), room_embedding.end()});
+  return table;
+}
+
 }  // namespace
 
 LoadedMap LoadedMap::load(const std::filesystem::path& file) {
@@ -71,9 +78,23 @@ Descriptor MapMatcher::query_descriptor(const FrameDescription& query) const {
 }
 
 std::vector<Match> MapMatcher::localize(const FrameDescription& query, std::span<const float> room_embedding) const {
-  RoomTable query_room;
-  if (!query.room.empty()) query_room.add(query.room, {room_embedding.begin(), room_embedding.end()});
-  return index_.top_n(query_descriptor(query), query_room, options_.top_n, options_.min_score);
+  return index_.top_n(query_descriptor(query), query_room_table(query, room_embedding), options_.top_n,
+                      options_.min_score);
+}
+
+std::vector<Match> MapMatcher::top(const FrameDescription& query, std::span<const float> room_embedding, int n) const {
+  return index_.top_n(query_descriptor(query), query_room_table(query, room_embedding), n);
+}
+
+Similarity MapMatcher::similarity(const FrameDescription& query, std::span<const float> room_embedding,
+                                  int reference) const {
+  const Descriptor& r = references_.at(reference);
+  const double object = object_similarity(query_descriptor(query).objects, r.objects);
+  const double room = query.room.empty() || r.room < 0
+                          ? 0.0
+                          : room_similarity(query_room_table(query, room_embedding).embeddings[0],
+                                            rooms_.embeddings[r.room], options_.theta);
+  return {object + room, object, room};
 }
 
 std::vector<int> landmark_ids(const std::vector<std::string>& landmarks, const std::vector<MapLabel>& labels,

@@ -52,6 +52,10 @@ class MapMatcher {
   // query's room embedding comes from its room label (room_embedding: its unit embedding, empty
   // for none). Safe to call from several threads at once.
   std::vector<Match> localize(const FrameDescription& query, std::span<const float> room_embedding) const;
+  // The n best references, whatever their score.
+  std::vector<Match> top(const FrameDescription& query, std::span<const float> room_embedding, int n) const;
+  // S_sem of the query and one reference, as localize computes it.
+  Similarity similarity(const FrameDescription& query, std::span<const float> room_embedding, int reference) const;
   Descriptor query_descriptor(const FrameDescription& query) const;
   const MatchOptions& options() const { return options_; }
 

@@ -8,15 +8,10 @@
 #include <system_error>
 
 #include "fmloc/error.hpp"
+#include "sim/sim_hash.hpp"
 
 namespace fmloc {
 namespace {
-
-std::uint64_t fnv1a(std::string_view s) {
-  std::uint64_t h = 0xcbf29ce484222325ull;
-  for (const char c : s) h = (h ^ static_cast<unsigned char>(c)) * 0x100000001b3ull;
-  return h;
-}
 
 int index_in(const std::vector<std::string>& names, std::string_view name) {
   const auto it = std::find(names.begin(), names.end(), name);
@@ -114,7 +109,11 @@ Matrix SimulatedSceneEncoder::encode_frames(std::span<const Frame> frames) {
 }
 
 std::unique_ptr<SimulatedSceneEncoder> make_simulated_scene_encoder(std::string_view model_spec, SensorOptions options) {
-  if (model_spec == kSyntheticModel) return std::make_unique<SimulatedSceneEncoder>(SyntheticWorld::office_floor(7), options);
+  return std::make_unique<SimulatedSceneEncoder>(synthetic_world(model_spec), options);
+}
+
+SyntheticWorld synthetic_world(std::string_view model_spec) {
+  if (model_spec == kSyntheticModel) return SyntheticWorld::office_floor(7);
   if (model_spec.starts_with(kSyntheticModelPrefix))
     throw Error(fmt::format("model '{}': no such synthetic world (the one there is: {})", model_spec, kSyntheticModel));
   throw Error(fmt::format("model '{}' is not a synthetic model (the one there is: {})", model_spec, kSyntheticModel));

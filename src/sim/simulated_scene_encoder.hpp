@@ -74,6 +74,8 @@ class SimulatedSceneEncoder : public SceneEncoder {
 // The encoder a "synthetic:..." model spec names: kSyntheticModel is the only one. Throws
 // fmloc::Error for any other spec.
 std::unique_ptr<SimulatedSceneEncoder> make_simulated_scene_encoder(std::string_view model_spec, SensorOptions options = {});
+// The world such a spec names, with the same errors.
+SyntheticWorld synthetic_world(std::string_view model_spec);
 
 // Writes the world's runs as sequence folders dir/reference and dir/query, each a poses.csv with
 // image, pose and room columns (no image files: the simulator needs none).

@@ -7,22 +7,10 @@
 #include <string_view>
 
 #include "fmloc/error.hpp"
+#include "sim/sim_hash.hpp"
 
 namespace fmloc {
 namespace {
-
-std::uint64_t splitmix64(std::uint64_t x) {
-  x += 0x9e3779b97f4a7c15ull;
-  x = (x ^ (x >> 30)) * 0xbf58476d1ce4e5b9ull;
-  x = (x ^ (x >> 27)) * 0x94d049bb133111ebull;
-  return x ^ (x >> 31);
-}
-
-std::uint64_t fnv1a(std::string_view s) {
-  std::uint64_t h = 0xcbf29ce484222325ull;
-  for (const char c : s) h = (h ^ static_cast<unsigned char>(c)) * 0x100000001b3ull;
-  return h;
-}
 
 // A standard normal value that depends on the key alone (Box-Muller on two hashes of it).
 double gaussian(std::uint64_t key) {

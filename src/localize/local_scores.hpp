@@ -1,0 +1,49 @@
+#pragma once
+// S_pat(i, r), the local-feature score of query i and reference r that the joint rule fuses with
+// the semantic one: from local features (the map's stored ones against the query's), from a score
+// matrix another program computed (Patch-NetVLAD, NetVLAD), or from the simulator.
+#include <span>
+#include <vector>
+
+#include "features/local_features.hpp"
+#include "match/score_matrix.hpp"
+
+namespace fmloc {
+
+class LocalScores {
+ public:
+  virtual ~LocalScores() = default;
+  // True when every pair has its score already (a matrix): the local best match is then taken over
+  // every reference. Otherwise geometric verification of every pair is too slow, and it is taken
+  // over each query's candidate set. score() is safe to call from several threads at once.
+  virtual bool covers_every_reference() const = 0;
+  virtual double score(int query, int reference) const = 0;
+};
+
+// Verifies query features against reference features (features/local_features.hpp).
+class FeatureScores : public LocalScores {
+ public:
+  FeatureScores(std::vector<LocalFeatures> queries, std::vector<LocalFeatures> references, LocalFeatureOptions options)
+      : queries_(std::move(queries)), references_(std::move(references)), options_(options) {}
+  bool covers_every_reference() const override { return false; }
+  double score(int query, int reference) const override {
+    return local_feature_score(queries_.at(query), references_.at(reference), options_);
+  }
+
+ private:
+  std::vector<LocalFeatures> queries_, references_;
+  LocalFeatureOptions options_;
+};
+
+// The scores of a matrix (--local-scores FILE).
+class MatrixScores : public LocalScores {
+ public:
+  explicit MatrixScores(ScoreMatrix matrix) : matrix_(std::move(matrix)) {}
+  bool covers_every_reference() const override { return true; }
+  double score(int query, int reference) const override { return matrix_.at(query, reference); }
+
+ private:
+  ScoreMatrix matrix_;
+};
+
+}  // namespace fmloc

@@ -1,0 +1,47 @@
+#pragma once
+// The paper's fusion of the semantic score with a local-feature score (section IV-D). For query i,
+// I_s is its semantic best match and I_p its local-feature best match. Every local score is divided
+// by the highest best-match local score over the queries of the trajectory,
+//   Ŝ_pat(i, r) = S_pat(i, r) / max_j S_pat(j, p_j),
+// and the query takes I_s when S_sem(i, s) + Ŝ_pat(i, s) > S_sem(i, p) + Ŝ_pat(i, p), else I_p.
+// A robot localizing online has no whole trajectory: there the maximum runs over the queries seen
+// so far (j <= i).
+#include <span>
+#include <vector>
+
+namespace fmloc {
+
+// A reference a query is compared with, and its two scores.
+struct JointCandidate {
+  int reference;
+  double semantic;  // S_sem(i, r), eq. 2
+  double local;     // S_pat(i, r) >= 0, higher is better
+};
+
+enum class LocalNormalization {
+  Trajectory,  // by the maximum over every query of the trajectory (the paper)
+  Online,      // by the running maximum over the queries so far
+};
+
+// A candidate as it ranks under a rule, with the score it ranks by.
+struct RankedCandidate {
+  JointCandidate candidate;
+  double score;
+};
+
+// The best candidate by semantic score; ties go to the higher local score, then the lower
+// reference. Candidates must not be empty.
+const JointCandidate& semantic_best(std::span<const JointCandidate> candidates);
+// The best candidate by local score; ties go to the higher semantic score, then the lower reference.
+const JointCandidate& local_best(std::span<const JointCandidate> candidates);
+
+// Each query's candidates ranked by local score (the order of local_best), score = S_pat.
+std::vector<std::vector<RankedCandidate>> local_rankings(std::span<const std::vector<JointCandidate>> queries);
+
+// Each query's candidates under the joint rule: first the one the rule chooses, then the others by
+// S_sem + Ŝ_pat (ties as semantic_best), score = S_sem + Ŝ_pat. A query without candidates gets an
+// empty ranking and does not count towards the maximum; a maximum of 0 makes every Ŝ_pat 0.
+std::vector<std::vector<RankedCandidate>> joint_rankings(std::span<const std::vector<JointCandidate>> queries,
+                                                         LocalNormalization normalization);
+
+}  // namespace fmloc

@@ -1,0 +1,83 @@
+// The joint rule of section IV-D on cases computed by hand.
+#include "match/joint_rule.hpp"
+
+#include <gtest/gtest.h>
+
+namespace fmloc {
+namespace {
+
+std::vector<int> references(const std::vector<RankedCandidate>& ranking) {
+  std::vector<int> out;
+  for (const RankedCandidate& r : ranking) out.push_back(r.candidate.reference);
+  return out;
+}
+
+// Query 0: I_s = 0 (S_sem 1.5, S_pat 10), I_p = 1 (S_sem 1.0, S_pat 40).
+// Query 1: I_s = I_p = 2 (S_sem 2.0, S_pat 80).
+const std::vector<std::vector<JointCandidate>> kTrajectory = {
+    {{0, 1.5, 10}, {1, 1.0, 40}, {4, 0.2, 0}},
+    {{2, 2.0, 80}, {3, 1.9, 20}},
+};
+
+TEST(JointRule, NormalizesByTheBestLocalMatchOverTheWholeTrajectory) {
+  // max_j S_pat(j, p_j) = max(40, 80) = 80. Query 0: I_s scores 1.5 + 10/80 = 1.625, I_p
+  // 1.0 + 40/80 = 1.5, so I_s wins.
+  const auto rankings = joint_rankings(kTrajectory, LocalNormalization::Trajectory);
+  ASSERT_EQ(rankings.size(), 2u);
+  EXPECT_EQ(references(rankings[0]), (std::vector<int>{0, 1, 4}));
+  EXPECT_DOUBLE_EQ(rankings[0][0].score, 1.625);
+  EXPECT_DOUBLE_EQ(rankings[0][1].score, 1.5);
+  EXPECT_DOUBLE_EQ(rankings[0][2].score, 0.2);
+  EXPECT_EQ(references(rankings[1]), (std::vector<int>{2, 3}));
+  EXPECT_DOUBLE_EQ(rankings[1][0].score, 3.0);
+  EXPECT_DOUBLE_EQ(rankings[1][1].score, 1.9 + 0.25);
+}
+
+TEST(JointRule, OnlineNormalizesByTheRunningMaximum) {
+  // Query 0 has seen only itself: the maximum is 40, so I_s scores 1.5 + 0.25 = 1.75 and I_p
+  // 1.0 + 1 = 2.0: I_p wins. Query 1 then divides by 80 as before.
+  const auto rankings = joint_rankings(kTrajectory, LocalNormalization::Online);
+  EXPECT_EQ(references(rankings[0]), (std::vector<int>{1, 0, 4}));
+  EXPECT_DOUBLE_EQ(rankings[0][0].score, 2.0);
+  EXPECT_DOUBLE_EQ(rankings[0][1].score, 1.75);
+  EXPECT_EQ(references(rankings[1]), (std::vector<int>{2, 3}));
+  // A later query with a higher best match does not change an earlier decision online.
+  auto longer = kTrajectory;
+  longer.push_back({{5, 0.1, 400}});
+  EXPECT_EQ(references(joint_rankings(longer, LocalNormalization::Online)[0]), (std::vector<int>{1, 0, 4}));
+  // ... but does over the whole trajectory: with max 400, I_s = 1.525 beats I_p = 1.1.
+  EXPECT_EQ(references(joint_rankings(longer, LocalNormalization::Trajectory)[0]), (std::vector<int>{0, 1, 4}));
+}
+
+TEST(JointRule, AnEqualSumGoesToTheLocalMatch) {
+  // I_s: 1.0 + 0/100; I_p: 0.5 + 50/100 = 1.0. Only a strictly greater sum keeps I_s.
+  const std::vector<std::vector<JointCandidate>> queries = {{{0, 1.0, 0}, {1, 0.5, 50}}, {{2, 0.0, 100}}};
+  EXPECT_EQ(joint_rankings(queries, LocalNormalization::Trajectory)[0][0].candidate.reference, 1);
+}
+
+TEST(JointRule, WithoutAnyLocalScoreTheSemanticMatchWins) {
+  const std::vector<std::vector<JointCandidate>> queries = {{{0, 0.4, 0}, {1, 0.9, 0}, {2, 0.9, 0}}};
+  const auto rankings = joint_rankings(queries, LocalNormalization::Trajectory);
+  EXPECT_EQ(references(rankings[0]), (std::vector<int>{1, 2, 0}));  // equal S_sem: the lower reference
+  EXPECT_DOUBLE_EQ(rankings[0][0].score, 0.9);
+}
+
+TEST(JointRule, AQueryWithoutCandidatesIsUnknownAndLeavesTheMaximumAlone) {
+  const std::vector<std::vector<JointCandidate>> queries = {{}, {{0, 1.0, 5}, {1, 0.0, 10}}};
+  const auto rankings = joint_rankings(queries, LocalNormalization::Online);
+  EXPECT_TRUE(rankings[0].empty());
+  // max 10: I_s = 1.0 + 0.5 beats I_p = 0.0 + 1.0.
+  EXPECT_EQ(references(rankings[1]), (std::vector<int>{0, 1}));
+}
+
+TEST(JointRule, BestMatchesBreakTiesByTheOtherScoreThenTheReference) {
+  const std::vector<JointCandidate> candidates = {{3, 1.0, 5}, {1, 1.0, 7}, {2, 0.5, 7}, {0, 1.0, 7}};
+  EXPECT_EQ(semantic_best(candidates).reference, 0);  // S_sem 1.0 and S_pat 7: references 0 and 1
+  EXPECT_EQ(local_best(candidates).reference, 0);     // S_pat 7 and S_sem 1.0: references 0 and 1
+  const auto ranked = local_rankings(std::vector<std::vector<JointCandidate>>{candidates});
+  EXPECT_EQ(references(ranked[0]), (std::vector<int>{0, 1, 2, 3}));
+  EXPECT_DOUBLE_EQ(ranked[0][3].score, 5);
+}
+
+}  // namespace
+}  // namespace fmloc
