@@ -69,6 +69,37 @@ TEST_F(Api, OneLocalizerServesSeveralThreads) {
   }
 }
 
+TEST_F(Api, LocalAndJointModesVerifyKeypoints) {
+  const Map map = Map::open(map_file());
+  const Localizer local(map, {.top_n = 3, .mode = MatchMode::Local});
+  const Localization where = local.localize(query());  // the gray copy of pillow_hopper.jpg
+  ASSERT_EQ(where.matches.size(), 3u);
+  EXPECT_EQ(where.matches[0].reference, "pillow_hopper.jpg");
+  EXPECT_GT(where.matches[0].score, 100);  // RANSAC inliers
+  EXPECT_EQ(where.matches[1].score, 0);    // other photographs: below the chance-inlier floor
+
+  // Joint, online: the first image is normalized by its own best local match, which then stays
+  // the normalizer; the rule takes the semantic or the local best match.
+  const Localizer joint(map, {.mode = MatchMode::Joint});
+  const Localizer semantic(map);
+  for (const fs::path& image : {query(), test::clip_testdata() / "images" / "pillow_flower.jpg"}) {
+    const Localization j = joint.localize(image);
+    ASSERT_EQ(j.matches.size(), 1u);
+    const std::string& chosen = j.matches[0].reference;
+    EXPECT_TRUE(chosen == semantic.localize(image).matches[0].reference ||
+                chosen == local.localize(image).matches[0].reference)
+        << chosen;
+  }
+  // hopper gray: S_pat(hopper) / S_pat(hopper) = 1 added to its S_sem.
+  const Localization first = Localizer(map, {.mode = MatchMode::Joint}).localize(query());
+  EXPECT_EQ(first.matches[0].reference, "pillow_hopper.jpg");
+  EXPECT_DOUBLE_EQ(first.matches[0].score, first.matches[0].object_score + first.matches[0].room_score + 1);
+
+  const Localization global = Localizer(map, {.mode = MatchMode::ClipGlobal}).localize(query());
+  ASSERT_EQ(global.matches.size(), 1u);
+  EXPECT_LE(global.matches[0].score, 1.0);
+}
+
 TEST_F(Api, ErrorsNameTheProblem) {
   EXPECT_NE(test::error_of([&] { Map::open(dir_ / "missing.fmloc"); }).find("missing.fmloc"), std::string::npos);
   const Map map = Map::open(map_file());

@@ -1,6 +1,7 @@
 #pragma once
 // fmloc's API for robot programs: build a map from a reference sequence (images with camera
-// poses), open it, and localize new images against it with FM-Loc's semantic descriptors.
+// poses), open it, and localize new images against it with FM-Loc's semantic descriptors, local
+// features, or the paper's joint rule of the two.
 //
 //   fmloc::build_map("office/reference", "office.fmloc", {.model = "clip-vit-base-patch32"});
 //   const fmloc::Map map = fmloc::Map::open("office.fmloc");
@@ -62,7 +63,17 @@ struct DetectedObject {
 struct ReferenceMatch {
   std::string reference;     // the reference image's name, as in its poses.csv
   std::optional<Pose> pose;  // its camera pose: the query's position estimate
-  double score, object_score, room_score;  // S_sem = S_obj + S_room
+  double score;              // what the mode ranks by (MatchMode)
+  double object_score, room_score;  // S_obj and S_room of the pair: S_sem = S_obj + S_room
+};
+
+// How a query is matched (fmloc localize --mode):
+enum class MatchMode {
+  Semantic,    // S_sem = S_obj + S_room, the paper's eq. 2
+  Local,       // S_pat: ORB keypoints verified with RANSAC (inliers) over a candidate set
+  Joint,       // the paper's rule of the two, S_pat normalized online: by the highest best-match
+               // S_pat of the images this Localizer has localized so far
+  ClipGlobal,  // the cosine of the CLIP image embeddings
 };
 
 struct Localization {
@@ -80,6 +91,9 @@ struct LocalizerOptions {
   std::vector<std::string> landmarks;     // when given, descriptors keep only these labels
   std::optional<std::string> model;       // where the map's model is now, if it moved
   int threads = 0;
+  MatchMode mode = MatchMode::Semantic;
+  int local_candidates = 20;              // Local, Joint: references verified per query, the top
+                                          // this many by image-embedding cosine and by S_sem
 };
 
 class Localizer {
@@ -89,6 +103,8 @@ class Localizer {
   Localizer(Localizer&&) noexcept;
   Localizer& operator=(Localizer&&) noexcept;
 
+  // Joint: images localized at the same moment from several threads may not see each other's
+  // local scores in the normalizer.
   Localization localize(const std::filesystem::path& image) const;
 
  private:

@@ -2,6 +2,7 @@
 // S_pat(i, r), the local-feature score of query i and reference r that the joint rule fuses with
 // the semantic one: from local features (the map's stored ones against the query's), from a score
 // matrix another program computed (Patch-NetVLAD, NetVLAD), or from the simulator.
+#include <memory>
 #include <span>
 #include <vector>
 
@@ -23,15 +24,18 @@ class LocalScores {
 // Verifies query features against reference features (features/local_features.hpp).
 class FeatureScores : public LocalScores {
  public:
-  FeatureScores(std::vector<LocalFeatures> queries, std::vector<LocalFeatures> references, LocalFeatureOptions options)
+  // The references are shared: a map's features serve every query.
+  FeatureScores(std::vector<LocalFeatures> queries, std::shared_ptr<const std::vector<LocalFeatures>> references,
+                LocalFeatureOptions options)
       : queries_(std::move(queries)), references_(std::move(references)), options_(options) {}
   bool covers_every_reference() const override { return false; }
   double score(int query, int reference) const override {
-    return local_feature_score(queries_.at(query), references_.at(reference), options_);
+    return local_feature_score(queries_.at(query), references_->at(reference), options_);
   }
 
  private:
-  std::vector<LocalFeatures> queries_, references_;
+  std::vector<LocalFeatures> queries_;
+  std::shared_ptr<const std::vector<LocalFeatures>> references_;
   LocalFeatureOptions options_;
 };
 

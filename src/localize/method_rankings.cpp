@@ -89,6 +89,8 @@ const std::vector<std::vector<JointCandidate>>& MethodRanker::candidates() {
   return *candidates_;
 }
 
+double MethodRanker::local_max() { return best_local_max(candidates(), options_.prior_local_max); }
+
 Ranking MethodRanker::finish(Ranking ranking) const {
   if (!ranking.empty() && ranking.front().score < options_.min_score) ranking.clear();
   if (ranking.size() > static_cast<std::size_t>(options_.top_n)) ranking.resize(options_.top_n);
@@ -102,7 +104,8 @@ std::vector<Ranking> MethodRanker::rank(Method method) {
   std::vector<Ranking> rankings(queries_.size());
   if (method == Method::Local || method == Method::Joint) {
     const auto ranked = method == Method::Local ? local_rankings(candidates())
-                                                : joint_rankings(candidates(), options_.normalization);
+                                                : joint_rankings(candidates(), options_.normalization,
+                                                                 options_.prior_local_max);
     for (std::size_t i = 0; i < ranked.size(); ++i) {
       Ranking ranking;
       for (const RankedCandidate& c : ranked[i]) {

@@ -42,6 +42,7 @@ struct RankingOptions {
   double min_score = kNoMinScore;  // a query whose best score is below this is unknown
   int local_candidates = 20;
   LocalNormalization normalization = LocalNormalization::Trajectory;
+  double prior_local_max = 0;  // joint: the best-match S_pat maximum of the queries before these
 };
 
 // The queries of one trajectory against a map. Candidate sets and their local scores are computed
@@ -57,6 +58,8 @@ class MethodRanker {
 
   // Throws fmloc::Error for local or joint without local scores.
   std::vector<Ranking> rank(Method method);
+  // The joint rule's normalizer after these queries: max_j S_pat(j, p_j), at least prior_local_max.
+  double local_max();
 
  private:
   const std::vector<std::vector<JointCandidate>>& candidates();

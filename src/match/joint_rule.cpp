@@ -20,9 +20,9 @@ bool local_before(const JointCandidate& a, const JointCandidate& b) {
 // Every query's normalizer: the maximum best-match local score over the trajectory, or over the
 // queries up to it.
 std::vector<double> normalizers(std::span<const std::vector<JointCandidate>> queries,
-                                LocalNormalization normalization) {
+                                LocalNormalization normalization, double prior_max) {
   std::vector<double> running(queries.size(), 0.0);
-  double max = 0;
+  double max = prior_max;
   for (std::size_t i = 0; i < queries.size(); ++i) {
     if (!queries[i].empty()) max = std::max(max, local_best(queries[i]).local);
     running[i] = max;
@@ -51,9 +51,14 @@ std::vector<std::vector<RankedCandidate>> local_rankings(std::span<const std::ve
   return rankings;
 }
 
+double best_local_max(std::span<const std::vector<JointCandidate>> queries, double prior_max) {
+  const std::vector<double> running = normalizers(queries, LocalNormalization::Online, prior_max);
+  return running.empty() ? prior_max : running.back();
+}
+
 std::vector<std::vector<RankedCandidate>> joint_rankings(std::span<const std::vector<JointCandidate>> queries,
-                                                         LocalNormalization normalization) {
-  const std::vector<double> max = normalizers(queries, normalization);
+                                                         LocalNormalization normalization, double prior_max) {
+  const std::vector<double> max = normalizers(queries, normalization, prior_max);
   std::vector<std::vector<RankedCandidate>> rankings;
   for (std::size_t i = 0; i < queries.size(); ++i) {
     std::vector<RankedCandidate>& ranking = rankings.emplace_back();

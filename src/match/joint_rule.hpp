@@ -41,7 +41,12 @@ std::vector<std::vector<RankedCandidate>> local_rankings(std::span<const std::ve
 // Each query's candidates under the joint rule: first the one the rule chooses, then the others by
 // S_sem + Ŝ_pat (ties as semantic_best), score = S_sem + Ŝ_pat. A query without candidates gets an
 // empty ranking and does not count towards the maximum; a maximum of 0 makes every Ŝ_pat 0.
+// prior_max is the maximum over the queries before these, for a trajectory localized piece by
+// piece (one image at a time, online).
 std::vector<std::vector<RankedCandidate>> joint_rankings(std::span<const std::vector<JointCandidate>> queries,
-                                                         LocalNormalization normalization);
+                                                         LocalNormalization normalization, double prior_max = 0);
+
+// max_j S_pat(j, p_j) over the queries with candidates, at least prior_max.
+double best_local_max(std::span<const std::vector<JointCandidate>> queries, double prior_max = 0);
 
 }  // namespace fmloc
