@@ -18,35 +18,7 @@ namespace {
 namespace fs = std::filesystem;
 using test::run_cli;
 
-const char* const kReferenceImages[] = {"pillow_flower.jpg", "pillow_hopper.jpg", "pillow_dogs_progressive.jpg",
-                                        "vpr_q1.jpg", "pillow_transparent_rgba.png"};
-
 std::string model_dir() { return (test::clip_testdata() / "tiny-a").string(); }
-
-// A reference sequence of the shared photographs (repeated `copies` times under new names) on a
-// line, one metre apart, with rooms; and a query sequence of three other photographs.
-void write_sequences(const fs::path& dir, int copies = 1) {
-  const fs::path images = test::clip_testdata() / "images";
-  fs::create_directories(dir / "ref");
-  fs::create_directories(dir / "query");
-  std::string poses = "image,tx,ty,tz,qx,qy,qz,qw,room\n";
-  int x = 0;
-  for (int c = 0; c < copies; ++c)
-    for (const char* image : kReferenceImages) {
-      const std::string name = std::to_string(c) + "_" + image;
-      fs::copy_file(images / image, dir / "ref" / name);
-      const std::string room = x % 2 ? "office" : "kitchen";
-      poses += name + "," + std::to_string(x++) + ",0,0,0,0,0,1," + room + "\n";
-    }
-  test::write_bytes(dir / "ref" / "poses.csv", poses);
-  for (const char* image : {"pillow_hopper_gray.jpg", "derived_crop_235x224.png", "vpr_q3_portrait.jpg"})
-    fs::copy_file(images / image, dir / "query" / image);
-  test::write_bytes(dir / "query" / "poses.csv",
-                    "image,tx,ty,tz,qx,qy,qz,qw,room\n"
-                    "pillow_hopper_gray.jpg,1.2,0,0,0,0,0,1,office\n"
-                    "derived_crop_235x224.png,0.5,0,0,0,0,0,1,kitchen\n"
-                    "vpr_q3_portrait.jpg,3.1,0,0,0,0,0,1,office\n");
-}
 
 test::CommandResult build(const fs::path& dir, const std::string& map, std::vector<std::string> extra = {}) {
   std::vector<std::string> args = {"map", "build", "--model", model_dir(), "--sequence", (dir / "ref").string(),
@@ -73,7 +45,7 @@ int count_lines(const std::string& text) { return static_cast<int>(std::ranges::
 
 TEST(CliPipeline, BuildLocalizeEvaluateOnTheTinyModel) {
   test::TempDir dir;
-  write_sequences(dir.path());
+  test::write_photo_sequences(dir.path());
   const std::string map = (dir / "map.sqlite").string();
   const auto built = build(dir.path(), map);
   ASSERT_EQ(built.exit_code, 0) << built.err;
@@ -88,7 +60,7 @@ TEST(CliPipeline, BuildLocalizeEvaluateOnTheTinyModel) {
   const std::string exported = export_of(map, dir / "export.csv");
   EXPECT_EQ(count_lines(exported), 6);
   EXPECT_TRUE(exported.starts_with("image,sha256,tx,ty,tz,qx,qy,qz,qw,true_room,room,room_candidates,objects,"));
-  EXPECT_LT(exported.find("0_pillow_dogs"), exported.find("0_pillow_flower"));  // sorted by name
+  EXPECT_LT(exported.find("pillow_dogs"), exported.find("pillow_flower"));  // sorted by name
 
   const std::string results = localize(dir.path(), map, dir / "results.csv");
   EXPECT_TRUE(results.starts_with("query,rank,reference,score,s_obj,s_room,room,objects,tx,ty,tz,qx,qy,qz,qw\n"));
@@ -119,7 +91,7 @@ TEST(CliPipeline, BuildLocalizeEvaluateOnTheTinyModel) {
 
 TEST(CliPipeline, AddLabelsEncodesOnlyTheNewLabels) {
   test::TempDir dir;
-  write_sequences(dir.path());
+  test::write_photo_sequences(dir.path());
   const std::string map = (dir / "map.sqlite").string();
   ASSERT_EQ(build(dir.path(), map).exit_code, 0);
   const std::string before = export_of(map, dir / "before.csv");
@@ -146,7 +118,7 @@ TEST(CliPipeline, AddLabelsEncodesOnlyTheNewLabels) {
 
 TEST(CliPipeline, RefusesAnotherModelWithoutRebuild) {
   test::TempDir dir;
-  write_sequences(dir.path());
+  test::write_photo_sequences(dir.path());
   const std::string map = (dir / "map.sqlite").string();
   ASSERT_EQ(build(dir.path(), map).exit_code, 0);
   const std::string bytes = sha256_file_hex(map);
@@ -171,7 +143,7 @@ TEST(CliPipeline, RefusesAnotherModelWithoutRebuild) {
 
 TEST(CliPipeline, BadInputFailsClearlyAndLeavesTheMap) {
   test::TempDir dir;
-  write_sequences(dir.path());
+  test::write_photo_sequences(dir.path());
   const std::string map = (dir / "map.sqlite").string();
   ASSERT_EQ(build(dir.path(), map).exit_code, 0);
   const std::string bytes = sha256_file_hex(map);
@@ -207,12 +179,12 @@ TEST(CliPipeline, BadInputFailsClearlyAndLeavesTheMap) {
 
   // A corrupt image fails the build naming it; the frames described before stay, and once the
   // image is fixed the same command finishes the map.
-  test::write_bytes(dir / "ref" / "0_vpr_q1.jpg", "not a jpeg");
+  test::write_bytes(dir / "ref" / "vpr_q1.jpg", "not a jpeg");
   const auto corrupt = build(dir.path(), map);
   EXPECT_EQ(corrupt.exit_code, 1);
-  EXPECT_NE(corrupt.err.find("0_vpr_q1.jpg"), std::string::npos) << corrupt.err;
+  EXPECT_NE(corrupt.err.find("vpr_q1.jpg"), std::string::npos) << corrupt.err;
   EXPECT_EQ(run_cli({"map", "info", map}).exit_code, 0);
-  fs::copy_file(test::clip_testdata() / "images" / "vpr_q1.jpg", dir / "ref" / "0_vpr_q1.jpg",
+  fs::copy_file(test::clip_testdata() / "images" / "vpr_q1.jpg", dir / "ref" / "vpr_q1.jpg",
                 fs::copy_options::overwrite_existing);
   const auto fixed = build(dir.path(), map);
   EXPECT_NE(fixed.err.find("1 encoded now, 4 already described"), std::string::npos) << fixed.err;
@@ -221,7 +193,7 @@ TEST(CliPipeline, BadInputFailsClearlyAndLeavesTheMap) {
 // Killing map build at any moment and running it again gives the map an uninterrupted build gives.
 TEST(CliPipeline, SigkilledBuildResumesToTheSameMap) {
   test::TempDir dir;
-  write_sequences(dir.path(), 8);  // 40 frames
+  test::write_photo_sequences(dir.path(), 8);  // 40 frames
   const std::vector<std::string> common = {"--batch-size", "2", "--threads", "1"};
   const std::string whole = (dir / "whole.sqlite").string();
   ASSERT_EQ(build(dir.path(), whole, common).exit_code, 0);
@@ -255,7 +227,7 @@ TEST(CliPipeline, SigkilledBuildResumesToTheSameMap) {
 
 TEST(CliPipeline, LandmarksLearnWritesTheList) {
   test::TempDir dir;
-  write_sequences(dir.path());
+  test::write_photo_sequences(dir.path());
   const std::string map = (dir / "map.sqlite").string();
   ASSERT_EQ(build(dir.path(), map).exit_code, 0);
   const auto learned = run_cli({"landmarks", "learn", "--map", map, "--sequence", (dir / "query").string(), "--test",

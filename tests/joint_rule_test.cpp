@@ -49,6 +49,16 @@ TEST(JointRule, OnlineNormalizesByTheRunningMaximum) {
   EXPECT_EQ(references(joint_rankings(longer, LocalNormalization::Trajectory)[0]), (std::vector<int>{0, 1, 4}));
 }
 
+TEST(JointRule, APriorMaximumContinuesATrajectoryLocalizedPieceByPiece) {
+  // Query 0 alone, after queries whose best local match reached 80: the trajectory decision.
+  const std::vector<std::vector<JointCandidate>> first = {kTrajectory[0]};
+  EXPECT_EQ(references(joint_rankings(first, LocalNormalization::Online, 80)[0]), (std::vector<int>{0, 1, 4}));
+  EXPECT_EQ(references(joint_rankings(first, LocalNormalization::Online, 0)[0]), (std::vector<int>{1, 0, 4}));
+  EXPECT_DOUBLE_EQ(best_local_max(first, 0), 40);
+  EXPECT_DOUBLE_EQ(best_local_max(first, 80), 80);
+  EXPECT_DOUBLE_EQ(best_local_max(kTrajectory), 80);
+}
+
 TEST(JointRule, AnEqualSumGoesToTheLocalMatch) {
   // I_s: 1.0 + 0/100; I_p: 0.5 + 50/100 = 1.0. Only a strictly greater sum keeps I_s.
   const std::vector<std::vector<JointCandidate>> queries = {{{0, 1.0, 0}, {1, 0.5, 50}}, {{2, 0.0, 100}}};

@@ -74,4 +74,29 @@ void write_bytes(const std::filesystem::path& path, const std::string& bytes) {
   std::ofstream(path, std::ios::binary) << bytes;
 }
 
+void write_photo_sequences(const std::filesystem::path& dir, int copies, const std::string& last_query_room) {
+  namespace fs = std::filesystem;
+  const fs::path images = clip_testdata() / "images";
+  fs::create_directories(dir / "ref");
+  fs::create_directories(dir / "query");
+  std::string poses = "image,tx,ty,tz,qx,qy,qz,qw,room\n";
+  int x = 0;
+  for (int c = 0; c < copies; ++c)
+    for (const char* image : {"pillow_flower.jpg", "pillow_hopper.jpg", "pillow_dogs_progressive.jpg", "vpr_q1.jpg",
+                              "pillow_transparent_rgba.png"}) {
+      const std::string name = (copies > 1 ? std::to_string(c) + "_" : "") + image;
+      fs::copy_file(images / image, dir / "ref" / name);
+      const std::string room = x % 2 ? "office" : "kitchen";
+      poses += name + "," + std::to_string(x++) + ",0,0,0,0,0,1," + room + "\n";
+    }
+  write_bytes(dir / "ref" / "poses.csv", poses);
+  for (const char* image : {"pillow_hopper_gray.jpg", "derived_crop_235x224.png", "vpr_q3_portrait.jpg"})
+    fs::copy_file(images / image, dir / "query" / image);
+  write_bytes(dir / "query" / "poses.csv",
+              "image,tx,ty,tz,qx,qy,qz,qw,room\n"
+              "pillow_hopper_gray.jpg,1.2,0,0,0,0,0,1,office\n"
+              "derived_crop_235x224.png,0.5,0,0,0,0,0,1,kitchen\n"
+              "vpr_q3_portrait.jpg,3.1,0,0,0,0,0,1," + last_query_room + "\n");
+}
+
 }  // namespace fmloc::test

@@ -36,6 +36,13 @@ int start_cli(const std::vector<std::string>& args, const std::filesystem::path&
 
 void write_bytes(const std::filesystem::path& path, const std::string& bytes);
 
+// dir/ref: the shared photographs flower, hopper, dogs, vpr_q1 and transparent_rgba (repeated
+// `copies` times under names prefixed "<copy>_") in poses.csv on a line one metre apart, rooms
+// kitchen and office in turn; dir/query: hopper_gray (office), derived_crop (kitchen) and
+// vpr_q3_portrait (room last_query_room) near them.
+void write_photo_sequences(const std::filesystem::path& dir, int copies = 1,
+                           const std::string& last_query_room = "office");
+
 // The message of the fmloc::Error that f throws, or "(no error)" when it throws none.
 template <typename F>
 std::string error_of(F&& f) {

@@ -15,5 +15,6 @@ int run_eval(const std::vector<std::string>& args);
 int run_landmarks(const std::vector<std::string>& args);
 int run_demo(const std::vector<std::string>& args);
 int run_models(const std::vector<std::string>& args);
+int run_report(const std::vector<std::string>& args);
 
 }  // namespace fmloc::cli

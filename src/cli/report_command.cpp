@@ -1,0 +1,74 @@
+// fmloc report: a results file as one self-contained HTML page.
+#include <fmt/format.h>
+
+#include <cstdio>
+
+#include "cli/commands.hpp"
+#include "cli/pipeline_options.hpp"
+#include "io/file_io.hpp"
+#include "report/html_report.hpp"
+
+namespace fmloc::cli {
+namespace {
+
+constexpr const char* kHelp = R"(usage: fmloc report --map MAP --results RESULTS.csv --sequence DIR --out DIR [options]
+
+Writes DIR/index.html, one page that needs no other file and no network: the per-room table of
+fmloc eval (mean and median error, room detection, Recall@N); a plot of the reference (red) and
+query (blue) positions in the floor plane with a line from each query to its rank-1 match,
+coloured by the error (green to red, legend in metres); and a gallery of every query beside its
+matched reference, worst first (refused queries first), with thumbnails, room labels, top objects
+and the error. An image that is not on disk (the synthetic world has poses only) is shown as a
+box with its name.
+
+options:
+  --map MAP          the map the results were computed against
+  --results FILE     RESULTS.csv of fmloc localize, or any method's in that form
+  --sequence DIR     the query sequence with ground-truth poses
+  --out DIR          where index.html goes (written atomically)
+  --plane NAME       xy (default), xz or yz: the plane the poses are drawn in, its first axis
+                     pointing right, its second up
+  --gallery N        show only the N worst queries in the gallery (default: all)
+)";
+
+// Thumbnail progress is shown from this many images on.
+constexpr int kProgressFrom = 50;
+
+PlotPlane parse_plane(const std::string& text) {
+  if (text == "xy") return PlotPlane::XY;
+  if (text == "xz") return PlotPlane::XZ;
+  if (text == "yz") return PlotPlane::YZ;
+  throw Error("--plane must be xy, xz or yz, got '" + text + "'");
+}
+
+}  // namespace
+
+int run_report(const std::vector<std::string>& argv) {
+  const Args args("fmloc report", argv,
+                  {{"map", true}, {"results", true}, {"sequence", true}, {"out", true}, {"plane", true},
+                   {"gallery", true}, {"help", false}});
+  if (print_help_if_asked(args, kHelp)) return 0;
+  ReportOptions options;
+  options.plane = parse_plane(args.last("plane").value_or("xy"));
+  if (args.last("gallery")) options.gallery_size = args.positive_int("gallery", 0);
+  options.on_thumbnail = [](int done, int total, double seconds) {
+    if (total >= kProgressFrom && (done % 25 == 0 || done == total)) print_progress("report", done, total, done, seconds);
+  };
+  const std::filesystem::path out_dir = args.required("out"), results_file = args.required("results");
+  const std::string map_file = args.required("map");
+  const Sequence queries = read_sequence(args.required("sequence"), {.require_poses = true, .require_image_files = false});
+  const LoadedMap map = LoadedMap::load(map_file);
+  const HtmlReport report = html_report(map, read_results_csv(results_file), queries, results_file.string(), options);
+
+  std::error_code ec;
+  std::filesystem::create_directories(out_dir, ec);
+  if (ec) throw Error(out_dir.string() + ": cannot create the folder: " + ec.message());
+  const std::filesystem::path page = out_dir / "index.html";
+  write_file_atomic(page, report.html);
+  std::fprintf(stderr, "report: %d queries (%d refused), %d in the gallery, %d thumbnails, images not found: %d; wrote %s\n",
+               report.queries, report.refused, report.gallery_entries, report.thumbnails, report.missing_images,
+               page.c_str());
+  return 0;
+}
+
+}  // namespace fmloc::cli
