@@ -188,7 +188,7 @@ TEST(ReportCli, PageOfRealPhotosRendersInChromium) {
   EXPECT_EQ(count_of(html, "<line class=\"match\""), 3);
   EXPECT_EQ(count_of(html, "<div class=\"entry\""), 3);
   EXPECT_EQ(count_of(html, "<img "), 6);
-  EXPECT_EQ(count_of(html, "class=\"placeholder\""), 0);
+  EXPECT_EQ(count_of(html, "class=\"no-image\""), 0);
   // The errors are the distances to the rank-1 references (all poses lie on the x axis), worst first.
   const std::map<std::string, double> query_x = {
       {"pillow_hopper_gray.jpg", 1.2}, {"derived_crop_235x224.png", 0.5}, {"vpr_q3_portrait.jpg", 3.1}};
@@ -312,7 +312,7 @@ TEST(ReportCli, SyntheticWorldShowsPlaceholdersAndAnyPlane) {
   EXPECT_EQ(count_of(html, "<line class=\"match\""), 100);
   EXPECT_EQ(count_of(html, "<div class=\"entry\""), 100);
   EXPECT_EQ(count_of(html, "<img "), 0);
-  EXPECT_EQ(count_of(html, "class=\"placeholder\""), 200);
+  EXPECT_EQ(count_of(html, "class=\"no-image\""), 200);
   EXPECT_NE(html.find(">query_0000.png<br>(no image file)</div>"), std::string::npos);
   // The floor plan (20 x 16 m) in x-y: the plot is about as high as wide.
   const auto heights = captures(html, "<svg class=\"trajectories\" width=\"[0-9]+\" height=\"([0-9]+)\"");

@@ -4,6 +4,7 @@
 
 #include <algorithm>
 
+#include "descriptor/embedding_math.hpp"
 #include "fmloc/error.hpp"
 #include "landmarks/landmark_study.hpp"
 
@@ -71,7 +72,22 @@ MapMatcher::MapMatcher(const LoadedMap& map, MatchOptions options, const RoomEmb
       logit_scale_exp_(map.settings.logit_scale_exp),
       rooms_(room_table(map, room_embedding)),
       references_(reference_descriptors(map, options_, rooms_)),
-      index_(references_, rooms_, options_.theta) {}
+      index_(references_, rooms_, options_.theta) {
+  unit_embeddings_.reserve(map.frames.size());
+  for (const StoredFrame& frame : map.frames) unit_embeddings_.push_back(unit_vector(frame.description->image_embedding));
+}
+
+std::vector<std::pair<int, double>> MapMatcher::global_top(const FrameDescription& query, int n) const {
+  const std::vector<float> q = unit_vector(query.image_embedding);
+  std::vector<std::pair<int, double>> scored;
+  scored.reserve(unit_embeddings_.size());
+  for (std::size_t r = 0; r < unit_embeddings_.size(); ++r) scored.emplace_back(static_cast<int>(r), dot(q, unit_embeddings_[r]));
+  const auto better = [](const auto& a, const auto& b) { return a.second != b.second ? a.second > b.second : a.first < b.first; };
+  const auto end = scored.begin() + std::min<std::size_t>(std::max(n, 0), scored.size());
+  std::partial_sort(scored.begin(), end, scored.end(), better);
+  scored.erase(end, scored.end());
+  return scored;
+}
 
 Descriptor MapMatcher::query_descriptor(const FrameDescription& query) const {
   return descriptor_of(query, logit_scale_exp_, options_, query.room.empty() ? -1 : 0);

@@ -57,6 +57,9 @@ class MapMatcher {
   // S_sem of the query and one reference, as localize computes it.
   Similarity similarity(const FrameDescription& query, std::span<const float> room_embedding, int reference) const;
   Descriptor query_descriptor(const FrameDescription& query) const;
+  // The n references whose image embeddings have the highest cosine with the query's, best first
+  // (equal cosines in reference order): the CLIP global-descriptor ranking.
+  std::vector<std::pair<int, double>> global_top(const FrameDescription& query, int n) const;
   const MatchOptions& options() const { return options_; }
 
  private:
@@ -65,6 +68,7 @@ class MapMatcher {
   RoomTable rooms_;
   std::vector<Descriptor> references_;
   ReferenceIndex index_;
+  std::vector<std::vector<float>> unit_embeddings_;  // the references' image embeddings, normalized
 };
 
 // The label ids of `landmarks` in the map's list; a landmark that is not a map label is an error

@@ -4,10 +4,8 @@
 
 #include <algorithm>
 #include <atomic>
-#include <cmath>
 #include <mutex>
 
-#include "descriptor/embedding_math.hpp"
 #include "fmloc/error.hpp"
 #include "io/parallel.hpp"
 
@@ -40,24 +38,7 @@ MethodRanker::MethodRanker(const LoadedMap& map, const MapMatcher& matcher, std:
       query_rooms_(query_rooms),
       local_scores_(local_scores),
       options_(options),
-      on_progress_(std::move(on_progress)) {
-  reference_unit_embeddings_.reserve(map.frames.size());
-  for (const StoredFrame& frame : map.frames) reference_unit_embeddings_.push_back(unit_vector(frame.description->image_embedding));
-}
-
-std::vector<int> MethodRanker::cosine_top(int query, int n) const {
-  const std::vector<float> q = unit_vector(queries_[query].image_embedding);
-  std::vector<std::pair<double, int>> scored;
-  scored.reserve(reference_unit_embeddings_.size());
-  for (std::size_t r = 0; r < reference_unit_embeddings_.size(); ++r)
-    scored.emplace_back(dot(q, reference_unit_embeddings_[r]), static_cast<int>(r));
-  const auto better = [](const auto& a, const auto& b) { return a.first != b.first ? a.first > b.first : a.second < b.second; };
-  const auto end = scored.begin() + std::min<std::size_t>(n, scored.size());
-  std::partial_sort(scored.begin(), end, scored.end(), better);
-  std::vector<int> out;
-  for (auto it = scored.begin(); it != end; ++it) out.push_back(it->second);
-  return out;
-}
+      on_progress_(std::move(on_progress)) {}
 
 const std::vector<std::vector<JointCandidate>>& MethodRanker::candidates() {
   if (candidates_) return *candidates_;
@@ -73,7 +54,7 @@ const std::vector<std::vector<JointCandidate>>& MethodRanker::candidates() {
     } else {
       for (const Match& m : matcher_.top(queries_[i], query_rooms_[i], options_.local_candidates))
         pool.push_back(m.reference);
-      for (const int r : cosine_top(i, options_.local_candidates)) pool.push_back(r);
+      for (const auto& [r, cosine] : matcher_.global_top(queries_[i], options_.local_candidates)) pool.push_back(r);
       std::ranges::sort(pool);
       pool.erase(std::unique(pool.begin(), pool.end()), pool.end());
     }
@@ -122,9 +103,8 @@ std::vector<Ranking> MethodRanker::rank(Method method) {
         for (const Match& m : matcher_.top(queries_[i], query_rooms_[i], options_.top_n))
           ranking.push_back({m.reference, m.score.total, m.score});
       } else {
-        const std::vector<float> q = unit_vector(queries_[i].image_embedding);
-        for (const int r : cosine_top(static_cast<int>(i), options_.top_n))
-          ranking.push_back({r, dot(q, reference_unit_embeddings_[r]), matcher_.similarity(queries_[i], query_rooms_[i], r)});
+        for (const auto& [r, cosine] : matcher_.global_top(queries_[i], options_.top_n))
+          ranking.push_back({r, cosine, matcher_.similarity(queries_[i], query_rooms_[i], r)});
       }
       rankings[i] = finish(std::move(ranking));
     }

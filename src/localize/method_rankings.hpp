@@ -63,7 +63,6 @@ class MethodRanker {
 
  private:
   const std::vector<std::vector<JointCandidate>>& candidates();
-  std::vector<int> cosine_top(int query, int n) const;
   Ranking finish(Ranking ranking) const;
 
   const LoadedMap& map_;
@@ -73,7 +72,6 @@ class MethodRanker {
   const LocalScores* local_scores_;
   RankingOptions options_;
   std::function<void(int, int)> on_progress_;
-  std::vector<std::vector<float>> reference_unit_embeddings_;
   std::optional<std::vector<std::vector<JointCandidate>>> candidates_;
 };
 

@@ -42,8 +42,8 @@ table.rooms tr.total { font-weight: bold; background: #f2f2f2; }
 .entry .error { color: #fff; padding: 0.1em 0.5em; border-radius: 0.3em; font-weight: bold; }
 .pair { display: flex; gap: 0.6em; align-items: flex-start; }
 figure { margin: 0; font-size: 0.85em; overflow-wrap: anywhere; }
-figure img, .placeholder { display: block; border: 1px solid #999; }
-.placeholder { background: #eee; color: #555; display: flex; align-items: center; justify-content: center;
+figure img, .no-image { display: block; border: 1px solid #999; }
+.no-image { background: #eee; color: #555; display: flex; align-items: center; justify-content: center;
                text-align: center; word-break: break-all; box-sizing: border-box; padding: 0.5em; }
 .refused-match { background: #f4f4f4; border: 1px dashed #999; color: #555; padding: 0.5em; box-sizing: border-box; }
 code { white-space: nowrap; }
@@ -343,7 +343,7 @@ std::string image_box(const std::optional<Thumbnail>& thumbnail, const std::stri
   if (thumbnail)
     return fmt::format("<img src=\"{}\" width=\"{}\" height=\"{}\" alt=\"{}\">", data_uri("image/jpeg", thumbnail->jpeg),
                        thumbnail->width, thumbnail->height, html_escape(name));
-  return fmt::format("<div class=\"placeholder\" style=\"width:{}px;height:{}px\">{}<br>(no image file)</div>",
+  return fmt::format("<div class=\"no-image\" style=\"width:{}px;height:{}px\">{}<br>(no image file)</div>",
                      height * 4 / 3, height, html_escape(name));
 }
 
