@@ -102,14 +102,16 @@ std::vector<Match> MapMatcher::top(const FrameDescription& query, std::span<cons
   return index_.top_n(query_descriptor(query), query_room_table(query, room_embedding), n);
 }
 
-Similarity MapMatcher::similarity(const FrameDescription& query, std::span<const float> room_embedding,
-                                  int reference) const {
+MapMatcher::PreparedQuery MapMatcher::prepare(const FrameDescription& query, std::span<const float> room_embedding) const {
+  const RoomTable room = query_room_table(query, room_embedding);
+  return {query_descriptor(query), room.size() ? room.embeddings[0] : std::vector<float>{}};
+}
+
+Similarity MapMatcher::similarity(const PreparedQuery& query, int reference) const {
   const Descriptor& r = references_.at(reference);
-  const double object = object_similarity(query_descriptor(query).objects, r.objects);
-  const double room = query.room.empty() || r.room < 0
-                          ? 0.0
-                          : room_similarity(query_room_table(query, room_embedding).embeddings[0],
-                                            rooms_.embeddings[r.room], options_.theta);
+  const double object = object_similarity(query.descriptor.objects, r.objects);
+  const double room =
+      query.room.empty() || r.room < 0 ? 0.0 : room_similarity(query.room, rooms_.embeddings[r.room], options_.theta);
   return {object + room, object, room};
 }
 

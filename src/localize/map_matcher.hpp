@@ -54,8 +54,15 @@ class MapMatcher {
   std::vector<Match> localize(const FrameDescription& query, std::span<const float> room_embedding) const;
   // The n best references, whatever their score.
   std::vector<Match> top(const FrameDescription& query, std::span<const float> room_embedding, int n) const;
+  // A query's descriptor and unit room embedding (empty for none), computed once for the
+  // similarity of many pairs.
+  struct PreparedQuery {
+    Descriptor descriptor;
+    std::vector<float> room;
+  };
+  PreparedQuery prepare(const FrameDescription& query, std::span<const float> room_embedding) const;
   // S_sem of the query and one reference, as localize computes it.
-  Similarity similarity(const FrameDescription& query, std::span<const float> room_embedding, int reference) const;
+  Similarity similarity(const PreparedQuery& query, int reference) const;
   Descriptor query_descriptor(const FrameDescription& query) const;
   // The n references whose image embeddings have the highest cosine with the query's, best first
   // (equal cosines in reference order): the CLIP global-descriptor ranking.

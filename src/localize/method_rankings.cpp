@@ -58,8 +58,8 @@ const std::vector<std::vector<JointCandidate>>& MethodRanker::candidates() {
       std::ranges::sort(pool);
       pool.erase(std::unique(pool.begin(), pool.end()), pool.end());
     }
-    for (const int r : pool)
-      all[i].push_back({r, matcher_.similarity(queries_[i], query_rooms_[i], r).total, local_scores_->score(i, r)});
+    const MapMatcher::PreparedQuery query = matcher_.prepare(queries_[i], query_rooms_[i]);
+    for (const int r : pool) all[i].push_back({r, matcher_.similarity(query, r).total, local_scores_->score(i, r)});
     const int finished = ++done;
     if (on_progress_) {
       const std::lock_guard lock(progress);
@@ -89,10 +89,10 @@ std::vector<Ranking> MethodRanker::rank(Method method) {
                                                                  options_.prior_local_max);
     for (std::size_t i = 0; i < ranked.size(); ++i) {
       Ranking ranking;
+      const MapMatcher::PreparedQuery query = matcher_.prepare(queries_[i], query_rooms_[i]);
       for (const RankedCandidate& c : ranked[i]) {
         if (ranking.size() == static_cast<std::size_t>(options_.top_n)) break;
-        ranking.push_back({c.candidate.reference, c.score,
-                           matcher_.similarity(queries_[i], query_rooms_[i], c.candidate.reference)});
+        ranking.push_back({c.candidate.reference, c.score, matcher_.similarity(query, c.candidate.reference)});
       }
       rankings[i] = finish(std::move(ranking));
     }
@@ -103,8 +103,9 @@ std::vector<Ranking> MethodRanker::rank(Method method) {
         for (const Match& m : matcher_.top(queries_[i], query_rooms_[i], options_.top_n))
           ranking.push_back({m.reference, m.score.total, m.score});
       } else {
+        const MapMatcher::PreparedQuery query = matcher_.prepare(queries_[i], query_rooms_[i]);
         for (const auto& [r, cosine] : matcher_.global_top(queries_[i], options_.top_n))
-          ranking.push_back({r, cosine, matcher_.similarity(queries_[i], query_rooms_[i], r)});
+          ranking.push_back({r, cosine, matcher_.similarity(query, r)});
       }
       rankings[i] = finish(std::move(ranking));
     }
