@@ -247,6 +247,17 @@ bool has_nan(const Pose& pose) {
 
 std::string frame_what(const std::string& name) { return fmt::format("frame '{}'", name); }
 
+// The name of the frame at `index`, for a write of `what` ("a description", "local features");
+// name_of is "SELECT name FROM frames WHERE position = ?1", prepared once per transaction.
+std::string frame_name_at(const Database& db, Statement& name_of, int index, std::string_view what) {
+  name_of.bind_int(1, index);
+  if (!name_of.step())
+    throw db.error(fmt::format("cannot store {} for frame {}: the map has {} frames", what, index, frame_count(db)));
+  std::string name = name_of.column_text(0);
+  name_of.reset();
+  return name;
+}
+
 // Binds ?1 position, ?2..?8 the pose, ?9 true_room, ?10 name.
 void bind_frame(Statement& statement, int position, const MapFrame& frame) {
   statement.bind_int(1, position);
@@ -522,13 +533,7 @@ void MapStore::put_descriptions(std::span<const std::pair<int, FrameDescription>
                    "UPDATE frames SET image_embedding = ?1, cosines = ?2, room = ?3, room_candidates = ?4 "
                    "WHERE position = ?5");
   for (const auto& [index, description] : descriptions) {
-    name_of.bind_int(1, index);
-    if (!name_of.step()) {
-      throw db.error(
-          fmt::format("cannot store a description for frame {}: the map has {} frames", index, frame_count(db)));
-    }
-    const std::string what = frame_what(name_of.column_text(0));
-    name_of.reset();
+    const std::string what = frame_what(frame_name_at(db, name_of, index, "a description"));
     check_embedding_size(db, what + ": image embedding", description.image_embedding.size(), settings.embedding_dim);
     check_cosine_count(db, what, description.cosines.size(), labels);
     update.bind_blob(1, float_bytes(description.image_embedding))
@@ -572,14 +577,9 @@ void MapStore::put_local_features(const std::string& extractor,
   Statement name_of(db, "SELECT name FROM frames WHERE position = ?1");
   Statement upsert(db, "INSERT OR REPLACE INTO local_features (name, extractor, features) VALUES (?1, ?2, ?3)");
   for (const auto& [index, frame_features] : features) {
-    name_of.bind_int(1, index);
-    if (!name_of.step()) {
-      throw db.error(
-          fmt::format("cannot store local features for frame {}: the map has {} frames", index, frame_count(db)));
-    }
+    const std::string name = frame_name_at(db, name_of, index, "local features");
     const std::string bytes = serialize_local_features(frame_features);
-    upsert.bind_text(1, name_of.column_text(0)).bind_text(2, extractor).bind_blob(3, std::as_bytes(std::span(bytes)));
-    name_of.reset();
+    upsert.bind_text(1, name).bind_text(2, extractor).bind_blob(3, std::as_bytes(std::span(bytes)));
     upsert.run();
   }
   transaction.commit();
