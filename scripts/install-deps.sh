@@ -1,9 +1,15 @@
 #!/usr/bin/env bash
-# Installs every Debian package that building and testing fmloc needs. Idempotent; run as root.
+# Installs the Debian packages that building and testing fmloc need, those that are missing only.
+# As root it installs them; as another user it prints the one apt-get line to run as root and
+# exits 1, so that a missing package is named here instead of failing later in CMake.
+# Packages go in without their Recommends: what a -dev package's CMake or pkg-config files need
+# beyond its Depends is listed here (checked in a minimal Debian 12 root, ../shared/tools/fresh-debian).
 set -euo pipefail
 packages=(
   build-essential cmake ninja-build pkg-config
   libdnnl-dev                 # oneDNN: the matmul kernels (OpenMP threading, like our own loops)
+  ocl-icd-opencl-dev          # OpenCL headers and loader: dnnl-config.cmake requires them (Debian's
+                              # oneDNN is built with its GPU runtime; only a Recommends of libdnnl-dev)
   libjpeg62-turbo-dev libpng-dev zlib1g-dev   # decoding as Pillow does; gzip for the BPE file
   libpcre2-dev                # Unicode \p{L} / \p{N} classes for the CLIP tokenizer
   nlohmann-json3-dev libfmt-dev
@@ -19,8 +25,13 @@ missing=()
 for p in "${packages[@]}"; do
   dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")
 done
-if [ ${#missing[@]} -gt 0 ]; then
-  export DEBIAN_FRONTEND=noninteractive
-  apt-get update -qq
-  apt-get install -y -q --no-install-recommends "${missing[@]}"
+[ ${#missing[@]} -eq 0 ] && exit 0
+if [ "$(id -u)" != 0 ]; then
+  echo "fmloc: ${#missing[@]} Debian packages it needs are missing; install them as root, then run this again:" >&2
+  echo "apt-get install -y --no-install-recommends ${missing[*]}" >&2
+  exit 1
 fi
+echo "fmloc: installing ${#missing[@]} Debian packages: ${missing[*]}" >&2
+export DEBIAN_FRONTEND=noninteractive
+apt-get update -qq
+apt-get install -y -q --no-install-recommends "${missing[@]}"
