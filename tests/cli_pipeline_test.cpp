@@ -6,6 +6,7 @@
 #include <sys/wait.h>
 
 #include <chrono>
+#include <sstream>
 #include <thread>
 
 #include "io/file_io.hpp"
@@ -201,7 +202,8 @@ TEST(CliPipeline, SigkilledBuildResumesToTheSameMap) {
   const std::string expected_results = localize(dir.path(), whole, dir / "whole_results.csv");
 
   // Kill points: while the model loads, and once the build has stored 2, 10 and 30 of 40 frames
-  // (read from its progress lines), which lands the kill somewhere in the next batch.
+  // (read from its progress lines, one per batch), which lands the kill somewhere in the next batch.
+  ::setenv("FMLOC_PROGRESS_INTERVAL", "0", 1);
   for (const int after_frames : {0, 2, 10, 30}) {
     const std::string map = (dir / ("killed" + std::to_string(after_frames) + ".sqlite")).string();
     const fs::path progress = dir / "progress.txt";
@@ -218,11 +220,13 @@ TEST(CliPipeline, SigkilledBuildResumesToTheSameMap) {
     ::waitpid(pid, nullptr, 0);
     const auto resumed = build(dir.path(), map, common);
     ASSERT_EQ(resumed.exit_code, 0) << resumed.err;
-    if (after_frames > 0)
+    if (after_frames > 0) {
       EXPECT_EQ(resumed.err.find(" 0 already described"), std::string::npos) << after_frames << ": " << resumed.err;
+    }
     EXPECT_EQ(export_of(map, dir / "killed.csv"), expected_export) << after_frames;
     EXPECT_EQ(localize(dir.path(), map, dir / "killed_results.csv"), expected_results) << after_frames;
   }
+  ::unsetenv("FMLOC_PROGRESS_INTERVAL");
 }
 
 TEST(CliPipeline, LandmarksLearnWritesTheList) {
@@ -249,6 +253,13 @@ TEST(CliPipeline, DemoRunsEveryStageOnTheSyntheticWorld) {
   EXPECT_NE(demo.out.find("SYNTHETIC"), std::string::npos);
   EXPECT_NE(demo.out.find("| FM-Loc, all labels |"), std::string::npos) << demo.out;
   EXPECT_NE(demo.out.find("| random match |"), std::string::npos);
+  // stderr is no terminal here: a step that takes well under 10 s shows only its final line.
+  for (const std::string step : {"map build: ", "eval verify: ", "eval: "}) {
+    int lines = 0;
+    std::istringstream err(demo.err);
+    for (std::string line; std::getline(err, line);) lines += line.starts_with(step) && line.find(" images (") != std::string::npos;
+    EXPECT_EQ(lines, 1) << step << "\n" << demo.err;
+  }
   for (const char* file : {"map.sqlite", "results.csv", "eval.csv", "eval.json", "landmarks.txt", "reference/poses.csv"})
     EXPECT_TRUE(fs::exists(dir / file)) << file;
   // The commands work on the synthetic world's files like on any others.

@@ -7,6 +7,7 @@
 
 #include "cli/commands.hpp"
 #include "cli/pipeline_options.hpp"
+#include "cli/progress.hpp"
 #include "descriptor/label_list.hpp"
 #include "io/csv.hpp"
 #include "io/file_io.hpp"
@@ -90,8 +91,9 @@ int run_build(const std::vector<std::string>& argv) {
   request.local_features = !args.flag("no-local-features");
   std::unique_ptr<SceneEncoder> encoder = open_encoder(request.settings.model_source, args);
   request.sequence = read_sequence(args.required("sequence"), {.require_image_files = encoder->reads_image_files()});
-  const MapBuildProgress done = build_map(request, *encoder, [](const MapBuildProgress& p) {
-    print_progress("map build", p.done, p.total, p.processed, p.seconds);
+  ProgressLine line;
+  const MapBuildProgress done = build_map(request, *encoder, [&](const MapBuildProgress& p) {
+    line.images("map build", p.done, p.total, p.processed, p.seconds);
   });
   const std::string features = done.featured > 0 ? fmt::format(", local features for {}", done.featured) : "";
   std::fprintf(stderr, "map build: %s: %d frames, %d encoded now, %d already described%s\n",

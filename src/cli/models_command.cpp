@@ -1,15 +1,14 @@
 // fmloc models pull: downloads a CLIP model from a Hugging Face model repository and prints the
 // folder that --model takes.
 #include <fmt/format.h>
-#include <unistd.h>
 
-#include <chrono>
 #include <cstdio>
 #include <string>
 #include <vector>
 
 #include "cli/args.hpp"
 #include "cli/commands.hpp"
+#include "cli/progress.hpp"
 #include "fmloc/error.hpp"
 #include "hub/hub_client.hpp"
 
@@ -44,16 +43,14 @@ std::string human_size(double bytes) {
   return fmt::format("{:.2f} GB", bytes / 1e9);
 }
 
-// One line per file on stderr: redrawn in place on a terminal (at most 10 times a second),
-// written once when the file is done otherwise.
+// One progress line per file (cli/progress.hpp).
 class ProgressBar {
  public:
-  ProgressBar() : terminal_(::isatty(2) == 1) {}
-
   void operator()(const DownloadProgress& p) {
-    const auto now = std::chrono::steady_clock::now();
-    if (!p.finished && (!terminal_ || now - last_draw_ < std::chrono::milliseconds(100))) return;
-    last_draw_ = now;
+    if (p.file != file_) {
+      file_ = p.file;
+      line_ = ProgressLine();
+    }
     const double rate = p.seconds > 0 ? (p.bytes_done - p.resumed_from) / p.seconds : 0;
     std::string line = fmt::format("{:<28}", p.file);
     if (p.bytes_total > 0) {
@@ -65,15 +62,12 @@ class ProgressBar {
     }
     line += fmt::format("  {}/s", human_size(rate));
     if (p.finished && p.resumed_from > 0) line += fmt::format(" (resumed at {})", human_size(p.resumed_from));
-    // On a terminal the line is cleared to its end, as a redraw may be shorter than the last.
-    std::fprintf(stderr, "%s%s%s%s", terminal_ ? "\r" : "", line.c_str(), terminal_ ? "\x1b[K" : "",
-                 p.finished ? "\n" : "");
-    std::fflush(stderr);
+    line_.show(line, p.finished);
   }
 
  private:
-  bool terminal_;
-  std::chrono::steady_clock::time_point last_draw_{};
+  std::string file_;
+  ProgressLine line_;
 };
 
 int run_pull(const std::vector<std::string>& argv) {

@@ -5,8 +5,8 @@
 #include <algorithm>
 #include <chrono>
 #include <cstdio>
-#include <unistd.h>
 
+#include "cli/progress.hpp"
 #include "descriptor/label_list.hpp"
 #include "descriptor/room_proposer.hpp"
 #include "localize/local_score_sources.hpp"
@@ -103,19 +103,17 @@ RankingOptions ranking_options(const MatchOptions& match, const Args& args) {
 std::unique_ptr<LocalScores> local_scores_for(const LoadedMap& map, const Sequence& queries, const Args& args) {
   const LocalScoreSource source{args.last("local-scores"), args.flag("local-scores-are-distances")};
   const auto start = std::chrono::steady_clock::now();
+  ProgressLine line;
   return open_local_scores(map, queries, source, [&](int done, int total) {
-    print_progress("local features", done, total, done,
-                   std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count());
+    line.images("local features", done, total, done,
+                std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count());
   });
 }
 
 std::function<void(int, int)> verification_progress(const char* what) {
   const auto start = std::chrono::steady_clock::now();
-  return [what = std::string(what) + " verify", start](int done, int total) {
-    // One line per 5% on a log file, every query on a terminal.
-    if (!isatty(STDERR_FILENO) && done != total && done % std::max(1, total / 20) != 0) return;
-    print_progress(what.c_str(), done, total, done,
-                   std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count());
+  return [what = std::string(what) + " verify", start, line = std::make_shared<ProgressLine>()](int done, int total) {
+    line->images(what, done, total, done, std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count());
   };
 }
 
@@ -125,18 +123,10 @@ MapQueries open_map_for_queries(const std::string& map_file, const Args& args) {
 }
 
 std::vector<FrameDescription> describe_with_progress(MapQueries& queries, const Sequence& sequence, const char* what) {
+  ProgressLine line;
   return queries.describe(sequence.frames, [&](int done, int total, double seconds) {
-    print_progress(what, done, total, done, seconds);
+    line.images(what, done, total, done, seconds);
   });
-}
-
-void print_progress(const char* what, int done, int total, int encoded, double seconds) {
-  const double rate = seconds > 0 ? encoded / seconds : 0;
-  const std::string left = rate > 0 ? fmt::format(", {:.0f} s left", (total - done) / rate) : "";
-  const bool terminal = isatty(STDERR_FILENO);
-  std::fprintf(stderr, "%s%s: %d/%d images (%.0f%%), %.1f images/s%s%s", terminal ? "\r" : "", what, done, total,
-               total ? 100.0 * done / total : 100.0, rate, left.c_str(), terminal && done < total ? "" : "\n");
-  std::fflush(stderr);
 }
 
 }  // namespace fmloc::cli

@@ -76,8 +76,4 @@ MapQueries open_map_for_queries(const std::string& map_file, const Args& args);
 // Describes the frames, printing progress as `what`.
 std::vector<FrameDescription> describe_with_progress(MapQueries& queries, const Sequence& sequence, const char* what);
 
-// Prints "<what>: 64/200 images (32%), 10.5 images/s, 13 s left" to stderr, overwriting the line on
-// a terminal, one line per update otherwise.
-void print_progress(const char* what, int done, int total, int encoded, double seconds);
-
 }  // namespace fmloc::cli

@@ -5,6 +5,7 @@
 
 #include "cli/commands.hpp"
 #include "cli/pipeline_options.hpp"
+#include "cli/progress.hpp"
 #include "io/file_io.hpp"
 #include "report/html_report.hpp"
 
@@ -51,8 +52,9 @@ int run_report(const std::vector<std::string>& argv) {
   ReportOptions options;
   options.plane = parse_plane(args.last("plane").value_or("xy"));
   if (args.last("gallery")) options.gallery_size = args.positive_int("gallery", 0);
-  options.on_thumbnail = [](int done, int total, double seconds) {
-    if (total >= kProgressFrom && (done % 25 == 0 || done == total)) print_progress("report", done, total, done, seconds);
+  ProgressLine line;
+  options.on_thumbnail = [&](int done, int total, double seconds) {
+    if (total >= kProgressFrom) line.images("report", done, total, done, seconds);
   };
   const std::filesystem::path out_dir = args.required("out"), results_file = args.required("results");
   const std::string map_file = args.required("map");
