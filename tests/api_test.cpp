@@ -18,7 +18,7 @@ class Api : public testing::Test {
     const fs::path images = test::clip_testdata() / "images";
     fs::create_directories(dir_ / "ref");
     for (const char* image : {"pillow_flower.jpg", "pillow_hopper.jpg", "vpr_q1.jpg"})
-      fs::copy_file(images / image, dir_ / "ref" / image);
+      test::copy_file(images / image, dir_ / "ref" / image);
     test::write_bytes(dir_ / "ref" / "poses.csv",
                       "image,tx,ty,tz,qx,qy,qz,qw\npillow_flower.jpg,0,0,0,0,0,0,1\npillow_hopper.jpg,1,0,0,0,0,0,1\n"
                       "vpr_q1.jpg,2,0,0,0,0,0,1\n");

@@ -224,7 +224,7 @@ TEST(CliLocalFeatures, ChangedViewsFindTheirPhotographs) {
   std::string ref_poses = "image,tx,ty,tz,qx,qy,qz,qw\n", query_poses = ref_poses;
   int x = 0;
   for (const char* photo : kPhotos) {
-    fs::copy_file(images / photo, dir / "ref" / photo);
+    test::copy_file(images / photo, dir / "ref" / photo);
     ref_poses += std::string(photo) + "," + std::to_string(x) + ",0,0,0,0,0,1\n";
     const std::string name = "crop_" + fs::path(photo).stem().string() + ".png";
     write_changed_view(images / photo, dir / "query" / name);
@@ -276,7 +276,7 @@ TEST(CliLocalFeatures, CompareOnAVprDatasetsFolder) {
   double east = 543256.96;
   for (const char* photo : kPhotos) {
     const std::string stem = fs::path(photo).stem().string();
-    fs::copy_file(images / photo, dir / "database" / fmt::format("@{:.2f}@4180019.62@10@S@37.75802@-122.51009@{}@@@@@@@@.jpg", east, stem));
+    test::copy_file(images / photo, dir / "database" / fmt::format("@{:.2f}@4180019.62@10@S@37.75802@-122.51009@{}@@@@@@@@.jpg", east, stem));
     write_changed_view(images / photo,
                        dir / "queries" / fmt::format("@{:.2f}@4180030.00@10@S@37.75812@-122.51009@{}@@@@@@@@.png", east + 4, stem));
     east += 100;

@@ -21,11 +21,11 @@ void write_sequences(const fs::path& dir) {
   std::string poses = "image,tx,ty,tz,qx,qy,qz,qw,room\n";
   int x = 0;
   for (const char* image : {"pillow_flower.jpg", "pillow_hopper.jpg", "vpr_q1.jpg"}) {
-    fs::copy_file(images / image, dir / "ref" / image);
+    test::copy_file(images / image, dir / "ref" / image);
     poses += std::string(image) + "," + std::to_string(x++) + ",0,0,0,0,0,1,office\n";
   }
   test::write_bytes(dir / "ref" / "poses.csv", poses);
-  for (const char* image : {"pillow_hopper_gray.jpg", "vpr_q3_portrait.jpg"}) fs::copy_file(images / image, dir / "query" / image);
+  for (const char* image : {"pillow_hopper_gray.jpg", "vpr_q3_portrait.jpg"}) test::copy_file(images / image, dir / "query" / image);
 }
 
 class CliLlm : public testing::Test {

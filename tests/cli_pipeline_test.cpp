@@ -185,8 +185,7 @@ TEST(CliPipeline, BadInputFailsClearlyAndLeavesTheMap) {
   EXPECT_EQ(corrupt.exit_code, 1);
   EXPECT_NE(corrupt.err.find("vpr_q1.jpg"), std::string::npos) << corrupt.err;
   EXPECT_EQ(run_cli({"map", "info", map}).exit_code, 0);
-  fs::copy_file(test::clip_testdata() / "images" / "vpr_q1.jpg", dir / "ref" / "vpr_q1.jpg",
-                fs::copy_options::overwrite_existing);
+  test::copy_file(test::clip_testdata() / "images" / "vpr_q1.jpg", dir / "ref" / "vpr_q1.jpg");
   const auto fixed = build(dir.path(), map);
   EXPECT_NE(fixed.err.find("1 encoded now, 4 already described"), std::string::npos) << fixed.err;
 }

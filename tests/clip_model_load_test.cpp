@@ -33,7 +33,7 @@ struct ModelCopy {
   test::TempDir dir;
   explicit ModelCopy(const std::function<void(const SafetensorsFile&, SafetensorsWriter&)>& edit) {
     const fs::path src = test::clip_testdata() / "tiny-a";
-    for (const char* f : {"config.json", "preprocessor_config.json"}) fs::copy_file(src / f, dir / f);
+    for (const char* f : {"config.json", "preprocessor_config.json"}) test::copy_file(src / f, dir / f);
     const SafetensorsFile original(src / "model.safetensors");
     SafetensorsWriter writer;
     edit(original, writer);
@@ -133,7 +133,7 @@ TEST(ClipModelLoad, MissingFilesOfTheChosenLayout) {
 TEST(ClipModelLoad, OpenClipFolderWithoutVocabularyUsesTheShippedBpe) {
   test::TempDir dir;
   const fs::path src = test::clip_testdata() / "tiny-d";
-  for (const char* f : {"open_clip_config.json", "open_clip_model.safetensors"}) fs::copy_file(src / f, dir / f);
+  for (const char* f : {"open_clip_config.json", "open_clip_model.safetensors"}) test::copy_file(src / f, dir / f);
   const ClipModel model = ClipModel::load(dir.path());
   EXPECT_EQ(model.info().layout, WeightLayout::OpenClip);
   EXPECT_NE(model.info().tokenizer_source.find("bpe_simple_vocab_16e6.txt.gz"), std::string::npos);

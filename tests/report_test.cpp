@@ -223,7 +223,7 @@ TEST(ReportCli, PageOfRealPhotosRendersInChromium) {
   // A map of images without poses cannot be drawn.
   fs::create_directories(dir / "unposed");
   for (const auto& entry : fs::directory_iterator(dir / "ref"))
-    if (entry.path().extension() != ".csv") fs::copy_file(entry.path(), dir / "unposed" / entry.path().filename());
+    if (entry.path().extension() != ".csv") test::copy_file(entry.path(), dir / "unposed" / entry.path().filename());
   ASSERT_EQ(run_cli({"map", "build", "--model", (test::clip_testdata() / "tiny-a").string(), "--sequence",
                      (dir / "unposed").string(), "--out", (dir / "unposed.sqlite").string()})
                 .exit_code,

@@ -74,7 +74,14 @@ CommandResult run_cli(const std::vector<std::string>& args) {
 }
 
 void write_bytes(const std::filesystem::path& path, const std::string& bytes) {
-  std::ofstream(path, std::ios::binary) << bytes;
+  std::ofstream out(path, std::ios::binary);
+  if (!(out << bytes) || !out.flush()) throw std::runtime_error("cannot write " + path.string());
+}
+
+void copy_file(const std::filesystem::path& from, const std::filesystem::path& to) {
+  namespace fs = std::filesystem;
+  fs::copy_file(from, to, fs::copy_options::overwrite_existing);
+  fs::permissions(to, fs::perms::owner_read | fs::perms::owner_write, fs::perm_options::add);
 }
 
 void write_photo_sequences(const std::filesystem::path& dir, int copies, const std::string& last_query_room) {
@@ -88,13 +95,13 @@ void write_photo_sequences(const std::filesystem::path& dir, int copies, const s
     for (const char* image : {"pillow_flower.jpg", "pillow_hopper.jpg", "pillow_dogs_progressive.jpg", "vpr_q1.jpg",
                               "pillow_transparent_rgba.png"}) {
       const std::string name = (copies > 1 ? std::to_string(c) + "_" : "") + image;
-      fs::copy_file(images / image, dir / "ref" / name);
+      test::copy_file(images / image, dir / "ref" / name);
       const std::string room = x % 2 ? "office" : "kitchen";
       poses += name + "," + std::to_string(x++) + ",0,0,0,0,0,1," + room + "\n";
     }
   write_bytes(dir / "ref" / "poses.csv", poses);
   for (const char* image : {"pillow_hopper_gray.jpg", "derived_crop_235x224.png", "vpr_q3_portrait.jpg"})
-    fs::copy_file(images / image, dir / "query" / image);
+    test::copy_file(images / image, dir / "query" / image);
   write_bytes(dir / "query" / "poses.csv",
               "image,tx,ty,tz,qx,qy,qz,qw,room\n"
               "pillow_hopper_gray.jpg,1.2,0,0,0,0,0,1,office\n"

@@ -34,7 +34,11 @@ CommandResult run_cli(const std::vector<std::string>& args);
 // process id.
 int start_cli(const std::vector<std::string>& args, const std::filesystem::path& err_path = "/dev/null");
 
+// Throws when the file cannot be written.
 void write_bytes(const std::filesystem::path& path, const std::string& bytes);
+// Copies a file (over an existing one) and makes the copy writable by its owner: the shared test
+// data is read-only, and tests that run as a normal user change their copies.
+void copy_file(const std::filesystem::path& from, const std::filesystem::path& to);
 
 // dir/ref: the shared photographs flower, hopper, dogs, vpr_q1 and transparent_rgba (repeated
 // `copies` times under names prefixed "<copy>_") in poses.csv on a line one metre apart, rooms
