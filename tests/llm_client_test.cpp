@@ -4,8 +4,10 @@
 #include <chrono>
 #include <cmath>
 #include <cstdlib>
+#include <numeric>
 #include <optional>
 
+#include "io/parallel.hpp"
 #include "llm/http_client.hpp"
 #include "llm/openai_client.hpp"
 #include "openai_test_server.hpp"
@@ -351,24 +353,26 @@ TEST_F(LlmClient, KeepsAtMostMaxInFlightRequestsOpen) {
   options.max_in_flight = 3;
   OpenAiClient client(server.url(), options);
   std::vector<std::vector<std::string>> answers(12);
-  for_each_parallel(12, 8, [&](std::size_t i) {
+  parallel_for(12, [&](int i) {
     answers[i] = client.completions("test-model", "prompt " + std::to_string(i), five_samples());
-  });
+  }, 8);
   EXPECT_EQ(server.requests("/v1/completions"), 12);
   EXPECT_EQ(server.max_concurrent(), 3);
   for (const auto& a : answers) EXPECT_EQ(a, kFiveRooms);
 }
 
-TEST_F(LlmClient, ForEachParallelRethrowsTheFirstFailure) {
+TEST_F(LlmClient, ParallelForRethrowsTheFirstFailure) {
   std::vector<int> done(20, 0);
   EXPECT_EQ(error_of([&] {
-              for_each_parallel(20, 3, [&](std::size_t i) {
+              parallel_for(20, [&](int i) {
                 if (i == 2 || i == 5) throw Error("task " + std::to_string(i));
                 done[i] = 1;
-              });
+              }, 3);
             }),
             "task 2");
   EXPECT_EQ(done[0] + done[1], 2);
+  // No task starts after one failed: at most the ones already running finish.
+  EXPECT_LE(std::accumulate(done.begin(), done.end(), 0), 2 + 3);
 }
 
 }  // namespace

@@ -2,7 +2,6 @@
 
 #include <fcntl.h>
 #include <fmt/format.h>
-#include <httplib.h>
 #include <sys/file.h>
 #include <sys/stat.h>
 #include <unistd.h>
@@ -19,6 +18,7 @@
 
 #include "fmloc/error.hpp"
 #include "io/file_io.hpp"
+#include "io/http.hpp"
 #include "io/sha256.hpp"
 
 namespace fmloc {
@@ -113,70 +113,34 @@ std::optional<std::uint64_t> range_start(const std::string& content_range) {
   return parse_size(content_range.substr(6, content_range.find('-') - 6));
 }
 
-struct Url {
-  std::string origin;  // scheme://host[:port], what httplib::Client takes
-  std::string target;  // /path?query, sent as is
-};
-
-Url parse_url(const std::string& url) {
-  const std::size_t scheme_end = url.find("://");
-  const std::string scheme = scheme_end == std::string::npos ? "" : url.substr(0, scheme_end);
-  if (scheme != "http" && scheme != "https") throw Error(fmt::format("{}: not an http or https URL", url));
-  const std::size_t path_start = url.find_first_of("/?#", scheme_end + 3);
-  Url u{url.substr(0, path_start), path_start == std::string::npos ? "/" : url.substr(path_start)};
-  if (u.origin.size() == scheme_end + 3) throw Error(fmt::format("{}: URL without a host", url));
-  u.target = u.target.substr(0, u.target.find('#'));
-  if (u.target.empty() || u.target.front() != '/') u.target = "/" + u.target;
-  return u;
-}
-
-// A Location header as an absolute URL: absolute, scheme-relative, host-relative or path-relative.
-std::string resolve_location(const Url& base, const std::string& location) {
-  if (starts_with(location, "http://") || starts_with(location, "https://")) return location;
-  if (starts_with(location, "//")) return base.origin.substr(0, base.origin.find("://") + 1) + location;
-  if (starts_with(location, "/")) return base.origin + location;
-  const std::string path = base.target.substr(0, base.target.find('?'));
-  return base.origin + path.substr(0, path.rfind('/') + 1) + location;
-}
-
 bool is_redirect(int status) {
   return status == 301 || status == 302 || status == 303 || status == 307 || status == 308;
 }
 
 // The origins a pull talks to, one keep-alive connection each. The token goes to the hub's own
-// origin only, never to the CDN its redirects point to.
+// origin only, never to the CDN its redirects point to. No deadline: a 1.7 GB checkpoint takes
+// its time; a server that sends nothing for 60 s fails the download, which the next run resumes.
 class Http {
  public:
-  Http(std::string hub_origin, std::string token) : hub_origin_(std::move(hub_origin)), token_(std::move(token)) {}
+  Http(std::string hub_origin, std::string token)
+      : session_({.connect_timeout_s = 15, .stall_timeout_s = 60, .decompress = false, .keep_alive = true}),
+        hub_origin_(std::move(hub_origin)),
+        token_(std::move(token)) {}
 
-  httplib::Client& client(const std::string& origin) {
-    std::unique_ptr<httplib::Client>& c = clients_[origin];
-    if (!c) {
-      c = std::make_unique<httplib::Client>(origin);
-      if (!c->is_valid()) throw Error(fmt::format("{}: cannot open a connection to this URL", origin));
-      c->set_follow_location(false);  // the hub's redirect itself carries the checksum
-      c->set_url_encode(false);       // targets are encoded already (CDN URLs are signed)
-      c->set_decompress(false);
-      c->set_keep_alive(true);
-      c->set_connection_timeout(15);
-      c->set_read_timeout(60);
-    }
-    return *c;
-  }
-
-  httplib::Headers headers(const Url& url, std::uint64_t range_start) const {
+  HttpResult send(const char* method, const Url& url, std::uint64_t range_start,
+                  const HttpHeadersCallback& on_headers = {}, const HttpBodyCallback& on_body = {}) {
     // identity: Content-Length and the bytes are the file's own, not a compressed form.
-    httplib::Headers h{{"Accept-Encoding", "identity"}, {"User-Agent", "fmloc"}};
-    if (!token_.empty() && url.origin == hub_origin_) h.emplace("Authorization", "Bearer " + token_);
-    if (range_start > 0) h.emplace("Range", fmt::format("bytes={}-", range_start));
-    return h;
+    HttpRequest request{.method = method, .url = url, .headers = {{"Accept-Encoding", "identity"}, {"User-Agent", "fmloc"}}};
+    if (!token_.empty() && url.origin() == hub_origin_) request.headers.emplace_back("Authorization", "Bearer " + token_);
+    if (range_start > 0) request.headers.emplace_back("Range", fmt::format("bytes={}-", range_start));
+    return session_.send(request, on_headers, on_body);
   }
 
   bool has_token() const { return !token_.empty(); }
 
  private:
+  HttpSession session_;
   std::string hub_origin_, token_;
-  std::map<std::string, std::unique_ptr<httplib::Client>> clients_;
 };
 
 // An FILE.incomplete download, locked against a second pull writing it at the same time.
@@ -256,7 +220,7 @@ class Puller {
       : repo_(std::move(repo_id)),
         options_(options),
         endpoint_(std::move(endpoint)),
-        hub_origin_(parse_url(endpoint_).origin),
+        hub_origin_(parse_url(endpoint_).origin()),
         http_(hub_origin_, std::move(token)) {}
 
   RemoteFile resolve(const std::string& file, const std::string& revision);
@@ -267,7 +231,7 @@ class Puller {
   void report(const RemoteFile& f, std::uint64_t done, std::uint64_t resumed_from,
               std::chrono::steady_clock::time_point start, bool finished) const;
   // from_hub: the hub answered (not its CDN), so 401 and 403 are about the token.
-  Error http_error(const std::string& url, const httplib::Response& res, bool from_hub = true) const;
+  Error http_error(const std::string& url, const HttpResponse& res, bool from_hub = true) const;
 
   std::string repo_;
   const PullOptions& options_;
@@ -275,34 +239,12 @@ class Puller {
   Http http_;
 };
 
-std::string describe(httplib::Error error) {
-  switch (error) {
-    case httplib::Error::Connection:
-      return "connection refused or host unreachable";
-    case httplib::Error::ConnectionTimeout:
-      return "connection timed out";
-    case httplib::Error::Read:
-      return "the connection broke while reading";
-    case httplib::Error::Write:
-      return "the connection broke while writing";
-    case httplib::Error::SSLConnection:
-      return "TLS handshake failed";
-    case httplib::Error::SSLLoadingCerts:
-      return "cannot load the system's CA certificates";
-    case httplib::Error::SSLServerVerification:
-      return "the server's TLS certificate is not trusted";
-    default:
-      return "HTTP client error: " + httplib::to_string(error);
-  }
+Error unreachable(const std::string& url, const HttpResult& result) {
+  return Error(fmt::format("cannot reach {}: {} (check the network and HF_ENDPOINT)", url, result.failure_text));
 }
 
-Error unreachable(const std::string& url, httplib::Error error) {
-  return Error(fmt::format("cannot reach {}: {} (check the network and HF_ENDPOINT)", url, describe(error)));
-}
-
-Error Puller::http_error(const std::string& url, const httplib::Response& res, bool from_hub) const {
-  const std::string hub_says =
-      res.has_header("X-Error-Message") ? " (" + res.get_header_value("X-Error-Message") + ")" : "";
+Error Puller::http_error(const std::string& url, const HttpResponse& res, bool from_hub) const {
+  const std::string hub_says = res.has_header("X-Error-Message") ? " (" + res.header("X-Error-Message") + ")" : "";
   const std::string head = fmt::format("{}: HTTP {}{}", url, res.status, hub_says);
   if (!from_hub) return Error(fmt::format("{} {}", head, res.reason));
   if (res.status == 401 && http_.has_token())
@@ -323,22 +265,21 @@ RemoteFile Puller::resolve(const std::string& file, const std::string& revision)
   RemoteFile f;
   f.name = file;
   f.resolve_url = fmt::format("{}/{}/resolve/{}/{}", endpoint_, repo_, percent_encode(revision), percent_encode(file));
-  std::string url = f.resolve_url;
+  Url u = parse_url(f.resolve_url);
   for (int hop = 0; hop <= kMaxRedirects; ++hop) {
-    const Url u = parse_url(url);
-    const httplib::Result r = http_.client(u.origin).Head(u.target, http_.headers(u, 0));
-    if (!r) throw unreachable(f.resolve_url, r.error());
-    const httplib::Response& res = r.value();
-    if (f.commit.empty()) f.commit = res.get_header_value("X-Repo-Commit");
+    const HttpResult r = http_.send("HEAD", u, 0);
+    if (!r.ok()) throw unreachable(f.resolve_url, r);
+    const HttpResponse& res = *r.response;
+    if (f.commit.empty()) f.commit = res.header("X-Repo-Commit");
     if (f.etag.empty() && res.has_header("X-Linked-Etag")) {
-      f.etag = unquote_etag(res.get_header_value("X-Linked-Etag"));
+      f.etag = unquote_etag(res.header("X-Linked-Etag"));
       if (is_sha256_hex(f.etag)) f.sha256 = f.etag;
     }
-    if (!f.size && res.has_header("X-Linked-Size")) f.size = parse_size(res.get_header_value("X-Linked-Size"));
+    if (!f.size && res.has_header("X-Linked-Size")) f.size = parse_size(res.header("X-Linked-Size"));
     if (res.status == 200) {
       f.exists = true;
-      if (f.etag.empty()) f.etag = unquote_etag(res.get_header_value("ETag"));
-      if (!f.size) f.size = parse_size(res.get_header_value("Content-Length"));
+      if (f.etag.empty()) f.etag = unquote_etag(res.header("ETag"));
+      if (!f.size) f.size = parse_size(res.header("Content-Length"));
       return f;
     }
     if (is_redirect(res.status)) {
@@ -350,7 +291,7 @@ RemoteFile Puller::resolve(const std::string& file, const std::string& revision)
         f.exists = true;
         return f;
       }
-      url = resolve_location(u, res.get_header_value("Location"));
+      u = resolve_location(u, res.header("Location"));
       continue;
     }
     if (res.status == 404) return f;
@@ -378,28 +319,21 @@ void Puller::download(const RemoteFile& f, PartialFile& out, std::uint64_t offse
   const auto start = std::chrono::steady_clock::now();
   // From the hub again rather than the CDN URL the metadata saw: signed CDN URLs expire while
   // earlier files download.
-  std::string url = f.resolve_url;
+  Url u = parse_url(f.resolve_url);
   bool restarted = false;
   for (int hop = 0; hop <= kMaxRedirects; ++hop) {
-    const Url u = parse_url(url);
-    int status = 0;
     bool accepted = false;  // a 200 or a 206 for the range asked for: the body is the file's
-    std::string location;
     std::uint64_t done = offset, resumed_from = offset;
     std::exception_ptr failure;
-    httplib::Response refused;
-    const httplib::Result r = http_.client(u.origin).Get(
-        u.target, http_.headers(u, offset),
-        [&](const httplib::Response& res) {
-          status = res.status;
-          location = res.get_header_value("Location");
+    const HttpResult r = http_.send(
+        "GET", u, offset,
+        [&](const HttpResponse& res) {
           try {
             if (res.status == 200) {  // the whole file: start over
               out.keep(0);
               done = resumed_from = 0;
               accepted = true;
-            } else if (res.status == 206 && offset > 0 &&
-                       range_start(res.get_header_value("Content-Range")) == offset) {
+            } else if (res.status == 206 && offset > 0 && range_start(res.header("Content-Range")) == offset) {
               out.keep(offset);
               accepted = true;
             }
@@ -407,7 +341,6 @@ void Puller::download(const RemoteFile& f, PartialFile& out, std::uint64_t offse
             failure = std::current_exception();
             return false;
           }
-          if (!accepted) refused = res;
           return accepted;
         },
         [&](const char* data, std::size_t n) {
@@ -424,30 +357,31 @@ void Puller::download(const RemoteFile& f, PartialFile& out, std::uint64_t offse
     out.flush();  // what arrived stays for the next run to resume
     if (failure) std::rethrow_exception(failure);
     // CDN URLs are signed: messages name the hub's URL and the CDN's origin only.
-    const bool from_hub = u.origin == hub_origin_;
-    const std::string where = from_hub ? f.resolve_url : f.resolve_url + " (via " + u.origin + ")";
+    const bool from_hub = u.origin() == hub_origin_;
+    const std::string where = from_hub ? f.resolve_url : f.resolve_url + " (via " + u.origin() + ")";
     if (accepted) {
-      if (!r) {
+      if (!r.ok()) {
         const std::string total = f.size ? fmt::format(" of {}", *f.size) : "";
         throw Error(fmt::format("{}: download interrupted after {}{} bytes ({}); run the command again to resume",
-                                where, done, total, describe(r.error())));
+                                where, done, total, r.failure_text));
       }
       report(f, done, resumed_from, start, true);
       return;
     }
-    if (status == 0) throw unreachable(where, r.error());
-    if (is_redirect(status) && !location.empty()) {
-      url = resolve_location(u, location);
+    if (!r.response) throw unreachable(where, r);
+    const HttpResponse& res = *r.response;
+    if (is_redirect(res.status) && res.has_header("Location")) {
+      u = resolve_location(u, res.header("Location"));
       continue;
     }
     // 416 or a 206 for another range: the kept bytes do not fit the file, so fetch it whole.
-    if ((status == 416 || status == 206) && offset > 0 && !restarted) {
+    if ((res.status == 416 || res.status == 206) && offset > 0 && !restarted) {
       out.keep(0);
       offset = 0;
       restarted = true;
       continue;
     }
-    throw http_error(where, refused, from_hub);
+    throw http_error(where, res, from_hub);
   }
   throw Error(fmt::format("{}: more than {} redirects", f.resolve_url, kMaxRedirects));
 }

@@ -1,22 +1,19 @@
 #include "llm/http_client.hpp"
 
 #include <fmt/format.h>
-#include <httplib.h>
 
 #include <algorithm>
-#include <atomic>
-#include <cctype>
 #include <chrono>
 #include <cmath>
 #include <cstdlib>
-#include <exception>
 #include <nlohmann/json.hpp>
 #include <optional>
 #include <semaphore>
 #include <thread>
-#include <vector>
 
 #include "fmloc/error.hpp"
+#include "io/http.hpp"
+#include "io/url.hpp"
 
 namespace fmloc {
 
@@ -65,29 +62,6 @@ std::string server_message(const std::string& body, const std::string& api_key) 
   return text;
 }
 
-// "host", "host:port" or "[v6 address]:port", the port a number up to 65535.
-bool valid_host_port(std::string_view host_port) {
-  std::string_view host = host_port;
-  std::optional<std::string_view> port;
-  if (host_port.starts_with('[')) {
-    const std::size_t close = host_port.find(']');
-    if (close == std::string_view::npos) return false;
-    host = host_port.substr(0, close + 1);
-    const std::string_view rest = host_port.substr(close + 1);
-    if (!rest.empty() && rest[0] != ':') return false;
-    if (!rest.empty()) port = rest.substr(1);
-  } else if (const std::size_t colon = host_port.find(':'); colon != std::string_view::npos) {
-    host = host_port.substr(0, colon);
-    port = host_port.substr(colon + 1);
-  }
-  if (host.empty() || host.find_first_of(" @") != std::string_view::npos) return false;
-  if (!port) return true;
-  const auto digit = [](char c) { return c >= '0' && c <= '9'; };
-  if (port->empty() || port->size() > 5 || !std::all_of(port->begin(), port->end(), digit)) return false;
-  const int number = std::stoi(std::string(*port));
-  return number >= 1 && number <= 65535;
-}
-
 bool mentions_model(std::string text) {
   std::transform(text.begin(), text.end(), text.begin(), [](unsigned char c) { return std::tolower(c); });
   return text.find("model") != std::string::npos;
@@ -104,36 +78,38 @@ std::string llm_api_key_from_env() {
 }
 
 struct HttpClient::Impl {
-  std::string scheme_host_port;  // what httplib connects to
-  std::string prefix;            // a path before the endpoints, "" for most servers
-  std::string base_url;
+  Url url;               // the server, its path prefix included
+  std::string base_url;  // url without a trailing "/v1" or "/"
   HttpOptions options;
   std::string api_key;
+  HttpSession session;
   std::counting_semaphore<> slots;
 
-  Impl(std::string_view url, HttpOptions opts)
-      : options(opts), api_key(llm_api_key_from_env()), slots(opts.max_in_flight) {
-    const std::size_t scheme_end = url.find("://");
-    const std::string_view scheme = scheme_end == std::string_view::npos ? "" : url.substr(0, scheme_end);
-    if (scheme != "http" && scheme != "https")
-      throw Error(fmt::format("server URL \"{}\": expected http://host:port or https://host[:port]", url));
+  Impl(std::string_view text, HttpOptions opts)
+      : options(opts),
+        api_key(llm_api_key_from_env()),
+        session({.connect_timeout_s = opts.connect_timeout_s,
+                 .stall_timeout_s = opts.read_timeout_s,
+                 .deadline_s = opts.deadline_s,
+                 .max_body_bytes = opts.max_answer_bytes}),
+        slots(opts.max_in_flight) {
+    const auto bad = [&] {
+      return Error(fmt::format("server URL \"{}\": expected http://host:port or https://host[:port]", text));
+    };
+    try {
+      url = parse_url(text);
+    } catch (const Error&) {
+      throw bad();
+    }
+    if (!url.query.empty() || text.find_first_of("?#") != std::string_view::npos) throw bad();
 #ifndef CPPHTTPLIB_OPENSSL_SUPPORT
-    if (scheme == "https")
-      throw Error(
-          fmt::format("server URL \"{}\": https needs cpp-httplib built with OpenSSL, and this one is not", url));
+    if (url.scheme == "https")
+      throw Error(fmt::format("server URL \"{}\": https needs cpp-httplib built with OpenSSL, and this one is not", text));
 #endif
-    const std::string_view rest = url.substr(scheme_end + 3);
-    const std::size_t slash = rest.find('/');
-    const std::string_view host_port = rest.substr(0, slash);
-    std::string_view path = slash == std::string_view::npos ? "" : rest.substr(slash);
-    if (!valid_host_port(host_port) || path.find_first_of("?#") != std::string_view::npos)
-      throw Error(fmt::format("server URL \"{}\": expected http://host:port or https://host[:port]", url));
-    while (path.ends_with('/')) path.remove_suffix(1);
-    if (path.ends_with("/v1")) path.remove_suffix(3);
-    while (path.ends_with('/')) path.remove_suffix(1);
-    scheme_host_port = fmt::format("{}://{}", scheme, host_port);
-    prefix = path;
-    base_url = scheme_host_port + prefix;
+    while (url.path.ends_with('/')) url.path.pop_back();
+    if (url.path.ends_with("/v1")) url.path.resize(url.path.size() - 3);
+    while (url.path.ends_with('/')) url.path.pop_back();
+    base_url = url.str();
   }
 
   // One try, holding one of the max_in_flight slots while it runs.
@@ -144,53 +120,47 @@ struct HttpClient::Impl {
       ~Release() { slots.release(); }
     } release{slots};
 
-    httplib::Client client(scheme_host_port);
-    client.set_connection_timeout(microseconds(options.connect_timeout_s));
-    client.set_read_timeout(microseconds(options.read_timeout_s));
-    client.set_write_timeout(microseconds(options.read_timeout_s));
-    httplib::Headers headers{{"Accept", "application/json"}};
-    if (!api_key.empty()) headers.emplace("Authorization", "Bearer " + api_key);
-
+    HttpRequest request{.method = method, .url = url, .headers = {{"Accept", "application/json"}}, .body = body};
+    request.url.path += path;
+    if (!api_key.empty()) request.headers.emplace_back("Authorization", "Bearer " + api_key);
     const std::string where = base_url + path;
-    const auto start = std::chrono::steady_clock::now();
-    const httplib::Result result = method == "POST" ? client.Post(prefix + path, headers, body, "application/json")
-                                                    : client.Get(prefix + path, headers);
-    const double elapsed_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+    const HttpResult result = session.send(request);
 
     Attempt attempt;
-    if (!result) {
-      switch (result.error()) {
-        case httplib::Error::Connection:
-        case httplib::Error::ConnectionTimeout:
-          attempt.error = fmt::format("cannot connect to {}", base_url);
-          attempt.retryable = true;
-          break;
-        case httplib::Error::Read:
-          // httplib reports a read timeout as a read error; the time taken tells them apart.
-          if (elapsed_s >= 0.9 * options.read_timeout_s) {
-            attempt.error = fmt::format("{}: no answer within {} s (the read timeout)", where, options.read_timeout_s);
-          } else {
-            attempt.error = fmt::format("{}: the connection was lost while reading the answer", where);
-            attempt.retryable = true;
-          }
-          break;
-        case httplib::Error::Write:
-          attempt.error = fmt::format("{}: the connection was lost while sending the request", where);
-          attempt.retryable = true;
-          break;
-        default:
-          attempt.error = fmt::format("{}: request failed: {}", where, httplib::to_string(result.error()));
-      }
-      return attempt;
+    switch (result.failure) {
+      case HttpFailure::None: break;
+      case HttpFailure::Connect:
+        attempt.error = fmt::format("cannot connect to {}", base_url);
+        attempt.retryable = true;
+        return attempt;
+      case HttpFailure::Stalled:
+        attempt.error = fmt::format("{}: no answer within {} s (the read timeout)", where, options.read_timeout_s);
+        return attempt;
+      case HttpFailure::Deadline:
+        attempt.error = fmt::format("{}: no complete answer within {} s (the request deadline)", where, options.deadline_s);
+        return attempt;
+      case HttpFailure::TooLarge:
+        attempt.error = fmt::format("{}: the answer is larger than {} bytes", where, options.max_answer_bytes);
+        return attempt;
+      case HttpFailure::LostReading:
+      case HttpFailure::LostSending:
+        attempt.error = fmt::format("{}: the connection was lost while {}", where,
+                                    result.failure == HttpFailure::LostReading ? "reading the answer" : "sending the request");
+        attempt.retryable = true;
+        return attempt;
+      default:
+        attempt.error = fmt::format("{}: request failed: {}", where, result.failure_text);
+        return attempt;
     }
 
-    const int status = result->status;
+    const HttpResponse& response = *result.response;
+    const int status = response.status;
     if (status >= 200 && status < 300) {
-      attempt.body = result->body;
+      attempt.body = response.body;
       return attempt;
     }
-    const std::string said = server_message(result->body, api_key);
-    const std::string status_text = fmt::format("{} {}", status, result->reason);
+    const std::string said = server_message(response.body, api_key);
+    const std::string status_text = fmt::format("{} {}", status, response.reason);
     const std::string detail = said.empty() ? "" : ": " + said;
     if (status == 401 || status == 403) {
       attempt.error = fmt::format("{}: {}: check FMLOC_LLM_API_KEY{}{}", base_url, status_text,
@@ -204,7 +174,7 @@ struct HttpClient::Impl {
     } else {
       attempt.error = fmt::format("{}: {}{}", where, status_text, detail);
       attempt.retryable = status == 429 || status >= 500;
-      attempt.retry_after_s = parse_retry_after(result->get_header_value("Retry-After"));
+      attempt.retry_after_s = parse_retry_after(response.header("Retry-After"));
     }
     return attempt;
   }
@@ -230,6 +200,7 @@ HttpClient::HttpClient(std::string_view base_url, HttpOptions options) {
   };
   check(options.connect_timeout_s > 0, fmt::format("connect timeout {} s", options.connect_timeout_s));
   check(options.read_timeout_s > 0, fmt::format("read timeout {} s", options.read_timeout_s));
+  check(options.deadline_s >= 0, fmt::format("deadline {} s", options.deadline_s));
   check(options.max_retries >= 0, fmt::format("retries {}", options.max_retries));
   check(options.initial_backoff_s >= 0 && options.max_backoff_s >= 0, "backoff");
   check(options.max_in_flight >= 1, fmt::format("requests in flight {}", options.max_in_flight));
@@ -249,29 +220,5 @@ std::string HttpClient::post_json(const std::string& path, const std::string& bo
 
 std::string HttpClient::get(const std::string& path) { return impl_->request("GET", path, "", ""); }
 
-void for_each_parallel(std::size_t count, int max_parallel, const std::function<void(std::size_t)>& task) {
-  std::atomic<std::size_t> next{0};
-  std::atomic<bool> failed{false};
-  std::vector<std::exception_ptr> errors(count);
-  const auto work = [&] {
-    for (std::size_t i; !failed && (i = next++) < count;) {
-      try {
-        task(i);
-      } catch (...) {
-        errors[i] = std::current_exception();
-        failed = true;
-      }
-    }
-  };
-  const std::size_t threads = std::min<std::size_t>(count, std::max(1, max_parallel));
-  if (threads <= 1) {
-    work();
-  } else {
-    std::vector<std::jthread> pool;
-    for (std::size_t t = 0; t < threads; ++t) pool.emplace_back(work);
-  }
-  for (const std::exception_ptr& error : errors)
-    if (error) std::rethrow_exception(error);
-}
 
 }  // namespace fmloc

@@ -4,7 +4,7 @@
 // every other failure becomes a one-line fmloc::Error naming the server. The API key comes from the
 // environment only and never appears in a message.
 #include <cstddef>
-#include <functional>
+#include <cstdint>
 #include <memory>
 #include <string>
 #include <string_view>
@@ -13,7 +13,9 @@ namespace fmloc {
 
 struct HttpOptions {
   double connect_timeout_s = 10;
-  double read_timeout_s = 120;     // an answer slower than this fails (not retried: it would be as slow again)
+  double read_timeout_s = 120;     // no byte of the answer for this long fails it (not retried: it would be as slow again)
+  double deadline_s = 300;         // the whole request, answer included (0: none)
+  std::uint64_t max_answer_bytes = 64 << 20;  // an answer larger than this (after decompression) fails
   int max_retries = 5;             // retries after 429, 5xx and lost connections
   double initial_backoff_s = 0.5;  // the first wait, doubled for each retry
   double max_backoff_s = 30;       // cap on every wait, a server's Retry-After included
@@ -49,9 +51,5 @@ class HttpClient {
   std::unique_ptr<Impl> impl_;
 };
 
-// Runs task(0) ... task(count - 1) on up to max_parallel threads (the calling thread when that is
-// 1). After a task throws no new ones start; the exception of the lowest failed index is rethrown
-// once the running ones are done.
-void for_each_parallel(std::size_t count, int max_parallel, const std::function<void(std::size_t)>& task);
 
 }  // namespace fmloc

@@ -8,6 +8,7 @@
 #include <nlohmann/json.hpp>
 
 #include "fmloc/error.hpp"
+#include "io/parallel.hpp"
 #include "llm/room_answers.hpp"
 
 namespace fmloc {
@@ -60,12 +61,12 @@ std::vector<std::vector<std::string>> LlmRoomProposer::propose(std::span<const R
     if (it == prompts.end()) prompts.push_back(requests[i].prompt);
   }
   std::vector<std::vector<std::string>> prompt_rooms(prompts.size());
-  for_each_parallel(prompts.size(), options_.http.max_in_flight, [&](std::size_t p) {
+  parallel_for(static_cast<int>(prompts.size()), [&](int p) {
     const std::vector<std::string> answers = options_.api == LlmApi::Chat
                                                  ? client_.chat(options_.model, prompts[p], sampling)
                                                  : client_.completions(options_.model, prompts[p], sampling);
     prompt_rooms[p] = room_candidates(answers);
-  });
+  }, options_.http.max_in_flight);
   std::vector<std::vector<std::string>> rooms(requests.size());
   for (std::size_t i = 0; i < requests.size(); ++i) rooms[i] = prompt_rooms[prompt_of[i]];
 

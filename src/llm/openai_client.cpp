@@ -8,6 +8,7 @@
 #include <utility>
 
 #include "fmloc/error.hpp"
+#include "io/parallel.hpp"
 #include "io/sha256.hpp"
 
 namespace fmloc {
@@ -169,7 +170,7 @@ std::vector<std::vector<float>> OpenAiClient::embeddings(const std::string& mode
   const std::string path = "/v1/embeddings";
   std::vector<std::vector<float>> vectors(texts.size());
   const std::size_t batches = (texts.size() + kEmbeddingBatch - 1) / kEmbeddingBatch;
-  for_each_parallel(batches, options().max_in_flight, [&](std::size_t b) {
+  parallel_for(static_cast<int>(batches), [&](int b) {
     const std::span<const std::string> batch =
         texts.subspan(b * kEmbeddingBatch, std::min(kEmbeddingBatch, texts.size() - b * kEmbeddingBatch));
     const json body{{"model", model}, {"input", std::vector<std::string>(batch.begin(), batch.end())}};
@@ -178,7 +179,7 @@ std::vector<std::vector<float>> OpenAiClient::embeddings(const std::string& mode
     };
     std::vector<std::vector<float>> got = ask(http_, cache_, path, body, model, parse);
     std::move(got.begin(), got.end(), vectors.begin() + b * kEmbeddingBatch);
-  });
+  }, options().max_in_flight);
   for (std::size_t i = 1; i < vectors.size(); ++i)
     if (vectors[i].size() != vectors[0].size())
       throw Error(fmt::format("{}{}: embeddings of {} and {} values for one model", base_url(), path,
