@@ -1,18 +1,20 @@
 cmake_minimum_required(VERSION 3.25)
-project(fmloc VERSION 0.1.0 LANGUAGES C CXX)
+project(fmloc VERSION 0.2.0 LANGUAGES C CXX)
 
 set(CMAKE_CXX_STANDARD 20)
 set(CMAKE_CXX_STANDARD_REQUIRED ON)
 set(CMAKE_CXX_EXTENSIONS OFF)
 set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+set(CMAKE_POSITION_INDEPENDENT_CODE ON)  # the shared library and the Python module need it
 if(NOT CMAKE_BUILD_TYPE)
   set(CMAKE_BUILD_TYPE Release)
 endif()
 
+option(FMLOC_SHARED "Build libfmloc as a shared library (OFF: static)" ON)
 option(FMLOC_BUILD_TESTS "Build the test suite" ON)
 option(FMLOC_BUILD_BENCH "Build the Google Benchmark programs (bench/)" ON)
-option(FMLOC_NATIVE "Compile for the build machine's CPU (-march=native)" ON)
 option(FMLOC_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
+option(FMLOC_TSAN "Build with ThreadSanitizer" OFF)
 set(FMLOC_SHARED_DIR "${CMAKE_SOURCE_DIR}/../shared" CACHE PATH
     "The shared folder with the reference test data (testdata/clip)")
 
@@ -32,50 +34,103 @@ pkg_check_modules(HTTPLIB REQUIRED IMPORTED_TARGET cpp-httplib)
 find_package(tomlplusplus REQUIRED)
 # ORB keypoints, descriptor matching and RANSAC for the local-feature score.
 find_package(OpenCV 4 REQUIRED COMPONENTS core imgproc features2d calib3d)
-# oneDNN (its OpenMP build): matmul kernels with prepacked weights; inside our own OpenMP loops it
-# runs single-threaded, so the two share one thread pool.
+# oneDNN (its OpenMP build): matmul kernels with prepacked weights, chosen for the CPU at run time;
+# inside our own OpenMP loops it runs single-threaded, so the two share one thread pool.
 find_package(dnnl CONFIG REQUIRED)
 
 # Designated initializers of option structs leave the rest at their defaults on purpose.
 add_compile_options(-Wall -Wextra -Wno-unused-parameter -Wno-missing-field-initializers)
-if(FMLOC_NATIVE)
-  add_compile_options(-march=native)
-endif()
+# No -march=native: a build runs on any x86-64 machine. oneDNN picks its kernels at run time, and
+# our own vector loops are compiled for several instruction sets and dispatch at run time too.
 if(FMLOC_SANITIZE)
   add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=all)
   add_link_options(-fsanitize=address,undefined)
 endif()
+if(FMLOC_TSAN)
+  add_compile_options(-fsanitize=thread -fno-omit-frame-pointer)
+  add_link_options(-fsanitize=thread)
+endif()
 
-file(GLOB_RECURSE FMLOC_SOURCES CONFIGURE_DEPENDS src/*.cpp)
-list(FILTER FMLOC_SOURCES EXCLUDE REGEX "/src/cli/")
-add_library(fmloc ${FMLOC_SOURCES})
+configure_file(cmake/version.hpp.in ${CMAKE_BINARY_DIR}/include/fmloc/version.hpp @ONLY)
+
+# The library: layers from io up to api (README, "Architecture").
+set(FMLOC_SOURCES
+  src/io/csv.cpp src/io/data_files.cpp src/io/file_io.cpp src/io/http.cpp src/io/log.cpp
+  src/io/mapped_file.cpp src/io/safetensors.cpp src/io/sha256.cpp src/io/url.cpp
+  src/image/decode.cpp src/image/image_input.cpp src/image/preprocess.cpp src/image/resize.cpp
+  src/clip/clip_model.cpp src/clip/clip_weights.cpp src/clip/linear.cpp src/clip/model_config.cpp
+  src/clip/embedding_file.cpp src/clip/model_files.cpp src/clip/tokenizer.cpp src/clip/transformer.cpp src/clip/unicode_tables.cpp
+  src/sequence/sequence.cpp
+  src/features/local_features.cpp
+  src/descriptor/clip_scene_encoder.cpp src/descriptor/describer.cpp src/descriptor/descriptor.cpp
+  src/descriptor/label_list.cpp src/descriptor/room_proposer.cpp src/descriptor/scene_encoder.cpp
+  src/descriptor/scene_encoders.cpp
+  src/match/joint_rule.cpp src/match/matcher.cpp src/match/score_matrix.cpp src/match/similarity.cpp
+  src/llm/http_client.cpp src/llm/llm_room_proposer.cpp src/llm/openai_client.cpp src/llm/room_answers.cpp
+  src/map/answer_cache.cpp src/map/map_builder.cpp src/map/map_labels.cpp src/map/map_store.cpp
+  src/map/room_embeddings.cpp src/map/room_proposers.cpp src/map/sqlite.cpp
+  src/hub/hub_client.cpp
+  src/localize/local_score_sources.cpp src/localize/map_matcher.cpp src/localize/map_queries.cpp
+  src/localize/method_rankings.cpp src/localize/results_file.cpp
+  src/landmarks/landmark_study.cpp
+  src/eval/evaluation.cpp src/eval/evaluation_text.cpp src/eval/results_evaluation.cpp
+  src/report/html_report.cpp src/report/thumbnail.cpp
+  src/api/eval_api.cpp src/api/landmarks_api.cpp src/api/localizer.cpp src/api/map_api.cpp
+  src/api/models.cpp src/api/report_api.cpp src/api/version.cpp)
+if(FMLOC_SHARED)
+  add_library(fmloc SHARED ${FMLOC_SOURCES})
+else()
+  add_library(fmloc STATIC ${FMLOC_SOURCES})
+endif()
 add_library(fmloc::fmloc ALIAS fmloc)
+set_target_properties(fmloc PROPERTIES VERSION ${PROJECT_VERSION}
+                      SOVERSION ${PROJECT_VERSION_MAJOR}.${PROJECT_VERSION_MINOR})
 target_include_directories(fmloc PUBLIC $<BUILD_INTERFACE:${CMAKE_SOURCE_DIR}/include>
+                                        $<BUILD_INTERFACE:${CMAKE_BINARY_DIR}/include>
                                         $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>
                                  PRIVATE ${CMAKE_SOURCE_DIR}/src)
+# Everything private: a consumer of the installed package needs no other package.
 target_link_libraries(fmloc
-  PUBLIC OpenMP::OpenMP_CXX
-  PRIVATE DNNL::dnnl JPEG::JPEG PNG::PNG ZLIB::ZLIB PkgConfig::PCRE2 nlohmann_json::nlohmann_json fmt::fmt
-          SQLite::SQLite3 OpenSSL::Crypto PkgConfig::HTTPLIB tomlplusplus::tomlplusplus
+  PRIVATE OpenMP::OpenMP_CXX DNNL::dnnl JPEG::JPEG PNG::PNG ZLIB::ZLIB PkgConfig::PCRE2
+          nlohmann_json::nlohmann_json fmt::fmt SQLite::SQLite3 OpenSSL::Crypto PkgConfig::HTTPLIB
           opencv_core opencv_imgproc opencv_features2d opencv_calib3d)
 target_precompile_headers(fmloc PRIVATE <nlohmann/json.hpp> <filesystem> <string> <vector> <span>)
 # On the one file that uses them, so that installing elsewhere recompiles that file alone.
 set_source_files_properties(src/io/data_files.cpp PROPERTIES COMPILE_DEFINITIONS
   "FMLOC_DATA_DIR=\"${CMAKE_SOURCE_DIR}/data\";FMLOC_INSTALLED_DATA_DIR=\"${CMAKE_INSTALL_FULL_DATADIR}/fmloc\"")
 
-file(GLOB FMLOC_CLI_SOURCES CONFIGURE_DEPENDS src/cli/*.cpp)
-add_executable(fmloc_cli ${FMLOC_CLI_SOURCES})
+# The synthetic world and random-weight models (fmloc/synthetic.hpp): for fmloc demo, fmloc bench,
+# the tests and the Python package; not part of the installed fmloc::fmloc.
+add_library(fmloc_sim STATIC
+  src/sim/random_model.cpp src/sim/simulated_local_scores.cpp src/sim/simulated_scene_encoder.cpp
+  src/sim/synthetic_models.cpp src/sim/synthetic_world.cpp src/sim/vision_language_sensor.cpp)
+target_include_directories(fmloc_sim PRIVATE ${CMAKE_SOURCE_DIR}/src)
+target_link_libraries(fmloc_sim PUBLIC fmloc PRIVATE nlohmann_json::nlohmann_json fmt::fmt)
+
+add_executable(fmloc_cli
+  src/cli/main.cpp src/cli/args.cpp src/cli/option_names.cpp src/cli/progress.cpp src/cli/command_options.cpp
+  src/cli/bench_command.cpp src/cli/demo_command.cpp src/cli/embed_command.cpp src/cli/eval_command.cpp
+  src/cli/landmarks_command.cpp src/cli/localize_command.cpp src/cli/map_command.cpp src/cli/models_command.cpp
+  src/cli/report_command.cpp src/cli/tokenize_command.cpp)
 set_target_properties(fmloc_cli PROPERTIES OUTPUT_NAME fmloc)
 target_include_directories(fmloc_cli PRIVATE ${CMAKE_SOURCE_DIR}/src)
-target_link_libraries(fmloc_cli PRIVATE fmloc nlohmann_json::nlohmann_json fmt::fmt tomlplusplus::tomlplusplus)
+target_link_libraries(fmloc_cli PRIVATE fmloc fmloc_sim fmt::fmt tomlplusplus::tomlplusplus nlohmann_json::nlohmann_json)
 
 # cmake --install: the command, the data it needs, and the library with its public headers for
-# find_package(fmloc) (target fmloc::fmloc).
+# find_package(fmloc) (target fmloc::fmloc). The installed command finds the library next to it.
+set_target_properties(fmloc_cli PROPERTIES INSTALL_RPATH "$ORIGIN/../${CMAKE_INSTALL_LIBDIR}")
 install(TARGETS fmloc_cli RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
 install(DIRECTORY data/ DESTINATION ${CMAKE_INSTALL_DATADIR}/fmloc)
-install(TARGETS fmloc EXPORT fmlocTargets ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR})
-install(DIRECTORY include/fmloc DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
+install(TARGETS fmloc EXPORT fmlocTargets
+        LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR} ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR})
+install(DIRECTORY include/fmloc DESTINATION ${CMAKE_INSTALL_INCLUDEDIR} PATTERN "synthetic.hpp" EXCLUDE)
+install(FILES ${CMAKE_BINARY_DIR}/include/fmloc/version.hpp DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}/fmloc)
 install(EXPORT fmlocTargets NAMESPACE fmloc:: DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/fmloc)
+# A static libfmloc needs its dependencies at the consumer's link.
+set(FMLOC_STATIC_DEPENDENCIES "")
+if(NOT FMLOC_SHARED)
+  file(READ cmake/static-dependencies.cmake FMLOC_STATIC_DEPENDENCIES)
+endif()
 configure_package_config_file(cmake/fmlocConfig.cmake.in ${CMAKE_BINARY_DIR}/fmlocConfig.cmake
                               INSTALL_DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/fmloc)
 write_basic_package_version_file(${CMAKE_BINARY_DIR}/fmlocConfigVersion.cmake COMPATIBILITY SameMinorVersion)

@@ -1,8 +1,7 @@
 find_package(benchmark REQUIRED)
-file(GLOB FMLOC_BENCH_SOURCES CONFIGURE_DEPENDS *_bench.cpp)
-foreach(source ${FMLOC_BENCH_SOURCES})
-  get_filename_component(name ${source} NAME_WE)
-  add_executable(${name} ${source})
+# Developer tools: they may use fmloc's internals.
+foreach(name landmark_bench local_features_bench match_bench)
+  add_executable(${name} ${name}.cpp)
   target_include_directories(${name} PRIVATE ${CMAKE_SOURCE_DIR}/src)
-  target_link_libraries(${name} PRIVATE fmloc benchmark::benchmark benchmark::benchmark_main)
+  target_link_libraries(${name} PRIVATE fmloc fmloc_sim benchmark::benchmark benchmark::benchmark_main)
 endforeach()

@@ -2,13 +2,20 @@ find_package(GTest REQUIRED)
 find_package(OpenCV 4 REQUIRED COMPONENTS core imgproc imgcodecs)
 include(GoogleTest)
 
-file(GLOB FMLOC_TEST_SOURCES CONFIGURE_DEPENDS *_test.cpp)
-add_executable(fmloc_tests ${FMLOC_TEST_SOURCES} test_support.cpp openai_test_server.cpp hub_test_server.cpp)
+add_executable(fmloc_tests
+  api_test.cpp cli_embed_test.cpp cli_joint_test.cpp cli_llm_test.cpp cli_pipeline_test.cpp clip_model_load_test.cpp
+  clip_model_test.cpp descriptor_test.cpp evaluation_test.cpp image_decode_test.cpp image_preprocess_test.cpp
+  joint_rule_test.cpp label_list_test.cpp landmark_study_test.cpp linear_test.cpp llm_client_test.cpp
+  llm_room_proposer_test.cpp local_features_test.cpp map_store_test.cpp matcher_test.cpp model_config_test.cpp
+  models_pull_test.cpp report_test.cpp results_file_test.cpp safetensors_test.cpp score_matrix_test.cpp
+  sequence_test.cpp similarity_test.cpp simulated_scene_encoder_test.cpp synthetic_claims_test.cpp
+  synthetic_world_test.cpp tokenizer_test.cpp vector_math_test.cpp
+  test_support.cpp openai_test_server.cpp hub_test_server.cpp)
 target_include_directories(fmloc_tests PRIVATE ${CMAKE_SOURCE_DIR}/src ${CMAKE_CURRENT_SOURCE_DIR})
 # The image tests write PNG and JPEG files with libpng and libjpeg themselves, the local-feature
 # tests transform photographs with OpenCV; the language-model tests serve the OpenAI API with
 # cpp-httplib.
-target_link_libraries(fmloc_tests PRIVATE fmloc GTest::gtest GTest::gtest_main
+target_link_libraries(fmloc_tests PRIVATE fmloc fmloc_sim OpenMP::OpenMP_CXX GTest::gtest GTest::gtest_main
                       nlohmann_json::nlohmann_json PNG::PNG JPEG::JPEG ZLIB::ZLIB PkgConfig::HTTPLIB
                       fmt::fmt opencv_core opencv_imgproc opencv_imgcodecs)
 target_compile_definitions(fmloc_tests PRIVATE

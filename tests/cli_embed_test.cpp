@@ -4,7 +4,7 @@
 
 #include <nlohmann/json.hpp>
 
-#include "io/file_io.hpp"
+#include "fmloc/files.hpp"
 #include "io/safetensors.hpp"
 #include "test_support.hpp"
 

@@ -13,9 +13,9 @@
 #include <fmt/format.h>
 
 #include "image/decode.hpp"
-#include "io/file_io.hpp"
+#include "fmloc/files.hpp"
 #include "localize/results_file.hpp"
-#include "sequence/sequence.hpp"
+#include "fmloc/sequence.hpp"
 #include "sim/simulated_scene_encoder.hpp"
 #include "test_support.hpp"
 
@@ -190,7 +190,7 @@ TEST_F(SyntheticJoint, BadScoreFilesFailNamingThem) {
   test::write_bytes(file("small.npy"), npy({1, 2, 3, 4}, 2, 2));
   fails({"--local-scores", file("small.npy").string()}, "small.npy");
   fails({"--local-scores-are-distances"}, "--local-scores-are-distances needs --local-scores");
-  fails({"--mode", "nearest"}, "--mode expects semantic, local, joint or clip-global, not 'nearest'");
+  fails({"--mode", "nearest"}, "--mode: 'nearest' is not a match mode (semantic, local, joint or clip-global)");
 }
 
 // A copy of the photograph as a robot might see it again: 80% of it, turned by 6 degrees, 25% darker.
@@ -256,7 +256,7 @@ TEST(CliLocalFeatures, ChangedViewsFindTheirPhotographs) {
   for (const ResultRow& row : read_results_csv(dir / "local.csv")) {
     if (row.rank != 1) continue;
     EXPECT_EQ("crop_" + fs::path(*row.reference).stem().string() + ".png", row.query);
-    EXPECT_GT(row.score.total, 10) << row.query;  // RANSAC inliers
+    EXPECT_GT(row.score, 10) << row.query;  // RANSAC inliers
   }
   const auto compared = run_cli({"eval", "--compare", "--map", map, "--sequence", (dir / "query").string(),
                                  "--out-dir", (dir / "compare").string(), "--recall-n", "1"});

@@ -4,7 +4,7 @@
 
 #include <set>
 
-#include "io/file_io.hpp"
+#include "fmloc/files.hpp"
 #include "openai_test_server.hpp"
 #include "test_support.hpp"
 

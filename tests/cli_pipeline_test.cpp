@@ -9,7 +9,7 @@
 #include <sstream>
 #include <thread>
 
-#include "io/file_io.hpp"
+#include "fmloc/files.hpp"
 #include "io/sha256.hpp"
 #include "test_support.hpp"
 

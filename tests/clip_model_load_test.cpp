@@ -6,9 +6,9 @@
 
 #include <nlohmann/json.hpp>
 
-#include "clip/random_model.hpp"
+#include "sim/random_model.hpp"
 #include "fmloc/clip.hpp"
-#include "io/file_io.hpp"
+#include "fmloc/files.hpp"
 #include "io/safetensors.hpp"
 #include "test_support.hpp"
 

@@ -3,8 +3,7 @@
 #include <cmath>
 #include <nlohmann/json.hpp>
 
-#include "eval/evaluation.hpp"
-#include "eval/report_writers.hpp"
+#include "fmloc/evaluation.hpp"
 #include "fmloc/error.hpp"
 #include "test_support.hpp"
 

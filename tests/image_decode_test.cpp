@@ -16,7 +16,7 @@
 
 #include "fmloc/error.hpp"
 #include "image/preprocess.hpp"
-#include "io/file_io.hpp"
+#include "fmloc/files.hpp"
 #include "test_support.hpp"
 
 namespace fmloc {

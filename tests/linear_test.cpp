@@ -64,7 +64,11 @@ TEST(LinearKernel, EveryEpilogueMatchesItsDefinition) {
 TEST(LinearKernel, ZeroRowsIsANoOp) {
   std::mt19937 rng(1);
   const Linear layer = random_layer(4, 4, true, rng);
-  LinearKernel(layer, Epilogue::Store).run(nullptr, 0, nullptr);
+  std::vector<float> x(4, 1.0f), y(4, 42.0f);
+  for (const Epilogue epilogue : {Epilogue::Store, Epilogue::Accumulate, Epilogue::Activate}) {
+    LinearKernel(layer, epilogue).run(x.data(), 0, y.data());
+    EXPECT_EQ(y, std::vector<float>(4, 42.0f));
+  }
 }
 
 }  // namespace

@@ -4,6 +4,7 @@
 #include <chrono>
 
 #include "descriptor/room_proposer.hpp"
+#include "fmloc/log.hpp"
 #include "llm/llm_room_proposer.hpp"
 #include "llm/room_answers.hpp"
 #include "openai_test_server.hpp"
@@ -121,13 +122,20 @@ TEST_F(LlmRoomProposerSuite, FallsBackWithAWarningWhenNoAnswerNamesARoom) {
   const std::vector<RoomRequest> requests = {
       {.objects = {{0, 1.0f}}, .object_labels = {"door"}, .prompt = "I think I see a door here."},
       request("I think I see a oven here.")};
+  // The warning goes to the log callback; the library prints nothing itself.
+  std::vector<std::string> warnings;
+  set_log_callback([&](LogLevel level, std::string_view message) {
+    EXPECT_EQ(level, LogLevel::Warning);
+    warnings.emplace_back(message);
+  });
   testing::internal::CaptureStderr();
   const std::vector<std::vector<std::string>> got = proposer.propose(requests);
-  const std::string warnings = testing::internal::GetCapturedStderr();
+  EXPECT_EQ(testing::internal::GetCapturedStderr(), "");
+  set_log_callback({});
   EXPECT_EQ(got, (std::vector<std::vector<std::string>>{{"hallway"}, {"kitchen"}}));
-  EXPECT_EQ(warnings, "fmloc: warning: test-model at " + server.url() +
-                          " named no room in its answers to \"I think I see a door here.\"; asking the fallback "
-                          "proposer\n");
+  EXPECT_EQ(warnings, std::vector<std::string>{"test-model at " + server.url() +
+                                               " named no room in its answers to \"I think I see a door here.\"; "
+                                               "asking the fallback proposer"});
 }
 
 TEST_F(LlmRoomProposerSuite, WithoutFallbackAPromptWithoutRoomsGetsNone) {
@@ -135,10 +143,11 @@ TEST_F(LlmRoomProposerSuite, WithoutFallbackAPromptWithoutRoomsGetsNone) {
   server.set_answer([](const std::string&, std::int64_t) { return ""; });
   LlmRoomProposer proposer(options(server));
   const std::vector<RoomRequest> requests = {request("I think I see a lamp here.")};
-  testing::internal::CaptureStderr();
+  std::string warning;
+  set_log_callback([&](LogLevel, std::string_view message) { warning = message; });
   EXPECT_EQ(proposer.propose(requests), std::vector<std::vector<std::string>>{{}});
-  EXPECT_NE(testing::internal::GetCapturedStderr().find("\"I think I see a lamp here.\"; no room candidates"),
-            std::string::npos);
+  set_log_callback({});
+  EXPECT_NE(warning.find("\"I think I see a lamp here.\"; no room candidates"), std::string::npos) << warning;
 }
 
 TEST_F(LlmRoomProposerSuite, KeepsAtMostMaxInFlightRequestsOpen) {

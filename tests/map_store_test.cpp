@@ -17,7 +17,7 @@
 #include <vector>
 
 #include "fmloc/error.hpp"
-#include "io/file_io.hpp"
+#include "fmloc/files.hpp"
 #include "map/sqlite.hpp"
 #include "test_support.hpp"
 

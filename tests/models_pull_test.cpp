@@ -6,9 +6,9 @@
 #include <memory>
 
 #include "clip/model_files.hpp"
-#include "hub/hub_client.hpp"
+#include "fmloc/hub.hpp"
 #include "hub_test_server.hpp"
-#include "io/file_io.hpp"
+#include "fmloc/files.hpp"
 #include "io/sha256.hpp"
 #include "test_support.hpp"
 

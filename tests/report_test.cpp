@@ -16,7 +16,7 @@
 #include <unordered_set>
 
 #include "image/decode.hpp"
-#include "io/file_io.hpp"
+#include "fmloc/files.hpp"
 #include "localize/results_file.hpp"
 #include "report/html_report.hpp"
 #include "report/thumbnail.hpp"

@@ -6,7 +6,7 @@
 #include <vector>
 
 #include "fmloc/error.hpp"
-#include "io/file_io.hpp"
+#include "fmloc/files.hpp"
 #include "test_support.hpp"
 
 namespace fmloc {
@@ -31,9 +31,9 @@ std::string read_error(const TempDir& dir, const std::string& text) {
 TEST(ResultsFileTest, ResultsCsvRoundTrips) {
   TempDir dir;
   const std::vector<ResultRow> rows = {
-      {"q,1.jpg", 1, "r1.jpg", {1.75, 1.25, 0.5}, "office, east", "chair:0.5;desk:0.25", Pose{{1, 2, 3}, {0, 0, 0, 1}}},
-      {"q,1.jpg", 2, "r2.jpg", {0.5, 0.5, 0}, "office, east", "chair:0.5;desk:0.25", Pose{{4, 5, 6}, {0.5, 0.5, 0.5, 0.5}}},
-      {"q2.jpg", 1, std::nullopt, {0, 0, 0}, "", "", std::nullopt},
+      {"q,1.jpg", 1, "r1.jpg", 1.75, 1.25, 0.5, "office, east", "chair:0.5;desk:0.25", Pose{{1, 2, 3}, {0, 0, 0, 1}}},
+      {"q,1.jpg", 2, "r2.jpg", 0.5, 0.5, 0, "office, east", "chair:0.5;desk:0.25", Pose{{4, 5, 6}, {0.5, 0.5, 0.5, 0.5}}},
+      {"q2.jpg", 1, std::nullopt, 0, 0, 0, "", "", std::nullopt},
   };
   write_results_csv(dir / "results.csv", rows);
   EXPECT_TRUE(read_file(dir / "results.csv").starts_with(kResultsHeader));
@@ -44,9 +44,9 @@ TEST(ResultsFileTest, ResultsCsvRoundTrips) {
     EXPECT_EQ(read[i].query, rows[i].query);
     EXPECT_EQ(read[i].rank, rows[i].rank);
     EXPECT_EQ(read[i].reference, rows[i].reference);
-    EXPECT_EQ(read[i].score.total, rows[i].score.total);
-    EXPECT_EQ(read[i].score.object, rows[i].score.object);
-    EXPECT_EQ(read[i].score.room, rows[i].score.room);
+    EXPECT_EQ(read[i].score, rows[i].score);
+    EXPECT_EQ(read[i].s_obj, rows[i].s_obj);
+    EXPECT_EQ(read[i].s_room, rows[i].s_room);
     EXPECT_EQ(read[i].room, rows[i].room);
     EXPECT_EQ(read[i].objects, rows[i].objects);
     ASSERT_EQ(read[i].pose.has_value(), rows[i].pose.has_value());
@@ -90,7 +90,7 @@ TEST(ResultsFileTest, PredictionsTakeQueryAndReferenceInAnyOrderAndIgnoreOtherCo
     EXPECT_EQ(rows[i].query, queries[i]);
     EXPECT_EQ(rows[i].rank, ranks[i]);
     EXPECT_EQ(rows[i].reference, references[i]);
-    EXPECT_EQ(rows[i].score.total, 0);
+    EXPECT_EQ(rows[i].score, 0);
     EXPECT_EQ(rows[i].room, "");
     EXPECT_EQ(rows[i].objects, "");
     EXPECT_FALSE(rows[i].pose);
@@ -107,11 +107,11 @@ TEST(ResultsFileTest, PredictionsTakeRankAndScoreColumns) {
   ASSERT_EQ(rows.size(), 3u);
   EXPECT_EQ(rows[0].rank, 2);
   EXPECT_EQ(rows[0].reference, "r2.jpg");
-  EXPECT_EQ(rows[0].score.total, 0.25);
-  EXPECT_EQ(rows[0].score.object, 0);
-  EXPECT_EQ(rows[0].score.room, 0);
+  EXPECT_EQ(rows[0].score, 0.25);
+  EXPECT_EQ(rows[0].s_obj, 0);
+  EXPECT_EQ(rows[0].s_room, 0);
   EXPECT_EQ(rows[1].rank, 1);
-  EXPECT_EQ(rows[1].score.total, 0.75);
+  EXPECT_EQ(rows[1].score, 0.75);
   EXPECT_EQ(rows[2].query, "q2.jpg");
   EXPECT_FALSE(rows[2].reference);  // refused; its empty score is not read
 }

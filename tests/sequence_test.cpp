@@ -1,4 +1,4 @@
-#include "sequence/sequence.hpp"
+#include "fmloc/sequence.hpp"
 
 #include <gtest/gtest.h>
 
@@ -7,7 +7,7 @@
 #include <vector>
 
 #include "fmloc/error.hpp"
-#include "io/file_io.hpp"
+#include "fmloc/files.hpp"
 #include "test_support.hpp"
 
 namespace fmloc {

@@ -67,7 +67,7 @@ TEST_F(SimulatedSceneEncoderTest, ImageDotLabelTextIsTheSensorCosineInBothRuns) 
   for (const bool query_run : {false, true}) {
     const std::vector<SimFrame>& run = query_run ? world.query_run() : world.reference_run();
     const std::vector<Frame> frames = frames_of(run);
-    const Matrix images = encoder.encode_frames(frames);
+    const Matrix images = encoder.encode_frames(image_inputs(frames));
     ASSERT_EQ(images.rows, static_cast<int>(run.size()));
     for (int f = 0; f < images.rows; f += 7) {
       const std::vector<float> expected = sensor.cosines(run[static_cast<std::size_t>(f)], query_run);
@@ -81,7 +81,7 @@ TEST_F(SimulatedSceneEncoderTest, WithoutNoiseRoomAxesAddTheRoomGainOnlyInTheCam
   const std::size_t labels = world.labels().size(), rooms = world.rooms().size();
   const SimFrame& frame = world.reference_run()[10];
   const Frame frames[] = {named(frame.name)};
-  const Matrix image = exact.encode_frames(frames);
+  const Matrix image = exact.encode_frames(image_inputs(frames));
   const float base = static_cast<float>(SensorOptions{}.base_cosine);
   for (std::size_t r = 0; r < rooms; ++r) {
     const bool here = world.rooms()[r].name == frame.room;
@@ -124,7 +124,7 @@ TEST_F(SimulatedSceneEncoderTest, TheCamerasRoomScoresHighestAmongTheRoomNamesIn
   const Matrix room_texts = encoder.encode_labels(room_names(world), "a photo of a {}");
   for (const bool query_run : {false, true}) {
     const std::vector<SimFrame>& run = query_run ? world.query_run() : world.reference_run();
-    const Matrix images = encoder.encode_frames(frames_of(run));
+    const Matrix images = encoder.encode_frames(image_inputs(frames_of(run)));
     int correct = 0;
     for (int f = 0; f < images.rows; ++f) {
       int best = 0;
@@ -151,7 +151,7 @@ TEST_F(SimulatedSceneEncoderTest, OtherTextsGetAStableHashedAxisAndScoreTheBaseC
     EXPECT_EQ(std::count(row, row + a.cols, 0.0f), a.cols - 1) << texts[t];
     EXPECT_GE(std::find(row, row + a.cols, 1.0f) - row, hashed_start) << texts[t];
   }
-  const Matrix images = encoder.encode_frames(frames_of(world.reference_run()));
+  const Matrix images = encoder.encode_frames(image_inputs(frames_of(world.reference_run())));
   const double base = SensorOptions{}.base_cosine, sigma = SensorOptions{}.noise_sigma;
   for (int f = 0; f < images.rows; f += 5)
     for (int t = 0; t < a.rows; ++t) EXPECT_NEAR(dot(images, f, a, t), base, 5 * sigma) << texts[t];
@@ -160,7 +160,7 @@ TEST_F(SimulatedSceneEncoderTest, OtherTextsGetAStableHashedAxisAndScoreTheBaseC
 
 TEST_F(SimulatedSceneEncoderTest, AFrameNotInTheWorldIsAnErrorNamingIt) {
   const Frame frames[] = {named("ref_0000.png"), named("x.png")};
-  EXPECT_NE(test::error_of([&] { encoder.encode_frames(frames); })
+  EXPECT_NE(test::error_of([&] { encoder.encode_frames(image_inputs(frames)); })
                 .find("'x.png' is not a frame of the synthetic world synthetic:office-floor"),
             std::string::npos);
   EXPECT_FALSE(encoder.reads_image_files());

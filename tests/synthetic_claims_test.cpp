@@ -69,7 +69,7 @@ struct Pipeline {
     const std::unique_ptr<RoomProposer> proposer = make_room_proposer(s, map.labels, map.room_labels, nullptr);
     Describer describer(encoder, *proposer, label_texts(map.labels), embedding_matrix(map.labels, s.embedding_dim),
                         embeddings_by_text(map.room_labels), {s.prompt_template, s.room_prompt_template, s.top_k});
-    queries = describer.describe(sequence_of(world.query_run()).frames);
+    queries = describer.describe(image_inputs(sequence_of(world.query_run()).frames));
     room_embeddings = describer.room_embeddings();
 
     MatchOptions options;

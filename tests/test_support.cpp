@@ -9,7 +9,8 @@
 #include <random>
 #include <stdexcept>
 
-#include "io/file_io.hpp"
+#include "fmloc/files.hpp"
+#include "fmloc/synthetic.hpp"
 
 namespace fmloc::test {
 
@@ -33,6 +34,17 @@ TempDir::~TempDir() {
 }
 
 namespace {
+
+// Every test process has an answer cache of its own (the command line's per-user cache lives under
+// XDG_CACHE_HOME), so that no run sees answers another left there; and the synthetic world is a
+// model like any other, for the API tests as for the command line.
+struct ProcessSetup {
+  TempDir cache;
+  ProcessSetup() {
+    ::setenv("XDG_CACHE_HOME", cache.path().c_str(), 1);
+    register_synthetic_models();
+  }
+} process_setup;
 
 // Everything the child needs is built before fork: a test may have server threads running, and
 // a child that allocates after fork can deadlock on a lock one of them held.

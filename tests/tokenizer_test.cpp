@@ -8,7 +8,7 @@
 #include <thread>
 
 #include "fmloc/error.hpp"
-#include "io/file_io.hpp"
+#include "fmloc/files.hpp"
 #include "io/safetensors.hpp"
 #include "test_support.hpp"
 

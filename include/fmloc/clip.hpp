@@ -5,7 +5,7 @@
 //
 //   fmloc::ClipModel model = fmloc::ClipModel::load("clip-vit-base-patch32");
 //   fmloc::Matrix text = model.encode_texts({"a photo of a chair"}).embeds;
-//   fmloc::Matrix image = model.encode_images({"office.jpg"}).embeds;
+//   fmloc::Matrix image = model.encode_images({{"office.jpg"}}).embeds;
 //   fmloc::Matrix logits = fmloc::clip_logits(image, text, model.logit_scale_exp());
 #include <cstdint>
 #include <filesystem>
@@ -17,6 +17,7 @@
 
 #include "fmloc/clip_geometry.hpp"
 #include "fmloc/error.hpp"
+#include "fmloc/image.hpp"
 
 namespace fmloc {
 
@@ -89,9 +90,12 @@ class ClipModel {
   TextEncoding encode_texts(std::span<const std::string> texts);
   // Encodes input id rows as input_ids() returns them (pooled at the first occurrence of the largest id).
   TextEncoding encode_input_ids(std::vector<std::vector<std::int32_t>> input_ids);
+  // Files, encoded bytes or pixels in memory (fmloc/image.hpp), in batches of ClipOptions::batch_size.
+  ImageEncoding encode_images(std::span<const ImageInput> images);
   ImageEncoding encode_images(std::span<const std::filesystem::path> images);
-  // Decodes and preprocesses one image file into 3 * S * S floats (CHW).
-  void preprocess_image(const std::filesystem::path& image, float* chw) const;
+  // Decodes and preprocesses one image into 3 * S * S floats (CHW), as encode_images does.
+  void preprocess(const ImageInput& image, float* chw) const;
+  void preprocess_image(const std::filesystem::path& image, float* chw) const { preprocess(ImageInput(image), chw); }
   // Encodes already preprocessed images: pixel_values has N rows of 3 * S * S.
   ImageEncoding encode_pixels(Matrix pixel_values);
 
@@ -100,6 +104,33 @@ class ClipModel {
   explicit ClipModel(std::unique_ptr<Impl> impl);
   std::unique_ptr<Impl> impl_;
 };
+
+// CLIP's tokenizer of a model folder alone, without its weights: the folder's vocab.json +
+// merges.txt, else CLIP's BPE vocabulary that fmloc ships (as ClipModel::load chooses).
+class ClipTokenizer {
+ public:
+  static ClipTokenizer load(const std::filesystem::path& directory);
+  ~ClipTokenizer();
+  ClipTokenizer(ClipTokenizer&&) noexcept;
+  ClipTokenizer& operator=(ClipTokenizer&&) noexcept;
+
+  // [sot] + BPE ids + [eot], no padding, no truncation.
+  std::vector<std::int32_t> tokenize(std::string_view text) const;
+  const std::string& source() const;  // "vocab.json + merges.txt" or the BPE file's path
+
+ private:
+  struct Impl;
+  explicit ClipTokenizer(std::unique_ptr<Impl> impl);
+  std::unique_ptr<Impl> impl_;
+};
+
+// What `fmloc embed` writes: the texts and images encoded, in the order given, as float32 tensors
+// of a .safetensors file (written atomically):
+//   text.input_ids [T, context] (I32), text.pooled, text.embeds, text.embeds_norm,
+//   image.pixel_values [N, 3, S, S], image.pooled, image.embeds, image.embeds_norm,
+//   logits_per_image [N, T] and logits_per_text [T, N] (when both are given), logit_scale, logit_scale_exp.
+void write_embeddings(ClipModel& model, std::span<const ImageInput> images, std::span<const std::string> texts,
+                      const std::filesystem::path& file);
 
 // Rows divided by their L2 norm.
 Matrix normalize_rows(const Matrix& m);

@@ -1,6 +1,7 @@
 #pragma once
-// The one exception type fmloc throws for bad input: a file that is not what it should be, a wrong
-// shape, an unreachable server. Its message is a single line that names the file and the problem.
+// The exceptions fmloc throws. Error is for bad input: a file that is not what it should be, a
+// wrong shape, an unreachable server, an option out of range. Its message is a single line that
+// names the file or option (as Struct::field) and the problem.
 #include <stdexcept>
 #include <string>
 
@@ -9,6 +10,13 @@ namespace fmloc {
 class Error : public std::runtime_error {
  public:
   using std::runtime_error::runtime_error;
+};
+
+// The work stopped because a progress callback returned false. Whatever was finished is kept: a
+// stopped map build or download resumes when it runs again.
+class Cancelled : public Error {
+ public:
+  using Error::Error;
 };
 
 }  // namespace fmloc

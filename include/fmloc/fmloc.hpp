@@ -1,58 +1,252 @@
 #pragma once
-// fmloc's API for robot programs: build a map from a reference sequence (images with camera
-// poses), open it, and localize new images against it with FM-Loc's semantic descriptors, local
-// features, or the paper's joint rule of the two.
+// fmloc's API: build a map from a reference sequence (images with camera poses), open it, and
+// localize new camera frames against it with FM-Loc's semantic descriptors, local features, or the
+// paper's joint rule of the two. This is the one place the pipeline is put together: the fmloc
+// command line and the Python package are built on it.
 //
 //   fmloc::build_map("office/reference", "office.fmloc", {.model = "clip-vit-base-patch32"});
 //   const fmloc::Map map = fmloc::Map::open("office.fmloc");
-//   fmloc::Localizer localizer(map);        // loads the model the map was built with
+//   const fmloc::Localizer localizer(map);   // loads the model the map was built with
 //   fmloc::Localization where = localizer.localize("frame.jpg");
 //   if (where.known()) use(where.matches[0].pose);
 //
-// A Map is read-only once opened and a Localizer may be called from several threads at once.
-// Errors are fmloc::Error with a one-line message that names the file and the problem.
+// A robot localizing the frames of its camera along its path keeps the state that depends on
+// earlier frames in a Trajectory:
+//
+//   fmloc::Trajectory path(localizer);
+//   for (;;) {
+//     cv::Mat bgr = camera.grab();
+//     fmloc::Localization here = path.localize(fmloc::ImageView{bgr.data, bgr.cols, bgr.rows, bgr.step,
+//                                                               fmloc::PixelFormat::BGR8});
+//   }
+//
+// Threads: a Map and a Localizer may be used from several threads at once, a Trajectory from one
+// thread at a time. Concurrent calls take turns on the vision-language model (each encoding uses
+// every thread the options allow) and match in parallel.
+//
+// Errors are fmloc::Error with a one-line message naming the file, or the option as
+// Struct::field; fmloc::Cancelled when a progress callback asked to stop.
+#include <cstdint>
 #include <filesystem>
 #include <functional>
+#include <map>
 #include <memory>
 #include <optional>
+#include <span>
 #include <string>
+#include <string_view>
 #include <vector>
 
+#include "fmloc/clip.hpp"
 #include "fmloc/error.hpp"
+#include "fmloc/image.hpp"
+#include "fmloc/log.hpp"
 #include "fmloc/pose.hpp"
+#include "fmloc/prompts.hpp"
+#include "fmloc/results.hpp"
+#include "fmloc/sequence.hpp"
+#include "fmloc/version.hpp"
 
 namespace fmloc {
 
-struct MapBuildOptions {
-  std::string model;                    // a CLIP model folder (Hugging Face or OpenCLIP layout)
-  std::vector<std::string> labels;      // the object list; empty: the shipped COCO + indoor lists
-  std::string prompt = "a photo of a {}";
-  int top_k = 5;                        // objects per descriptor
-  int room_candidates = 5;              // room labels the built-in proposer offers CLIP per image
-  double theta = 0.75;                  // the room threshold θ of the paper's eq. 4
-  bool rebuild = false;                 // start over a map built with another model or settings
-  int threads = 0;                      // 0: all cores
-  int batch_size = 16;
-  std::function<void(int done, int total)> on_progress;
+// ---- Labels ------------------------------------------------------------------------------------
+
+// One label per line; blank lines and lines starting with '#' are skipped, surrounding whitespace
+// is trimmed. A duplicate label or a file without labels is an error naming the file and line.
+std::vector<std::string> read_label_file(const std::filesystem::path& file);
+// base followed by extra; a label of extra already in base is an error naming extra_source.
+std::vector<std::string> extend_labels(std::vector<std::string> base, const std::vector<std::string>& extra,
+                                       const std::string& extra_source);
+// The shipped object list: the 80 COCO classes, then the indoor objects (data/indoor_labels.txt).
+std::vector<std::string> default_object_labels();
+// The shipped room vocabulary of the built-in room proposer (data/room_labels.txt).
+std::vector<std::string> default_room_labels();
+
+// ---- Progress ----------------------------------------------------------------------------------
+
+// What long work reports as it goes.
+struct Progress {
+  enum class Step {
+    Build,          // map build: frames described (and given local features)
+    Describe,       // query frames encoded and described
+    LocalFeatures,  // query frames' local features extracted
+    Verify,         // query frames' candidates verified with local features
+  };
+  Step step;
+  int done = 0, total = 0;  // frames
+  int processed = 0;        // frames this call worked on (a resumed build skips some), for a rate
+  double seconds = 0;       // since the step began
+};
+// Returns false to stop the work: the call then throws fmloc::Cancelled.
+using ProgressCallback = std::function<bool(const Progress&)>;
+
+// ---- Building a map ----------------------------------------------------------------------------
+
+// The room proposer of the paper: a language model on an OpenAI-compatible server (llama-server,
+// Ollama, vLLM, OpenAI). The API key comes from FMLOC_LLM_API_KEY, else OPENAI_API_KEY.
+struct LlmOptions {
+  std::string url;  // http://host:port, a trailing /v1 allowed; empty: the built-in proposer
+  std::string model;
+  std::string api = "completions";  // or "chat"
+  int samples = 5;                  // completions per image
+  double temperature = 0.7;
 };
 
-// Describes every image of the sequence folder (poses.csv, TUM rgb.txt + groundtruth.txt, or images
-// alone) into the map file; resumes an interrupted build of the same map.
-void build_map(const std::filesystem::path& sequence_dir, const std::filesystem::path& map_file,
-               const MapBuildOptions& options);
+// e(room) of eq. 4 from a server's /v1/embeddings (as the paper took GPT-3's) instead of CLIP's
+// text encoder.
+struct EmbeddingServerOptions {
+  std::string url;  // empty: CLIP's text encoder
+  std::string model;
+};
 
+struct MapBuildOptions {
+  std::string model;                // a CLIP model folder or a pulled hub repository id
+  std::vector<std::string> labels;  // the object list; empty: default_object_labels()
+  std::string prompt = std::string(kDefaultPrompt);  // CLIP prompt of object and room labels; {} is the label
+  int top_k = 5;                    // objects per descriptor
+  // What the room proposer is asked: {l1}..{l9} are the image's best objects, {objects} all of its
+  // top-k joined by ", ".
+  std::string room_prompt = std::string(kDefaultRoomPrompt);
+  std::vector<std::string> room_labels;  // the built-in proposer's vocabulary; empty: default_room_labels()
+  int room_candidates = 5;               // room labels the built-in proposer offers CLIP per image
+  double theta = 0.75;                   // the room threshold θ of eq. 4 (1 turns the room term off)
+  LlmOptions llm;                        // rooms from a language model instead of the built-in proposer
+  EmbeddingServerOptions embeddings;     // room embeddings from a server instead of CLIP
+  bool rebuild = false;                  // start over a map built with another model or settings
+  bool local_features = true;            // store ORB keypoints too, for local and joint matching
+  ClipOptions engine;                    // threads, batch size, weight layout, image size limit
+  ProgressCallback on_progress;
+};
+
+struct MapBuildSummary {
+  int frames = 0;
+  int encoded = 0;           // frames described by this call
+  int already_described = 0;
+  int featured = 0;          // frames given local features by this call
+};
+
+// Describes every image of the sequence folder (poses.csv, TUM rgb.txt + groundtruth.txt, images
+// alone, or the VPR-datasets layout) into the map file, one transaction per batch: an interrupted
+// build (killed, or stopped through on_progress) resumes when called again with the same options,
+// and gives the map an uninterrupted one gives. A map built with another model or other settings
+// is refused unless options.rebuild.
+MapBuildSummary build_map(const std::filesystem::path& sequence_dir, const std::filesystem::path& map_file,
+                          const MapBuildOptions& options);
+
+struct AddLabelsOptions {
+  std::optional<std::string> model;  // where the map's model is now, if it moved (the same model)
+  ClipOptions engine;
+  std::string labels_source = "the added labels";  // where the labels come from, for messages
+};
+
+// Adds labels to the map's object list, encoding only the new label texts; every frame's cosines
+// come from its stored image embedding. One transaction. A label the map has already is an error.
+void add_labels(const std::filesystem::path& map_file, std::span<const std::string> labels,
+                const AddLabelsOptions& options = {});
+
+// ---- Reading a map -----------------------------------------------------------------------------
+
+// What `fmloc map info` prints; also for a map whose build has not finished.
+struct MapInfo {
+  std::filesystem::path file;
+  int frames = 0, described = 0, posed = 0, with_local_features = 0;
+  std::string model;             // the model source the map was built with
+  std::string model_identity;    // what makes its descriptors comparable ("clip sha256:...")
+  bool synthetic = false;        // the model is a simulated sensor (fmloc_sim), not a vision-language model
+  int embedding_dim = 0;
+  float logit_scale_exp = 0;
+  int labels = 0;
+  std::string prompt, room_prompt;
+  int top_k = 0;
+  std::string room_proposer, room_embeddings;
+  double theta = 0;
+  std::string local_feature_extractor;
+  std::map<std::string, int> true_rooms, rooms_found;  // frames per room ("(none)": no room found)
+};
+MapInfo map_info(const std::filesystem::path& map_file);
+
+// Writes one line per frame, sorted by image name: its hash, pose, ground-truth and detected room,
+// the room candidates, the top-k objects with their scores, and SHA-256 digests of the stored image
+// embedding and cosines, so that two maps with equal exports hold the same numbers.
+void export_map(const std::filesystem::path& map_file, const std::filesystem::path& csv_file);
+
+// A built map, loaded once and shared: copies of a Map and every Localizer made from it share one
+// copy of its frames and descriptors. Opening and localizing never write the map file, so a map in
+// a read-only folder works.
 class Map {
  public:
+  // Throws fmloc::Error naming the file for a file that is not a map, or one that was never built
+  // or is unfinished (run build_map again).
   static Map open(const std::filesystem::path& file);
+
+  const std::filesystem::path& file() const;
   std::size_t size() const;                 // reference frames
   std::string model() const;                // the model source the map was built with
   std::vector<std::string> labels() const;  // the object list
+  std::vector<Frame> frames() const;        // name, image path, pose, ground-truth room; in map order
+  Matrix embeddings() const;                // [frames, embedding dim]: the image embeddings, unit rows
+  MapInfo info() const;
+  // Whether its model reads image files (a simulated sensor knows its frames by name).
+  bool reads_image_files() const;
+
+  struct Impl;  // opaque
 
  private:
-  friend class Localizer;
-  struct Impl;
+  friend struct MapAccess;
   explicit Map(std::shared_ptr<const Impl> impl);
   std::shared_ptr<const Impl> impl_;
+};
+
+// ---- Localizing --------------------------------------------------------------------------------
+
+// How a query is matched (fmloc localize --mode):
+enum class MatchMode {
+  Semantic,    // S_sem = S_obj + S_room, the paper's eq. 2
+  Local,       // S_pat: ORB keypoints verified with RANSAC (inliers) over a candidate set
+  Joint,       // the paper's rule of the two (section IV-D), S_pat normalized by the largest
+               // best-match S_pat: of the frames so far (Localizer: the frame itself; Trajectory:
+               // its frames up to this one; Trajectory::whole: all of them)
+  ClipGlobal,  // the cosine of the CLIP image embeddings
+};
+// "semantic", "local", "joint", "clip-global".
+std::string_view match_mode_name(MatchMode mode);
+// Throws fmloc::Error for any other name.
+MatchMode parse_match_mode(std::string_view name);
+
+// S_pat from another program (Patch-NetVLAD, NetVLAD) instead of ORB features: every reference is
+// then a candidate of local and joint matching.
+struct LocalScoresOptions {
+  // A CSV file with a header row of reference image names and a first column of query image names,
+  // or a .npy file of shape (queries, references) in query_names and map order.
+  std::filesystem::path file;
+  // Or the matrix itself, row-major [queries, references] in query_names and map order.
+  std::vector<float> matrix;
+  // The queries of the rows, matched with the frames' names (a CSV file names its own; a .npy
+  // file needs them); empty for the matrix: its rows are the frames in the order they are
+  // localized (a Trajectory's, or a batch's).
+  std::vector<std::string> query_names;
+  bool are_distances = false;  // the scores are distances d: S_pat = 1 / (1 + d)
+  bool given() const { return !file.empty() || !matrix.empty(); }
+};
+
+struct LocalizerOptions {
+  int top_n = 5;                      // matches per frame
+  std::optional<double> min_score;    // below this best score a frame is unknown
+  std::optional<double> theta;        // default: the map's
+  std::optional<int> top_k;           // objects per descriptor; default: the map's
+  std::vector<std::string> landmarks; // when given, descriptors keep only these labels
+  MatchMode mode = MatchMode::Semantic;
+  int local_candidates = 20;          // Local, Joint: references verified per frame, the top this
+                                      // many by image-embedding cosine and by S_sem
+  LocalScoresOptions local_scores;    // Local, Joint: S_pat from another program
+  std::optional<std::string> model;   // where the map's model is now, if it moved
+  std::optional<std::string> llm_url;        // where the map's language-model server is now
+  std::optional<std::string> embedding_url;  // where the map's embedding server is now
+  // Where answers of those servers are kept between runs (after those the map stores): an SQLite
+  // file, created when missing; empty: in memory, for this Localizer only.
+  std::filesystem::path answer_cache;
+  ClipOptions engine;                 // threads, batch size, weight layout, image size limit
+  ProgressCallback on_progress;       // for batches and trajectories
 };
 
 struct DetectedObject {
@@ -61,51 +255,62 @@ struct DetectedObject {
 };
 
 struct ReferenceMatch {
-  std::string reference;     // the reference image's name, as in its poses.csv
-  std::optional<Pose> pose;  // its camera pose: the query's position estimate
-  double score;              // what the mode ranks by (MatchMode)
+  std::string reference;            // the reference image's name, as in its poses.csv
+  std::optional<Pose> pose;         // its camera pose: the frame's position estimate
+  double score;                     // what the mode ranks by
   double object_score, room_score;  // S_obj and S_room of the pair: S_sem = S_obj + S_room
 };
 
-// How a query is matched (fmloc localize --mode):
-enum class MatchMode {
-  Semantic,    // S_sem = S_obj + S_room, the paper's eq. 2
-  Local,       // S_pat: ORB keypoints verified with RANSAC (inliers) over a candidate set
-  Joint,       // the paper's rule of the two, S_pat normalized online: by the highest best-match
-               // S_pat of the images this Localizer has localized so far
-  ClipGlobal,  // the cosine of the CLIP image embeddings
-};
-
 struct Localization {
-  std::string room;                     // the query's room label
-  std::vector<DetectedObject> objects;  // its top-k objects, best first
+  std::string room;                     // the frame's room label
+  std::vector<DetectedObject> objects;  // its top-k objects, best first (landmarks only, when given)
   std::vector<ReferenceMatch> matches;  // best first; empty when below min_score
   bool known() const { return !matches.empty(); }
 };
 
-struct LocalizerOptions {
-  int top_n = 1;                          // matches per query
-  std::optional<double> min_score;        // below this best score a query is unknown
-  std::optional<double> theta;            // default: the map's
-  std::optional<int> top_k;               // default: the map's
-  std::vector<std::string> landmarks;     // when given, descriptors keep only these labels
-  std::optional<std::string> model;       // where the map's model is now, if it moved
-  int threads = 0;
-  MatchMode mode = MatchMode::Semantic;
-  int local_candidates = 20;              // Local, Joint: references verified per query, the top
-                                          // this many by image-embedding cosine and by S_sem
-};
+// RESULTS.csv rows of one localized frame.
+std::vector<ResultRow> result_rows(std::string_view query, const Localization& localization);
 
 class Localizer {
  public:
+  // Loads the map's model (options.model, if it moved) and prepares matching. Throws
+  // fmloc::Error for options out of range, naming them as LocalizerOptions::field.
   explicit Localizer(const Map& map, const LocalizerOptions& options = {});
   ~Localizer();
   Localizer(Localizer&&) noexcept;
   Localizer& operator=(Localizer&&) noexcept;
 
-  // Joint: images localized at the same moment from several threads may not see each other's
-  // local scores in the normalizer.
-  Localization localize(const std::filesystem::path& image) const;
+  // One frame, on its own: it depends on no other call.
+  Localization localize(const ImageInput& frame) const;
+  // Several frames, encoded in batches, each on its own; one result per frame, in order.
+  std::vector<Localization> localize(std::span<const ImageInput> frames) const;
+
+  const Map& map() const;
+  const LocalizerOptions& options() const;
+
+  struct Impl;  // opaque
+
+ private:
+  friend struct LocalizerAccess;
+  std::unique_ptr<Impl> impl_;
+};
+
+// The frames of one camera path, localized in order. What depends on earlier frames lives here:
+// the joint rule's normalizer. One Trajectory per thread; several may share a Localizer.
+class Trajectory {
+ public:
+  explicit Trajectory(const Localizer& localizer);  // the localizer must outlive it
+  ~Trajectory();
+  Trajectory(Trajectory&&) noexcept;
+  Trajectory& operator=(Trajectory&&) noexcept;
+
+  // The next frame(s), online: frame t uses only frames up to t.
+  Localization localize(const ImageInput& frame);
+  std::vector<Localization> localize(std::span<const ImageInput> frames);
+  // Every frame so far, decided over the whole trajectory (joint: normalized by the maximum over
+  // all its frames, the paper's rule and fmloc localize's default; other modes as online).
+  std::vector<Localization> whole() const;
+  std::size_t size() const;
 
  private:
   struct Impl;

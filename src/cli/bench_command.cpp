@@ -11,9 +11,10 @@
 #include <unistd.h>
 
 #include "cli/commands.hpp"
-#include "cli/model_options.hpp"
+#include "cli/args.hpp"
+#include "fmloc/clip.hpp"
 #include "clip/linear.hpp"
-#include "clip/random_model.hpp"
+#include "sim/random_model.hpp"
 #include "io/data_files.hpp"
 
 namespace fmloc::cli {

@@ -5,13 +5,12 @@
 #include <cstdio>
 #include <random>
 
-#include "cli/commands.hpp"
 #include "cli/args.hpp"
-#include "cli/model_options.hpp"
-#include "eval/report_writers.hpp"
-#include "eval/results_evaluation.hpp"
-#include "io/file_io.hpp"
-#include "sim/simulated_scene_encoder.hpp"
+#include "cli/command_options.hpp"
+#include "cli/commands.hpp"
+#include "fmloc/eval.hpp"
+#include "fmloc/files.hpp"
+#include "fmloc/synthetic.hpp"
 
 namespace fmloc::cli {
 namespace {
@@ -31,11 +30,11 @@ options:
 void heading(const std::string& text) { fmt::print("\n## {}\n\n", text); std::fflush(stdout); }
 
 // Every query matched to a reference drawn at random: the baseline a localizer must beat.
-EvalResult random_baseline(std::span<const MapFrame> references, const Sequence& queries) {
+EvalResult random_baseline(std::span<const Frame> references, const Sequence& queries) {
   std::mt19937 random(1);
   std::uniform_int_distribution<int> pick(0, static_cast<int>(references.size()) - 1);
   std::vector<EvalFrame> reference_frames;
-  for (const MapFrame& f : references) reference_frames.push_back({f.pose->t, f.true_room.value_or("")});
+  for (const Frame& f : references) reference_frames.push_back({f.pose->t, f.room.value_or("")});
   std::vector<EvalQuery> eval_queries;
   for (const Frame& f : queries.frames) eval_queries.push_back({{f.pose->t, f.room.value_or("")}, {pick(random)}});
   return evaluate(eval_queries, reference_frames);
@@ -48,10 +47,9 @@ int run_demo(const std::vector<std::string>& argv) {
   if (print_help_if_asked(args, kHelp)) return 0;
   const std::filesystem::path dir = args.last("out-dir").value_or("fmloc-demo");
   const std::string model(kSyntheticModel);
-  const SyntheticWorld world = SyntheticWorld::office_floor();
-  write_synthetic_sequences(world, dir);
+  const SyntheticSequences world = write_synthetic_world(dir);
   std::string labels;
-  for (const std::string& label : world.labels()) labels += label + '\n';
+  for (const std::string& label : world.labels) labels += label + '\n';
   write_file_atomic(dir / "labels.txt", labels);
   const std::string map = (dir / "map.sqlite").string(), reference = (dir / "reference").string(),
                     query = (dir / "query").string(), results = (dir / "results.csv").string(),
@@ -61,7 +59,8 @@ int run_demo(const std::vector<std::string>& argv) {
 
   fmt::print("# fmloc demo: SYNTHETIC office floor, simulated sensor (not CLIP, not real images)\n\n"
              "{} reference and {} query poses; files in {}\n",
-             world.reference_run().size(), world.query_run().size(), dir.string());
+             read_sequence(world.reference, {.require_image_files = false}).frames.size(),
+             read_sequence(world.query, {.require_image_files = false}).frames.size(), dir.string());
   std::fflush(stdout);
   run_map({"build", "--model", model, "--sequence", reference, "--labels", (dir / "labels.txt").string(), "--out", map,
            "--rebuild"});
@@ -72,12 +71,11 @@ int run_demo(const std::vector<std::string>& argv) {
   run_landmarks({"learn", "--map", map, "--sequence", query, "--out", landmarks});
   run_localize({"--map", map, "--sequence", query, "--landmarks", landmarks, "--out", landmark_results});
 
-  const MapStore store = MapStore::open(map, MapStore::Mode::ReadOnly);
-  std::vector<MapFrame> references;
-  for (const StoredFrame& f : store.frames()) references.push_back(f.frame);
+  const Map opened = Map::open(map);
+  const std::vector<Frame> references = opened.frames();
   const Sequence queries = read_sequence(query, {.require_image_files = false});
   const auto evaluated = [&](const std::string& file) {
-    return evaluate_results(references, read_results_csv(file), queries, file, {});
+    return evaluate(opened, read_results_csv(file), queries, file, {});
   };
   const std::vector<std::pair<std::string, EvalResult>> methods = {
       {"FM-Loc, all labels", evaluated(results)},

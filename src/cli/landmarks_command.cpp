@@ -4,18 +4,17 @@
 #include <algorithm>
 #include <cstdio>
 #include <numeric>
-#include <utility>
 
+#include "cli/command_options.hpp"
 #include "cli/commands.hpp"
-#include "cli/pipeline_options.hpp"
-#include "io/file_io.hpp"
-#include "landmarks/landmark_study.hpp"
-#include "map/map_labels.hpp"
+#include "fmloc/files.hpp"
+#include "fmloc/landmarks.hpp"
 
 namespace fmloc::cli {
 namespace {
 
-const std::string kHelp = std::string(R"(usage: fmloc landmarks learn --map MAP --sequence DIR --out FILE [--test DIR] [options]
+std::string help() {
+  return std::string(R"(usage: fmloc landmarks learn --map MAP --sequence DIR --out FILE [--test DIR] [options]
 
 Localizes the query sequence against the map once with every object label and once without each
 label (the softmax renormalised over the rest, so the next label moves up), and prints the change
@@ -29,97 +28,49 @@ options:
   --sequence DIR     the query sequence to learn on (poses required)
   --out FILE         the landmark list to write
   --test DIR         a second query sequence (poses required) to test the landmarks on
-  --min-gain M       the error increase in metres that makes a landmark (default 0.1)
-  --top-k N          objects per descriptor (default: the map's)
-  --theta X          room threshold θ (default: the map's)
-)") + kEncoderOptionsHelp;
-
-std::vector<StudyFrame> study_frames(const std::vector<FrameDescription>& descriptions, const std::vector<Pose>& poses,
-                                     const RoomTable& rooms) {
-  std::vector<StudyFrame> out;
-  for (std::size_t i = 0; i < descriptions.size(); ++i) {
-    const auto room = std::ranges::find(rooms.labels, descriptions[i].room);
-    out.push_back({descriptions[i].cosines,
-                   descriptions[i].room.empty() ? -1 : static_cast<int>(room - rooms.labels.begin()), poses[i].t});
-  }
-  return out;
-}
-
-std::vector<Pose> poses_of(const Sequence& sequence) {
-  std::vector<Pose> out;
-  for (const Frame& f : sequence.frames) out.push_back(*f.pose);
-  return out;
-}
-
-// The mean distance from each query to its rank-1 reference.
-double mean_error(const MapMatcher& localizer, const MapQueries& queries, const std::vector<FrameDescription>& described,
-                  const Sequence& sequence) {
-  double sum = 0;
-  for (std::size_t q = 0; q < described.size(); ++q) {
-    const std::vector<Match> best = localizer.localize(described[q], queries.room_embedding(described[q]));
-    sum += translation_distance(*sequence.frames[q].pose, *queries.map.frames[best.front().reference].frame.pose);
-  }
-  return sum / described.size();
+)") + fmt::format("  --min-gain M       the error increase in metres that makes a landmark (default {})\n",
+                   LandmarkOptions{}.min_gain) +
+         match_help() + server_help() + engine_help("where the map's model is now, if it moved (the same model)");
 }
 
 int run_learn(const std::vector<std::string>& argv) {
   const Args args("fmloc landmarks learn", argv,
-                  with_llm_url(with_encoder_options({{"map", true}, {"sequence", true}, {"out", true}, {"test", true},
-                                        {"min-gain", true}, {"top-k", true}, {"theta", true}})));
-  if (print_help_if_asked(args, kHelp.c_str())) return 0;
+                  with_server_options(with_engine_options(with_match_options(
+                      {{"map", true}, {"sequence", true}, {"out", true}, {"test", true}, {"min-gain", true}}))));
+  if (print_help_if_asked(args, help())) return 0;
   const std::string out_file = args.required("out");
-  const double min_gain = args.number("min-gain", kDefaultLandmarkGain);
-  MapQueries queries = open_map_for_queries(args.required("map"), args);
-  const MatchOptions options = match_options(queries.map.settings, args);
-  std::vector<Pose> reference_poses;
-  std::vector<FrameDescription> references;
-  for (const StoredFrame& f : queries.map.frames) {
-    if (!f.frame.pose) throw Error(fmt::format("map frame \"{}\" has no pose; the study needs them", f.frame.name));
-    reference_poses.push_back(*f.frame.pose);
-    references.push_back(*f.description);
-  }
-  const Sequence learn = queries.read(args.required("sequence"), true);
-  const std::optional<Sequence> test = args.last("test") ? std::optional(queries.read(*args.last("test"), true)) : std::nullopt;
-  const std::vector<FrameDescription> learned = describe_with_progress(queries, learn, "landmarks learn");
+  const LandmarkOptions options{.min_gain = args.number("min-gain", LandmarkOptions{}.min_gain)};
+  const Map map = Map::open(args.required("map"));
+  const Sequence learn = read_queries(map, args.required("sequence"), true);
+  const std::optional<Sequence> test =
+      args.last("test") ? std::optional(read_queries(map, *args.last("test"), true)) : std::nullopt;
+  const Localizer localizer(map, localizer_options(args, "landmarks learn"));
+  const LandmarkStudyResult study = learn_landmarks(localizer, learn, options);
 
-  RoomTable rooms;
-  for (const std::vector<FrameDescription>* described : {&std::as_const(references), &learned})
-    for (const FrameDescription& d : *described)
-      if (!d.room.empty() && std::ranges::find(rooms.labels, d.room) == rooms.labels.end())
-        rooms.add(d.room, queries.room_embedding(d));
-  const LandmarkStudy study = landmark_study(study_frames(references, reference_poses, rooms),
-                                             study_frames(learned, poses_of(learn), rooms), rooms,
-                                             {queries.map.settings.logit_scale_exp, options.top_k, options.theta},
-                                             args.non_negative_int("threads", 0));
-  const std::vector<int> landmarks = select_landmarks(study, min_gain);
-  const std::vector<std::string> labels = label_texts(queries.map.labels);
-
-  std::vector<int> order(labels.size());
+  std::vector<int> order(study.labels.size());
   std::iota(order.begin(), order.end(), 0);
   std::ranges::stable_sort(order, std::greater{}, [&](int l) { return study.error_without_m[l]; });
   fmt::print("Leave-one-label-out on {} ({} queries, {} references, {} labels); mean error with every label: {:.3f} m.\n"
              "Room labels stay those of the full label list during the study.\n\n"
              "| label | mean error without it [m] | change [m] | landmark |\n|---|---:|---:|:---:|\n",
-             learn.dir.string(), learned.size(), references.size(), labels.size(), study.baseline_error_m);
+             learn.dir.string(), study.queries, study.references, study.labels.size(), study.baseline_error_m);
   for (const int l : order)
-    fmt::print("| {} | {:.3f} | {:+.3f} | {} |\n", labels[l], study.error_without_m[l],
-               study.error_without_m[l] - study.baseline_error_m, std::ranges::binary_search(landmarks, l) ? "yes" : "");
-  fmt::print("\n{} landmarks (removal raises the error by >= {} m) written to {}\n", landmarks.size(), min_gain, out_file);
+    fmt::print("| {} | {:.3f} | {:+.3f} | {} |\n", study.labels[l], study.error_without_m[l],
+               study.error_without_m[l] - study.baseline_error_m,
+               std::ranges::find(study.landmarks, study.labels[l]) != study.landmarks.end() ? "yes" : "");
+  fmt::print("\n{} landmarks (removal raises the error by >= {} m) written to {}\n", study.landmarks.size(),
+             options.min_gain, out_file);
 
   std::string file = fmt::format("# fmloc landmarks learn: labels whose removal raised the mean error on {} by >= {} m\n",
-                                 learn.dir.string(), min_gain);
-  for (const int l : landmarks) file += labels[l] + '\n';
+                                 learn.dir.string(), options.min_gain);
+  for (const std::string& landmark : study.landmarks) file += landmark + '\n';
   write_file_atomic(out_file, file);
 
   if (test) {
-    const std::vector<FrameDescription> tested = describe_with_progress(queries, *test, "landmarks test");
-    MatchOptions filtered = options;
-    filtered.top_n = 1;
-    const double full = mean_error(MapMatcher(queries.map, filtered, queries.room_embedder()), queries, tested, *test);
-    filtered.landmarks = landmarks;
-    const double with_landmarks = mean_error(MapMatcher(queries.map, filtered, queries.room_embedder()), queries, tested, *test);
+    const LandmarkTest t = test_landmarks(localizer, *test, study.landmarks);
     fmt::print("Test on {} ({} queries): mean error {:.3f} m with every label, {:.3f} m with the {} landmarks ({:+.3f} m)\n",
-               test->dir.string(), tested.size(), full, with_landmarks, landmarks.size(), with_landmarks - full);
+               test->dir.string(), t.queries, t.error_all_labels_m, t.error_landmarks_m, study.landmarks.size(),
+               t.error_landmarks_m - t.error_all_labels_m);
   }
   return 0;
 }
@@ -129,7 +80,7 @@ int run_learn(const std::vector<std::string>& argv) {
 int run_landmarks(const std::vector<std::string>& args) {
   if (args.empty() || args[0] != "learn") {
     if (!args.empty() && (args[0] == "--help" || args[0] == "-h")) {
-      std::fputs(kHelp.c_str(), stdout);
+      std::fputs(help().c_str(), stdout);
       return 0;
     }
     throw Error("expected the subcommand learn (fmloc landmarks learn --help)");

@@ -3,17 +3,14 @@
 
 #include <cstdio>
 
+#include "cli/command_options.hpp"
 #include "cli/commands.hpp"
-#include "cli/pipeline_options.hpp"
-#include "descriptor/label_list.hpp"
-#include "localize/method_rankings.hpp"
-#include "localize/results_file.hpp"
-#include "map/map_labels.hpp"
 
 namespace fmloc::cli {
 namespace {
 
-const std::string kHelp = std::string(R"(usage: fmloc localize --map MAP --sequence DIR --out RESULTS.csv [options]
+std::string help() {
+  return std::string(R"(usage: fmloc localize --map MAP --sequence DIR --out RESULTS.csv [options]
 
 Describes every image of the query sequence with the model, labels and prompts recorded in the
 map and writes, per query, its best references with their scores:
@@ -38,75 +35,31 @@ options:
   --map MAP          the map (fmloc map build)
   --sequence DIR     the query images (poses are not needed)
   --out FILE         the results file (written atomically)
-  --top-n N          references per query (default 5)
-  --min-score S      below this best score a query is "unknown" (default: never)
-  --top-k N          objects per descriptor when matching (default: the map's)
-  --theta X          room threshold θ (default: the map's; 1 turns the room term off)
-  --landmarks FILE   keep only these labels of each descriptor's top-k (fmloc landmarks learn)
-  --mode M           semantic (default), local, joint or clip-global
-  --online           joint: normalize S_pat by the running maximum over the queries so far
-  --local-candidates K  references verified per query: top K by cosine and top K by S_sem
-                     (default 20)
-  --local-scores FILE   S_pat from another program (Patch-NetVLAD, NetVLAD) instead of ORB: CSV
-                     with a header row of reference image names and a first column of query image
-                     names, or .npy of shape (queries, references) in poses.csv order; scores >= 0,
-                     higher is better; every reference is then a candidate
-  --local-scores-are-distances  the file holds distances d; S_pat = 1 / (1 + d)
-  --llm-url URL      where the map's language-model server is now, if it moved
-  --embed-url URL    where the map's embedding server is now, if it moved
-  --config FILE      a TOML file of these options, keys named like the long flags
-)") + kEncoderOptionsHelp;
+)") + ranking_help() + server_help() + engine_help("where the map's model is now, if it moved (the same model)");
+}
 
 }  // namespace
 
 int run_localize(const std::vector<std::string>& argv) {
   const Args args("fmloc localize", argv,
-                  with_llm_url(with_encoder_options(with_ranking_options(
-                      {{"map", true}, {"sequence", true}, {"out", true}, {"landmarks", true}, {"mode", true}}))));
-  if (print_help_if_asked(args, kHelp.c_str())) return 0;
+                  with_server_options(with_engine_options(with_ranking_options({{"map", true}, {"sequence", true}, {"out", true}}))));
+  if (print_help_if_asked(args, help())) return 0;
   const std::string out_file = args.required("out");
-  const Method method = parse_method(args.last("mode").value_or("semantic"), "--mode");
-  MapQueries queries = open_map_for_queries(args.required("map"), args);
-  MatchOptions options = match_options(queries.map.settings, args);
-  if (const auto file = args.last("landmarks"))
-    options.landmarks = landmark_ids(read_label_file(*file), queries.map.labels, *file);
-  const MapMatcher localizer(queries.map, options, queries.room_embedder());
-  const Sequence sequence = queries.read(args.required("sequence"), false);
-  // Before the descriptions, so that a bad score file fails at once.
-  const std::unique_ptr<LocalScores> local_scores =
-      needs_local_scores(method) ? local_scores_for(queries.map, sequence, args) : nullptr;
-  const std::vector<FrameDescription> descriptions = describe_with_progress(queries, sequence, "localize");
-  std::vector<std::vector<float>> query_rooms;
-  for (const FrameDescription& d : descriptions) query_rooms.push_back(queries.room_embedding(d));
-  MethodRanker ranker(queries.map, localizer, descriptions, query_rooms, local_scores.get(),
-                      ranking_options(options, args), verification_progress("localize"));
-  const std::vector<Ranking> rankings = ranker.rank(method);
-
-  const std::vector<std::string> labels = label_texts(queries.map.labels);
+  const Map map = Map::open(args.required("map"));
+  const Sequence sequence = read_queries(map, args.required("sequence"), false);
+  const Localizer localizer(map, localizer_options(args, "localize", &sequence));
+  Trajectory trajectory(localizer);
+  const std::vector<Localization> online = trajectory.localize(image_inputs(sequence.frames));
+  const std::vector<Localization> results = args.flag("online") ? online : trajectory.whole();
   std::vector<ResultRow> rows;
   int unknown = 0;
-  for (std::size_t q = 0; q < descriptions.size(); ++q) {
-    const FrameDescription& d = descriptions[q];
-    ResultRow row{sequence.frames[q].name, 1, std::nullopt, {0, 0, 0}, d.room,
-                  objects_field(localizer.query_descriptor(d).objects, labels), std::nullopt};
-    if (rankings[q].empty()) {
-      ++unknown;
-      rows.push_back(row);
-    }
-    for (std::size_t rank = 0; rank < rankings[q].size(); ++rank) {
-      const RankedReference& match = rankings[q][rank];
-      const StoredFrame& reference = queries.map.frames[match.reference];
-      row.rank = static_cast<int>(rank) + 1;
-      row.reference = reference.frame.name;
-      row.score = {match.score, match.semantic.object, match.semantic.room};
-      row.pose = reference.frame.pose;
-      rows.push_back(row);
-    }
+  for (std::size_t q = 0; q < results.size(); ++q) {
+    unknown += !results[q].known();
+    for (ResultRow& row : result_rows(sequence.frames[q].name, results[q])) rows.push_back(std::move(row));
   }
   write_results_csv(out_file, rows);
-  std::fprintf(stderr, "localize: %zu queries against %zu references (%s), %d unknown; wrote %s\n",
-               descriptions.size(), queries.map.frames.size(), std::string(method_name(method)).c_str(), unknown,
-               out_file.c_str());
+  std::fprintf(stderr, "localize: %zu queries against %zu references (%s), %d unknown; wrote %s\n", results.size(),
+               map.size(), std::string(match_mode_name(localizer.options().mode)).c_str(), unknown, out_file.c_str());
   return 0;
 }
 

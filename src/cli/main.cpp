@@ -1,11 +1,18 @@
 // fmloc: vision-based robot localization with foundation models.
+#include <fmt/format.h>
+
 #include <cstdio>
 #include <exception>
 #include <string>
 #include <vector>
 
 #include "cli/commands.hpp"
+#include "cli/option_names.hpp"
+#include "cli/progress.hpp"
 #include "fmloc/error.hpp"
+#include "fmloc/log.hpp"
+#include "fmloc/synthetic.hpp"
+#include "fmloc/version.hpp"
 
 namespace {
 
@@ -23,7 +30,7 @@ commands:
   tokenize  print CLIP token ids of each text, one JSON array per line
   bench     benchmark the CLIP engine on a model with random weights (fmloc bench clip)
 
-Run fmloc <command> --help for the options of a command.
+Run fmloc <command> --help for the options of a command; fmloc --version prints the version.
 )";
 
 }  // namespace
@@ -33,8 +40,17 @@ int main(int argc, char** argv) {
     std::fputs(kUsage, argc < 2 ? stderr : stdout);
     return argc < 2 ? 2 : 0;
   }
+  if (std::string(argv[1]) == "--version") {
+    std::printf("fmloc %s\n", fmloc::version());
+    return 0;
+  }
   const std::string command = argv[1];
   const std::vector<std::string> args(argv + 2, argv + argc);
+  fmloc::register_synthetic_models();
+  fmloc::set_log_callback([](fmloc::LogLevel, std::string_view message) {
+    std::fprintf(stderr, "fmloc: warning: %.*s\n", static_cast<int>(message.size()), message.data());
+  });
+  fmloc::cli::stop_on_interrupt();
   try {
     if (command == "demo") return fmloc::cli::run_demo(args);
     if (command == "map") return fmloc::cli::run_map(args);
@@ -48,8 +64,11 @@ int main(int argc, char** argv) {
     if (command == "models") return fmloc::cli::run_models(args);
     std::fprintf(stderr, "fmloc: unknown command '%s' (see fmloc --help)\n", command.c_str());
     return 2;
+  } catch (const fmloc::Cancelled& e) {
+    std::fprintf(stderr, "\nfmloc %s: stopped: %s\n", command.c_str(), fmloc::cli::with_flag_names(e.what()).c_str());
+    return 130;
   } catch (const fmloc::Error& e) {
-    std::fprintf(stderr, "fmloc %s: error: %s\n", command.c_str(), e.what());
+    std::fprintf(stderr, "fmloc %s: error: %s\n", command.c_str(), fmloc::cli::with_flag_names(e.what()).c_str());
     return 1;
   } catch (const std::exception& e) {
     std::fprintf(stderr, "fmloc %s: internal error: %s\n", command.c_str(), e.what());

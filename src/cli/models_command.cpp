@@ -10,7 +10,7 @@
 #include "cli/commands.hpp"
 #include "cli/progress.hpp"
 #include "fmloc/error.hpp"
-#include "hub/hub_client.hpp"
+#include "fmloc/hub.hpp"
 
 namespace fmloc::cli {
 namespace {
@@ -46,7 +46,7 @@ std::string human_size(double bytes) {
 // One progress line per file (cli/progress.hpp).
 class ProgressBar {
  public:
-  void operator()(const DownloadProgress& p) {
+  bool operator()(const DownloadProgress& p) {
     if (p.file != file_) {
       file_ = p.file;
       line_ = ProgressLine();
@@ -63,6 +63,7 @@ class ProgressBar {
     line += fmt::format("  {}/s", human_size(rate));
     if (p.finished && p.resumed_from > 0) line += fmt::format(" (resumed at {})", human_size(p.resumed_from));
     line_.show(line, p.finished);
+    return !interrupted();
   }
 
  private:
@@ -84,7 +85,7 @@ int run_pull(const std::vector<std::string>& argv) {
   options.local_dir = args.last("dir").value_or("");
   if (args.last("dir") && options.local_dir.empty()) throw Error("--dir needs a folder");
   ProgressBar bar;
-  options.progress = [&bar](const DownloadProgress& p) { bar(p); };
+  options.progress = [&bar](const DownloadProgress& p) { return bar(p); };
   const PullResult result = pull_model(args.positionals()[0], options);
   for (const PulledFile& f : result.files) {
     if (f.state == PulledFileState::AlreadyComplete)

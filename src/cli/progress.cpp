@@ -3,6 +3,8 @@
 #include <fmt/format.h>
 #include <unistd.h>
 
+#include <atomic>
+#include <csignal>
 #include <cstdio>
 #include <cstdlib>
 
@@ -42,5 +44,36 @@ void ProgressLine::images(std::string_view what, int done, int total, int rate_c
                    total ? 100.0 * done / total : 100.0, rate, left),
        done >= total);
 }
+
+ProgressCallback progress_lines(const std::string& command) {
+  auto lines = std::make_shared<std::map<Progress::Step, ProgressLine>>();
+  return [command, lines](const Progress& p) {
+    ProgressLine& line = (*lines)[p.step];
+    switch (p.step) {
+      case Progress::Step::Build:
+      case Progress::Step::Describe: line.images(command, p.done, p.total, p.processed, p.seconds); break;
+      case Progress::Step::LocalFeatures: line.images("local features", p.done, p.total, p.processed, p.seconds); break;
+      case Progress::Step::Verify: line.images(command + " verify", p.done, p.total, p.processed, p.seconds); break;
+    }
+    // The next call of the same step starts a new line.
+    if (p.done >= p.total) lines->erase(p.step);
+    return !interrupted();
+  };
+}
+
+namespace {
+
+std::atomic<bool> interrupt_requested = false;
+
+extern "C" void on_interrupt(int) {
+  interrupt_requested = true;
+  std::signal(SIGINT, SIG_DFL);  // a second Ctrl-C ends fmloc at once
+}
+
+}  // namespace
+
+void stop_on_interrupt() { std::signal(SIGINT, on_interrupt); }
+
+bool interrupted() { return interrupt_requested; }
 
 }  // namespace fmloc::cli

@@ -3,8 +3,12 @@
 // a second. Where stderr is not a terminal (a log, a pipe, CI) it is at most one line every 10 s
 // (FMLOC_PROGRESS_INTERVAL=SECONDS sets another interval), plus the final line.
 #include <chrono>
+#include <map>
+#include <memory>
 #include <string>
 #include <string_view>
+
+#include "fmloc/fmloc.hpp"
 
 namespace fmloc::cli {
 
@@ -21,5 +25,14 @@ class ProgressLine {
   std::chrono::steady_clock::duration interval_;
   std::chrono::steady_clock::time_point last_;
 };
+
+// The progress lines of an API call made by `command` ("localize": "localize: 3/10 images",
+// "localize verify: ...", "local features: ..."; "map build: ..."). It returns false once the
+// user pressed Ctrl-C (interrupted()), which stops the call.
+ProgressCallback progress_lines(const std::string& command);
+
+// Ctrl-C asks the running work to stop at its next progress report; a second Ctrl-C kills fmloc.
+void stop_on_interrupt();
+bool interrupted();
 
 }  // namespace fmloc::cli

@@ -3,11 +3,11 @@
 
 #include <cstdio>
 
+#include "cli/command_options.hpp"
 #include "cli/commands.hpp"
-#include "cli/pipeline_options.hpp"
 #include "cli/progress.hpp"
-#include "io/file_io.hpp"
-#include "report/html_report.hpp"
+#include "fmloc/files.hpp"
+#include "fmloc/report.hpp"
 
 namespace fmloc::cli {
 namespace {
@@ -59,7 +59,7 @@ int run_report(const std::vector<std::string>& argv) {
   const std::filesystem::path out_dir = args.required("out"), results_file = args.required("results");
   const std::string map_file = args.required("map");
   const Sequence queries = read_sequence(args.required("sequence"), {.require_poses = true, .require_image_files = false});
-  const LoadedMap map = LoadedMap::load(map_file);
+  const Map map = Map::open(map_file);
   const HtmlReport report = html_report(map, read_results_csv(results_file), queries, results_file.string(), options);
 
   std::error_code ec;

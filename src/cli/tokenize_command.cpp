@@ -1,10 +1,9 @@
 // fmloc tokenize: CLIP token ids of each text, with start and end tokens, no padding, no truncation.
 #include <cstdio>
 
+#include "cli/command_options.hpp"
 #include "cli/commands.hpp"
-#include "cli/model_options.hpp"
-#include "clip/model_files.hpp"
-#include "hub/hub_client.hpp"
+#include "fmloc/hub.hpp"
 
 namespace fmloc::cli {
 
@@ -18,19 +17,13 @@ options:
   --model DIR   model folder: its vocab.json + merges.txt, else CLIP's BPE file shipped with fmloc
 )";
   const Args args("fmloc tokenize", argv, {{"model", true}, {"help", false}});
-  if (args.flag("help")) {
-    std::fputs(kHelp, stdout);
-    return 0;
-  }
-  const std::filesystem::path dir = resolve_model_dir(args.required("model"));
-  if (!std::filesystem::is_directory(dir)) throw Error(dir.string() + ": not a model directory");
-  std::string source;
-  const Tokenizer tokenizer = load_model_tokenizer(dir, source);
+  if (print_help_if_asked(args, kHelp)) return 0;
+  const ClipTokenizer tokenizer = ClipTokenizer::load(resolve_model_dir(args.required("model")));
   std::string out;
   for (const auto& text : args.positionals()) {
     out += '[';
     bool first = true;
-    for (auto id : tokenizer.encode(text)) {
+    for (auto id : tokenizer.tokenize(text)) {
       if (!first) out += ", ";
       out += std::to_string(id);
       first = false;

@@ -11,7 +11,7 @@
 #include "clip/model_files.hpp"
 #include "clip/transformer.hpp"
 #include "fmloc/clip.hpp"
-#include "image/decode.hpp"
+#include "image/image_input.hpp"
 #include "image/preprocess.hpp"
 #include "io/parallel.hpp"
 
@@ -147,18 +147,43 @@ void ClipModel::Impl::encode_text_batch(const std::vector<std::vector<std::int32
   weights.text.projection.forward(out.pooled.row(first), count, out.embeds.row(first));
 }
 
-void ClipModel::preprocess_image(const fs::path& image, float* chw) const {
-  const Image decoded = decode_image_file(image, impl_->options.max_image_pixels);
+void ClipModel::preprocess(const ImageInput& image, float* chw) const {
+  const Image decoded = decode_input(image, impl_->options.max_image_pixels);
   const PreprocessSpec spec{impl_->geometry.image_size, impl_->normalization};
   fmloc::preprocess_image(decoded, spec, chw);
 }
 
-ImageEncoding ClipModel::encode_images(std::span<const fs::path> images) {
+ImageEncoding ClipModel::encode_images(std::span<const ImageInput> images) {
   const int s = impl_->geometry.image_size;
   Matrix pixels(static_cast<int>(images.size()), 3 * s * s);
-  parallel_for(pixels.rows, [&](int i) { preprocess_image(images[i], pixels.row(i)); });
+  parallel_for(pixels.rows, [&](int i) { preprocess(images[i], pixels.row(i)); });
   return encode_pixels(std::move(pixels));
 }
+
+ImageEncoding ClipModel::encode_images(std::span<const fs::path> images) {
+  const std::vector<ImageInput> inputs(images.begin(), images.end());
+  return encode_images(inputs);
+}
+
+struct ClipTokenizer::Impl {
+  Tokenizer tokenizer;
+  std::string source;
+};
+
+ClipTokenizer ClipTokenizer::load(const fs::path& directory) {
+  if (!fs::is_directory(directory)) throw Error(directory.string() + ": not a model directory");
+  std::string source;
+  Tokenizer tokenizer = load_model_tokenizer(directory, source);
+  return ClipTokenizer(std::unique_ptr<Impl>(new Impl{std::move(tokenizer), std::move(source)}));
+}
+
+ClipTokenizer::ClipTokenizer(std::unique_ptr<Impl> impl) : impl_(std::move(impl)) {}
+ClipTokenizer::~ClipTokenizer() = default;
+ClipTokenizer::ClipTokenizer(ClipTokenizer&&) noexcept = default;
+ClipTokenizer& ClipTokenizer::operator=(ClipTokenizer&&) noexcept = default;
+
+std::vector<std::int32_t> ClipTokenizer::tokenize(std::string_view text) const { return impl_->tokenizer.encode(text); }
+const std::string& ClipTokenizer::source() const { return impl_->source; }
 
 ImageEncoding ClipModel::encode_pixels(Matrix pixels) {
   const ClipGeometry& g = impl_->geometry;

@@ -4,7 +4,7 @@
 #include <nlohmann/json.hpp>
 
 #include "fmloc/error.hpp"
-#include "io/file_io.hpp"
+#include "fmloc/files.hpp"
 
 namespace fmloc {
 

@@ -29,11 +29,8 @@ Matrix ClipSceneEncoder::encode_labels(std::span<const std::string> labels, std:
   return normalize_rows(model_.encode_texts(prompts).embeds);
 }
 
-Matrix ClipSceneEncoder::encode_frames(std::span<const Frame> frames) {
-  std::vector<std::filesystem::path> images;
-  images.reserve(frames.size());
-  for (const Frame& frame : frames) images.push_back(frame.image);
-  return normalize_rows(model_.encode_images(images).embeds);
+Matrix ClipSceneEncoder::encode_frames(std::span<const ImageInput> frames) {
+  return normalize_rows(model_.encode_images(frames).embeds);
 }
 
 }  // namespace fmloc

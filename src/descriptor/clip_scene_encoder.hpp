@@ -22,7 +22,7 @@ class ClipSceneEncoder : public SceneEncoder {
   bool reads_image_files() const override { return true; }
   int batch_size() const override { return batch_size_; }
   Matrix encode_labels(std::span<const std::string> labels, std::string_view prompt_template) override;
-  Matrix encode_frames(std::span<const Frame> frames) override;
+  Matrix encode_frames(std::span<const ImageInput> frames) override;
 
   ClipModel& model() { return model_; }
 

@@ -21,7 +21,7 @@ Describer::Describer(SceneEncoder& encoder, RoomProposer& proposer, std::vector<
   if (labels_.empty()) throw Error("describer: the object label list is empty");
   if (label_embeddings_.rows != static_cast<int>(labels_.size()))
     throw Error(fmt::format("describer: {} labels but {} label embeddings", labels_.size(), label_embeddings_.rows));
-  if (settings_.top_k < 1) throw Error(fmt::format("--top-k must be at least 1, not {}", settings_.top_k));
+  if (settings_.top_k < 1) throw Error(fmt::format("top-k must be at least 1, not {}", settings_.top_k));
   // Fails now, not after the first batch, for a prompt asking for more objects than an image gets.
   const int shown = std::min<int>(settings_.top_k, static_cast<int>(labels_.size()));
   fill_room_prompt(settings_.room_prompt_template, std::span(labels_).first(shown));
@@ -46,7 +46,7 @@ void Describer::add_missing_room_embeddings(const std::vector<std::vector<std::s
     room_embeddings_.emplace(missing[i], unit_vector({embeddings.row(static_cast<int>(i)), static_cast<std::size_t>(embeddings.cols)}));
 }
 
-std::vector<FrameDescription> Describer::describe(std::span<const Frame> frames) {
+std::vector<FrameDescription> Describer::describe(std::span<const ImageInput> frames) {
   const Matrix images = encoder_.encode_frames(frames);
   const Matrix image_label_cosines = cosines(images, label_embeddings_);
   std::vector<RoomRequest> requests;

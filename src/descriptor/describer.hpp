@@ -14,7 +14,7 @@
 namespace fmloc {
 
 struct DescriberSettings {
-  std::string prompt_template = "a photo of a {}";               // CLIP prompt of object and room labels
+  std::string prompt_template = std::string(kDefaultPrompt);        // CLIP prompt of object and room labels
   std::string room_prompt_template = std::string(kDefaultRoomPrompt);  // what the proposer is asked
   int top_k = 5;
 };
@@ -27,7 +27,7 @@ class Describer {
   Describer(SceneEncoder& encoder, RoomProposer& proposer, std::vector<std::string> labels, Matrix label_embeddings,
             std::map<std::string, std::vector<float>> room_embeddings, DescriberSettings settings);
 
-  std::vector<FrameDescription> describe(std::span<const Frame> frames);
+  std::vector<FrameDescription> describe(std::span<const ImageInput> frames);
 
   // The room prompt an image with these cosines gets, and its top-k: what the proposer is asked.
   RoomRequest room_request(std::span<const float> cosines) const;

@@ -57,4 +57,7 @@ struct Descriptor {
 // Why `descriptor` is not a valid descriptor over a table of room_count rooms, or "" when it is.
 std::string descriptor_problem(const Descriptor& descriptor, int room_count);
 
+// `descriptor` with only the objects whose label is a landmark, in its order, scores unchanged.
+Descriptor filter_to_landmarks(const Descriptor& descriptor, std::span<const int> landmarks);
+
 }  // namespace fmloc

@@ -3,7 +3,7 @@
 #include <unordered_map>
 
 #include "fmloc/error.hpp"
-#include "io/file_io.hpp"
+#include "fmloc/files.hpp"
 
 namespace fmloc {
 namespace {

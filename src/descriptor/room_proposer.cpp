@@ -27,7 +27,7 @@ std::string fill_room_prompt(std::string_view prompt_template, std::span<const s
     } else if (name.size() == 2 && name[0] == 'l' && name[1] >= '1' && name[1] <= '9') {
       const std::size_t l = name[1] - '1';
       if (l >= object_labels.size())
-        throw Error(fmt::format("room prompt \"{}\": {{{}}} asks for object {}, but an image has only {} (--top-k)",
+        throw Error(fmt::format("room prompt \"{}\": {{{}}} asks for object {}, but an image has only {} (the top-k)",
                                 prompt_template, name, l + 1, object_labels.size()));
       out += object_labels[l];
     } else {

@@ -10,13 +10,9 @@
 
 #include "descriptor/descriptor.hpp"
 #include "fmloc/clip.hpp"
+#include "fmloc/prompts.hpp"
 
 namespace fmloc {
-
-// The paper's prompt, filled literally: {l1} ... {l9} are the image's best object labels, best
-// first, and {objects} all of its top-k joined by ", ".
-inline constexpr std::string_view kDefaultRoomPrompt =
-    "I think I see a {l1}, {l2}, {l3}, {l4}, {l5} here. Therefore, this place is most probably a ";
 
 // Throws fmloc::Error for a {lN} beyond the labels given, or a template that names no objects.
 std::string fill_room_prompt(std::string_view prompt_template, std::span<const std::string> object_labels);

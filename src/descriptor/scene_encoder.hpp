@@ -3,12 +3,16 @@
 // dot products are the cosines CLIP gives between an image and "a photo of a {label}". CLIP is one
 // (ClipSceneEncoder); the synthetic world's simulated sensor is another, so that the descriptor,
 // map, matching and evaluation code runs unchanged on both.
+#include <memory>
 #include <span>
 #include <string>
 #include <string_view>
+#include <vector>
 
+#include "features/local_scores.hpp"
 #include "fmloc/clip.hpp"
-#include "sequence/sequence.hpp"
+#include "fmloc/image.hpp"
+#include "fmloc/sequence.hpp"
 
 namespace fmloc {
 
@@ -29,8 +33,16 @@ class SceneEncoder {
 
   // One row per label: the embedding of prompt_template filled with the label ("a photo of a {}").
   virtual Matrix encode_labels(std::span<const std::string> labels, std::string_view prompt_template) = 0;
-  // One row per frame. Throws fmloc::Error naming the frame's file for an image it cannot use.
-  virtual Matrix encode_frames(std::span<const Frame> frames) = 0;
+  // One row per frame. Throws fmloc::Error naming the frame (its file) for an image it cannot use.
+  virtual Matrix encode_frames(std::span<const ImageInput> frames) = 0;
+
+  // S_pat of query frames against reference frames, both by name, for an encoder that simulates
+  // local features as well (the synthetic world); null for one whose frames' local features come
+  // from their images (ORB, features/local_features.hpp).
+  virtual std::unique_ptr<LocalScores> simulated_local_scores(std::span<const std::string> queries,
+                                                              std::span<const std::string> references) const {
+    return nullptr;
+  }
 };
 
 // image_embeddings · label_embeddingsᵀ: [frames, labels] cosines.

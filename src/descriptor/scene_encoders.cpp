@@ -1,14 +1,35 @@
 #include "descriptor/scene_encoders.hpp"
 
-#include "descriptor/clip_scene_encoder.hpp"
-#include "hub/hub_client.hpp"
-#include "sim/simulated_scene_encoder.hpp"
+#include <map>
+#include <mutex>
 
 namespace fmloc {
+namespace {
 
-std::unique_ptr<SceneEncoder> open_scene_encoder(const std::string& model, const ClipOptions& options) {
-  if (model.starts_with(kSyntheticModelPrefix)) return make_simulated_scene_encoder(model);
-  return std::make_unique<ClipSceneEncoder>(resolve_model_dir(model), options);
+struct Schemes {
+  std::mutex mutex;
+  std::map<std::string, SceneEncoderFactory> by_prefix;
+};
+
+Schemes& schemes() {
+  static Schemes s;
+  return s;
+}
+
+}  // namespace
+
+void register_scene_encoder_scheme(const std::string& prefix, SceneEncoderFactory factory) {
+  Schemes& s = schemes();
+  const std::lock_guard lock(s.mutex);
+  s.by_prefix[prefix] = std::move(factory);
+}
+
+SceneEncoderFactory find_scene_encoder_scheme(const std::string& model) {
+  Schemes& s = schemes();
+  const std::lock_guard lock(s.mutex);
+  for (const auto& [prefix, factory] : s.by_prefix)
+    if (model.starts_with(prefix)) return factory;
+  return {};
 }
 
 }  // namespace fmloc

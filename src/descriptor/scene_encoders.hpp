@@ -1,15 +1,22 @@
 #pragma once
-// Opens the vision-language model a --model names: a CLIP folder, a Hugging Face repository id
-// already pulled into the cache (fmloc models pull; a folder of that name wins), or
-// "synthetic:office-floor" for the synthetic world's simulated sensor.
+// Vision-language models that are not CLIP folders, named by a prefix ("synthetic:" for the
+// synthetic world's simulated sensor) and registered by the library that provides them, so that
+// this library needs no knowledge of them (fmloc_sim's register_synthetic_models()).
+#include <functional>
 #include <memory>
 #include <string>
 
 #include "descriptor/scene_encoder.hpp"
-#include "fmloc/clip.hpp"
 
 namespace fmloc {
 
-std::unique_ptr<SceneEncoder> open_scene_encoder(const std::string& model, const ClipOptions& options);
+// Opens the encoder a model name with the scheme's prefix names; throws fmloc::Error for a name it
+// does not know.
+using SceneEncoderFactory = std::function<std::unique_ptr<SceneEncoder>(const std::string& model)>;
+
+// Registers (or replaces) the factory of the models whose names start with prefix. Thread safe.
+void register_scene_encoder_scheme(const std::string& prefix, SceneEncoderFactory factory);
+// The factory of the scheme whose prefix the model name starts with; empty for any other name.
+SceneEncoderFactory find_scene_encoder_scheme(const std::string& model);
 
 }  // namespace fmloc

@@ -1,4 +1,4 @@
-#include "eval/evaluation.hpp"
+#include "fmloc/evaluation.hpp"
 
 #include <algorithm>
 #include <cmath>

@@ -5,10 +5,10 @@
 #include <string>
 #include <vector>
 
-#include "eval/evaluation.hpp"
+#include "fmloc/evaluation.hpp"
 #include "localize/results_file.hpp"
 #include "map/map_store.hpp"
-#include "sequence/sequence.hpp"
+#include "fmloc/sequence.hpp"
 
 namespace fmloc {
 

@@ -1,4 +1,4 @@
-#include "hub/hub_client.hpp"
+#include "fmloc/hub.hpp"
 
 #include <fcntl.h>
 #include <fmt/format.h>
@@ -17,7 +17,7 @@
 #include <memory>
 
 #include "fmloc/error.hpp"
-#include "io/file_io.hpp"
+#include "fmloc/files.hpp"
 #include "io/http.hpp"
 #include "io/sha256.hpp"
 
@@ -228,7 +228,8 @@ class Puller {
 
  private:
   void download(const RemoteFile& f, PartialFile& out, std::uint64_t offset);
-  void report(const RemoteFile& f, std::uint64_t done, std::uint64_t resumed_from,
+  // false: the caller asked to stop.
+  bool report(const RemoteFile& f, std::uint64_t done, std::uint64_t resumed_from,
               std::chrono::steady_clock::time_point start, bool finished) const;
   // from_hub: the hub answered (not its CDN), so 401 and 403 are about the token.
   Error http_error(const std::string& url, const HttpResponse& res, bool from_hub = true) const;
@@ -300,9 +301,9 @@ RemoteFile Puller::resolve(const std::string& file, const std::string& revision)
   throw Error(fmt::format("{}: more than {} redirects", f.resolve_url, kMaxRedirects));
 }
 
-void Puller::report(const RemoteFile& f, std::uint64_t done, std::uint64_t resumed_from,
+bool Puller::report(const RemoteFile& f, std::uint64_t done, std::uint64_t resumed_from,
                     std::chrono::steady_clock::time_point start, bool finished) const {
-  if (!options_.progress) return;
+  if (!options_.progress) return true;
   DownloadProgress p;
   p.file = f.name;
   p.bytes_done = done;
@@ -310,7 +311,7 @@ void Puller::report(const RemoteFile& f, std::uint64_t done, std::uint64_t resum
   p.resumed_from = resumed_from;
   p.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   p.finished = finished;
-  options_.progress(p);
+  return options_.progress(p);
 }
 
 // Appends the bytes after `offset` to `out` (Range request), or rewrites it when the server
@@ -325,6 +326,7 @@ void Puller::download(const RemoteFile& f, PartialFile& out, std::uint64_t offse
     bool accepted = false;  // a 200 or a 206 for the range asked for: the body is the file's
     std::uint64_t done = offset, resumed_from = offset;
     std::exception_ptr failure;
+    bool stopped = false;
     const HttpResult r = http_.send(
         "GET", u, offset,
         [&](const HttpResponse& res) {
@@ -351,11 +353,14 @@ void Puller::download(const RemoteFile& f, PartialFile& out, std::uint64_t offse
             return false;
           }
           done += n;
-          report(f, done, resumed_from, start, false);
-          return true;
+          stopped = !report(f, done, resumed_from, start, false);
+          return !stopped;
         });
     out.flush();  // what arrived stays for the next run to resume
     if (failure) std::rethrow_exception(failure);
+    if (stopped)
+      throw Cancelled(fmt::format("{}: download stopped after {} bytes; run the command again to resume",
+                                  f.resolve_url, done));
     // CDN URLs are signed: messages name the hub's URL and the CDN's origin only.
     const bool from_hub = u.origin() == hub_origin_;
     const std::string where = from_hub ? f.resolve_url : f.resolve_url + " (via " + u.origin() + ")";
@@ -524,7 +529,7 @@ PullResult pull(const std::string& repo_id, const PullOptions& options) {
     fs::path place;
     if (f.exists) {
       if (to_cache && !is_safe_name(f.etag))
-        throw Error(fmt::format("{}: the hub sent no usable ETag to name the file in the cache; use --dir instead",
+        throw Error(fmt::format("{}: the hub sent no usable ETag to name the file in the cache; use PullOptions::local_dir instead",
                                 f.resolve_url));
       place = to_cache ? repo_dir / "blobs" / f.etag : dir / f.name;
       const PulledFileState state = puller.fetch(f, place);

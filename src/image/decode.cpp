@@ -13,7 +13,7 @@
 #include <cstring>
 
 #include "fmloc/error.hpp"
-#include "io/file_io.hpp"
+#include "fmloc/files.hpp"
 
 namespace fmloc {
 namespace {

@@ -1,4 +1,4 @@
-#include "io/file_io.hpp"
+#include "fmloc/files.hpp"
 
 #include <fcntl.h>
 #include <unistd.h>

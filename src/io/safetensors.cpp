@@ -6,7 +6,7 @@
 #include <nlohmann/json.hpp>
 
 #include "fmloc/error.hpp"
-#include "io/file_io.hpp"
+#include "fmloc/files.hpp"
 
 namespace fmloc {
 namespace {

@@ -360,11 +360,4 @@ std::vector<int> select_landmarks(const LandmarkStudy& study, double min_gain_m)
   return landmarks;
 }
 
-Descriptor filter_to_landmarks(const Descriptor& descriptor, std::span<const int> landmarks) {
-  Descriptor filtered{{}, descriptor.room};
-  for (const ObjectScore& object : descriptor.objects)
-    if (std::ranges::find(landmarks, object.label) != landmarks.end()) filtered.objects.push_back(object);
-  return filtered;
-}
-
 }  // namespace fmloc

@@ -51,7 +51,4 @@ LandmarkStudy landmark_study_naive(std::span<const StudyFrame> references, std::
 // The landmarks: the labels whose removal raised the error by at least min_gain_m, in label order.
 std::vector<int> select_landmarks(const LandmarkStudy& study, double min_gain_m = kDefaultLandmarkGain);
 
-// `descriptor` with only the objects whose label is a landmark, in its order, scores unchanged.
-Descriptor filter_to_landmarks(const Descriptor& descriptor, std::span<const int> landmarks);
-
 }  // namespace fmloc

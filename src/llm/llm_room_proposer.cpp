@@ -4,10 +4,10 @@
 
 #include <fmt/format.h>
 
-#include <iostream>
 #include <nlohmann/json.hpp>
 
 #include "fmloc/error.hpp"
+#include "io/log.hpp"
 #include "io/parallel.hpp"
 #include "llm/room_answers.hpp"
 
@@ -74,9 +74,8 @@ std::vector<std::vector<std::string>> LlmRoomProposer::propose(std::span<const R
   std::vector<std::size_t> unanswered_at;
   for (std::size_t i = 0; i < requests.size(); ++i) {
     if (!rooms[i].empty()) continue;
-    std::cerr << fmt::format("fmloc: warning: {} at {} named no room in its answers to \"{}\"; {}\n", options_.model,
-                             client_.base_url(), requests[i].prompt,
-                             fallback_ ? "asking the fallback proposer" : "no room candidates");
+    log_warning(fmt::format("{} at {} named no room in its answers to \"{}\"; {}", options_.model, client_.base_url(),
+                            requests[i].prompt, fallback_ ? "asking the fallback proposer" : "no room candidates"));
     unanswered.push_back(requests[i]);
     unanswered_at.push_back(i);
   }

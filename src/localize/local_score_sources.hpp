@@ -1,47 +1,54 @@
 #pragma once
-// Where a localization takes S_pat from: a score matrix the user names, the simulator for a map of
-// the synthetic world, or else the map's stored local features verified against the query images'.
+// Where a localization takes S_pat from: a score matrix another program computed (a file or the
+// caller's matrix), the encoder's simulated local features (the synthetic world), or else the
+// map's stored local features verified against the query images' own.
 #include <filesystem>
 #include <functional>
 #include <memory>
-#include <optional>
 #include <span>
+#include <string>
 #include <vector>
 
-#include "localize/local_scores.hpp"
+#include "descriptor/scene_encoder.hpp"
+#include "features/local_scores.hpp"
+#include "fmloc/image.hpp"
 #include "localize/map_matcher.hpp"
-#include "sequence/sequence.hpp"
-#include "sim/synthetic_world.hpp"
 
 namespace fmloc {
 
-// The reference side of S_pat, loaded once for any number of queries: the map's local features,
-// or for a map of the synthetic world its simulated ones.
-class ReferenceLocalFeatures {
+class LocalScoreSource {
  public:
-  // Throws fmloc::Error naming the map when it lacks local features for some frame (built with
-  // --no-local-features, or by an fmloc before format version 2).
-  static ReferenceLocalFeatures load(const LoadedMap& map);
-
-  // S_pat of these query frames against the references; query features are extracted here from
-  // the images, on_progress(done, total) after each.
-  std::unique_ptr<LocalScores> scores_for(std::span<const Frame> queries,
-                                          const std::function<void(int, int)>& on_progress = {}) const;
-
- private:
-  std::shared_ptr<const std::vector<LocalFeatures>> features_;  // null for the synthetic world
-  std::optional<SyntheticWorld> world_;
-  std::vector<std::string> reference_names_;
+  virtual ~LocalScoreSource() = default;
+  // True when the scores cover every reference (a matrix), so that every reference is a candidate.
+  virtual bool covers_every_reference() const = 0;
+  // S_pat of the frames against the map's references (query i of the result is frames[i]). The
+  // frames are the caller's frames first, first + 1, ... in the order it localizes them (a
+  // trajectory's, or a batch's), for a matrix whose rows are in that order. on_progress(done,
+  // total) after each frame whose features were extracted.
+  virtual std::unique_ptr<LocalScores> scores_for(std::span<const ImageInput> frames, int first,
+                                                  const std::function<void(int, int)>& on_progress = {}) const = 0;
 };
 
-struct LocalScoreSource {
-  std::optional<std::filesystem::path> matrix_file;  // --local-scores
-  bool are_distances = false;                        // --local-scores-are-distances
-};
+// The map's stored local features. Throws fmloc::Error naming the map when a frame lacks them
+// (built without local features, or by an fmloc before format version 2).
+std::shared_ptr<const std::vector<LocalFeatures>> load_reference_features(const LoadedMap& map);
+// The query frames' ORB features (decoded with the pixel limit) against those references.
+std::unique_ptr<LocalScoreSource> feature_score_source(std::shared_ptr<const std::vector<LocalFeatures>> references,
+                                                       std::uint64_t max_image_pixels);
+// The encoder's simulated local features (SceneEncoder::simulated_local_scores), or null for an
+// encoder that simulates none.
+std::unique_ptr<LocalScoreSource> simulated_score_source(const SceneEncoder& encoder, const LoadedMap& map);
 
-// The matrix when the source names one (errors name the file), else the map's local features.
-std::unique_ptr<LocalScores> open_local_scores(const LoadedMap& map, const Sequence& queries,
-                                               const LocalScoreSource& source,
-                                               const std::function<void(int, int)>& on_progress = {});
+// A score matrix: a CSV or .npy file (match/score_matrix.hpp), or values the caller holds
+// (row-major, queries × the map's references). The rows are the queries query_names names, found
+// by the frames' names; for a CSV without query_names its own first column; else the frames in
+// the order they are localized. Errors name the file (or "LocalizerOptions::local_scores").
+struct ScoreMatrixInput {
+  std::filesystem::path file;
+  std::vector<float> values;
+  std::vector<std::string> query_names;
+  bool are_distances = false;
+};
+std::unique_ptr<LocalScoreSource> matrix_score_source(const LoadedMap& map, const ScoreMatrixInput& input);
 
 }  // namespace fmloc

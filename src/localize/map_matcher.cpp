@@ -6,7 +6,6 @@
 
 #include "descriptor/embedding_math.hpp"
 #include "fmloc/error.hpp"
-#include "landmarks/landmark_study.hpp"
 
 namespace fmloc {
 namespace {
@@ -52,7 +51,9 @@ LoadedMap LoadedMap::load(const std::filesystem::path& file) {
   const MapStore store = MapStore::open(file, MapStore::Mode::ReadOnly);
   const std::optional<MapSettings> settings = store.settings();
   if (!settings) throw Error(fmt::format("{}: the map was never built (run fmloc map build)", file.string()));
-  LoadedMap map{file, *settings, store.labels(), store.frames(), store.room_labels()};
+  LoadedMap map{file, *settings, store.labels(), store.frames(), store.room_labels(), {}};
+  if (!settings->room_proposer_options.empty() || !settings->room_embedding_options.empty())
+    map.answers = store.cached_answers();
   const auto undescribed = std::ranges::count_if(map.frames, [](const StoredFrame& f) { return !f.description; });
   if (undescribed > 0)
     throw Error(fmt::format("{}: {} of {} frames are not described yet; run the same fmloc map build again to finish it",

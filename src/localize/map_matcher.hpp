@@ -3,6 +3,7 @@
 // each query matched to its most similar references.
 #include <filesystem>
 #include <functional>
+#include <map>
 #include <optional>
 #include <span>
 #include <string>
@@ -21,6 +22,9 @@ struct LoadedMap {
   std::vector<MapLabel> labels;
   std::vector<StoredFrame> frames;  // every one described
   std::vector<MapLabel> room_labels;
+  // The answers of language-model and embedding servers the map stores (for maps whose rooms or
+  // room embeddings come from a server), by cache key.
+  std::map<std::string, std::string> answers;
 
   // Throws fmloc::Error naming the file for a map that was never built or is unfinished.
   static LoadedMap load(const std::filesystem::path& file);
@@ -68,6 +72,7 @@ class MapMatcher {
   // (equal cosines in reference order): the CLIP global-descriptor ranking.
   std::vector<std::pair<int, double>> global_top(const FrameDescription& query, int n) const;
   const MatchOptions& options() const { return options_; }
+  int size() const { return static_cast<int>(references_.size()); }  // references
 
  private:
   MatchOptions options_;

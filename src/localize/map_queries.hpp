@@ -1,8 +1,11 @@
 #pragma once
-// A map opened for new images: the map in memory, the model it was built with, and a describer
-// that describes images exactly as the map's frames were described.
+// A map opened for new images: the map, the model it was built with, and a describer that
+// describes images exactly as the map's frames were described. Server answers (rooms from a
+// language model, room embeddings from an embedding server) are looked up in the map's stored ones
+// and then in the caller's cache, where new ones go: the map file is never written.
 #include <functional>
 #include <memory>
+#include <mutex>
 #include <optional>
 #include <span>
 #include <string>
@@ -11,38 +14,47 @@
 #include "descriptor/describer.hpp"
 #include "descriptor/room_proposer.hpp"
 #include "descriptor/scene_encoder.hpp"
-#include "llm/openai_client.hpp"
 #include "localize/map_matcher.hpp"
+#include "map/answer_cache.hpp"
 #include "map/room_embeddings.hpp"
 
 namespace fmloc {
 
-struct MapQueries {
-  LoadedMap map;
-  std::unique_ptr<MapStore> answer_store;  // open only for a language-model proposer
-  std::unique_ptr<AnswerCache> answers;
-  std::unique_ptr<SceneEncoder> encoder;
-  std::unique_ptr<RoomProposer> proposer;
-  std::unique_ptr<Describer> describer;
-  std::unique_ptr<RoomEmbedder> rooms;
+// Where the servers a map names are now (when they moved).
+struct MapServers {
+  std::optional<std::string> llm_url, embedding_url;
+};
 
-  // model replaces the map's recorded model source (a moved folder); its identity must be the
-  // map's. Throws fmloc::Error naming the map or the model.
-  // A map with a language-model proposer is also opened for writing, to cache its answers; llm_url
-  // replaces the server the proposer was recorded with.
-  static MapQueries open(LoadedMap map, const std::optional<std::string>& model, const ClipOptions& options,
-                         const std::optional<std::string>& llm_url = std::nullopt,
-                         const std::optional<std::string>& embed_url = std::nullopt);
+class MapQueries {
+ public:
+  // encoder must be the map's model (its identity checked by the caller); cache holds the answers
+  // the map does not store.
+  MapQueries(std::shared_ptr<const LoadedMap> map, std::unique_ptr<SceneEncoder> encoder,
+             std::unique_ptr<AnswerCache> cache, const MapServers& servers);
 
-  // The sequence, with its images required when the encoder reads files.
-  Sequence read(const std::filesystem::path& dir, bool require_poses) const;
-  // Describes the frames in the encoder's batches; on_progress(done, total, seconds) after each.
-  std::vector<FrameDescription> describe(std::span<const Frame> frames,
-                                         const std::function<void(int, int, double)>& on_progress = {});
-  // e(room) of a description's room label for eq. 4 (empty for none).
-  std::vector<float> room_embedding(const FrameDescription& description) const;
+  const LoadedMap& map() const { return *map_; }
+  const std::shared_ptr<const LoadedMap>& shared_map() const { return map_; }
+  const SceneEncoder& encoder() const { return *encoder_; }
+
+  // Describes the frames in the encoder's batches, from the first frame on; on_progress(done,
+  // total, seconds) after each batch, false stops (fmloc::Cancelled). Calls from several threads
+  // take turns.
+  std::vector<FrameDescription> describe(std::span<const ImageInput> frames,
+                                         const std::function<bool(int, int, double)>& on_progress = {});
+  // e(room) of a description's room label for eq. 4 (empty for none). Thread safe.
+  std::vector<float> room_embedding(const FrameDescription& description);
   // The same by label, for MapMatcher.
-  RoomEmbedding room_embedder() const;
+  RoomEmbedding room_embedder();
+
+ private:
+  std::shared_ptr<const LoadedMap> map_;
+  std::unique_ptr<SceneEncoder> encoder_;
+  std::unique_ptr<AnswerCache> cache_;
+  LayeredAnswerCache answers_;
+  std::unique_ptr<RoomProposer> proposer_;
+  std::unique_ptr<Describer> describer_;
+  std::unique_ptr<RoomEmbedder> rooms_;
+  std::mutex mutex_;  // the describer's room embeddings grow as rooms are proposed
 };
 
 }  // namespace fmloc

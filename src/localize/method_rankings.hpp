@@ -5,16 +5,16 @@
 //
 // Local and joint matching verify a candidate set per query: the union of the top local_candidates
 // references by global-embedding cosine and the top local_candidates by S_sem. Local scores that
-// cover every reference (a score matrix) make every reference a candidate.
+// cover every reference (a score matrix) make every reference a candidate. The candidates and their
+// scores are computed once per query (joint_candidates), and ranked under any method and any
+// normalization of the joint rule afterwards.
 #include <functional>
-#include <optional>
 #include <span>
-#include <string>
 #include <string_view>
 #include <vector>
 
 #include "descriptor/frame_description.hpp"
-#include "localize/local_scores.hpp"
+#include "features/local_scores.hpp"
 #include "localize/map_matcher.hpp"
 #include "match/joint_rule.hpp"
 
@@ -26,13 +26,11 @@ inline constexpr Method kMethods[] = {Method::Semantic, Method::Local, Method::J
 
 // "semantic", "local", "joint", "clip-global".
 std::string_view method_name(Method method);
-// Throws fmloc::Error naming `flag` and the choices for any other text.
-Method parse_method(std::string_view text, std::string_view flag);
 bool needs_local_scores(Method method);
 
 struct RankedReference {
-  int reference;       // index into the map's frames
-  double score;        // what the method ranks by: S_sem, S_pat, S_sem + Ŝ_pat or the cosine
+  int reference;        // index into the map's frames
+  double score;         // what the method ranks by: S_sem, S_pat, S_sem + Ŝ_pat or the cosine
   Similarity semantic;  // S_sem of the pair, whatever the method
 };
 using Ranking = std::vector<RankedReference>;  // best first; empty: the query is unknown
@@ -41,38 +39,24 @@ struct RankingOptions {
   int top_n = 5;
   double min_score = kNoMinScore;  // a query whose best score is below this is unknown
   int local_candidates = 20;
-  LocalNormalization normalization = LocalNormalization::Trajectory;
-  double prior_local_max = 0;  // joint: the best-match S_pat maximum of the queries before these
 };
 
-// The queries of one trajectory against a map. Candidate sets and their local scores are computed
-// once, for whichever of local and joint is asked for first.
-class MethodRanker {
- public:
-  // queries[i] and query_rooms[i] (its room's unit embedding, empty for none) are query i's;
-  // local_scores may be null when neither local nor joint is asked for. on_progress(done, total)
-  // reports the verification of the candidates, query by query.
-  MethodRanker(const LoadedMap& map, const MapMatcher& matcher, std::span<const FrameDescription> queries,
-               std::span<const std::vector<float>> query_rooms, const LocalScores* local_scores,
-               RankingOptions options, std::function<void(int, int)> on_progress = {});
+// The candidates of each query with S_sem and S_pat (scores' query i is queries[i]);
+// on_progress(done, total) after each query. Parallel over the queries.
+std::vector<std::vector<JointCandidate>> joint_candidates(const MapMatcher& matcher,
+                                                          std::span<const FrameDescription> queries,
+                                                          std::span<const std::vector<float>> query_rooms,
+                                                          const LocalScores& scores, int local_candidates,
+                                                          const std::function<void(int, int)>& on_progress = {});
 
-  // Throws fmloc::Error for local or joint without local scores.
-  std::vector<Ranking> rank(Method method);
-  // The joint rule's normalizer after these queries: max_j S_pat(j, p_j), at least prior_local_max.
-  double local_max();
-
- private:
-  const std::vector<std::vector<JointCandidate>>& candidates();
-  Ranking finish(Ranking ranking) const;
-
-  const LoadedMap& map_;
-  const MapMatcher& matcher_;
-  std::span<const FrameDescription> queries_;
-  std::span<const std::vector<float>> query_rooms_;
-  const LocalScores* local_scores_;
-  RankingOptions options_;
-  std::function<void(int, int)> on_progress_;
-  std::optional<std::vector<std::vector<JointCandidate>>> candidates_;
-};
+// The queries' rankings under a method. queries[i] and query_rooms[i] (its room's unit embedding,
+// empty for none) are query i's; candidates[i] its joint_candidates (only local and joint need
+// them). Joint: Ŝ_pat normalized as `normalization` says, after the queries before these whose
+// best-match S_pat maximum is prior_local_max.
+std::vector<Ranking> rank_queries(Method method, const MapMatcher& matcher, std::span<const FrameDescription> queries,
+                                  std::span<const std::vector<float>> query_rooms,
+                                  std::span<const std::vector<JointCandidate>> candidates, const RankingOptions& options,
+                                  LocalNormalization normalization = LocalNormalization::Trajectory,
+                                  double prior_local_max = 0);
 
 }  // namespace fmloc

@@ -11,7 +11,7 @@
 
 #include "fmloc/error.hpp"
 #include "io/csv.hpp"
-#include "io/file_io.hpp"
+#include "fmloc/files.hpp"
 
 namespace fmloc {
 namespace {
@@ -69,7 +69,7 @@ std::vector<ResultRow> read_predictions(std::span<const Record> records, const s
     const std::string& reference = f[columns.reference];
     if (!reference.empty() && reference != kUnknownReference) {
       row.reference = reference;
-      if (columns.score) row.score = {parse_number(f[*columns.score], "score", where), 0, 0};
+      if (columns.score) row.score = parse_number(f[*columns.score], "score", where);
     }
     rows.push_back(std::move(row));
   }
@@ -88,7 +88,7 @@ void write_results_csv(const std::filesystem::path& file, std::span<const Result
   std::string out = std::string(kHeader) + '\n';
   for (const ResultRow& row : rows) {
     out += fmt::format("{},{},{},", csv_field(row.query), row.rank, csv_field(row.reference.value_or(std::string(kUnknownReference))));
-    out += row.reference ? fmt::format("{},{},{},", row.score.total, row.score.object, row.score.room) : ",,,";
+    out += row.reference ? fmt::format("{},{},{},", row.score, row.s_obj, row.s_room) : ",,,";
     out += fmt::format("{},{},", csv_field(row.room), csv_field(row.objects));
     if (row.pose)
       out += fmt::format("{},{},{},{},{},{},{}\n", row.pose->t[0], row.pose->t[1], row.pose->t[2], row.pose->q[0],
@@ -117,8 +117,9 @@ std::vector<ResultRow> read_results_csv(const std::filesystem::path& file) {
     row.rank = parse_rank(f[1], where);
     if (f[2] != kUnknownReference) {
       row.reference = f[2];
-      row.score = {parse_number(f[3], "score", where), parse_number(f[4], "s_obj", where),
-                   parse_number(f[5], "s_room", where)};
+      row.score = parse_number(f[3], "score", where);
+      row.s_obj = parse_number(f[4], "s_obj", where);
+      row.s_room = parse_number(f[5], "s_room", where);
       if (!std::ranges::all_of(f.begin() + 8, f.end(), &std::string::empty)) {
         static constexpr std::array<std::string_view, 7> kPoseColumns = {"tx", "ty", "tz", "qx", "qy", "qz", "qw"};
         std::array<double, 7> v{};

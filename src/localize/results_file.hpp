@@ -1,46 +1,14 @@
 #pragma once
-// RESULTS.csv, what `fmloc localize` writes and `fmloc eval` reads: one row per query and rank,
-//   query,rank,reference,score,s_obj,s_room,room,objects,tx,ty,tz,qx,qy,qz,qw
-// `room` is the query's room label, `objects` its top-k as label:score;..., the pose that of the
-// matched reference (the position estimate). A query whose best score is below --min-score has one
-// row with reference "unknown" and empty score and pose fields.
-//
-// `fmloc eval` also reads any method's plain predictions: a CSV whose header is not the one above
-// but names a `query` and a `reference` column (any order, other columns ignored), optionally
-// `rank` (a positive integer; without it a query's ranks are 1, 2, ... in row order) and `score`.
-// A reference "unknown" or empty means the method refused the query.
-#include <filesystem>
-#include <optional>
+// RESULTS.csv (fmloc/results.hpp) and the objects field of its rows.
 #include <span>
 #include <string>
-#include <vector>
 
 #include "descriptor/descriptor.hpp"
-#include "fmloc/pose.hpp"
-#include "match/similarity.hpp"
+#include "fmloc/results.hpp"
 
 namespace fmloc {
 
-inline constexpr std::string_view kUnknownReference = "unknown";
-
-struct ResultRow {
-  std::string query;
-  int rank = 1;
-  std::optional<std::string> reference;  // nullopt: unknown
-  Similarity score{0, 0, 0};
-  std::string room;
-  std::string objects;  // label:score;...
-  std::optional<Pose> pose;
-};
-
 // "label:score;..." with scores in their shortest round-trip form.
 std::string objects_field(std::span<const ObjectScore> objects, std::span<const std::string> labels);
-
-// Writes the rows (atomically).
-void write_results_csv(const std::filesystem::path& file, std::span<const ResultRow> rows);
-// RESULTS.csv, or a predictions file whose rows carry only query, rank, reference and score (its
-// s_obj and s_room are 0). Throws fmloc::Error naming the file and line for a wrong header, field
-// count, rank or number.
-std::vector<ResultRow> read_results_csv(const std::filesystem::path& file);
 
 }  // namespace fmloc

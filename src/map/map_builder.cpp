@@ -7,7 +7,6 @@
 
 #include "descriptor/describer.hpp"
 #include "descriptor/label_list.hpp"
-#include "descriptor/scene_encoders.hpp"
 #include "fmloc/error.hpp"
 #include "features/local_features.hpp"
 #include "io/data_files.hpp"
@@ -32,16 +31,6 @@ std::string labels_mismatch(const std::vector<std::string>& stored, const std::v
 
 }  // namespace
 
-MapSettings default_map_settings(std::string model_source) {
-  MapSettings s;
-  s.model_source = std::move(model_source);
-  s.prompt_template = "a photo of a {}";
-  s.room_prompt_template = std::string(kDefaultRoomPrompt);
-  s.room_embedding_source = "the vision-language model's text encoder (the --prompt of each room label)";
-  set_vocabulary_proposer(s, read_label_file(find_data_file("room_labels.txt")), s.room_candidates);
-  return s;
-}
-
 void set_vocabulary_proposer(MapSettings& settings, std::vector<std::string> vocabulary, int candidates) {
   settings.room_vocabulary = std::move(vocabulary);
   settings.room_candidates = candidates;
@@ -53,19 +42,11 @@ std::vector<std::string> default_object_labels() {
   return extend_labels(read_label_file(find_data_file("coco_labels.txt")), read_label_file(indoor), indoor.string());
 }
 
+std::vector<std::string> default_room_labels() { return read_label_file(find_data_file("room_labels.txt")); }
+
 std::string frame_content_hash(const Frame& frame, const SceneEncoder& encoder) {
   if (encoder.reads_image_files()) return sha256_file_hex(frame.image);
   return sha256_hex(encoder.identity() + '\n' + frame.name);
-}
-
-std::unique_ptr<SceneEncoder> open_map_encoder(const std::filesystem::path& map_file, const MapSettings& settings,
-                                               const std::optional<std::string>& model, const ClipOptions& options) {
-  const std::string source = model.value_or(settings.model_source);
-  std::unique_ptr<SceneEncoder> encoder = open_scene_encoder(source, options);
-  if (encoder->identity() != settings.encoder_identity)
-    throw Error(fmt::format("model {} is not the one the map {} was built with ({} against the map's {})", source,
-                            map_file.string(), encoder->identity(), settings.encoder_identity));
-  return encoder;
 }
 
 std::string settings_mismatch(const MapSettings& stored, const MapSettings& wanted) {
@@ -76,23 +57,23 @@ std::string settings_mismatch(const MapSettings& stored, const MapSettings& want
     return fmt::format("its descriptors come from another model ({}, this build's model is {})",
                        stored.encoder_identity, wanted.encoder_identity);
   if (stored.prompt_template != wanted.prompt_template)
-    return differs("--prompt", '"' + stored.prompt_template + '"', '"' + wanted.prompt_template + '"');
+    return differs("MapBuildOptions::prompt", '"' + stored.prompt_template + '"', '"' + wanted.prompt_template + '"');
   if (stored.room_prompt_template != wanted.room_prompt_template)
-    return differs("--room-prompt", '"' + stored.room_prompt_template + '"', '"' + wanted.room_prompt_template + '"');
+    return differs("MapBuildOptions::room_prompt", '"' + stored.room_prompt_template + '"', '"' + wanted.room_prompt_template + '"');
   if (stored.room_proposer != wanted.room_proposer)
     return differs("the room proposer", stored.room_proposer, wanted.room_proposer);
   if (stored.room_vocabulary != wanted.room_vocabulary) return "it was built with another room vocabulary";
   if (stored.room_embedding_source != wanted.room_embedding_source || stored.room_embedding_options != wanted.room_embedding_options)
     return differs("room embeddings from", stored.room_embedding_source, wanted.room_embedding_source);
-  if (stored.top_k != wanted.top_k) return differs("--top-k", stored.top_k, wanted.top_k);
+  if (stored.top_k != wanted.top_k) return differs("MapBuildOptions::top_k", stored.top_k, wanted.top_k);
   if (stored.room_candidates != wanted.room_candidates)
-    return differs("--room-candidates", stored.room_candidates, wanted.room_candidates);
-  if (stored.theta != wanted.theta) return differs("--theta", stored.theta, wanted.theta);
+    return differs("MapBuildOptions::room_candidates", stored.room_candidates, wanted.room_candidates);
+  if (stored.theta != wanted.theta) return differs("MapBuildOptions::theta", stored.theta, wanted.theta);
   return "";
 }
 
 MapBuildProgress build_map(const MapBuildRequest& request, SceneEncoder& encoder,
-                           const std::function<void(const MapBuildProgress&)>& on_progress) {
+                           const std::function<bool(const MapBuildProgress&)>& on_progress) {
   MapSettings wanted = request.settings;
   wanted.encoder_identity = encoder.identity();
   wanted.logit_scale_exp = encoder.logit_scale_exp();
@@ -111,7 +92,7 @@ MapBuildProgress build_map(const MapBuildRequest& request, SceneEncoder& encoder
     std::string problem = settings_mismatch(*stored, wanted);
     if (problem.empty()) problem = labels_mismatch(label_texts(store.labels()), request.labels);
     if (!problem.empty() && !request.rebuild)
-      throw Error(fmt::format("{}: {}; pass --rebuild to start this map over", request.map_file.string(), problem));
+      throw Error(fmt::format("{}: {} (MapBuildOptions::rebuild starts the map over)", request.map_file.string(), problem));
     start_over = !problem.empty();
   }
   if (start_over) {
@@ -157,7 +138,7 @@ MapBuildProgress build_map(const MapBuildRequest& request, SceneEncoder& encoder
     }
     if (incomplete == 0) continue;
     if (!pending.empty()) {
-      std::vector<FrameDescription> descriptions = describer.describe(inputs);
+      std::vector<FrameDescription> descriptions = describer.describe(image_inputs(inputs));
       std::vector<MapLabel> new_rooms;
       for (const auto& [text, embedding] : describer.room_embeddings()) new_rooms.push_back({text, embedding});
       store.put_room_labels(new_rooms);
@@ -178,7 +159,9 @@ MapBuildProgress build_map(const MapBuildRequest& request, SceneEncoder& encoder
     progress.featured += static_cast<int>(pending_features.size());
     progress.processed += incomplete;
     progress.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
-    if (on_progress) on_progress(progress);
+    if (on_progress && !on_progress(progress) && progress.done < progress.total)
+      throw Cancelled(fmt::format("{}: the build stopped after {} of {} frames; run it again to resume",
+                                  request.map_file.string(), progress.done, progress.total));
   }
   return progress;
 }

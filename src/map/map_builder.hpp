@@ -12,18 +12,19 @@
 #include "descriptor/room_proposer.hpp"
 #include "descriptor/scene_encoder.hpp"
 #include "map/map_store.hpp"
-#include "sequence/sequence.hpp"
+#include "fmloc/sequence.hpp"
 
 namespace fmloc {
 
-// The settings of a map built with the defaults: prompt "a photo of a {}", the paper's room
-// prompt, top-5 objects, 5 room candidates, θ = 0.75, the built-in proposer over the shipped room
-// vocabulary (data/room_labels.txt).
-MapSettings default_map_settings(std::string model_source);
 // Sets the built-in proposer's vocabulary and candidate count, and its identity with them.
 void set_vocabulary_proposer(MapSettings& settings, std::vector<std::string> vocabulary, int candidates);
+// The room embedding source of CLIP's text encoder, the settings' default.
+inline constexpr const char* kClipRoomEmbeddings =
+    "the vision-language model's text encoder (the --prompt of each room label)";
 // The shipped object list: data/coco_labels.txt, then data/indoor_labels.txt.
 std::vector<std::string> default_object_labels();
+// The shipped room vocabulary: data/room_labels.txt.
+std::vector<std::string> default_room_labels();
 
 struct MapBuildRequest {
   std::filesystem::path map_file;
@@ -47,20 +48,16 @@ struct MapBuildProgress {
 };
 
 // Throws fmloc::Error, before writing anything, when the map holds descriptors of other settings
-// (unless rebuild) and for settings that cannot work; image errors name the image.
-// The room proposer is the one the settings name (map/room_proposers.hpp); its answers are cached
-// in the map.
+// (unless rebuild) and for settings that cannot work; image errors name the image. on_progress
+// comes after each stored batch; when it returns false the build stops there and throws
+// fmloc::Cancelled (running it again resumes). The room proposer is the one the settings name
+// (map/room_proposers.hpp); its answers are cached in the map.
 MapBuildProgress build_map(const MapBuildRequest& request, SceneEncoder& encoder,
-                           const std::function<void(const MapBuildProgress&)>& on_progress);
+                           const std::function<bool(const MapBuildProgress&)>& on_progress);
 
 // The content hash a map records for a frame: of its image file, or for an encoder that reads no
 // files (the simulator) of the encoder's identity and the frame's name.
 std::string frame_content_hash(const Frame& frame, const SceneEncoder& encoder);
-
-// The encoder of a map: its recorded model source, or `model` when given (a moved folder), whose
-// identity must be the map's. Throws fmloc::Error naming the map and the model otherwise.
-std::unique_ptr<SceneEncoder> open_map_encoder(const std::filesystem::path& map_file, const MapSettings& settings,
-                                               const std::optional<std::string>& model, const ClipOptions& options);
 
 // Why a map with settings `stored` cannot take descriptors made with `wanted`, or "" when it can.
 std::string settings_mismatch(const MapSettings& stored, const MapSettings& wanted);

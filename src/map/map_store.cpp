@@ -618,6 +618,14 @@ std::optional<std::string> MapStore::cached_answer(const std::string& key) const
   return select.column_text(0);
 }
 
+std::map<std::string, std::string> MapStore::cached_answers() const {
+  auto lock = impl_->lock();
+  std::map<std::string, std::string> answers;
+  Statement select(impl_->db, "SELECT key, answer FROM answers");
+  while (select.step()) answers.emplace(select.column_text(0), select.column_text(1));
+  return answers;
+}
+
 void MapStore::put_cached_answer(const std::string& key, const std::string& answer) {
   auto lock = impl_->lock();
   impl_->require_writable("store an answer");

@@ -7,6 +7,7 @@
 // embeddings, and the text embeddings of the room labels. Writes are transactions, so a map killed
 // at any moment holds every frame finished before and nothing half-written.
 #include <filesystem>
+#include <map>
 #include <memory>
 #include <optional>
 #include <span>
@@ -112,6 +113,7 @@ class MapStore {
   // A cache of answers from servers (language models, embedding APIs), under a key the caller
   // derives from the request.
   std::optional<std::string> cached_answer(const std::string& key) const;
+  std::map<std::string, std::string> cached_answers() const;  // every one, by key
   void put_cached_answer(const std::string& key, const std::string& answer);
 
  private:

@@ -14,7 +14,7 @@
 
 #include "fmloc/error.hpp"
 #include "io/csv.hpp"
-#include "io/file_io.hpp"
+#include "fmloc/files.hpp"
 #include "io/mapped_file.hpp"
 
 namespace fmloc {
@@ -321,18 +321,41 @@ ScoreMatrix read_csv(const fs::path& file, std::span<const std::string> query_na
   return matrix;
 }
 
+}  // namespace
+
 bool is_npy(const fs::path& file) {
   std::string extension = file.extension().string();
   std::ranges::transform(extension, extension.begin(), [](char c) { return c >= 'A' && c <= 'Z' ? c - 'A' + 'a' : c; });
   return extension == ".npy";
 }
 
-}  // namespace
+std::vector<std::string> score_matrix_queries(const fs::path& file) {
+  const std::vector<Record> records = parse_csv(read_file(file), file);
+  std::vector<std::string> queries;
+  for (const Record& record : std::span(records).subspan(std::min<std::size_t>(1, records.size())))
+    if (!record.fields.empty()) queries.push_back(record.fields[0]);
+  return queries;
+}
 
 ScoreMatrix read_score_matrix(const fs::path& file, std::span<const std::string> query_names,
                               std::span<const std::string> reference_names, const ScoreMatrixOptions& options) {
   return is_npy(file) ? read_npy(file, query_names, reference_names, options)
                       : read_csv(file, query_names, reference_names, options);
+}
+
+ScoreMatrix score_matrix_of(std::span<const float> values, int queries, int references, const std::string& source,
+                            const ScoreMatrixOptions& options) {
+  if (static_cast<std::size_t>(queries) * static_cast<std::size_t>(references) != values.size())
+    throw Error(fmt::format("{}: {} values, expected {} queries x {} references", source, values.size(), queries,
+                            references));
+  ScoreMatrix matrix{queries, references, {}};
+  matrix.values.reserve(values.size());
+  for (std::size_t i = 0; i < values.size(); ++i) {
+    if (const auto problem = value_problem(values[i], options))
+      throw Error(fmt::format("{}: row {}, column {}: {}", source, i / references + 1, i % references + 1, *problem));
+    matrix.values.push_back(as_similarity(values[i], options));
+  }
+  return matrix;
 }
 
 }  // namespace fmloc

@@ -13,6 +13,8 @@
 #include <string>
 #include <vector>
 
+#include "features/local_scores.hpp"
+
 namespace fmloc {
 
 // S_pat for every query (row, in the query sequence's order) and reference (column, in the map's
@@ -34,5 +36,26 @@ struct ScoreMatrixOptions {
 // negative.
 ScoreMatrix read_score_matrix(const std::filesystem::path& file, std::span<const std::string> query_names,
                               std::span<const std::string> reference_names, const ScoreMatrixOptions& options = {});
+
+// Whether the file is read as .npy (by its extension, any case), else as CSV.
+bool is_npy(const std::filesystem::path& file);
+// The query names of a CSV file's first column, in row order.
+std::vector<std::string> score_matrix_queries(const std::filesystem::path& file);
+
+// A matrix the caller holds (row-major, queries × references), checked like a file's: `source`
+// names it in errors.
+ScoreMatrix score_matrix_of(std::span<const float> values, int queries, int references, const std::string& source,
+                            const ScoreMatrixOptions& options = {});
+
+// The scores of a matrix as local scores: every pair has its score already.
+class MatrixScores : public LocalScores {
+ public:
+  explicit MatrixScores(ScoreMatrix matrix) : matrix_(std::move(matrix)) {}
+  bool covers_every_reference() const override { return true; }
+  double score(int query, int reference) const override { return matrix_.at(query, reference); }
+
+ private:
+  ScoreMatrix matrix_;
+};
 
 }  // namespace fmloc

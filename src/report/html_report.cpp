@@ -12,7 +12,6 @@
 
 #include "eval/results_evaluation.hpp"
 #include "fmloc/error.hpp"
-#include "sim/simulated_scene_encoder.hpp"
 
 namespace fmloc {
 namespace {
@@ -421,7 +420,7 @@ std::string html_escape(std::string_view text) {
 }
 
 HtmlReport html_report(const LoadedMap& map, std::span<const ResultRow> rows, const Sequence& queries,
-                       const std::string& results_source, const ReportOptions& options) {
+                       const std::string& results_source, const ReportOptions& options, bool synthetic) {
   std::vector<MapFrame> references;
   for (const StoredFrame& f : map.frames) {
     if (!f.frame.pose)
@@ -462,7 +461,7 @@ HtmlReport html_report(const LoadedMap& map, std::span<const ResultRow> rows, co
   html = fmt::format("<!DOCTYPE html>\n<html lang=\"en\">\n<head>\n<meta charset=\"utf-8\">\n<title>fmloc report: {}"
                      "</title>\n<style>{}</style>\n</head>\n<body>\n<h1>fmloc report</h1>\n",
                      html_escape(std::filesystem::path(results_source).filename().string()), kStyle);
-  if (map.settings.model_source.starts_with(kSyntheticModelPrefix))
+  if (synthetic)
     html += fmt::format("<p class=\"synthetic\">SYNTHETIC: the map was built from the synthetic world ({}) with a "
                         "simulated sensor, not CLIP on real images; its frames have poses but no image files.</p>\n",
                         html_escape(map.settings.model_source));

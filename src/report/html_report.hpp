@@ -11,35 +11,18 @@
 
 #include "localize/map_matcher.hpp"
 #include "localize/results_file.hpp"
+#include "fmloc/report.hpp"
 #include "report/thumbnail.hpp"
-#include "sequence/sequence.hpp"
+#include "fmloc/sequence.hpp"
 
 namespace fmloc {
-
-// The plane the poses are projected onto, named by its axes: the first points right, the second up.
-enum class PlotPlane { XY, XZ, YZ };
-
-struct ReportOptions {
-  PlotPlane plane = PlotPlane::XY;
-  std::optional<int> gallery_size;  // the worst N queries; all when absent
-  int thumbnail_height = kThumbnailHeight;
-  // Called after each thumbnail is made: done, total, seconds since the first began.
-  std::function<void(int, int, double)> on_thumbnail;
-};
-
-struct HtmlReport {
-  std::string html;
-  int queries = 0, refused = 0;
-  int gallery_entries = 0;
-  int thumbnails = 0;      // images decoded and embedded (each image once, however often shown)
-  int missing_images = 0;  // images not on disk, shown as a box with the name
-};
 
 // The page for a results file of `queries` against `map`, with the evaluation's per-room table.
 // Throws fmloc::Error naming results_source for results that do not fit the map or the queries
 // (see evaluate_results), and naming the image for one that exists but cannot be decoded.
+// synthetic: the map's model is a simulated sensor, shown in a banner.
 HtmlReport html_report(const LoadedMap& map, std::span<const ResultRow> rows, const Sequence& queries,
-                       const std::string& results_source, const ReportOptions& options = {});
+                       const std::string& results_source, const ReportOptions& options, bool synthetic);
 
 // The text with &, <, >, " and ' as character references: safe as element text and attribute value.
 std::string html_escape(std::string_view text);

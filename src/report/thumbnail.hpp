@@ -5,11 +5,11 @@
 #include <string>
 #include <string_view>
 
+#include "fmloc/report.hpp"
 #include "image/image.hpp"
 
 namespace fmloc {
 
-inline constexpr int kThumbnailHeight = 160;  // pixels
 inline constexpr int kThumbnailJpegQuality = 85;
 
 struct Thumbnail {

@@ -1,4 +1,4 @@
-#include "sequence/sequence.hpp"
+#include "fmloc/sequence.hpp"
 
 #include <fmt/format.h>
 
@@ -11,7 +11,7 @@
 
 #include "fmloc/error.hpp"
 #include "io/csv.hpp"
-#include "io/file_io.hpp"
+#include "fmloc/files.hpp"
 
 namespace fmloc {
 
@@ -367,6 +367,13 @@ void write_poses_csv(const fs::path& file, std::span<const Frame> frames) {
     text += '\n';
   }
   write_file_atomic(file, text);
+}
+
+std::vector<ImageInput> image_inputs(std::span<const Frame> frames) {
+  std::vector<ImageInput> inputs;
+  inputs.reserve(frames.size());
+  for (const Frame& frame : frames) inputs.emplace_back(frame.image, frame.name);
+  return inputs;
 }
 
 }  // namespace fmloc

@@ -14,7 +14,7 @@
 #include <string>
 #include <vector>
 
-#include "localize/local_scores.hpp"
+#include "features/local_scores.hpp"
 #include "sim/synthetic_world.hpp"
 
 namespace fmloc {

@@ -9,6 +9,7 @@
 
 #include "fmloc/error.hpp"
 #include "sim/sim_hash.hpp"
+#include "sim/simulated_local_scores.hpp"
 
 namespace fmloc {
 namespace {
@@ -89,14 +90,14 @@ Matrix SimulatedSceneEncoder::encode_labels(std::span<const std::string> labels,
   return out;
 }
 
-Matrix SimulatedSceneEncoder::encode_frames(std::span<const Frame> frames) {
+Matrix SimulatedSceneEncoder::encode_frames(std::span<const ImageInput> frames) {
   const std::size_t label_count = world_.labels().size(), room_count = world_.rooms().size();
   Matrix out(static_cast<int>(frames.size()), embedding_dim());
   for (std::size_t i = 0; i < frames.size(); ++i) {
-    const auto it = frames_.find(frames[i].name);
+    const auto it = frames_.find(frames[i].name());
     if (it == frames_.end())
       throw Error(fmt::format("simulated scene encoder: '{}' is not a frame of the synthetic world {} (its frames are {} and {})",
-                              frames[i].name, kSyntheticModel, run_span(world_.reference_run()), run_span(world_.query_run())));
+                              frames[i].name(), kSyntheticModel, run_span(world_.reference_run()), run_span(world_.query_run())));
     const bool query_run = it->second.query_run;
     const SimFrame& frame = (query_run ? world_.query_run() : world_.reference_run())[it->second.index];
     float* row = out.row(static_cast<int>(i));
@@ -106,6 +107,11 @@ Matrix SimulatedSceneEncoder::encode_frames(std::span<const Frame> frames) {
       row[label_count + room_count + h] = sensor_.unseen_cosine(frame, query_run, fmt::format("hashed axis {}", h));
   }
   return out;
+}
+
+std::unique_ptr<LocalScores> SimulatedSceneEncoder::simulated_local_scores(std::span<const std::string> queries,
+                                                                          std::span<const std::string> references) const {
+  return std::make_unique<SimulatedLocalScores>(world_, queries, references);
 }
 
 std::unique_ptr<SimulatedSceneEncoder> make_simulated_scene_encoder(std::string_view model_spec, SensorOptions options) {

@@ -17,7 +17,7 @@
 //  * Image of a frame: on each label axis the sensor's cosine for that label, on each room axis its
 //    room cosine, on each hashed axis base_cosine plus noise. Not normalised: its dot product with a
 //    text embedding is the cosine itself (with a label's, exactly the sensor's cosine).
-// Frames are looked up by Frame::name among the world's reference and query runs ("ref_0000.png",
+// Frames are looked up by ImageInput::name among the world's reference and query runs ("ref_0000.png",
 // "query_0000.png"); their files, poses and rooms are not read.
 #include <cstdint>
 #include <filesystem>
@@ -29,13 +29,13 @@
 #include <vector>
 
 #include "descriptor/scene_encoder.hpp"
+#include "fmloc/synthetic.hpp"
 #include "sim/synthetic_world.hpp"
 #include "sim/vision_language_sensor.hpp"
 
 namespace fmloc {
 
 inline constexpr std::string_view kSyntheticModelPrefix = "synthetic:";
-inline constexpr std::string_view kSyntheticModel = "synthetic:office-floor";
 
 class SimulatedSceneEncoder : public SceneEncoder {
  public:
@@ -54,7 +54,10 @@ class SimulatedSceneEncoder : public SceneEncoder {
 
   Matrix encode_labels(std::span<const std::string> labels, std::string_view prompt_template) override;
   // Throws fmloc::Error naming a frame that is in neither run of the world.
-  Matrix encode_frames(std::span<const Frame> frames) override;
+  Matrix encode_frames(std::span<const ImageInput> frames) override;
+  // SimulatedLocalScores of the world (sim/simulated_local_scores.hpp).
+  std::unique_ptr<LocalScores> simulated_local_scores(std::span<const std::string> queries,
+                                                      std::span<const std::string> references) const override;
 
   const SyntheticWorld& world() const { return world_; }
 

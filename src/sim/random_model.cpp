@@ -1,11 +1,11 @@
-#include "clip/random_model.hpp"
+#include "sim/random_model.hpp"
 
 #include <cmath>
 #include <cstring>
 #include <nlohmann/json.hpp>
 
 #include "clip/clip_weights.hpp"
-#include "io/file_io.hpp"
+#include "fmloc/files.hpp"
 #include "io/safetensors.hpp"
 
 namespace fmloc {

@@ -25,6 +25,7 @@
 #include <string_view>
 #include <vector>
 
+#include "fmloc/image.hpp"
 #include "fmloc/pose.hpp"
 
 namespace fmloc {
@@ -65,6 +66,9 @@ Sequence read_sequence(const std::filesystem::path& dir, const SequenceOptions& 
 // none), a room column when any frame has a room, names quoted where CSV needs it, numbers in the
 // shortest form that reads back to the same double.
 void write_poses_csv(const std::filesystem::path& file, std::span<const Frame> frames);
+
+// The frames as images to localize or encode: their files, named as in the sequence.
+std::vector<ImageInput> image_inputs(std::span<const Frame> frames);
 
 // The Euclidean distance between the two camera positions, metres.
 double translation_distance(const Pose& a, const Pose& b);

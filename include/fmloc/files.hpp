@@ -1,6 +1,7 @@
 #pragma once
-// Whole-file reads and crash-safe writes (write to a temporary beside the target, fsync, rename),
-// so that an interrupted run never leaves a half-written output that looks complete.
+// Whole-file reads and crash-safe writes, the way fmloc reads and writes its files: write to a
+// temporary beside the target, fsync, rename, so that an interrupted run never leaves a
+// half-written output that looks complete.
 #include <filesystem>
 #include <initializer_list>
 #include <string>

@@ -1,4 +1,4 @@
-#include "eval/report_writers.hpp"
+#include "fmloc/evaluation.hpp"
 
 #include <algorithm>
 #include <cmath>

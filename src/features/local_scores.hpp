@@ -1,13 +1,13 @@
 #pragma once
 // S_pat(i, r), the local-feature score of query i and reference r that the joint rule fuses with
 // the semantic one: from local features (the map's stored ones against the query's), from a score
-// matrix another program computed (Patch-NetVLAD, NetVLAD), or from the simulator.
+// matrix another program computed (Patch-NetVLAD, NetVLAD, match/score_matrix.hpp), or from the
+// simulator.
 #include <memory>
 #include <span>
 #include <vector>
 
 #include "features/local_features.hpp"
-#include "match/score_matrix.hpp"
 
 namespace fmloc {
 
@@ -37,17 +37,6 @@ class FeatureScores : public LocalScores {
   std::vector<LocalFeatures> queries_;
   std::shared_ptr<const std::vector<LocalFeatures>> references_;
   LocalFeatureOptions options_;
-};
-
-// The scores of a matrix (--local-scores FILE).
-class MatrixScores : public LocalScores {
- public:
-  explicit MatrixScores(ScoreMatrix matrix) : matrix_(std::move(matrix)) {}
-  bool covers_every_reference() const override { return true; }
-  double score(int query, int reference) const override { return matrix_.at(query, reference); }
-
- private:
-  ScoreMatrix matrix_;
 };
 
 }  // namespace fmloc

@@ -34,12 +34,14 @@ struct DownloadProgress {
   double seconds = 0;              // since this file's request started
   bool finished = false;           // the last call for this file: all bytes arrived
 };
-using ProgressCallback = std::function<void(const DownloadProgress&)>;
+// Called as bytes arrive (often: throttle the drawing); false stops the download, which the next
+// pull resumes.
+using DownloadCallback = std::function<bool(const DownloadProgress&)>;
 
 struct PullOptions {
   std::string revision = "main";    // branch, tag or commit
   std::filesystem::path local_dir;  // not empty: the files go straight into local_dir/FILE, not the cache
-  ProgressCallback progress;        // called as bytes arrive (often: throttle the drawing)
+  DownloadCallback progress;
 };
 
 enum class PulledFileState {
@@ -65,7 +67,7 @@ struct PullResult {
 // Every file is written to FILE.incomplete first (resumed with a Range request when one is left
 // from an interrupted run), checked against the size and sha256 the hub announces, then renamed
 // into place; a checksum mismatch removes the download. Files already complete are not fetched.
-// Throws fmloc::Error for an invalid repository id, a refused token (401/403), an unreachable
+// Throws fmloc::Cancelled when progress returned false, and fmloc::Error for an invalid repository id, a refused token (401/403), an unreachable
 // server, an interrupted or corrupted download, and a repository without a loadable pair
 // (config.json + model.safetensors or open_clip_config.json + open_clip_model.safetensors).
 // Messages name the URL, never the token.

@@ -1,0 +1,45 @@
+#pragma once
+// Evaluating localization results against a map and a query sequence with ground truth, the way
+// the paper does (fmloc eval), and comparing fmloc's matching modes side by side (fmloc eval
+// --compare).
+//
+//   const fmloc::Sequence queries = fmloc::read_sequence("office/query", {.require_poses = true});
+//   const fmloc::EvalResult r = fmloc::evaluate(map, fmloc::read_results_csv("results.csv"), queries);
+//   std::cout << fmloc::to_markdown(r, "office");
+#include <optional>
+#include <span>
+#include <string>
+#include <utility>
+#include <vector>
+
+#include "fmloc/evaluation.hpp"
+#include "fmloc/fmloc.hpp"
+
+namespace fmloc {
+
+// Recall@1/5/10 at 1 m for indoor maps; for a sequence in the VPR-datasets layout Recall@1/5/10/20
+// at 25 m, the standard of outdoor place recognition.
+EvalOptions default_eval_options(const Sequence& queries);
+
+// Throws fmloc::Error naming results_source for a query of the results that is not in the query
+// sequence or has no rows, a reference that is not in the map, ranks out of order, and for a
+// reference or query without a pose.
+EvalResult evaluate(const Map& map, std::span<const ResultRow> results, const Sequence& queries,
+                    const std::string& results_source = "results", const EvalOptions& options = {});
+
+// One evaluated method of a comparison.
+using MethodResult = std::pair<std::string, EvalResult>;
+
+struct CompareOptions {
+  EvalOptions eval;
+  bool online = false;       // joint: normalize S_pat by the running maximum instead of the whole trajectory's
+  std::optional<int> top_n;  // matches kept per query; default: the localizer's, at least the largest N of Recall@N
+};
+
+// Localizes the queries once and evaluates every mode of MatchMode on them, in that order (named
+// by match_mode_name), with the localizer's options (its mode aside). Local and joint need local
+// scores: the map's local features or LocalizerOptions::local_scores.
+std::vector<MethodResult> compare_modes(const Localizer& localizer, const Sequence& queries,
+                                        const CompareOptions& options = {});
+
+}  // namespace fmloc

@@ -1,0 +1,45 @@
+#pragma once
+// fmloc report's page: one self-contained HTML file (inline CSS, images as data: URIs, no script,
+// nothing loaded from anywhere else) with the per-room table of the evaluation, a plot of the
+// reference and query poses in the floor plane with each query joined to its match, and a gallery
+// of the queries beside their matched references, worst first, like the paper's Fig. 4.
+#include <functional>
+#include <optional>
+#include <span>
+#include <string>
+
+#include "fmloc/results.hpp"
+#include "fmloc/sequence.hpp"
+
+namespace fmloc {
+
+class Map;
+
+inline constexpr int kThumbnailHeight = 160;  // pixels
+
+// The plane the poses are projected onto, named by its axes: the first points right, the second up.
+enum class PlotPlane { XY, XZ, YZ };
+
+struct ReportOptions {
+  PlotPlane plane = PlotPlane::XY;
+  std::optional<int> gallery_size;  // the worst N queries; all when absent
+  int thumbnail_height = kThumbnailHeight;
+  // Called after each thumbnail is made: done, total, seconds since the first began.
+  std::function<void(int, int, double)> on_thumbnail;
+};
+
+struct HtmlReport {
+  std::string html;
+  int queries = 0, refused = 0;
+  int gallery_entries = 0;
+  int thumbnails = 0;      // images decoded and embedded (each image once, however often shown)
+  int missing_images = 0;  // images not on disk, shown as a box with the name
+};
+
+// The page for the results of `queries` against `map`. Throws fmloc::Error naming results_source
+// for results that do not fit the map or the queries (see evaluate), and naming the image for one
+// that exists but cannot be decoded.
+HtmlReport html_report(const Map& map, std::span<const ResultRow> results, const Sequence& queries,
+                       const std::string& results_source, const ReportOptions& options = {});
+
+}  // namespace fmloc

@@ -1,0 +1,43 @@
+#pragma once
+// RESULTS.csv, what `fmloc localize` writes and `fmloc eval` reads: one row per query and rank,
+//   query,rank,reference,score,s_obj,s_room,room,objects,tx,ty,tz,qx,qy,qz,qw
+// `room` is the query's room label, `objects` its top-k as label:score;..., the pose that of the
+// matched reference (the position estimate). A query whose best score is below the minimum score
+// has one row with reference "unknown" and empty score and pose fields.
+//
+// `fmloc eval` also reads any method's plain predictions: a CSV whose header is not the one above
+// but names a `query` and a `reference` column (any order, other columns ignored), optionally
+// `rank` (a positive integer; without it a query's ranks are 1, 2, ... in row order) and `score`.
+// A reference "unknown" or empty means the method refused the query.
+#include <filesystem>
+#include <optional>
+#include <span>
+#include <string>
+#include <string_view>
+#include <vector>
+
+#include "fmloc/pose.hpp"
+
+namespace fmloc {
+
+inline constexpr std::string_view kUnknownReference = "unknown";
+
+struct ResultRow {
+  std::string query;
+  int rank = 1;
+  std::optional<std::string> reference;  // nullopt: unknown
+  double score = 0;                      // what the method ranks by
+  double s_obj = 0, s_room = 0;          // the semantic parts: S_sem = s_obj + s_room
+  std::string room;
+  std::string objects;  // label:score;...
+  std::optional<Pose> pose;
+};
+
+// Writes the rows (atomically).
+void write_results_csv(const std::filesystem::path& file, std::span<const ResultRow> rows);
+// RESULTS.csv, or a predictions file whose rows carry only query, rank, reference and score (its
+// s_obj and s_room are 0). Throws fmloc::Error naming the file and line for a wrong header, field
+// count, rank or number.
+std::vector<ResultRow> read_results_csv(const std::filesystem::path& file);
+
+}  // namespace fmloc

@@ -1,0 +1,30 @@
+#pragma once
+// The synthetic world of library fmloc_sim (not part of fmloc::fmloc): a simulated office floor
+// and a simulated vision-language sensor that stands in for CLIP, so that every stage runs without
+// weights (fmloc demo, the tests). Its numbers show the pipeline working, not how well CLIP
+// localizes.
+//
+//   fmloc::register_synthetic_models();
+//   const fmloc::SyntheticSequences world = fmloc::write_synthetic_world("demo");
+//   fmloc::build_map(world.reference, "demo/map.sqlite", {.model = fmloc::kSyntheticModel, .labels = ...});
+#include <filesystem>
+#include <string>
+#include <vector>
+
+namespace fmloc {
+
+// The model name of the simulated sensor on the office floor.
+inline constexpr const char* kSyntheticModel = "synthetic:office-floor";
+
+// Makes "synthetic:..." models known to every fmloc call of the process (idempotent).
+void register_synthetic_models();
+
+struct SyntheticSequences {
+  std::filesystem::path reference, query;  // sequence folders: poses.csv without image files
+  std::vector<std::string> labels;         // the world's object labels
+};
+
+// Writes the office floor's reference and query runs under dir (reference/, query/).
+SyntheticSequences write_synthetic_world(const std::filesystem::path& dir);
+
+}  // namespace fmloc

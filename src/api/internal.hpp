@@ -1,0 +1,88 @@
+#pragma once
+// What the public API's parts share behind fmloc.hpp: the implementations of Map, Localizer and
+// Trajectory, and the model a name resolves to.
+#include <memory>
+#include <mutex>
+#include <optional>
+#include <span>
+#include <string>
+#include <vector>
+
+#include "descriptor/scene_encoder.hpp"
+#include "fmloc/fmloc.hpp"
+#include "localize/local_score_sources.hpp"
+#include "localize/map_matcher.hpp"
+#include "localize/map_queries.hpp"
+#include "localize/method_rankings.hpp"
+
+namespace fmloc {
+
+// A model name: a registered scheme's ("synthetic:..."), else a CLIP folder or a pulled hub
+// repository id (a folder of that name wins).
+std::unique_ptr<SceneEncoder> open_model(const std::string& model, const ClipOptions& options);
+bool is_simulated_model(const std::string& model);
+// The map's model (or `model`, where it moved), whose identity must be the map's.
+std::unique_ptr<SceneEncoder> open_map_model(const LoadedMap& map, const std::optional<std::string>& model,
+                                             const ClipOptions& options);
+// Throws fmloc::Error "Owner::engine.field must ..." for engine options out of range.
+void check_engine_options(const ClipOptions& options, const char* owner);
+
+struct Map::Impl {
+  std::shared_ptr<const LoadedMap> loaded;
+  bool simulated = false;
+
+  // The stored local features, read from the file on first use and then shared.
+  std::shared_ptr<const std::vector<LocalFeatures>> reference_features() const;
+
+ private:
+  mutable std::mutex mutex_;
+  mutable std::shared_ptr<const std::vector<LocalFeatures>> features_;
+};
+
+struct MapAccess {
+  static const Map::Impl& impl(const Map& map) { return *map.impl_; }
+};
+
+// What localizing frames gathers about them: each one's description and unit room embedding, and
+// for local and joint matching its candidates with S_sem and S_pat.
+struct Evidence {
+  std::vector<FrameDescription> descriptions;
+  std::vector<std::vector<float>> rooms;
+  std::vector<std::vector<JointCandidate>> candidates;  // empty when not gathered
+
+  void append(Evidence&& more);
+  std::size_t size() const { return descriptions.size(); }
+};
+
+struct Localizer::Impl {
+  explicit Impl(const Map& map) : map(map) {}
+
+  Map map;
+  LocalizerOptions options;
+  Method method;
+  std::unique_ptr<MapQueries> queries;
+  std::unique_ptr<MapMatcher> matcher;
+  RankingOptions ranking;
+  std::vector<std::string> labels;
+
+  // Describes the frames (the first of them is the caller's frame `first`) and, with candidates,
+  // computes their local scores and candidates; reports progress through options.on_progress.
+  Evidence gather(std::span<const ImageInput> frames, int first, bool candidates) const;
+  // The rankings of the frames under a method; joint normalized as asked.
+  std::vector<Ranking> rank(Method method, const Evidence& evidence, const RankingOptions& ranking,
+                            LocalNormalization normalization, double prior_local_max) const;
+  Localization localization(const FrameDescription& description, const Ranking& ranking) const;
+  const LocalScoreSource& local_scores() const;  // made on first use
+
+ private:
+  mutable std::mutex mutex_;
+  mutable std::unique_ptr<LocalScoreSource> local_scores_;
+};
+
+struct LocalizerAccess {
+  static const Localizer::Impl& impl(const Localizer& localizer) { return *localizer.impl_; }
+};
+
+Method method_of(MatchMode mode);
+
+}  // namespace fmloc

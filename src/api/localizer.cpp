@@ -1,0 +1,226 @@
+// fmloc.hpp: localizing frames against a map, one by one, in batches and along trajectories.
+#include <fmt/format.h>
+
+#include <chrono>
+#include <cmath>
+
+#include "api/internal.hpp"
+#include "map/map_labels.hpp"
+
+namespace fmloc {
+namespace {
+
+// Progress of one step of a call, as the caller's callback takes it; false from it stops the call.
+class StepProgress {
+ public:
+  StepProgress(const ProgressCallback& callback, Progress::Step step)
+      : callback_(callback), step_(step), start_(std::chrono::steady_clock::now()) {}
+  void operator()(int done, int total) const {
+    if (!callback_) return;
+    const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start_).count();
+    if (!callback_({step_, done, total, done, seconds}) && done < total)
+      throw Cancelled(fmt::format("stopped after {} of {} frames", done, total));
+  }
+
+ private:
+  const ProgressCallback& callback_;
+  Progress::Step step_;
+  std::chrono::steady_clock::time_point start_;
+};
+
+MatchOptions match_options(const LoadedMap& map, const LocalizerOptions& o) {
+  const auto fail = [](const std::string& why) { return Error("LocalizerOptions::" + why); };
+  if (o.top_n < 1) throw fail(fmt::format("top_n must be at least 1, not {}", o.top_n));
+  if (o.top_k && *o.top_k < 1) throw fail(fmt::format("top_k must be at least 1, not {}", *o.top_k));
+  if (o.theta && !std::isfinite(*o.theta)) throw fail("theta must be a finite number");
+  if (o.min_score && std::isnan(*o.min_score)) throw fail("min_score must be a number");
+  if (o.local_candidates < 1) throw fail(fmt::format("local_candidates must be at least 1, not {}", o.local_candidates));
+  if (o.local_scores.are_distances && !o.local_scores.given())
+    throw fail("local_scores.are_distances needs LocalizerOptions::local_scores");
+  if (!o.local_scores.file.empty() && !o.local_scores.matrix.empty())
+    throw fail("local_scores takes a file or a matrix, not both");
+  check_engine_options(o.engine, "LocalizerOptions");
+  MatchOptions m;
+  m.top_n = o.top_n;
+  m.top_k = o.top_k.value_or(map.settings.top_k);
+  m.theta = o.theta.value_or(map.settings.theta);
+  m.min_score = o.min_score.value_or(kNoMinScore);
+  if (!o.landmarks.empty()) m.landmarks = landmark_ids(o.landmarks, map.labels, "LocalizerOptions::landmarks");
+  return m;
+}
+
+}  // namespace
+
+std::string_view match_mode_name(MatchMode mode) { return method_name(method_of(mode)); }
+
+MatchMode parse_match_mode(std::string_view name) {
+  for (const MatchMode mode : {MatchMode::Semantic, MatchMode::Local, MatchMode::Joint, MatchMode::ClipGlobal})
+    if (name == match_mode_name(mode)) return mode;
+  throw Error(fmt::format("'{}' is not a match mode (semantic, local, joint or clip-global)", name));
+}
+
+Method method_of(MatchMode mode) {
+  switch (mode) {
+    case MatchMode::Semantic: return Method::Semantic;
+    case MatchMode::Local: return Method::Local;
+    case MatchMode::Joint: return Method::Joint;
+    case MatchMode::ClipGlobal: return Method::ClipGlobal;
+  }
+  throw Error("LocalizerOptions::mode: not a MatchMode");
+}
+
+std::vector<ResultRow> result_rows(std::string_view query, const Localization& localization) {
+  std::string objects;
+  for (const DetectedObject& o : localization.objects)
+    objects += fmt::format("{}{}:{}", objects.empty() ? "" : ";", o.label, o.score);
+  ResultRow row{std::string(query), 1, std::nullopt, 0, 0, 0, localization.room, objects, std::nullopt};
+  if (!localization.known()) return {row};
+  std::vector<ResultRow> rows;
+  for (std::size_t rank = 0; rank < localization.matches.size(); ++rank) {
+    const ReferenceMatch& m = localization.matches[rank];
+    row.rank = static_cast<int>(rank) + 1;
+    row.reference = m.reference;
+    row.score = m.score;
+    row.s_obj = m.object_score;
+    row.s_room = m.room_score;
+    row.pose = m.pose;
+    rows.push_back(row);
+  }
+  return rows;
+}
+
+// ---- Localizer ---------------------------------------------------------------------------------
+
+void Evidence::append(Evidence&& more) {
+  std::ranges::move(more.descriptions, std::back_inserter(descriptions));
+  std::ranges::move(more.rooms, std::back_inserter(rooms));
+  std::ranges::move(more.candidates, std::back_inserter(candidates));
+}
+
+const LocalScoreSource& Localizer::Impl::local_scores() const {
+  const std::lock_guard lock(mutex_);
+  if (local_scores_) return *local_scores_;
+  const LoadedMap& loaded = queries->map();
+  const LocalScoresOptions& given = options.local_scores;
+  if (given.given())
+    local_scores_ = matrix_score_source(loaded, {given.file, given.matrix, given.query_names, given.are_distances});
+  else if (auto simulated = simulated_score_source(queries->encoder(), loaded))
+    local_scores_ = std::move(simulated);
+  else
+    local_scores_ = feature_score_source(MapAccess::impl(map).reference_features(), options.engine.max_image_pixels);
+  return *local_scores_;
+}
+
+Evidence Localizer::Impl::gather(std::span<const ImageInput> frames, int first, bool candidates) const {
+  Evidence e;
+  const StepProgress describing(options.on_progress, Progress::Step::Describe);
+  e.descriptions = queries->describe(frames, [&](int done, int total, double) {
+    describing(done, total);
+    return true;
+  });
+  for (const FrameDescription& d : e.descriptions) e.rooms.push_back(queries->room_embedding(d));
+  if (candidates) {
+    const LocalScoreSource& source = local_scores();
+    const StepProgress extracting(options.on_progress, Progress::Step::LocalFeatures);
+    const std::unique_ptr<LocalScores> scores = source.scores_for(frames, first, extracting);
+    const StepProgress verifying(options.on_progress, Progress::Step::Verify);
+    e.candidates = joint_candidates(*matcher, e.descriptions, e.rooms, *scores, options.local_candidates, verifying);
+  }
+  return e;
+}
+
+std::vector<Ranking> Localizer::Impl::rank(Method m, const Evidence& evidence, const RankingOptions& r,
+                                           LocalNormalization normalization, double prior_local_max) const {
+  return rank_queries(m, *matcher, evidence.descriptions, evidence.rooms, evidence.candidates, r, normalization,
+                      prior_local_max);
+}
+
+Localization Localizer::Impl::localization(const FrameDescription& description, const Ranking& ranking) const {
+  Localization out;
+  out.room = description.room;
+  for (const ObjectScore& o : matcher->query_descriptor(description).objects) out.objects.push_back({labels[o.label], o.score});
+  for (const RankedReference& m : ranking) {
+    const MapFrame& reference = queries->map().frames[m.reference].frame;
+    out.matches.push_back({reference.name, reference.pose, m.score, m.semantic.object, m.semantic.room});
+  }
+  return out;
+}
+
+Localizer::Localizer(const Map& map, const LocalizerOptions& options) : impl_(std::make_unique<Impl>(map)) {
+  Impl& l = *impl_;
+  const std::shared_ptr<const LoadedMap>& loaded = MapAccess::impl(map).loaded;
+  const MatchOptions match = match_options(*loaded, options);
+  l.options = options;
+  l.method = method_of(options.mode);
+  l.queries = std::make_unique<MapQueries>(loaded, open_map_model(*loaded, options.model, options.engine),
+                                           open_answer_cache(options.answer_cache),
+                                           MapServers{options.llm_url, options.embedding_url});
+  l.matcher = std::make_unique<MapMatcher>(*loaded, match, l.queries->room_embedder());
+  l.ranking = {.top_n = match.top_n, .min_score = match.min_score, .local_candidates = options.local_candidates};
+  l.labels = label_texts(loaded->labels);
+  // A score matrix that does not fit the map fails here, before any frame is described.
+  if (needs_local_scores(l.method)) l.local_scores();
+}
+
+Localizer::~Localizer() = default;
+Localizer::Localizer(Localizer&&) noexcept = default;
+Localizer& Localizer::operator=(Localizer&&) noexcept = default;
+
+const Map& Localizer::map() const { return impl_->map; }
+const LocalizerOptions& Localizer::options() const { return impl_->options; }
+
+Localization Localizer::localize(const ImageInput& frame) const { return localize(std::span(&frame, 1)).front(); }
+
+std::vector<Localization> Localizer::localize(std::span<const ImageInput> frames) const {
+  const Impl& l = *impl_;
+  const Evidence evidence = l.gather(frames, 0, needs_local_scores(l.method));
+  std::vector<Localization> out;
+  for (std::size_t i = 0; i < evidence.size(); ++i) {
+    // Each frame on its own: the joint rule normalizes by its own best local match.
+    Evidence one;
+    one.descriptions = {evidence.descriptions[i]};
+    one.rooms = {evidence.rooms[i]};
+    if (!evidence.candidates.empty()) one.candidates = {evidence.candidates[i]};
+    out.push_back(l.localization(one.descriptions[0], l.rank(l.method, one, l.ranking, LocalNormalization::Online, 0)[0]));
+  }
+  return out;
+}
+
+// ---- Trajectory --------------------------------------------------------------------------------
+
+struct Trajectory::Impl {
+  const Localizer::Impl& localizer;
+  Evidence evidence;
+  double local_max = 0;  // joint: the best-match S_pat maximum of the frames so far
+};
+
+Trajectory::Trajectory(const Localizer& localizer)
+    : impl_(std::make_unique<Impl>(Impl{LocalizerAccess::impl(localizer), {}, 0})) {}
+Trajectory::~Trajectory() = default;
+Trajectory::Trajectory(Trajectory&&) noexcept = default;
+Trajectory& Trajectory::operator=(Trajectory&&) noexcept = default;
+
+std::size_t Trajectory::size() const { return impl_->evidence.size(); }
+
+Localization Trajectory::localize(const ImageInput& frame) { return localize(std::span(&frame, 1)).front(); }
+
+std::vector<Localization> Trajectory::localize(std::span<const ImageInput> frames) {
+  const Localizer::Impl& l = impl_->localizer;
+  Evidence fresh = l.gather(frames, static_cast<int>(size()), needs_local_scores(l.method));
+  const std::vector<Ranking> rankings = l.rank(l.method, fresh, l.ranking, LocalNormalization::Online, impl_->local_max);
+  if (!fresh.candidates.empty()) impl_->local_max = best_local_max(fresh.candidates, impl_->local_max);
+  std::vector<Localization> out;
+  for (std::size_t i = 0; i < fresh.size(); ++i) out.push_back(l.localization(fresh.descriptions[i], rankings[i]));
+  impl_->evidence.append(std::move(fresh));
+  return out;
+}
+
+std::vector<Localization> Trajectory::whole() const {
+  const Localizer::Impl& l = impl_->localizer;
+  const std::vector<Ranking> rankings = l.rank(l.method, impl_->evidence, l.ranking, LocalNormalization::Trajectory, 0);
+  std::vector<Localization> out;
+  for (std::size_t i = 0; i < rankings.size(); ++i) out.push_back(l.localization(impl_->evidence.descriptions[i], rankings[i]));
+  return out;
+}
+
+}  // namespace fmloc

@@ -1,0 +1,37 @@
+// Which vision-language model a name means.
+#include <fmt/format.h>
+
+#include "api/internal.hpp"
+#include "descriptor/clip_scene_encoder.hpp"
+#include "descriptor/scene_encoders.hpp"
+#include "fmloc/hub.hpp"
+
+namespace fmloc {
+
+std::unique_ptr<SceneEncoder> open_model(const std::string& model, const ClipOptions& options) {
+  if (const SceneEncoderFactory factory = find_scene_encoder_scheme(model)) return factory(model);
+  if (model.empty()) throw Error("no model given (a CLIP model folder or a pulled Hugging Face repository id)");
+  return std::make_unique<ClipSceneEncoder>(resolve_model_dir(model), options);
+}
+
+bool is_simulated_model(const std::string& model) { return static_cast<bool>(find_scene_encoder_scheme(model)); }
+
+std::unique_ptr<SceneEncoder> open_map_model(const LoadedMap& map, const std::optional<std::string>& model,
+                                             const ClipOptions& options) {
+  const std::string source = model.value_or(map.settings.model_source);
+  std::unique_ptr<SceneEncoder> encoder = open_model(source, options);
+  if (encoder->identity() != map.settings.encoder_identity)
+    throw Error(fmt::format("model {} is not the one the map {} was built with ({} against the map's {})", source,
+                            map.file.string(), encoder->identity(), map.settings.encoder_identity));
+  return encoder;
+}
+
+void check_engine_options(const ClipOptions& options, const char* owner) {
+  if (options.threads < 0)
+    throw Error(fmt::format("{}::engine.threads must be 0 (all cores) or more, not {}", owner, options.threads));
+  if (options.batch_size < 1)
+    throw Error(fmt::format("{}::engine.batch_size must be at least 1, not {}", owner, options.batch_size));
+  if (options.max_image_pixels < 1) throw Error(fmt::format("{}::engine.max_image_pixels must be at least 1", owner));
+}
+
+}  // namespace fmloc

@@ -1,0 +1,245 @@
+#include "cli/command_options.hpp"
+
+#include <fmt/format.h>
+
+#include <cstdio>
+#include <cstdlib>
+
+#include "cli/progress.hpp"
+
+namespace fmloc::cli {
+namespace {
+
+// "--name" followed by the help text, the text starting in column 22 as the other lines do.
+std::string option_line(const std::string& flag, const std::string& text) {
+  std::string line = "  " + flag;
+  line += line.size() < 21 ? std::string(21 - line.size(), ' ') : "  ";
+  return line + text + "\n";
+}
+
+std::string fixed(double value) { return fmt::format("{}", value); }
+
+std::vector<std::string> read_object_labels(const Args& args) {
+  std::vector<std::string> labels = args.last("labels") ? read_label_file(*args.last("labels")) : default_object_labels();
+  for (const std::string& file : args.all("extra-labels")) labels = extend_labels(std::move(labels), read_label_file(file), file);
+  return labels;
+}
+
+// The per-user answer cache of the command line: $XDG_CACHE_HOME/fmloc/answers.sqlite, else
+// ~/.cache/fmloc/answers.sqlite; in memory when neither is set.
+std::filesystem::path user_answer_cache() {
+  if (const char* xdg = std::getenv("XDG_CACHE_HOME"); xdg && *xdg) return std::filesystem::path(xdg) / "fmloc" / "answers.sqlite";
+  if (const char* home = std::getenv("HOME"); home && *home)
+    return std::filesystem::path(home) / ".cache" / "fmloc" / "answers.sqlite";
+  return {};
+}
+
+}  // namespace
+
+const char* const kModelOrSyntheticHelp =
+    "CLIP model folder (Hugging Face or OpenCLIP layout) or a pulled hub repository id, or\n"
+    "                     synthetic:office-floor for the simulated sensor of the synthetic world (see fmloc demo)";
+
+std::vector<OptionSpec> with_engine_options(std::vector<OptionSpec> options) {
+  for (const char* name : {"model", "layout", "threads", "batch-size", "max-pixels"}) options.push_back({name, true});
+  options.push_back({"help", false});
+  return options;
+}
+
+std::string engine_help(const std::string& model_line) {
+  const ClipOptions defaults;
+  return option_line("--model DIR", model_line) +
+         option_line("--layout NAME", "auto (default), hf or open_clip: which weight file of the folder to load") +
+         option_line("--threads N", "compute threads (default: all cores)") +
+         option_line("--batch-size N", fmt::format("images per forward pass (default {})", defaults.batch_size)) +
+         option_line("--max-pixels N",
+                     fmt::format("refuse images with more pixels (default {}, Pillow's limit)", defaults.max_image_pixels));
+}
+
+ClipOptions engine_options(const Args& args) {
+  ClipOptions options;
+  options.threads = args.non_negative_int("threads", options.threads);
+  options.batch_size = args.positive_int("batch-size", options.batch_size);
+  if (auto limit = args.last("max-pixels")) {
+    std::size_t used = 0;
+    unsigned long long value = 0;
+    try {
+      value = std::stoull(*limit, &used);
+    } catch (const std::exception&) {
+    }
+    if (value == 0 || used != limit->size()) throw Error("--max-pixels expects a positive integer, got '" + *limit + "'");
+    options.max_image_pixels = value;
+  }
+  const std::string layout = args.last("layout").value_or("auto");
+  if (layout == "auto") options.layout = WeightLayout::Auto;
+  else if (layout == "hf") options.layout = WeightLayout::HuggingFace;
+  else if (layout == "open_clip") options.layout = WeightLayout::OpenClip;
+  else throw Error("--layout must be auto, hf or open_clip, got '" + layout + "'");
+  return options;
+}
+
+std::vector<OptionSpec> with_descriptor_options(std::vector<OptionSpec> options) {
+  for (const char* name : {"labels", "extra-labels", "prompt", "top-k", "room-labels", "room-prompt", "room-candidates",
+                           "theta", "llm-url", "llm-model", "llm-api", "llm-samples", "llm-temperature", "embed-url",
+                           "embed-model", "config"})
+    options.push_back({name, true});
+  return options;
+}
+
+std::string descriptor_help() {
+  const MapBuildOptions d;
+  return option_line("--labels FILE",
+                     "the object label list, one per line (default: data/coco_labels.txt and\n"
+                     "                     data/indoor_labels.txt)") +
+         option_line("--extra-labels FILE", "labels added to the list; repeatable") +
+         option_line("--prompt TEXT",
+                     fmt::format("CLIP prompt of object and room labels, {{}} is the label (default \"{}\")", d.prompt)) +
+         option_line("--top-k N", fmt::format("objects per descriptor (default {})", d.top_k)) +
+         option_line("--room-labels FILE", "the built-in room proposer's vocabulary (default data/room_labels.txt)") +
+         option_line("--room-prompt TEXT",
+                     fmt::format("the room proposer's prompt, {{l1}}..{{l9}} or {{objects}} are the top objects\n"
+                                 "                     (default \"{}\")",
+                                 d.room_prompt)) +
+         option_line("--room-candidates N",
+                     fmt::format("room labels the proposer offers CLIP per image (default {})", d.room_candidates)) +
+         option_line("--theta X",
+                     fmt::format("room similarity threshold θ of eq. 4 (default {}; 1 turns the room term off)", fixed(d.theta))) +
+         option_line("--llm-url URL",
+                     "propose rooms with a language model on this OpenAI-compatible server\n"
+                     "                     (llama-server, Ollama, vLLM, OpenAI: http://127.0.0.1:8080, /v1 optional);\n"
+                     "                     the API key comes from FMLOC_LLM_API_KEY (else OPENAI_API_KEY); answers are\n"
+                     "                     cached in the map; the built-in proposer answers where the model names no room") +
+         option_line("--llm-model NAME", "the server's model (required with --llm-url)") +
+         option_line("--llm-api NAME", fmt::format("completions or chat (default {})", d.llm.api)) +
+         option_line("--llm-samples N", fmt::format("completions per image (default {})", d.llm.samples)) +
+         option_line("--llm-temperature T", fmt::format("sampling temperature (default {})", fixed(d.llm.temperature))) +
+         option_line("--embed-url URL",
+                     "take e(room) of eq. 4 from this server's /v1/embeddings (as the paper took\n"
+                     "                     GPT-3's) instead of CLIP's text encoder; cached in the map") +
+         option_line("--embed-model NAME", "the embedding model (required with --embed-url)") +
+         option_line("--config FILE",
+                     "a TOML file of these options, keys named like the long flags\n"
+                     "                     (llm-url = \"http://...\"); the command line wins");
+}
+
+MapBuildOptions map_build_options(const Args& args) {
+  MapBuildOptions o;
+  o.model = args.required("model");
+  o.labels = read_object_labels(args);
+  o.prompt = args.last("prompt").value_or(o.prompt);
+  o.top_k = args.positive_int("top-k", o.top_k);
+  o.room_prompt = args.last("room-prompt").value_or(o.room_prompt);
+  if (const auto file = args.last("room-labels")) o.room_labels = read_label_file(*file);
+  o.room_candidates = args.positive_int("room-candidates", o.room_candidates);
+  o.theta = args.number("theta", o.theta);
+  o.llm.url = args.last("llm-url").value_or("");
+  o.llm.model = args.last("llm-model").value_or("");
+  o.llm.api = args.last("llm-api").value_or(o.llm.api);
+  o.llm.samples = args.positive_int("llm-samples", o.llm.samples);
+  o.llm.temperature = args.number("llm-temperature", o.llm.temperature);
+  o.embeddings.url = args.last("embed-url").value_or("");
+  o.embeddings.model = args.last("embed-model").value_or("");
+  o.rebuild = args.flag("rebuild");
+  o.local_features = !args.flag("no-local-features");
+  o.engine = engine_options(args);
+  o.on_progress = progress_lines("map build");
+  return o;
+}
+
+std::vector<OptionSpec> with_match_options(std::vector<OptionSpec> options) {
+  for (const char* name : {"top-k", "theta"}) options.push_back({name, true});
+  return options;
+}
+
+std::string match_help() {
+  return option_line("--top-k N", "objects per descriptor when matching (default: the map's)") +
+         option_line("--theta X", "room threshold θ (default: the map's; 1 turns the room term off)");
+}
+
+std::vector<OptionSpec> with_ranking_options(std::vector<OptionSpec> options) {
+  for (const char* name : {"top-n", "min-score", "landmarks", "mode", "local-candidates", "local-scores"})
+    options.push_back({name, true});
+  options.push_back({"online", false});
+  options.push_back({"local-scores-are-distances", false});
+  return with_match_options(std::move(options));
+}
+
+std::string ranking_help() {
+  const LocalizerOptions d;
+  return option_line("--top-n N", fmt::format("references per query (default {})", d.top_n)) +
+         option_line("--min-score S", "below this best score a query is \"unknown\" (default: never)") + match_help() +
+         option_line("--landmarks FILE", "keep only these labels of each descriptor's top-k (fmloc landmarks learn)") +
+         option_line("--mode M", fmt::format("semantic, local, joint or clip-global (default {})", match_mode_name(d.mode))) +
+         option_line("--online", "joint: normalize S_pat by the running maximum over the queries so far") +
+         option_line("--local-candidates K",
+                     fmt::format("references verified per query: top K by cosine and top K by S_sem\n"
+                                 "                     (default {})",
+                                 d.local_candidates)) +
+         option_line("--local-scores FILE",
+                     "S_pat from another program (Patch-NetVLAD, NetVLAD) instead of ORB: CSV\n"
+                     "                     with a header row of reference image names and a first column of query image\n"
+                     "                     names, or .npy of shape (queries, references) in poses.csv order; scores >= 0,\n"
+                     "                     higher is better; every reference is then a candidate") +
+         option_line("--local-scores-are-distances", "the file holds distances d; S_pat = 1 / (1 + d)");
+}
+
+std::vector<OptionSpec> with_server_options(std::vector<OptionSpec> options) {
+  for (const char* name : {"llm-url", "embed-url", "answer-cache", "config"}) options.push_back({name, true});
+  return options;
+}
+
+std::string server_help() {
+  return option_line("--llm-url URL", "where the map's language-model server is now, if it moved") +
+         option_line("--embed-url URL", "where the map's embedding server is now, if it moved") +
+         option_line("--answer-cache FILE",
+                     "where new answers of those servers are kept (the map itself is never written;\n"
+                     "                     default $XDG_CACHE_HOME/fmloc/answers.sqlite, else ~/.cache/fmloc/answers.sqlite)") +
+         option_line("--config FILE", "a TOML file of these options, keys named like the long flags");
+}
+
+LocalizerOptions localizer_options(const Args& args, const std::string& command, const Sequence* queries) {
+  LocalizerOptions o;
+  o.top_n = args.positive_int("top-n", o.top_n);
+  if (args.last("min-score")) o.min_score = args.number("min-score", 0);
+  if (args.last("top-k")) o.top_k = args.positive_int("top-k", 0);
+  if (args.last("theta")) o.theta = args.number("theta", 0);
+  if (const auto file = args.last("landmarks")) o.landmarks = read_label_file(*file);
+  if (const auto mode = args.last("mode")) {
+    try {
+      o.mode = parse_match_mode(*mode);
+    } catch (const Error& e) {
+      throw Error(std::string("--mode: ") + e.what());
+    }
+  }
+  o.local_candidates = args.positive_int("local-candidates", o.local_candidates);
+  if (const auto file = args.last("local-scores")) {
+    o.local_scores.file = *file;
+    if (queries)
+      for (const Frame& f : queries->frames) o.local_scores.query_names.push_back(f.name);
+  }
+  o.local_scores.are_distances = args.flag("local-scores-are-distances");
+  o.model = args.last("model");
+  o.llm_url = args.last("llm-url");
+  o.embedding_url = args.last("embed-url");
+  o.answer_cache = args.last("answer-cache").value_or(user_answer_cache().string());
+  o.engine = engine_options(args);
+  o.on_progress = progress_lines(command);
+  return o;
+}
+
+Sequence read_queries(const Map& map, const std::string& dir, bool require_poses) {
+  return read_sequence(dir, {.require_poses = require_poses, .require_image_files = map.reads_image_files()});
+}
+
+std::string positional_map(const Args& args, const std::string& usage) {
+  if (args.positionals().empty()) throw Error("the map file is missing: " + usage);
+  return args.positionals().front();
+}
+
+bool print_help_if_asked(const Args& args, const std::string& help) {
+  if (!args.flag("help")) return false;
+  std::fputs(help.c_str(), stdout);
+  return true;
+}
+
+}  // namespace fmloc::cli

@@ -1,0 +1,49 @@
+#pragma once
+// The options the fmloc commands share, parsed into the API's option structs, and their help text,
+// whose defaults are those structs' default values.
+#include <string>
+#include <vector>
+
+#include "cli/args.hpp"
+#include "fmloc/fmloc.hpp"
+
+namespace fmloc::cli {
+
+// --model and how the model is run: --layout, --threads, --batch-size, --max-pixels (and --help).
+std::vector<OptionSpec> with_engine_options(std::vector<OptionSpec> options);
+std::string engine_help(const std::string& model_line);
+ClipOptions engine_options(const Args& args);
+// The --model line of commands that take the synthetic world's model too.
+extern const char* const kModelOrSyntheticHelp;
+
+// What map build records: labels, prompts, the room proposer, θ, the servers (--llm-*, --embed-*,
+// --config).
+std::vector<OptionSpec> with_descriptor_options(std::vector<OptionSpec> options);
+std::string descriptor_help();
+MapBuildOptions map_build_options(const Args& args);
+
+// --top-k and --theta: how descriptors are compared.
+std::vector<OptionSpec> with_match_options(std::vector<OptionSpec> options);
+std::string match_help();
+// --top-n, --min-score, --landmarks, --mode, --online, --local-candidates, --local-scores and
+// --local-scores-are-distances: how queries are ranked.
+std::vector<OptionSpec> with_ranking_options(std::vector<OptionSpec> options);
+std::string ranking_help();
+// --llm-url, --embed-url (where a map's servers are now), --answer-cache and --config.
+std::vector<OptionSpec> with_server_options(std::vector<OptionSpec> options);
+std::string server_help();
+
+// The localizer options of whichever of those groups the command has. queries: the sequence to be
+// localized, whose names are the rows of a --local-scores .npy file.
+LocalizerOptions localizer_options(const Args& args, const std::string& command, const Sequence* queries = nullptr);
+
+// The sequence of a map's queries: image files required where the map's model reads them.
+Sequence read_queries(const Map& map, const std::string& dir, bool require_poses);
+
+// The map file named by the first positional argument.
+std::string positional_map(const Args& args, const std::string& usage);
+
+// Prints help and returns true when --help was given.
+bool print_help_if_asked(const Args& args, const std::string& help);
+
+}  // namespace fmloc::cli

@@ -1,0 +1,11 @@
+#pragma once
+// The library's side of fmloc/log.hpp: a warning goes to the caller's callback, or nowhere.
+#include <string_view>
+
+#include "fmloc/log.hpp"
+
+namespace fmloc {
+
+void log_warning(std::string_view message);
+
+}  // namespace fmloc

@@ -1,0 +1,78 @@
+#include "map/answer_cache.hpp"
+
+#include <sqlite3.h>
+
+#include <system_error>
+
+namespace fmloc {
+namespace {
+
+// PRAGMA application_id of an answer cache, "FMLA" (a map is "FMLO").
+constexpr int kAnswerCacheApplicationId = 0x464D4C41;
+
+}  // namespace
+
+std::optional<std::string> MemoryAnswerCache::get(const std::string& key) {
+  const std::lock_guard lock(mutex_);
+  const auto it = answers_.find(key);
+  if (it == answers_.end()) return std::nullopt;
+  return it->second;
+}
+
+void MemoryAnswerCache::put(const std::string& key, const std::string& value) {
+  const std::lock_guard lock(mutex_);
+  answers_[key] = value;
+}
+
+namespace {
+
+sqlite::Database open_cache_file(const std::filesystem::path& file) {
+  std::error_code ec;
+  if (file.has_parent_path()) std::filesystem::create_directories(file.parent_path(), ec);
+  sqlite::Database db(file, SQLITE_OPEN_READWRITE | SQLITE_OPEN_CREATE);
+  sqlite::Statement id(db, "PRAGMA application_id");
+  id.step();
+  const std::int64_t application_id = id.column_int(0);
+  sqlite::Statement tables(db, "SELECT count(*) FROM sqlite_master");
+  tables.step();
+  if (tables.column_int(0) == 0) {
+    db.exec(("PRAGMA application_id = " + std::to_string(kAnswerCacheApplicationId) +
+             "; CREATE TABLE IF NOT EXISTS answers (key TEXT PRIMARY KEY, answer TEXT NOT NULL)")
+                .c_str());
+  } else if (application_id != kAnswerCacheApplicationId) {
+    throw db.error("not an fmloc answer cache (LocalizerOptions::answer_cache names another file)");
+  }
+  return db;
+}
+
+}  // namespace
+
+SqliteAnswerCache::SqliteAnswerCache(const std::filesystem::path& file) : db_(open_cache_file(file)) {}
+
+std::optional<std::string> SqliteAnswerCache::get(const std::string& key) {
+  const std::lock_guard lock(mutex_);
+  sqlite::Statement select(db_, "SELECT answer FROM answers WHERE key = ?1");
+  select.bind_text(1, key);
+  if (!select.step()) return std::nullopt;
+  return select.column_text(0);
+}
+
+void SqliteAnswerCache::put(const std::string& key, const std::string& value) {
+  const std::lock_guard lock(mutex_);
+  sqlite::Statement insert(db_, "INSERT OR REPLACE INTO answers (key, answer) VALUES (?1, ?2)");
+  insert.bind_text(1, key).bind_text(2, value);
+  insert.run();
+}
+
+std::optional<std::string> LayeredAnswerCache::get(const std::string& key) {
+  const auto it = stored_.find(key);
+  if (it != stored_.end()) return it->second;
+  return next_.get(key);
+}
+
+std::unique_ptr<AnswerCache> open_answer_cache(const std::filesystem::path& file) {
+  if (file.empty()) return std::make_unique<MemoryAnswerCache>();
+  return std::make_unique<SqliteAnswerCache>(file);
+}
+
+}  // namespace fmloc
