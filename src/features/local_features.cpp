@@ -1,6 +1,7 @@
 #include "features/local_features.hpp"
 
 #include <algorithm>
+#include <array>
 #include <bit>
 #include <charconv>
 #include <cmath>
@@ -82,6 +83,63 @@ cv::Mat gray_of(const Image& image) {
   }
   return gray;
 }
+
+// A query descriptor's nearest reference descriptor, its distance, and the second-nearest distance.
+struct NearestTwo {
+  int best, best_index, second;
+};
+
+// The Hamming distances of one query descriptor (q, four words) to the m reference descriptors
+// (word k of reference j at wk[j], distances[j] scratch space), and each reference's nearest query
+// so far updated with query i.
+using HammingDistances = NearestTwo (*)(const std::array<std::uint64_t, 4>& q, const std::uint64_t* w0,
+                                 const std::uint64_t* w1, const std::uint64_t* w2, const std::uint64_t* w3, int m,
+                                 int i, int* distances, int* reference_best_distance, int* reference_best_query);
+
+[[gnu::always_inline]] inline NearestTwo hamming_distances_of(const std::array<std::uint64_t, 4>& q, const std::uint64_t* w0,
+                                                       const std::uint64_t* w1, const std::uint64_t* w2,
+                                                       const std::uint64_t* w3, int m, int i, int* distances,
+                                                       int* reference_best_distance, int* reference_best_query) {
+  int best = std::numeric_limits<int>::max();
+  for (int j = 0; j < m; ++j) {
+    const int d = std::popcount(q[0] ^ w0[j]) + std::popcount(q[1] ^ w1[j]) + std::popcount(q[2] ^ w2[j]) +
+                  std::popcount(q[3] ^ w3[j]);
+    distances[j] = d;
+    best = std::min(best, d);
+    const bool nearer = d < reference_best_distance[j];
+    reference_best_distance[j] = nearer ? d : reference_best_distance[j];
+    reference_best_query[j] = nearer ? i : reference_best_query[j];
+  }
+  const int best_index = int(std::find(distances, distances + m, best) - distances);
+  distances[best_index] = std::numeric_limits<int>::max();
+  return {best, best_index, *std::min_element(distances, distances + m)};
+}
+
+// The same loop compiled for AVX-512's vector popcount, AVX2, the popcnt instruction and x86-64's
+// baseline; a build may assume none of them, so the CPU's best is picked at run time. Integer
+// arithmetic: every one gives the same answer.
+#define FMLOC_HAMMING_FOR(name, isa)                                                                               \
+  [[gnu::target(isa)]] NearestTwo name(const std::array<std::uint64_t, 4>& q, const std::uint64_t* w0,                \
+                                   const std::uint64_t* w1, const std::uint64_t* w2, const std::uint64_t* w3, int m, \
+                                   int i, int* d, int* best_d, int* best_q) {                                        \
+    return hamming_distances_of(q, w0, w1, w2, w3, m, i, d, best_d, best_q);                                         \
+  }
+FMLOC_HAMMING_FOR(hamming_avx512, "avx512f,avx512bw,avx512vl,avx512vpopcntdq")
+FMLOC_HAMMING_FOR(hamming_avx2, "avx2,bmi2,popcnt")
+FMLOC_HAMMING_FOR(hamming_popcnt, "popcnt")
+#undef FMLOC_HAMMING_FOR
+
+HammingDistances pick_hamming_distances() {
+  __builtin_cpu_init();
+  if (__builtin_cpu_supports("avx512vpopcntdq") && __builtin_cpu_supports("avx512bw") &&
+      __builtin_cpu_supports("avx512vl"))
+    return hamming_avx512;
+  if (__builtin_cpu_supports("avx2") && __builtin_cpu_supports("popcnt")) return hamming_avx2;
+  if (__builtin_cpu_supports("popcnt")) return hamming_popcnt;
+  return hamming_distances_of;
+}
+
+const HammingDistances hamming_distances = pick_hamming_distances();
 
 std::uint64_t load_u64(const std::uint8_t* p) {
   std::uint64_t v;
@@ -200,21 +258,10 @@ int local_feature_score(const LocalFeatures& query, const LocalFeatures& referen
   for (int i = 0; i < n; ++i) {
     const std::uint8_t* q = query.descriptors.data() + std::size_t(i) * kOrbDescriptorBytes;
     const std::uint64_t q0 = load_u64(q), q1 = load_u64(q + 8), q2 = load_u64(q + 16), q3 = load_u64(q + 24);
-    int best = std::numeric_limits<int>::max();
-    for (int j = 0; j < m; ++j) {
-      const int d = std::popcount(q0 ^ w0[j]) + std::popcount(q1 ^ w1[j]) + std::popcount(q2 ^ w2[j]) +
-                    std::popcount(q3 ^ w3[j]);
-      distances[j] = d;
-      best = std::min(best, d);
-      const bool nearer = d < reference_best_distance[j];
-      reference_best_distance[j] = nearer ? d : reference_best_distance[j];
-      reference_best_query[j] = nearer ? i : reference_best_query[j];
-    }
-    const int best_index = int(std::find(distances, distances + m, best) - distances);
-    distances[best_index] = std::numeric_limits<int>::max();
-    const int second = *std::min_element(distances, distances + m);
-    if (best < options.ratio * second) {
-      scratch.query_best[i] = best_index;
+    const NearestTwo nearest = hamming_distances({q0, q1, q2, q3}, w0, w1, w2, w3, m, i, distances,
+                                                 reference_best_distance, reference_best_query);
+    if (nearest.best < options.ratio * nearest.second) {
+      scratch.query_best[i] = nearest.best_index;
       ++candidates;
     }
   }
