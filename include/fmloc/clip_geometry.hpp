@@ -4,6 +4,8 @@
 #include <array>
 #include <string>
 
+#include "fmloc/image.hpp"
+
 namespace fmloc {
 
 enum class Activation {
@@ -37,16 +39,6 @@ struct ClipGeometry {
 
   int grid() const { return image_size / patch_size; }
   int image_tokens() const { return grid() * grid() + 1; }  // patches plus the class token
-};
-
-// Image normalisation (after the resize of the shorter side to image_size and the centre crop).
-// The defaults are openai/CLIP's constants, rounded to float32 as torch does it (decimal to double,
-// then to float), as values read from a config file are.
-struct ImageNormalization {
-  std::array<float, 3> mean{static_cast<float>(0.48145466), static_cast<float>(0.4578275),
-                            static_cast<float>(0.40821073)};
-  std::array<float, 3> std{static_cast<float>(0.26862954), static_cast<float>(0.26130258),
-                           static_cast<float>(0.27577711)};
 };
 
 }  // namespace fmloc

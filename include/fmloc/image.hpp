@@ -7,6 +7,7 @@
 //
 //   cv::Mat frame = ...;  // OpenCV's BGR
 //   fmloc::ImageInput input(fmloc::ImageView{frame.data, frame.cols, frame.rows, frame.step, fmloc::PixelFormat::BGR8});
+#include <array>
 #include <cstddef>
 #include <cstdint>
 #include <filesystem>
@@ -55,6 +56,16 @@ class ImageInput {
   std::filesystem::path file_;
   std::span<const std::uint8_t> bytes_;
   ImageView pixels_;
+};
+
+// Image normalisation (after the resize of the shorter side to image_size and the centre crop).
+// The defaults are openai/CLIP's constants, rounded to float32 as torch does it (decimal to double,
+// then to float), as values read from a config file are.
+struct ImageNormalization {
+  std::array<float, 3> mean{static_cast<float>(0.48145466), static_cast<float>(0.4578275),
+                            static_cast<float>(0.40821073)};
+  std::array<float, 3> std{static_cast<float>(0.26862954), static_cast<float>(0.26130258),
+                           static_cast<float>(0.27577711)};
 };
 
 }  // namespace fmloc

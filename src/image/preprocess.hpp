@@ -4,7 +4,7 @@
 // output is bit-identical to it.
 #include <array>
 
-#include "fmloc/clip_geometry.hpp"
+#include "fmloc/image.hpp"
 #include "image/image.hpp"
 
 namespace fmloc {
