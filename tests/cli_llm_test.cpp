@@ -71,15 +71,33 @@ TEST_F(CliLlm, BuildAndLocalizeAskTheServerOnceAndCacheTheAnswers) {
 
   const auto info = run_cli({"map", "info", map()});
   EXPECT_NE(info.out.find("openai-compatible completions " + server_.url()), std::string::npos) << info.out;
+  const int after_build = server_.requests("/v1/completions");
 
-  const auto first = localize("first.csv");
+  // Localization never writes the map: it works in a read-only folder, and the answers the server
+  // gives now go to the answer cache instead.
+  const fs::path folder = dir_ / "readonly";
+  fs::create_directories(folder);
+  fs::copy_file(map(), folder / "map.sqlite");
+  const std::string map_bytes = read_file(folder / "map.sqlite");
+  fs::permissions(folder / "map.sqlite", fs::perms::owner_read);
+  fs::permissions(folder, fs::perms::owner_read | fs::perms::owner_exec);
+  const auto localize_readonly = [&](const std::string& out) {
+    return run_cli({"localize", "--map", (folder / "map.sqlite").string(), "--sequence", (dir_ / "query").string(),
+                    "--out", (dir_ / out).string(), "--answer-cache", (dir_ / "answers.sqlite").string()});
+  };
+  const auto first = localize_readonly("first.csv");
   ASSERT_EQ(first.exit_code, 0) << first.err;
   const int after_first = server_.requests("/v1/completions");
   EXPECT_EQ(after_first, distinct_prompts("/v1/completions"));  // a prompt asked before is not asked again
-  const auto second = localize("second.csv");
+  EXPECT_GT(after_first, after_build);  // the queries ask new prompts, whose answers the cache keeps
+  EXPECT_TRUE(fs::exists(dir_ / "answers.sqlite"));
+  const auto second = localize_readonly("second.csv");
   ASSERT_EQ(second.exit_code, 0) << second.err;
-  EXPECT_EQ(server_.requests("/v1/completions"), after_first);  // every answer came from the map's cache
+  EXPECT_EQ(server_.requests("/v1/completions"), after_first);  // every answer came from the map or the cache
   EXPECT_EQ(read_file(dir_ / "first.csv"), read_file(dir_ / "second.csv"));
+  fs::permissions(folder, fs::perms::owner_all);
+  EXPECT_EQ(read_file(folder / "map.sqlite"), map_bytes);
+  EXPECT_EQ(std::distance(fs::directory_iterator(folder), fs::directory_iterator()), 1);
   const std::string results = read_file(dir_ / "first.csv");
   EXPECT_TRUE(results.starts_with("query,rank,reference,score,s_obj,s_room,room,objects,tx,ty,tz,qx,qy,qz,qw\n"));
   // The rooms come from the answers: "the office\\nbecause" -> office, "hallway, maybe" -> hallway.
