@@ -6,6 +6,7 @@
 #include <cstdlib>
 #include <numeric>
 #include <optional>
+#include <thread>
 
 #include "io/parallel.hpp"
 #include "llm/http_client.hpp"
@@ -359,6 +360,22 @@ TEST_F(LlmClient, KeepsAtMostMaxInFlightRequestsOpen) {
   EXPECT_EQ(server.requests("/v1/completions"), 12);
   EXPECT_EQ(server.max_concurrent(), 3);
   for (const auto& a : answers) EXPECT_EQ(a, kFiveRooms);
+}
+
+// One client, several threads of the caller's own (what ThreadSanitizer checks: scripts/tsan.sh).
+TEST_F(LlmClient, OneClientServesSeveralThreads) {
+  OpenAiTestServer server;
+  HttpOptions options = fast_options();
+  options.max_in_flight = 2;
+  OpenAiClient client(server.url(), options);
+  std::vector<std::vector<std::string>> answers(6);
+  std::vector<std::thread> threads;
+  for (std::size_t i = 0; i < answers.size(); ++i)
+    threads.emplace_back([&, i] { answers[i] = client.completions("test-model", "prompt " + std::to_string(i), five_samples()); });
+  for (std::thread& t : threads) t.join();
+  for (const auto& a : answers) EXPECT_EQ(a, kFiveRooms);
+  EXPECT_EQ(server.requests("/v1/completions"), 6);
+  EXPECT_LE(server.max_concurrent(), 2);
 }
 
 TEST_F(LlmClient, ParallelForRethrowsTheFirstFailure) {

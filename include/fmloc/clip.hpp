@@ -40,7 +40,7 @@ enum class WeightLayout {
 
 struct ClipOptions {
   WeightLayout layout = WeightLayout::Auto;
-  int threads = 0;                            // 0: all cores
+  int threads = 0;                            // 0: all cores (or OMP_NUM_THREADS when set)
   std::uint64_t max_image_pixels = 89478485;  // larger images are refused (decompression bombs)
   int batch_size = 16;                        // images encoded per forward pass
 };

@@ -94,8 +94,9 @@ void gemm_nn(int m, int n, int k, const float* a, int lda, const float* b, int l
 }
 
 void set_compute_threads(int threads) {
-  if (threads <= 0) threads = static_cast<int>(std::thread::hardware_concurrency());
-  omp_set_num_threads(threads > 0 ? threads : 1);
+  // OpenMP's own default, read before fmloc first changes it: every core, or OMP_NUM_THREADS.
+  static const int default_threads = std::max(1, omp_get_max_threads());
+  omp_set_num_threads(threads > 0 ? threads : default_threads);
 }
 
 std::string kernel_isa() {
