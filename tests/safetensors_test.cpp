@@ -77,7 +77,7 @@ TEST(Safetensors, RejectsCorruptFiles) {
       {"empty", "", "not a safetensors file"},
       {"short", "abc", "not a safetensors file"},
       {"header_beyond", file_with_header(good, "12345678").substr(0, 20), "beyond the file"},
-      {"bad_json", file_with_header("{\"a\":", ""), "not valid JSON"},
+      {"bad_json", file_with_header("{\"a\":", ""), "header: invalid JSON"},
       {"not_object", file_with_header("[1,2]", ""), "not a JSON object"},
       {"bad_dtype", file_with_header(R"({"a":{"dtype":"F8","shape":[2],"data_offsets":[0,2]}})", "ab"),
        "unsupported dtype"},

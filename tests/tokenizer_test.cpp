@@ -265,7 +265,7 @@ TEST(TokenizerErrors, HuggingFaceFileProblemsNameTheFile) {
   };
   const auto bad = dir / "vocab.json";
   test::write_bytes(bad, "{\"a\": 0,");
-  EXPECT_NE(load(bad, merges).find(bad.string() + ": not valid JSON"), std::string::npos);
+  EXPECT_NE(load(bad, merges).find(bad.string() + ": invalid JSON"), std::string::npos);
   EXPECT_EQ(load(write_vocab(nlohmann::json::array({1, 2})), merges),
             bad.string() + ": not a JSON object of token ids");
 

@@ -38,11 +38,13 @@ enum class WeightLayout {
   OpenClip,     // open_clip_config.json + open_clip_model.safetensors
 };
 
+inline constexpr int kMaxClipBatch = 4096;
+
 struct ClipOptions {
   WeightLayout layout = WeightLayout::Auto;
   int threads = 0;                            // 0: all cores (or OMP_NUM_THREADS when set)
   std::uint64_t max_image_pixels = 89478485;  // larger images are refused (decompression bombs)
-  int batch_size = 16;                        // images encoded per forward pass
+  int batch_size = 16;                        // images encoded per forward pass, at most kMaxClipBatch
 };
 
 // What was loaded, for logs and for recording a model's identity.

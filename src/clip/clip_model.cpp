@@ -35,6 +35,10 @@ struct ClipModel::Impl {
 };
 
 ClipModel ClipModel::load(const fs::path& dir, const ClipOptions& options) {
+  if (options.batch_size < 1 || options.batch_size > kMaxClipBatch)
+    throw Error("ClipOptions::batch_size must be 1 to " + std::to_string(kMaxClipBatch) + ", not " +
+                std::to_string(options.batch_size));
+  if (options.threads < 0) throw Error("ClipOptions::threads must be 0 (all cores) or more");
   ClipModelInfo info = locate_model_files(dir, options.layout);
   const bool hf = info.layout == WeightLayout::HuggingFace;
   ClipGeometry geometry;
@@ -85,7 +89,8 @@ float ClipModel::logit_scale_exp() const { return std::exp(impl_->weights.logit_
 std::vector<std::int32_t> ClipModel::tokenize(std::string_view text) const { return impl_->tokenizer.encode(text); }
 
 std::vector<std::int32_t> ClipModel::input_ids(std::string_view text) const {
-  return fit_to_context(impl_->tokenizer.encode(text), impl_->geometry.context_length, impl_->tokenizer.eot_id());
+  const int context = impl_->geometry.context_length;
+  return fit_to_context(impl_->tokenizer.encode(text, context), context, impl_->tokenizer.eot_id());
 }
 
 TextEncoding ClipModel::encode_texts(std::span<const std::string> texts) {
@@ -203,12 +208,15 @@ ImageEncoding ClipModel::encode_pixels(Matrix pixels) {
 
 void ClipModel::Impl::encode_image_batch(const float* pixels, int count, float* pooled, float* embeds) {
   const int s = geometry.image_size, p = geometry.patch_size, grid = geometry.grid(), w = geometry.vision.width;
-  const int tokens = geometry.image_tokens(), patch_len = 3 * p * p, n_patches = count * grid * grid;
+  // Sizes in size_t: the caps of model_config.hpp keep each below 2^31, not their products.
+  const int tokens = geometry.image_tokens(), patch_len = 3 * p * p;
+  const std::int64_t n_patches = static_cast<std::int64_t>(count) * grid * grid;
   // im2col: one row per patch, ordered (channel, y, x) like the rows of conv1's weight.
   float* cols = workspace.patches(static_cast<std::size_t>(n_patches) * patch_len);
 #pragma omp parallel for
-  for (int q = 0; q < n_patches; ++q) {
-    const int image = q / (grid * grid), py = (q / grid) % grid, px = q % grid;
+  for (std::int64_t q = 0; q < n_patches; ++q) {
+    const int image = static_cast<int>(q / (grid * grid)), py = static_cast<int>((q / grid) % grid),
+              px = static_cast<int>(q % grid);
     float* dst = cols + static_cast<std::size_t>(q) * patch_len;
     for (int c = 0; c < 3; ++c)
       for (int y = 0; y < p; ++y) {
@@ -217,15 +225,15 @@ void ClipModel::Impl::encode_image_batch(const float* pixels, int count, float* 
       }
   }
   float* embedded = workspace.normed(static_cast<std::size_t>(n_patches) * w);  // free until the blocks run
-  weights.vision.patch_embed.forward(cols, n_patches, embedded);
+  weights.vision.patch_embed.forward(cols, static_cast<int>(n_patches), embedded);
 
   // Class token first, then the patches, each plus its positional embedding.
   float* x = workspace.activations(static_cast<std::size_t>(count) * tokens * w);
   const float* pos = weights.vision.positional_embedding.data();
   const float* cls = weights.vision.class_embedding.data();
 #pragma omp parallel for
-  for (int r = 0; r < count * tokens; ++r) {
-    const int t = r % tokens;
+  for (std::int64_t r = 0; r < static_cast<std::int64_t>(count) * tokens; ++r) {
+    const int t = static_cast<int>(r % tokens);
     const float* src = t == 0 ? cls : embedded + (static_cast<std::size_t>(r / tokens) * grid * grid + t - 1) * w;
     float* dst = x + static_cast<std::size_t>(r) * w;
     for (int c = 0; c < w; ++c) dst[c] = src[c] + pos[static_cast<std::size_t>(t) * w + c];

@@ -4,6 +4,7 @@
 #include <nlohmann/json.hpp>
 
 #include "fmloc/error.hpp"
+#include "io/json.hpp"
 #include "fmloc/files.hpp"
 
 namespace fmloc {
@@ -46,20 +47,20 @@ class ConfigObject {
     }
     const json& v = object_[key];
     if (!v.is_number_integer() || v.get<long long>() <= 0 || v.get<long long>() > (1 << 24))
-      fail(key, "must be a positive integer, found " + v.dump());
+      fail(key, "must be a positive integer, found " + json_summary(v));
     return v.get<int>();
   }
 
   double positive_number(const std::string& key, double fallback) const {
     if (!has(key)) return fallback;
     const json& v = object_[key];
-    if (!v.is_number() || !(v.get<double>() > 0)) fail(key, "must be a positive number, found " + v.dump());
+    if (!v.is_number() || !(v.get<double>() > 0)) fail(key, "must be a positive number, found " + json_summary(v));
     return v.get<double>();
   }
 
   bool boolean(const std::string& key, bool fallback) const {
     if (!has(key)) return fallback;
-    if (!object_[key].is_boolean()) fail(key, "must be true or false, found " + object_[key].dump());
+    if (!object_[key].is_boolean()) fail(key, "must be true or false, found " + json_summary(object_[key]));
     return object_[key].get<bool>();
   }
 
@@ -67,14 +68,14 @@ class ConfigObject {
     if (!has(key)) return fallback;
     const json& v = object_[key];
     if (!v.is_array() || v.size() != 3 || !v[0].is_number() || !v[1].is_number() || !v[2].is_number())
-      fail(key, "must be a list of 3 numbers, found " + v.dump());
+      fail(key, "must be a list of 3 numbers, found " + json_summary(v));
     return {v[0].get<float>(), v[1].get<float>(), v[2].get<float>()};
   }
 
   // Options whose non-default values change the architecture into one fmloc does not implement.
   void require_default(const std::string& key, const json& expected) const {
     if (has(key) && object_[key] != expected)
-      fail(key, "= " + object_[key].dump() + " is not supported (fmloc implements " + expected.dump() + ")");
+      fail(key, "= " + json_summary(object_[key]) + " is not supported (fmloc implements " + expected.dump() + ")");
   }
   void require_absent(const std::string& key, const std::string& why) const {
     if (has(key)) fail(key, "is not supported: " + why);
@@ -87,7 +88,7 @@ class ConfigObject {
     if (name == "quick_gelu") return Activation::QuickGelu;
     if (name == "gelu") return Activation::Gelu;
     if (name == "gelu_new" || name == "gelu_pytorch_tanh") return Activation::GeluTanh;
-    fail(key, "= " + v.dump() + " is not supported (quick_gelu, gelu, gelu_new, gelu_pytorch_tanh)");
+    fail(key, "= " + json_summary(v) + " is not supported (quick_gelu, gelu, gelu_new, gelu_pytorch_tanh)");
   }
 
   const std::filesystem::path& file() const { return file_; }
@@ -99,19 +100,43 @@ class ConfigObject {
 };
 
 json parse_json_file(const std::filesystem::path& path) {
-  const std::string text = read_file(path);
-  try {
-    json j = json::parse(text);
-    if (!j.is_object()) throw Error(path.string() + ": not a JSON object");
-    return j;
-  } catch (const json::exception& e) {
-    throw Error(path.string() + ": invalid JSON: " + e.what());
-  }
+  json j = parse_json(read_file(path), path.string());
+  if (!j.is_object()) throw Error(path.string() + ": not a JSON object");
+  return j;
 }
 
 void check_heads(const ConfigObject& cfg, const std::string& key, const TowerGeometry& t) {
   if (t.width % t.heads != 0)
     cfg.fail(key, "= " + std::to_string(t.heads) + " does not divide the width " + std::to_string(t.width));
+}
+
+// The MLP width a ratio gives, refused past the cap before it is rounded to an int.
+int mlp_width(const ConfigObject& cfg, int width, double ratio) {
+  const double hidden = width * ratio;
+  if (!(hidden >= 1 && hidden <= kMaxClipMlpWidth))
+    cfg.fail("mlp_ratio", "gives an MLP width of " + std::to_string(hidden) + ", outside 1.." +
+                              std::to_string(kMaxClipMlpWidth));
+  return static_cast<int>(std::lround(hidden));
+}
+
+// The caps every geometry must fit, so that no size fmloc computes from them can overflow: the
+// largest real checkpoints (ViT-L/14@336, OpenCLIP ViT-bigG/14) are well inside them.
+void check_caps(const std::filesystem::path& file, const ClipGeometry& g) {
+  const auto at_most = [&](const char* what, long long value, long long cap) {
+    if (value > cap)
+      throw Error(file.string() + ": " + what + " " + std::to_string(value) + " is larger than fmloc's limit of " +
+                  std::to_string(cap));
+  };
+  at_most("image size", g.image_size, kMaxClipImageSize);
+  at_most("patches per image", static_cast<long long>(g.grid()) * g.grid(), kMaxClipPatches);
+  at_most("context length", g.context_length, kMaxClipContext);
+  at_most("vocabulary size", g.vocab_size, kMaxClipVocabulary);
+  at_most("embedding dimension", g.embed_dim, kMaxClipWidth);
+  for (const auto& [name, tower] : {std::pair{"vision", &g.vision}, std::pair{"text", &g.text}}) {
+    at_most((std::string(name) + " width").c_str(), tower->width, kMaxClipWidth);
+    at_most((std::string(name) + " MLP width").c_str(), tower->mlp_hidden, kMaxClipMlpWidth);
+    at_most((std::string(name) + " layers").c_str(), tower->layers, kMaxClipLayers);
+  }
 }
 
 }  // namespace
@@ -120,7 +145,7 @@ ClipGeometry read_hf_config(const std::filesystem::path& path) {
   const json j = parse_json_file(path);
   const ConfigObject root(path, j, "");
   if (root.has("model_type") && j["model_type"] != "clip")
-    root.fail("model_type", "= " + j["model_type"].dump() + " is not a CLIP model (expected \"clip\")");
+    root.fail("model_type", "= " + json_summary(j["model_type"]) + " is not a CLIP model (expected \"clip\")");
   const ConfigObject text = root.child("text_config"), vision = root.child("vision_config");
 
   ClipGeometry g;
@@ -153,6 +178,7 @@ ClipGeometry read_hf_config(const std::filesystem::path& path) {
   for (const ConfigObject* tower : {&text, &vision})
     if (tower->has("projection_dim") && tower->positive_int("projection_dim") != g.embed_dim)
       tower->fail("projection_dim", "disagrees with the top-level projection_dim " + std::to_string(g.embed_dim));
+  check_caps(path, g);
   return g;
 }
 
@@ -211,7 +237,7 @@ OpenClipConfig read_open_clip_config(const std::filesystem::path& path) {
   g.vision.heads = vision.positive_int("heads", g.vision.width / head_width);
   if (g.vision.width / g.vision.heads != head_width && vision.has("head_width") && vision.has("heads"))
     vision.fail("heads", "disagrees with head_width");
-  g.vision.mlp_hidden = static_cast<int>(std::lround(g.vision.width * vision.positive_number("mlp_ratio", 4.0)));
+  g.vision.mlp_hidden = mlp_width(vision, g.vision.width, vision.positive_number("mlp_ratio", 4.0));
   g.vision.activation = activation;
   g.vision.layer_norm_eps = eps;
   check_heads(vision, "heads", g.vision);
@@ -222,11 +248,12 @@ OpenClipConfig read_open_clip_config(const std::filesystem::path& path) {
   g.text.width = text.positive_int("width", 512);
   g.text.heads = text.positive_int("heads", 8);
   g.text.layers = text.positive_int("layers", 12);
-  g.text.mlp_hidden = static_cast<int>(std::lround(g.text.width * text.positive_number("mlp_ratio", 4.0)));
+  g.text.mlp_hidden = mlp_width(text, g.text.width, text.positive_number("mlp_ratio", 4.0));
   g.text.activation = activation;
   g.text.layer_norm_eps = eps;
   check_heads(text, "heads", g.text);
 
+  check_caps(path, g);
   OpenClipConfig result{g, std::nullopt};
   if (hub_layout && top.has("preprocess_cfg")) {
     const ConfigObject pre = top.child("preprocess_cfg");

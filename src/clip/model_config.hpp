@@ -9,6 +9,17 @@
 
 namespace fmloc {
 
+// The largest geometry fmloc loads (configs past it are refused naming the file): far above the
+// largest real checkpoints (ViT-L/14@336: image 336, width 1024 x 24; OpenCLIP ViT-bigG/14: width
+// 1664 x 48, text 1280 x 32), and small enough that no size computed from them overflows.
+inline constexpr int kMaxClipImageSize = 1024;
+inline constexpr int kMaxClipPatches = 4096;  // per image: a 64 x 64 grid
+inline constexpr int kMaxClipWidth = 8192;
+inline constexpr int kMaxClipMlpWidth = 65536;
+inline constexpr int kMaxClipLayers = 128;
+inline constexpr int kMaxClipContext = 1024;
+inline constexpr int kMaxClipVocabulary = 1000000;
+
 // config.json of a CLIPModel. Keys left out take CLIPTextConfig / CLIPVisionConfig defaults.
 ClipGeometry read_hf_config(const std::filesystem::path& config_json);
 

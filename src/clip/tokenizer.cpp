@@ -13,6 +13,7 @@
 
 #include "clip/unicode_tables.hpp"
 #include "fmloc/error.hpp"
+#include "io/json.hpp"
 #include "fmloc/files.hpp"
 
 namespace fmloc {
@@ -421,12 +422,7 @@ Tokenizer Tokenizer::from_bpe_file(const std::filesystem::path& gz) {
 
 Tokenizer Tokenizer::from_hf_files(const std::filesystem::path& vocab_json,
                                    const std::filesystem::path& merges_txt) {
-  nlohmann::json json;
-  try {
-    json = nlohmann::json::parse(read_file(vocab_json));
-  } catch (const nlohmann::json::exception& e) {
-    throw Error(vocab_json.string() + ": not valid JSON: " + e.what());
-  }
+  const nlohmann::json json = parse_json(read_file(vocab_json), vocab_json.string());
   if (!json.is_object()) throw Error(vocab_json.string() + ": not a JSON object of token ids");
   std::unordered_map<std::string_view, std::int32_t> vocab;  // keys point into json
   vocab.reserve(json.size());
@@ -436,7 +432,7 @@ Tokenizer Tokenizer::from_hf_files(const std::filesystem::path& vocab_json,
     const nlohmann::json& id = it.value();
     if (!id.is_number_integer() || id.get<std::int64_t>() < 0 ||
         id.get<std::int64_t>() >= static_cast<std::int64_t>(json.size()) || seen[id.get<std::size_t>()]) {
-      throw Error(vocab_json.string() + ": token " + in_quotes(token) + " has id " + id.dump() +
+      throw Error(vocab_json.string() + ": token " + in_quotes(token) + " has id " + json_summary(id) +
                   ": the ids must be 0.." + std::to_string(json.size() - 1) + ", each once");
     }
     seen[id.get<std::size_t>()] = true;
@@ -487,11 +483,11 @@ Tokenizer::Tokenizer(const std::unordered_map<std::string_view, std::int32_t>& v
 
 // simple_tokenizer.py's bpe(): repeatedly join every non-overlapping occurrence (left to right)
 // of the lowest-ranked adjacent pair until no adjacent pair is a merge.
-void Tokenizer::append_bpe(std::string_view piece, std::vector<std::int32_t>& ids) const {
+void Tokenizer::append_bpe(std::string_view piece, bool end_of_word, std::vector<std::int32_t>& ids) const {
   std::vector<std::int32_t> word;
   word.reserve(piece.size());
   for (char c : piece) word.push_back(byte_ids_[static_cast<unsigned char>(c)]);
-  word.back() = byte_end_ids_[static_cast<unsigned char>(piece.back())];
+  if (end_of_word) word.back() = byte_end_ids_[static_cast<unsigned char>(piece.back())];
 
   while (word.size() > 1) {
     const Merge* best = nullptr;
@@ -517,16 +513,18 @@ void Tokenizer::append_bpe(std::string_view piece, std::vector<std::int32_t>& id
   ids.insert(ids.end(), word.begin(), word.end());
 }
 
-std::vector<std::int32_t> Tokenizer::encode(std::string_view text) const {
+std::vector<std::int32_t> Tokenizer::encode(std::string_view text, std::size_t max_tokens) const {
   std::vector<std::int32_t> ids{sot_id_};
   for (const std::string& piece : detail::pretokenize(text)) {
+    if (ids.size() > max_tokens) return ids;
     // The special tokens are in the vocabulary as they are; simple_tokenizer never BPEs them.
     if (piece == kStartOfText) {
       ids.push_back(sot_id_);
     } else if (piece == kEndOfText) {
       ids.push_back(eot_id_);
     } else {
-      append_bpe(piece, ids);
+      for (std::size_t start = 0; start < piece.size() && ids.size() <= max_tokens; start += kMaxBpePiece)
+        append_bpe(std::string_view(piece).substr(start, kMaxBpePiece), start + kMaxBpePiece >= piece.size(), ids);
     }
   }
   ids.push_back(eot_id_);

@@ -6,6 +6,7 @@
 // would give (one U+FFFD per maximal invalid subsequence).
 #include <array>
 #include <cstdint>
+#include <cstddef>
 #include <filesystem>
 #include <span>
 #include <string>
@@ -25,7 +26,13 @@ class Tokenizer {
                                  const std::filesystem::path& merges_txt);
 
   // [sot] + the BPE ids of text + [eot]; no padding, no truncation. Safe to call concurrently.
-  std::vector<std::int32_t> encode(std::string_view text) const;
+  // With max_tokens it stops once it has more than that many ids (the end token may then be
+  // missing): fit_to_context(encode(t, n), n) is fit_to_context(encode(t), n), without the work.
+  std::vector<std::int32_t> encode(std::string_view text, std::size_t max_tokens = SIZE_MAX) const;
+
+  // BPE is quadratic in a piece's length: a longer piece (a run of 200,000 letters) is cut into
+  // pieces of this many bytes first, each BPE'd on its own. Words are far shorter.
+  static constexpr std::size_t kMaxBpePiece = 256;
 
   std::int32_t sot_id() const { return sot_id_; }
   std::int32_t eot_id() const { return eot_id_; }
@@ -39,7 +46,8 @@ class Tokenizer {
   Tokenizer(const std::unordered_map<std::string_view, std::int32_t>& vocab, std::size_t vocab_size,
             std::span<const std::pair<std::string_view, std::string_view>> merges,
             const std::filesystem::path& vocab_file, const std::filesystem::path& merges_file);
-  void append_bpe(std::string_view piece, std::vector<std::int32_t>& ids) const;
+  // end_of_word: the piece ends a word, so its last byte carries "</w>".
+  void append_bpe(std::string_view piece, bool end_of_word, std::vector<std::int32_t>& ids) const;
 
   std::unordered_map<std::uint64_t, Merge> merges_;            // keyed on pair_key(left id, right id)
   std::array<std::int32_t, 256> byte_ids_{}, byte_end_ids_{};  // each byte's token, and with "</w>"

@@ -6,6 +6,7 @@
 #include <nlohmann/json.hpp>
 
 #include "fmloc/error.hpp"
+#include "io/json.hpp"
 #include "fmloc/files.hpp"
 
 namespace fmloc {
@@ -92,12 +93,7 @@ SafetensorsFile::SafetensorsFile(const std::filesystem::path& path) : path_(path
     throw Error(where + "header length " + std::to_string(header_len) + " is beyond the file (" +
                 std::to_string(size) + " bytes)");
   const char* header = reinterpret_cast<const char*>(file_.data() + 8);
-  nlohmann::json json;
-  try {
-    json = nlohmann::json::parse(header, header + header_len);
-  } catch (const nlohmann::json::exception& e) {
-    throw Error(where + "header is not valid JSON: " + e.what());
-  }
+  const nlohmann::json json = parse_json({header, header_len}, path.string() + ": header");
   if (!json.is_object()) throw Error(where + "header is not a JSON object");
 
   const std::uint8_t* buffer = file_.data() + 8 + header_len;
@@ -124,16 +120,16 @@ SafetensorsFile::SafetensorsFile(const std::filesystem::path& path) : path_(path
                                                         return e.name == jd.get<std::string>();
                                                       })
                                        : std::end(kDTypes);
-    if (known == std::end(kDTypes)) throw Error(what + "unsupported dtype " + jd.dump());
+    if (known == std::end(kDTypes)) throw Error(what + "unsupported dtype " + json_summary(jd));
     TensorInfo t{name, known->dtype, {}, nullptr, 0};
     const auto& js = value["shape"];
     if (!js.is_array()) throw Error(what + "shape is not an array");
     std::uint64_t numel = 1;
     for (const auto& d : js) {
-      if (!d.is_number_unsigned()) throw Error(what + "shape " + js.dump() + " is not a list of sizes");
+      if (!d.is_number_unsigned()) throw Error(what + "shape is not a list of sizes");
       const auto dim = d.get<std::uint64_t>();
       if (dim != 0 && numel > std::numeric_limits<std::uint64_t>::max() / 16 / dim)
-        throw Error(what + "shape " + js.dump() + " is too large");
+        throw Error(what + "shape is too large");
       numel *= dim;
       t.shape.push_back(static_cast<std::int64_t>(dim));
     }
