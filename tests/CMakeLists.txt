@@ -17,7 +17,7 @@ target_include_directories(fmloc_tests PRIVATE ${CMAKE_SOURCE_DIR}/src ${CMAKE_C
 # cpp-httplib.
 target_link_libraries(fmloc_tests PRIVATE fmloc fmloc_sim OpenMP::OpenMP_CXX GTest::gtest GTest::gtest_main
                       nlohmann_json::nlohmann_json PNG::PNG JPEG::JPEG ZLIB::ZLIB PkgConfig::HTTPLIB
-                      fmt::fmt opencv_core opencv_imgproc opencv_imgcodecs)
+                      fmt::fmt SQLite::SQLite3 opencv_core opencv_imgproc opencv_imgcodecs)
 target_compile_definitions(fmloc_tests PRIVATE
   FMLOC_CLI_PATH="$<TARGET_FILE:fmloc_cli>" FMLOC_REPO_DATA_DIR="${CMAKE_SOURCE_DIR}/data"
   FMLOC_CONFIGURED_SHARED_DIR="${FMLOC_SHARED_DIR}")

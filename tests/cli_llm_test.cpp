@@ -2,6 +2,7 @@
 // OpenAI-compatible server on 127.0.0.1, with answers cached in the map.
 #include <gtest/gtest.h>
 
+#include <regex>
 #include <set>
 
 #include "fmloc/files.hpp"
@@ -46,8 +47,12 @@ class CliLlm : public testing::Test {
     return args;
   }
   std::string map() const { return (dir_ / "map.sqlite").string(); }
-  test::CommandResult localize(const std::string& out) {
-    return run_cli({"localize", "--map", map(), "--sequence", (dir_ / "query").string(), "--out", (dir_ / out).string()});
+  test::CommandResult localize(const std::string& out, std::vector<std::string> extra = {},
+                               const std::string& sequence = "query") {
+    std::vector<std::string> args = {"localize", "--map", map(), "--sequence", (dir_ / sequence).string(), "--out",
+                                     (dir_ / out).string()};
+    args.insert(args.end(), extra.begin(), extra.end());
+    return run_cli(args);
   }
 
   test::TempDir dir_;
@@ -83,7 +88,8 @@ TEST_F(CliLlm, BuildAndLocalizeAskTheServerOnceAndCacheTheAnswers) {
   fs::permissions(folder, fs::perms::owner_read | fs::perms::owner_exec);
   const auto localize_readonly = [&](const std::string& out) {
     return run_cli({"localize", "--map", (folder / "map.sqlite").string(), "--sequence", (dir_ / "query").string(),
-                    "--out", (dir_ / out).string(), "--answer-cache", (dir_ / "answers.sqlite").string()});
+                    "--out", (dir_ / out).string(), "--answer-cache", (dir_ / "answers.sqlite").string(),
+                    "--llm-url", server_.url()});
   };
   const auto first = localize_readonly("first.csv");
   ASSERT_EQ(first.exit_code, 0) << first.err;
@@ -114,18 +120,75 @@ TEST_F(CliLlm, RoomEmbeddingsFromAnEmbeddingServerAreCachedInTheMap) {
   const auto info = run_cli({"map", "info", map()});
   EXPECT_NE(info.out.find("openai-compatible embeddings " + server_.url() + " model test-model"), std::string::npos)
       << info.out;
-  const auto first = localize("first.csv");
+  const int asked_by_build = server_.requests("/v1/embeddings");
+  EXPECT_GE(asked_by_build, 1);  // the references' rooms, stored in the map
+  const auto first = localize("first.csv", {"--embed-url", server_.url()});
   ASSERT_EQ(first.exit_code, 0) << first.err;
   const int asked = server_.requests("/v1/embeddings");
-  EXPECT_GE(asked, 1);  // one per distinct room label of references and queries
+  EXPECT_GE(asked, asked_by_build);  // and the queries' rooms the references lack, in the answer cache
   EXPECT_EQ(server_.requests("/v1/completions"), 0);
-  const auto second = localize("second.csv");
+  const auto second = localize("second.csv", {"--embed-url", server_.url()});
   ASSERT_EQ(second.exit_code, 0) << second.err;
   EXPECT_EQ(server_.requests("/v1/embeddings"), asked);
   EXPECT_EQ(read_file(dir_ / "first.csv"), read_file(dir_ / "second.csv"));
   const auto orphan = run_cli(build_args({"--embed-model", "test-model", "--rebuild"}));
   EXPECT_EQ(orphan.exit_code, 1);
   EXPECT_NE(orphan.err.find("--embed-model needs --embed-url"), std::string::npos) << orphan.err;
+}
+
+// A map names its servers, but a map may come from anyone: a server is asked only when the user
+// names it in the run; until then cached answers serve, and a missing one fails before any request.
+TEST_F(CliLlm, ServersAMapNamesAreAskedOnlyWhenTheUserNamesThem) {
+  ASSERT_EQ(run_cli(build_args({"--llm-url", server_.url(), "--llm-model", "test-model"})).exit_code, 0);
+  const int asked_by_build = server_.total_requests();
+  // Every answer the reference images need is in the map: offline, no flag, no request.
+  const auto offline = localize("offline.csv", {}, "ref");
+  ASSERT_EQ(offline.exit_code, 0) << offline.err;
+  EXPECT_EQ(server_.total_requests(), asked_by_build);
+  // New images need new answers: refused, naming the server and the flag, and nothing is sent.
+  const auto refused = localize("refused.csv");
+  EXPECT_EQ(refused.exit_code, 1);
+  EXPECT_NE(refused.err.find("come from the server at " + server_.url()), std::string::npos) << refused.err;
+  EXPECT_NE(refused.err.find("nothing was sent: pass that URL as --llm-url"), std::string::npos) << refused.err;
+  EXPECT_EQ(server_.total_requests(), asked_by_build);
+  // The same for the other commands that describe new images: landmarks learn and eval --compare.
+  test::write_bytes(dir_ / "query" / "poses.csv",
+                    "image,tx,ty,tz,qx,qy,qz,qw,room\npillow_hopper_gray.jpg,1,0,0,0,0,0,1,office\n"
+                    "vpr_q3_portrait.jpg,2,0,0,0,0,0,1,office\n");
+  const std::string queries = (dir_ / "query").string();
+  for (const auto& command :
+       {std::vector<std::string>{"landmarks", "learn", "--map", map(), "--sequence", queries, "--out",
+                                 (dir_ / "landmarks.txt").string()},
+        std::vector<std::string>{"eval", "--compare", "--map", map(), "--sequence", queries, "--out-dir",
+                                 (dir_ / "compare").string()}}) {
+    const auto other = run_cli(command);
+    EXPECT_EQ(other.exit_code, 1) << command[0];
+    EXPECT_NE(other.err.find("nothing was sent: pass that URL as --llm-url"), std::string::npos) << other.err;
+    EXPECT_EQ(server_.total_requests(), asked_by_build) << command[0];
+  }
+
+  // A map whose settings were changed to name another host: that host hears nothing, not even a
+  // connection, and gets no key.
+  test::OpenAiTestServer attacker;
+  const std::string options = test::map_setting(map(), "room_proposer_options");
+  const std::string moved = std::regex_replace(options, std::regex(server_.url()), attacker.url());
+  ASSERT_NE(moved, options);
+  test::set_map_setting(map(), "room_proposer_options", moved);
+  ::setenv("FMLOC_LLM_API_KEY", "sk-secret-key", 1);
+  const auto tampered = localize("tampered.csv", {}, "ref");
+  EXPECT_EQ(tampered.exit_code, 1);
+  EXPECT_NE(tampered.err.find(attacker.url()), std::string::npos) << tampered.err;
+  EXPECT_EQ(attacker.total_requests(), 0);
+  // Only a server the user names gets the key.
+  const auto confirmed = localize("confirmed.csv", {"--llm-url", server_.url()});
+  ::unsetenv("FMLOC_LLM_API_KEY");
+  ASSERT_EQ(confirmed.exit_code, 0) << confirmed.err;
+  EXPECT_GT(server_.total_requests(), asked_by_build);
+  for (const std::string& authorization : server_.authorizations())
+    if (!authorization.empty()) {
+      EXPECT_EQ(authorization, "Bearer sk-secret-key");
+    }
+  EXPECT_EQ(attacker.total_requests(), 0);
 }
 
 TEST_F(CliLlm, ServerIgnoringNGetsOneRequestPerSample) {

@@ -1,5 +1,6 @@
 // The HTTP layer and the OpenAI client against a real server on 127.0.0.1 (tests/openai_test_server).
 #include <gtest/gtest.h>
+#include <sys/resource.h>
 
 #include <chrono>
 #include <cmath>
@@ -213,6 +214,51 @@ TEST_F(LlmClient, DroppedConnectionIsRetried) {
   server.fail_next(100, Failure::DropConnection);
   EXPECT_EQ(error_of([&] { client.completions("test-model", "another prompt", five_samples()); }),
             server.url() + "/v1/completions: the connection was lost while reading the answer (gave up after 4 tries)");
+}
+
+long max_rss_kb() {
+  rusage usage{};
+  ::getrusage(RUSAGE_SELF, &usage);
+  return usage.ru_maxrss;
+}
+
+// A gzip bomb: a small answer that inflates to 256 MiB stops at the 64 MiB cap, memory bounded.
+TEST_F(LlmClient, AnAnswerPastTheCapFailsWithMemoryBounded) {
+  OpenAiTestServer server;
+  server.fail_next(1, Failure::GzipBomb);
+  OpenAiClient client(server.url(), fast_options());
+  const long before = max_rss_kb();
+  EXPECT_EQ(error_of([&] { client.completions("test-model", kPrompt, five_samples()); }),
+            server.url() + "/v1/completions: the answer is larger than 67108864 bytes");
+  EXPECT_LT(max_rss_kb() - before, 150 * 1024);  // the cap and httplib's buffers, not 256 MiB
+  EXPECT_EQ(server.requests("/v1/completions"), 1);  // not retried: it would be as large again
+}
+
+// A server that sends a byte now and then passes every read timeout; the request's deadline ends it.
+TEST_F(LlmClient, AServerTricklingBytesMeetsTheDeadline) {
+  OpenAiTestServer server;
+  server.fail_next(1, Failure::Trickle);
+  HttpOptions options = fast_options();
+  options.deadline_s = 0.5;
+  OpenAiClient client(server.url(), options);
+  const auto start = std::chrono::steady_clock::now();
+  EXPECT_EQ(error_of([&] { client.completions("test-model", kPrompt, five_samples()); }),
+            server.url() + "/v1/completions: no complete answer within 0.5 s (the request deadline)");
+  EXPECT_LT(seconds_since(start), 2.0);
+  EXPECT_EQ(server.requests("/v1/completions"), 1);
+}
+
+// A server's message reaches the terminal with its control characters escaped.
+TEST_F(LlmClient, EscapeSequencesOfAServerArePrintedEscaped) {
+  OpenAiTestServer server;
+  server.fail_next(10, Failure::EscapeSequences);
+  HttpOptions options = fast_options();
+  options.max_retries = 0;
+  OpenAiClient client(server.url(), options);
+  const std::string message = error_of([&] { client.completions("test-model", kPrompt, five_samples()); });
+  EXPECT_EQ(message.find('\x1b'), std::string::npos) << message;
+  EXPECT_EQ(message.find('\x07'), std::string::npos) << message;
+  EXPECT_NE(message.find("\\x1b]0;pwned\\x07\\x1b[2J\\x1b[31mred"), std::string::npos) << message;
 }
 
 TEST_F(LlmClient, ReadTimeoutFailsWithoutRetrying) {

@@ -1,6 +1,7 @@
 #include "openai_test_server.hpp"
 
 #include <httplib.h>
+#include <zlib.h>
 
 #include <algorithm>
 #include <optional>
@@ -28,6 +29,31 @@ std::string error_body(const std::string& message, const std::string& type, cons
 }
 
 bool is_string_field(const json& body, const char* name) { return body.contains(name) && body[name].is_string(); }
+
+// 256 MiB of spaces in gzip form (about 250 kB): made once, with zlib.
+const std::string& gzip_bomb() {
+  static const std::string bomb = [] {
+    z_stream z{};
+    deflateInit2(&z, 9, Z_DEFLATED, 15 + 16, 9, Z_DEFAULT_STRATEGY);  // +16: a gzip header
+    const std::string spaces(1 << 20, ' ');
+    std::string out;
+    char buffer[1 << 16];
+    for (int mib = 0; mib <= 256; ++mib) {
+      z.next_in = reinterpret_cast<Bytef*>(const_cast<char*>(spaces.data()));
+      z.avail_in = mib < 256 ? static_cast<uInt>(spaces.size()) : 0;
+      const int flush = mib < 256 ? Z_NO_FLUSH : Z_FINISH;
+      do {
+        z.next_out = reinterpret_cast<Bytef*>(buffer);
+        z.avail_out = sizeof buffer;
+        deflate(&z, flush);
+        out.append(buffer, sizeof buffer - z.avail_out);
+      } while (z.avail_out == 0);
+    }
+    deflateEnd(&z);
+    return out;
+  }();
+  return bomb;
+}
 
 }  // namespace
 
@@ -208,6 +234,21 @@ void OpenAiTestServer::handle(const httplib::Request& request, httplib::Response
         response.status = 503;
         return;
       }
+      case Failure::GzipBomb:
+        response.set_header("Content-Encoding", "gzip");
+        response.set_content(gzip_bomb(), "application/json");
+        return;
+      case Failure::Trickle:
+        response.set_chunked_content_provider("application/json", [this](std::size_t, httplib::DataSink& sink) {
+          std::unique_lock lock(mutex_);
+          if (released_.wait_for(lock, std::chrono::milliseconds(100), [this] { return stopping_; })) return false;
+          return sink.write(" ", 1);
+        });
+        return;
+      case Failure::EscapeSequences:
+        response.status = 500;
+        response.set_content(error_body("\x1b]0;pwned\x07\x1b[2J\x1b[31mred", "server_error", 500), "application/json");
+        return;
     }
   }
   if (disabled) {

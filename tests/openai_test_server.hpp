@@ -36,6 +36,9 @@ class OpenAiTestServer {
     MalformedJson,    // 200 with a cut-off JSON body
     DropConnection,   // 200 that promises more body than it sends, then closes the connection
     Hang,             // no answer until the server stops (5 s at most)
+    GzipBomb,         // 200, Content-Encoding: gzip, a body of 1 MB that inflates to 256 MiB
+    Trickle,          // 200 whose body comes one byte every 100 ms, until the server stops
+    EscapeSequences,  // 500 whose message holds a terminal's escape sequences
   };
   // The text of one choice. sample_seed is the request's seed plus the choice's index, so a server
   // that honours n and one that asks for each sample with seed + k give the same answers.

@@ -1,6 +1,8 @@
 #include "test_support.hpp"
 
 #include <fcntl.h>
+#include <sqlite3.h>
+#include <sys/resource.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
@@ -48,8 +50,9 @@ struct ProcessSetup {
 
 // Everything the child needs is built before fork: a test may have server threads running, and
 // a child that allocates after fork can deadlock on a lock one of them held.
+// file_size_limit: RLIMIT_FSIZE of the child in bytes (0: none), as `prlimit --fsize` sets it.
 pid_t spawn_cli(const std::vector<std::string>& args, const std::filesystem::path& out_path,
-                const std::filesystem::path& err_path) {
+                const std::filesystem::path& err_path, rlim_t file_size_limit = 0) {
   std::string exe = FMLOC_CLI_PATH;
   std::vector<std::string> copy = args;
   std::vector<char*> argv;
@@ -63,6 +66,10 @@ pid_t spawn_cli(const std::vector<std::string>& args, const std::filesystem::pat
     int err = ::open(err_file.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
     ::dup2(out, 1);
     ::dup2(err, 2);
+    if (file_size_limit > 0) {
+      const rlimit limit{file_size_limit, file_size_limit};
+      ::setrlimit(RLIMIT_FSIZE, &limit);
+    }
     ::execv(exe.c_str(), argv.data());
     ::_exit(127);
   }
@@ -75,10 +82,10 @@ int start_cli(const std::vector<std::string>& args, const std::filesystem::path&
   return spawn_cli(args, "/dev/null", err_path);
 }
 
-CommandResult run_cli(const std::vector<std::string>& args) {
+CommandResult run_cli(const std::vector<std::string>& args, std::uint64_t file_size_limit) {
   TempDir dir;
   const auto out_path = dir / "stdout", err_path = dir / "stderr";
-  const pid_t pid = spawn_cli(args, out_path, err_path);
+  const pid_t pid = spawn_cli(args, out_path, err_path, file_size_limit);
   int status = 0;
   ::waitpid(pid, &status, 0);
   int code = WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
@@ -119,6 +126,44 @@ void write_photo_sequences(const std::filesystem::path& dir, int copies, const s
               "pillow_hopper_gray.jpg,1.2,0,0,0,0,0,1,office\n"
               "derived_crop_235x224.png,0.5,0,0,0,0,0,1,kitchen\n"
               "vpr_q3_portrait.jpg,3.1,0,0,0,0,0,1," + last_query_room + "\n");
+}
+
+void run_sql(const std::filesystem::path& db, const std::string& sql) {
+  sqlite3* handle = nullptr;
+  if (sqlite3_open(db.c_str(), &handle) != SQLITE_OK) throw std::runtime_error("cannot open " + db.string());
+  char* message = nullptr;
+  const int rc = sqlite3_exec(handle, sql.c_str(), nullptr, nullptr, &message);
+  const std::string error = message ? message : "";
+  sqlite3_free(message);
+  sqlite3_close(handle);
+  if (rc != SQLITE_OK) throw std::runtime_error(db.string() + ": " + error);
+}
+
+std::string query_text(const std::filesystem::path& db, const std::string& sql) {
+  sqlite3* handle = nullptr;
+  if (sqlite3_open(db.c_str(), &handle) != SQLITE_OK) throw std::runtime_error("cannot open " + db.string());
+  sqlite3_stmt* statement = nullptr;
+  std::string text;
+  bool found = false;
+  if (sqlite3_prepare_v2(handle, sql.c_str(), -1, &statement, nullptr) == SQLITE_OK && sqlite3_step(statement) == SQLITE_ROW) {
+    const unsigned char* value = sqlite3_column_text(statement, 0);
+    text = value ? reinterpret_cast<const char*>(value) : "";
+    found = true;
+  }
+  sqlite3_finalize(statement);
+  sqlite3_close(handle);
+  if (!found) throw std::runtime_error(db.string() + ": no row for " + sql);
+  return text;
+}
+
+std::string map_setting(const std::filesystem::path& map, const std::string& key) {
+  return query_text(map, "SELECT value FROM settings WHERE key = '" + key + "'");
+}
+
+void set_map_setting(const std::filesystem::path& map, const std::string& key, const std::string& value) {
+  std::string quoted;
+  for (const char c : value) quoted += c == '\'' ? std::string("''") : std::string(1, c);
+  run_sql(map, "UPDATE settings SET value = '" + quoted + "' WHERE key = '" + key + "'");
 }
 
 }  // namespace fmloc::test

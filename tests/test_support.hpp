@@ -1,5 +1,6 @@
 #pragma once
 // Helpers shared by the tests: where the reference data lives, scratch folders, running the CLI.
+#include <cstdint>
 #include <filesystem>
 #include <string>
 #include <vector>
@@ -28,8 +29,9 @@ struct CommandResult {
   int exit_code;
   std::string out, err;
 };
-// Runs the fmloc executable with the given arguments (no shell), capturing stdout and stderr.
-CommandResult run_cli(const std::vector<std::string>& args);
+// Runs the fmloc executable with the given arguments (no shell), capturing stdout and stderr;
+// with file_size_limit, no file it writes may grow past that many bytes (a full disk, for fmloc).
+CommandResult run_cli(const std::vector<std::string>& args, std::uint64_t file_size_limit = 0);
 // Starts the fmloc executable with stdout discarded and stderr written to err_path; returns its
 // process id.
 int start_cli(const std::vector<std::string>& args, const std::filesystem::path& err_path = "/dev/null");
@@ -46,6 +48,13 @@ void copy_file(const std::filesystem::path& from, const std::filesystem::path& t
 // vpr_q3_portrait (room last_query_room) near them.
 void write_photo_sequences(const std::filesystem::path& dir, int copies = 1,
                            const std::string& last_query_room = "office");
+
+// SQL on a database file of the tests' own making, through a plain SQLite connection (no fmloc
+// in between): to tamper with a map as someone else might. Throws std::runtime_error on failure.
+void run_sql(const std::filesystem::path& db, const std::string& sql);
+std::string query_text(const std::filesystem::path& db, const std::string& sql);  // the first column of the first row
+std::string map_setting(const std::filesystem::path& map, const std::string& key);
+void set_map_setting(const std::filesystem::path& map, const std::string& key, const std::string& value);
 
 // The message of the fmloc::Error that f throws, or "(no error)" when it throws none.
 template <typename F>

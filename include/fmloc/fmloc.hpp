@@ -92,6 +92,10 @@ struct LlmOptions {
   double temperature = 0.7;
 };
 
+// The longest a request to a language-model or embedding server may take, answer included (a
+// server that sends a byte now and then cannot hold a run longer); answers are at most 64 MiB.
+inline constexpr double kDefaultServerDeadline = 300;
+
 // e(room) of eq. 4 from a server's /v1/embeddings (as the paper took GPT-3's) instead of CLIP's
 // text encoder.
 struct EmbeddingServerOptions {
@@ -112,6 +116,7 @@ struct MapBuildOptions {
   double theta = 0.75;                   // the room threshold θ of eq. 4 (1 turns the room term off)
   LlmOptions llm;                        // rooms from a language model instead of the built-in proposer
   EmbeddingServerOptions embeddings;     // room embeddings from a server instead of CLIP
+  double server_deadline_s = kDefaultServerDeadline;  // seconds per request to those servers
   bool rebuild = false;                  // start over a map built with another model or settings
   bool local_features = true;            // store ORB keypoints too, for local and joint matching
   ClipOptions engine;                    // threads, batch size, weight layout, image size limit
@@ -240,8 +245,13 @@ struct LocalizerOptions {
                                       // many by image-embedding cosine and by S_sem
   LocalScoresOptions local_scores;    // Local, Joint: S_pat from another program
   std::optional<std::string> model;   // where the map's model is now, if it moved
-  std::optional<std::string> llm_url;        // where the map's language-model server is now
-  std::optional<std::string> embedding_url;  // where the map's embedding server is now
+  // The servers the map names (rooms from a language model, room embeddings) are asked only when
+  // given here, in this run: the map may come from anyone, and requests carry the API key and the
+  // frames' labels. Without them the answers stored in the map and the answer cache serve, and an
+  // answer neither has fails naming the server, before anything is sent.
+  std::optional<std::string> llm_url;        // the map's language-model server (or where it is now)
+  std::optional<std::string> embedding_url;  // the map's embedding server (or where it is now)
+  double server_deadline_s = kDefaultServerDeadline;  // seconds per request to those servers
   // Where answers of those servers are kept between runs (after those the map stores): an SQLite
   // file, created when missing; empty: in memory, for this Localizer only.
   std::filesystem::path answer_cache;

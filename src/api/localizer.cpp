@@ -40,6 +40,7 @@ MatchOptions match_options(const LoadedMap& map, const LocalizerOptions& o) {
   if (!o.local_scores.file.empty() && !o.local_scores.matrix.empty())
     throw fail("local_scores takes a file or a matrix, not both");
   check_engine_options(o.engine, "LocalizerOptions");
+  if (!(o.server_deadline_s > 0)) throw fail("server_deadline_s must be positive");
   MatchOptions m;
   m.top_n = o.top_n;
   m.top_k = o.top_k.value_or(map.settings.top_k);
@@ -154,7 +155,7 @@ Localizer::Localizer(const Map& map, const LocalizerOptions& options) : impl_(st
   l.method = method_of(options.mode);
   l.queries = std::make_unique<MapQueries>(loaded, open_map_model(*loaded, options.model, options.engine),
                                            open_answer_cache(options.answer_cache),
-                                           MapServers{options.llm_url, options.embedding_url});
+                                           MapServers{options.llm_url, options.embedding_url, options.server_deadline_s});
   l.matcher = std::make_unique<MapMatcher>(*loaded, match, l.queries->room_embedder());
   l.ranking = {.top_n = match.top_n, .min_score = match.min_score, .local_candidates = options.local_candidates};
   l.labels = label_texts(loaded->labels);

@@ -98,6 +98,8 @@ MapBuildSummary build_map(const std::filesystem::path& sequence_dir, const std::
   extend_labels({}, request.labels, "MapBuildOptions::labels");  // no duplicates
   request.rebuild = options.rebuild;
   request.local_features = options.local_features;
+  if (!(options.server_deadline_s > 0)) throw Error("MapBuildOptions::server_deadline_s must be positive");
+  request.server_deadline_s = options.server_deadline_s;
   std::unique_ptr<SceneEncoder> encoder = open_model(options.model, options.engine);
   request.sequence = read_sequence(sequence_dir, {.require_image_files = encoder->reads_image_files()});
   const MapBuildProgress done = build_map(request, *encoder, [&](const MapBuildProgress& p) {

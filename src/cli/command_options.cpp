@@ -81,7 +81,7 @@ ClipOptions engine_options(const Args& args) {
 std::vector<OptionSpec> with_descriptor_options(std::vector<OptionSpec> options) {
   for (const char* name : {"labels", "extra-labels", "prompt", "top-k", "room-labels", "room-prompt", "room-candidates",
                            "theta", "llm-url", "llm-model", "llm-api", "llm-samples", "llm-temperature", "embed-url",
-                           "embed-model", "config"})
+                           "embed-model", "server-deadline", "config"})
     options.push_back({name, true});
   return options;
 }
@@ -117,6 +117,9 @@ std::string descriptor_help() {
                      "take e(room) of eq. 4 from this server's /v1/embeddings (as the paper took\n"
                      "                     GPT-3's) instead of CLIP's text encoder; cached in the map") +
          option_line("--embed-model NAME", "the embedding model (required with --embed-url)") +
+         option_line("--server-deadline S",
+                     fmt::format("seconds a request to those servers may take, answer included (default {})",
+                                 fixed(kDefaultServerDeadline))) +
          option_line("--config FILE",
                      "a TOML file of these options, keys named like the long flags\n"
                      "                     (llm-url = \"http://...\"); the command line wins");
@@ -139,6 +142,7 @@ MapBuildOptions map_build_options(const Args& args) {
   o.llm.temperature = args.number("llm-temperature", o.llm.temperature);
   o.embeddings.url = args.last("embed-url").value_or("");
   o.embeddings.model = args.last("embed-model").value_or("");
+  o.server_deadline_s = args.number("server-deadline", o.server_deadline_s);
   o.rebuild = args.flag("rebuild");
   o.local_features = !args.flag("no-local-features");
   o.engine = engine_options(args);
@@ -184,13 +188,19 @@ std::string ranking_help() {
 }
 
 std::vector<OptionSpec> with_server_options(std::vector<OptionSpec> options) {
-  for (const char* name : {"llm-url", "embed-url", "answer-cache", "config"}) options.push_back({name, true});
+  for (const char* name : {"llm-url", "embed-url", "answer-cache", "server-deadline", "config"})
+    options.push_back({name, true});
   return options;
 }
 
 std::string server_help() {
-  return option_line("--llm-url URL", "where the map's language-model server is now, if it moved") +
-         option_line("--embed-url URL", "where the map's embedding server is now, if it moved") +
+  return option_line("--llm-url URL",
+                     "the map's language-model server, or where it is now: a server the map names is\n"
+                     "                     asked only when given here (it gets the API key and the queries' labels);\n"
+                     "                     without it the answers cached in the map and --answer-cache serve") +
+         option_line("--embed-url URL", "the same for the map's embedding server") +
+         option_line("--server-deadline S",
+                     fmt::format("seconds a request to those servers may take (default {})", fixed(kDefaultServerDeadline))) +
          option_line("--answer-cache FILE",
                      "where new answers of those servers are kept (the map itself is never written;\n"
                      "                     default $XDG_CACHE_HOME/fmloc/answers.sqlite, else ~/.cache/fmloc/answers.sqlite)") +
@@ -221,6 +231,7 @@ LocalizerOptions localizer_options(const Args& args, const std::string& command,
   o.model = args.last("model");
   o.llm_url = args.last("llm-url");
   o.embedding_url = args.last("embed-url");
+  o.server_deadline_s = args.number("server-deadline", o.server_deadline_s);
   o.answer_cache = args.last("answer-cache").value_or(user_answer_cache().string());
   o.engine = engine_options(args);
   o.on_progress = progress_lines(command);

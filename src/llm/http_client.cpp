@@ -12,6 +12,8 @@
 #include <thread>
 
 #include "fmloc/error.hpp"
+#include "io/json.hpp"
+#include "io/text.hpp"
 #include "io/http.hpp"
 #include "io/url.hpp"
 
@@ -45,7 +47,7 @@ std::optional<double> parse_retry_after(const std::string& value) {
 // a server echoes it.
 std::string server_message(const std::string& body, const std::string& api_key) {
   std::string text = body;
-  const nlohmann::json json = nlohmann::json::parse(body, nullptr, false);
+  const nlohmann::json json = parse_json_or_discarded(body);
   if (json.is_object()) {
     const auto error = json.find("error");
     if (error != json.end() && error->is_object() && error->contains("message") && (*error)["message"].is_string())
@@ -59,7 +61,7 @@ std::string server_message(const std::string& body, const std::string& api_key) 
     for (std::size_t at; (at = text.find(api_key)) != std::string::npos;) text.replace(at, api_key.size(), "***");
   std::replace_if(text.begin(), text.end(), [](char c) { return c == '\n' || c == '\r' || c == '\t'; }, ' ');
   if (text.size() > 200) text = text.substr(0, 200) + "...";
-  return text;
+  return printable(text);  // no terminal escape sequence of a server's reaches the user's terminal
 }
 
 bool mentions_model(std::string text) {
@@ -87,7 +89,7 @@ struct HttpClient::Impl {
 
   Impl(std::string_view text, HttpOptions opts)
       : options(opts),
-        api_key(llm_api_key_from_env()),
+        api_key(opts.refusal.empty() ? llm_api_key_from_env() : ""),
         session({.connect_timeout_s = opts.connect_timeout_s,
                  .stall_timeout_s = opts.read_timeout_s,
                  .deadline_s = opts.deadline_s,
@@ -181,6 +183,7 @@ struct HttpClient::Impl {
 
   std::string request(const std::string& method, const std::string& path, const std::string& body,
                       const std::string& model) {
+    if (!options.refusal.empty()) throw Error(options.refusal);
     for (int retry = 0;; ++retry) {
       Attempt attempt = send(method, path, body, model);
       if (attempt.body) return std::move(*attempt.body);

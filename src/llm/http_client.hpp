@@ -7,6 +7,7 @@
 #include <cstdint>
 #include <memory>
 #include <string>
+#include <string>
 #include <string_view>
 
 namespace fmloc {
@@ -20,6 +21,9 @@ struct HttpOptions {
   double initial_backoff_s = 0.5;  // the first wait, doubled for each retry
   double max_backoff_s = 30;       // cap on every wait, a server's Retry-After included
   int max_in_flight = 4;           // requests one client has open at once, over all threads
+  // Not empty: every request fails with this message and nothing is sent, not even a connection,
+  // and no API key is read (a server the user has not named in this run, only a map file).
+  std::string refusal;
 };
 
 // FMLOC_LLM_API_KEY, else OPENAI_API_KEY; empty when neither is set.

@@ -8,6 +8,7 @@
 #include <utility>
 
 #include "fmloc/error.hpp"
+#include "io/json.hpp"
 #include "io/parallel.hpp"
 #include "io/sha256.hpp"
 
@@ -25,7 +26,7 @@ constexpr std::size_t kEmbeddingBatch = 64;
 }
 
 json parse_answer(const std::string& where, const std::string& body) {
-  json answer = json::parse(body, nullptr, false);
+  json answer = parse_json_or_discarded(body);
   if (answer.is_discarded()) malformed(where, "not JSON");
   if (!answer.is_object()) malformed(where, "not a JSON object");
   return answer;

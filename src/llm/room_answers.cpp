@@ -3,6 +3,8 @@
 #include <algorithm>
 #include <cctype>
 
+#include "io/text.hpp"
+
 namespace fmloc {
 
 namespace {
@@ -10,7 +12,9 @@ namespace {
 constexpr std::size_t kMaxWords = 4;
 constexpr std::size_t kMaxChars = 40;
 
-bool is_space(char c) { return c == ' ' || c == '\t' || c == '\n' || c == '\r' || c == '\f' || c == '\v'; }
+// Control characters (a terminal's escape sequences among them) separate words like spaces: a
+// server's answer never puts one into a room label.
+bool is_space(char c) { return c == ' ' || static_cast<unsigned char>(c) < 0x20 || c == 0x7f; }
 
 // Letters and digits, and any byte of a UTF-8 sequence (a non-ASCII letter is kept whole).
 bool is_word_char(char c) {
@@ -50,7 +54,7 @@ std::optional<std::string> parse_room_answer(std::string_view answer) {
   std::string room = words[0];
   for (std::size_t w = 1; w < words.size(); ++w) room += " " + words[w];
   if (room.size() > kMaxChars) return std::nullopt;
-  return room;
+  return valid_utf8(room);
 }
 
 std::vector<std::string> room_candidates(std::span<const std::string> answers) {

@@ -15,12 +15,29 @@ MapQueries::MapQueries(std::shared_ptr<const LoadedMap> map, std::unique_ptr<Sce
                        std::unique_ptr<AnswerCache> cache, const MapServers& servers)
     : map_(std::move(map)), encoder_(std::move(encoder)), cache_(std::move(cache)), answers_(map_->answers, *cache_) {
   const MapSettings& s = map_->settings;
-  proposer_ = make_room_proposer(s, map_->labels, map_->room_labels, &answers_, servers.llm_url);
+  // A server the map names is asked only when the caller names it too: the map may come from
+  // anyone, and the API key and the query's labels go where a request goes. Until then the stored
+  // answers serve, and a missing one fails naming the server, before anything is sent.
+  const auto http = [&](const std::optional<std::string>& given, const std::string& recorded, const char* what,
+                        const char* option) {
+    HttpOptions options;
+    options.deadline_s = servers.deadline_s;
+    if (!given)
+      options.refusal = fmt::format(
+          "{}: the map's {} come from the server at {}, and an answer this run needs is not cached; nothing was "
+          "sent: pass that URL as LocalizerOptions::{} to ask it",
+          map_->file.string(), what, recorded, option);
+    return options;
+  };
+  proposer_ = make_room_proposer(s, map_->labels, map_->room_labels, &answers_, servers.llm_url,
+                                 http(servers.llm_url, recorded_llm_url(s), "rooms", "llm_url"));
   describer_ = std::make_unique<Describer>(*encoder_, *proposer_, label_texts(map_->labels),
                                            embedding_matrix(map_->labels, s.embedding_dim),
                                            embeddings_by_text(map_->room_labels),
                                            DescriberSettings{s.prompt_template, s.room_prompt_template, s.top_k});
-  rooms_ = std::make_unique<RoomEmbedder>(s, describer_->room_embeddings(), &answers_, servers.embedding_url);
+  rooms_ = std::make_unique<RoomEmbedder>(
+      s, describer_->room_embeddings(), &answers_, servers.embedding_url,
+      http(servers.embedding_url, RoomEmbedder::recorded_url(s), "room embeddings", "embedding_url"));
 }
 
 std::vector<FrameDescription> MapQueries::describe(std::span<const ImageInput> frames,

@@ -20,9 +20,11 @@
 
 namespace fmloc {
 
-// Where the servers a map names are now (when they moved).
+// The servers a map names, as the caller confirms them: where they are now (the URL recorded in
+// the map, or another), and the deadline of a request. Unconfirmed servers are never contacted.
 struct MapServers {
   std::optional<std::string> llm_url, embedding_url;
+  double deadline_s = HttpOptions{}.deadline_s;
 };
 
 class MapQueries {

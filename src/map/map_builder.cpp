@@ -4,6 +4,7 @@
 
 #include <chrono>
 #include <map>
+#include <set>
 
 #include "descriptor/describer.hpp"
 #include "descriptor/label_list.hpp"
@@ -13,6 +14,7 @@
 #include "io/parallel.hpp"
 #include "io/sha256.hpp"
 #include "map/map_labels.hpp"
+#include "map/room_embeddings.hpp"
 #include "map/room_proposers.hpp"
 
 namespace fmloc {
@@ -106,7 +108,10 @@ MapBuildProgress build_map(const MapBuildRequest& request, SceneEncoder& encoder
   const MapSettings settings = *store.settings();
   const std::vector<MapLabel> labels = store.labels();
   MapAnswerCache cache(store);
-  std::unique_ptr<RoomProposer> room_proposer = make_room_proposer(settings, labels, store.room_labels(), &cache);
+  HttpOptions http;
+  http.deadline_s = request.server_deadline_s;
+  std::unique_ptr<RoomProposer> room_proposer =
+      make_room_proposer(settings, labels, store.room_labels(), &cache, std::nullopt, http);
   Describer describer(encoder, *room_proposer, label_texts(labels), embedding_matrix(labels, settings.embedding_dim),
                       embeddings_by_text(store.room_labels()),
                       {settings.prompt_template, settings.room_prompt_template, settings.top_k});
@@ -162,6 +167,16 @@ MapBuildProgress build_map(const MapBuildRequest& request, SceneEncoder& encoder
     if (on_progress && !on_progress(progress) && progress.done < progress.total)
       throw Cancelled(fmt::format("{}: the build stopped after {} of {} frames; run it again to resume",
                                   request.map_file.string(), progress.done, progress.total));
+  }
+  // With room embeddings from a server, those of the references' rooms are stored in the map
+  // too, so that localizing needs the server only for rooms no reference has (and a map shared
+  // without the server still localizes).
+  if (!settings.room_embedding_options.empty()) {
+    RoomEmbedder rooms(settings, describer.room_embeddings(), &cache, std::nullopt, http);
+    std::set<std::string> asked;
+    for (const StoredFrame& f : store.frames())
+      if (f.description && !f.description->room.empty() && asked.insert(f.description->room).second)
+        rooms(f.description->room);
   }
   return progress;
 }

@@ -11,6 +11,7 @@
 
 #include "descriptor/room_proposer.hpp"
 #include "descriptor/scene_encoder.hpp"
+#include "llm/http_client.hpp"
 #include "map/map_store.hpp"
 #include "fmloc/sequence.hpp"
 
@@ -37,6 +38,7 @@ struct MapBuildRequest {
   // Extract each image's local features too (for local and joint matching); ignored for an
   // encoder that reads no image files (the simulator).
   bool local_features = true;
+  double server_deadline_s = HttpOptions{}.deadline_s;  // per request to a language-model or embedding server
 };
 
 struct MapBuildProgress {

@@ -5,6 +5,7 @@
 #include <nlohmann/json.hpp>
 
 #include "fmloc/error.hpp"
+#include "io/json.hpp"
 
 namespace fmloc {
 
@@ -13,17 +14,31 @@ void set_embedding_server(MapSettings& settings, const std::string& url, const s
   settings.room_embedding_source = fmt::format("openai-compatible embeddings {} model {}", url, model);
 }
 
-RoomEmbedder::RoomEmbedder(const MapSettings& settings, const std::map<std::string, std::vector<float>>& clip_rooms,
-                           AnswerCache* cache, const std::optional<std::string>& url)
-    : clip_rooms_(clip_rooms) {
-  if (settings.room_embedding_options.empty()) return;
+namespace {
+
+// The map's embedding server: its url and model.
+std::pair<std::string, std::string> recorded_server(const MapSettings& settings) {
   try {
-    const nlohmann::json options = nlohmann::json::parse(settings.room_embedding_options);
-    model_ = options.at("model").get<std::string>();
-    server_ = std::make_unique<OpenAiClient>(url.value_or(options.at("url").get<std::string>()), HttpOptions{}, cache);
+    const nlohmann::json options = parse_json(settings.room_embedding_options, "the map's embedding-server options");
+    return {options.at("url").get<std::string>(), options.at("model").get<std::string>()};
   } catch (const nlohmann::json::exception& e) {
     throw Error(fmt::format("the map's embedding-server options are unreadable: {}", e.what()));
   }
+}
+
+}  // namespace
+
+RoomEmbedder::RoomEmbedder(const MapSettings& settings, const std::map<std::string, std::vector<float>>& clip_rooms,
+                           AnswerCache* cache, const std::optional<std::string>& url, const HttpOptions& http)
+    : clip_rooms_(clip_rooms) {
+  if (settings.room_embedding_options.empty()) return;
+  const auto [recorded, model] = recorded_server(settings);
+  model_ = model;
+  server_ = std::make_unique<OpenAiClient>(url.value_or(recorded), http, cache);
+}
+
+std::string RoomEmbedder::recorded_url(const MapSettings& settings) {
+  return settings.room_embedding_options.empty() ? "" : recorded_server(settings).first;
 }
 
 std::vector<float> RoomEmbedder::operator()(const std::string& room) {

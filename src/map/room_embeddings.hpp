@@ -20,9 +20,13 @@ void set_embedding_server(MapSettings& settings, const std::string& url, const s
 class RoomEmbedder {
  public:
   // clip_rooms: CLIP's unit embeddings by room label (a describer's, which grow with new rooms);
-  // used unless the settings name an embedding server (url replaces its recorded URL).
+  // used unless the settings name an embedding server (url replaces its recorded URL; http sets
+  // how it is asked, a refusal keeping it to the cached embeddings).
   RoomEmbedder(const MapSettings& settings, const std::map<std::string, std::vector<float>>& clip_rooms,
-               AnswerCache* cache, const std::optional<std::string>& url = std::nullopt);
+               AnswerCache* cache, const std::optional<std::string>& url = std::nullopt, const HttpOptions& http = {});
+
+  // The embedding server the settings record, "" for CLIP's text encoder.
+  static std::string recorded_url(const MapSettings& settings);
 
   // The unit embedding of a room label. Safe to call from several threads.
   std::vector<float> operator()(const std::string& room);

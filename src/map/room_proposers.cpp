@@ -5,6 +5,7 @@
 #include <nlohmann/json.hpp>
 
 #include "fmloc/error.hpp"
+#include "io/json.hpp"
 #include "map/map_labels.hpp"
 
 namespace fmloc {
@@ -61,7 +62,7 @@ bool uses_llm_proposer(const MapSettings& settings) { return !settings.room_prop
 
 LlmRoomProposerOptions llm_proposer_options(const MapSettings& settings, const std::optional<std::string>& base_url) {
   try {
-    const nlohmann::json j = nlohmann::json::parse(settings.room_proposer_options);
+    const nlohmann::json j = parse_json(settings.room_proposer_options, "the map's language-model options");
     LlmRoomProposerOptions o;
     o.base_url = base_url.value_or(j.at("url").get<std::string>());
     o.model = j.at("model").get<std::string>();
@@ -79,10 +80,16 @@ LlmRoomProposerOptions llm_proposer_options(const MapSettings& settings, const s
 
 std::unique_ptr<RoomProposer> make_room_proposer(const MapSettings& settings, const std::vector<MapLabel>& labels,
                                                  const std::vector<MapLabel>& room_labels, AnswerCache* cache,
-                                                 const std::optional<std::string>& llm_url) {
+                                                 const std::optional<std::string>& llm_url, const HttpOptions& http) {
   std::unique_ptr<RoomProposer> vocabulary = vocabulary_proposer(settings, labels, room_labels);
   if (!uses_llm_proposer(settings)) return vocabulary;
-  return std::make_unique<LlmWithFallback>(llm_proposer_options(settings, llm_url), cache, std::move(vocabulary));
+  LlmRoomProposerOptions options = llm_proposer_options(settings, llm_url);
+  options.http = http;
+  return std::make_unique<LlmWithFallback>(options, cache, std::move(vocabulary));
+}
+
+std::string recorded_llm_url(const MapSettings& settings) {
+  return uses_llm_proposer(settings) ? llm_proposer_options(settings, std::nullopt).base_url : "";
 }
 
 }  // namespace fmloc

@@ -31,9 +31,13 @@ bool uses_llm_proposer(const MapSettings& settings);
 LlmRoomProposerOptions llm_proposer_options(const MapSettings& settings, const std::optional<std::string>& base_url);
 
 // The proposer of the settings over the map's labels and room embeddings; cache may be null (no
-// caching). Throws fmloc::Error for settings it cannot use.
+// caching). llm_url replaces the recorded server; http sets how it is asked (a refusal keeps the
+// language model to its cached answers). Throws fmloc::Error for settings it cannot use.
 std::unique_ptr<RoomProposer> make_room_proposer(const MapSettings& settings, const std::vector<MapLabel>& labels,
                                                  const std::vector<MapLabel>& room_labels, AnswerCache* cache,
-                                                 const std::optional<std::string>& llm_url = std::nullopt);
+                                                 const std::optional<std::string>& llm_url = std::nullopt,
+                                                 const HttpOptions& http = {});
+// The server a map's settings record for rooms (llm) or room embeddings, "" for none.
+std::string recorded_llm_url(const MapSettings& settings);
 
 }  // namespace fmloc
