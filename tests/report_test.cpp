@@ -119,9 +119,11 @@ void expect_self_contained(const std::string& html) {
 }
 
 std::vector<std::string> report_args(const fs::path& map, const fs::path& results, const fs::path& queries,
-                                     const fs::path& out) {
-  return {"report", "--map", map.string(), "--results", results.string(), "--sequence", queries.string(), "--out",
-          out.string()};
+                                     const fs::path& out, const fs::path& references = {}) {
+  std::vector<std::string> args = {"report", "--map", map.string(), "--results", results.string(),
+                                   "--sequence", queries.string(), "--out", out.string()};
+  if (!references.empty()) args.insert(args.end(), {"--reference", references.string()});
+  return args;
 }
 
 // Runs argv[0] (no shell) under a time limit, stdout to out_file and stderr discarded; its exit status.
@@ -166,12 +168,19 @@ TEST(ReportCli, PageOfRealPhotosRendersInChromium) {
   const auto localized = run_cli({"localize", "--map", map.string(), "--sequence", (dir / "query").string(), "--out",
                                   results.string()});
   ASSERT_EQ(localized.exit_code, 0) << localized.err;
-  const auto reported = run_cli(report_args(map, results, dir / "query", page_dir));
+  const auto reported = run_cli(report_args(map, results, dir / "query", page_dir, dir / "ref"));
   ASSERT_EQ(reported.exit_code, 0) << reported.err;
   // Each image once: the three queries and the references they matched.
   std::set<std::string> matched;
   for (const ResultRow& row : read_results_csv(results))
     if (row.rank == 1) matched.insert(*row.reference);
+  // The page embeds images of the folders passed only: without --reference, not even the map's own
+  // reference images (a map from someone else could name any file).
+  const auto queries_only = run_cli(report_args(map, results, dir / "query", dir / "queries_only"));
+  ASSERT_EQ(queries_only.exit_code, 0) << queries_only.err;
+  EXPECT_NE(queries_only.err.find("3 thumbnails, images not found: " + std::to_string(matched.size())),
+            std::string::npos)
+      << queries_only.err;
   EXPECT_NE(reported.err.find("3 queries (0 refused), 3 in the gallery, " + std::to_string(3 + matched.size()) +
                               " thumbnails, images not found: 0"),
             std::string::npos)
@@ -209,7 +218,7 @@ TEST(ReportCli, PageOfRealPhotosRendersInChromium) {
   for (const std::string& line : captures(read_file(results), "([^\n]*)\n"))
     if (!line.starts_with("vpr_q3_portrait.jpg,")) edited += line + "\n";
   test::write_bytes(dir / "refused.csv", edited + "vpr_q3_portrait.jpg,1,unknown,,,,,,,,,,,,\n");
-  const auto refused = run_cli(report_args(map, dir / "refused.csv", dir / "query", dir / "refused"));
+  const auto refused = run_cli(report_args(map, dir / "refused.csv", dir / "query", dir / "refused", dir / "ref"));
   ASSERT_EQ(refused.exit_code, 0) << refused.err;
   const std::string refused_html = read_file(dir / "refused" / "index.html");
   EXPECT_EQ(count_of(refused_html, "<circle class=\"query refused\""), 1);

@@ -3,10 +3,12 @@
 // nothing loaded from anywhere else) with the per-room table of the evaluation, a plot of the
 // reference and query poses in the floor plane with each query joined to its match, and a gallery
 // of the queries beside their matched references, worst first, like the paper's Fig. 4.
+#include <filesystem>
 #include <functional>
 #include <optional>
 #include <span>
 #include <string>
+#include <vector>
 
 #include "fmloc/results.hpp"
 #include "fmloc/sequence.hpp"
@@ -24,6 +26,10 @@ struct ReportOptions {
   PlotPlane plane = PlotPlane::XY;
   std::optional<int> gallery_size;  // the worst N queries; all when absent
   int thumbnail_height = kThumbnailHeight;
+  // The folders whose images the page may embed, besides the query sequence's: the map stores the
+  // paths its reference images had, and a map from someone else may point anywhere. Pass the
+  // reference sequence's folder to show the matched references; other images are shown as boxes.
+  std::vector<std::filesystem::path> image_folders;
   // Called after each thumbnail is made: done, total, seconds since the first began.
   std::function<void(int, int, double)> on_thumbnail;
 };
@@ -33,7 +39,7 @@ struct HtmlReport {
   int queries = 0, refused = 0;
   int gallery_entries = 0;
   int thumbnails = 0;      // images decoded and embedded (each image once, however often shown)
-  int missing_images = 0;  // images not on disk, shown as a box with the name
+  int missing_images = 0;  // images not on disk or outside the folders given, shown as a box with the name
 };
 
 // The page for the results of `queries` against `map`. Throws fmloc::Error naming results_source

@@ -1,6 +1,7 @@
 // fmloc: vision-based robot localization with foundation models.
 #include <fmt/format.h>
 
+#include <csignal>
 #include <cstdio>
 #include <exception>
 #include <string>
@@ -51,6 +52,9 @@ int main(int argc, char** argv) {
     std::fprintf(stderr, "fmloc: warning: %.*s\n", static_cast<int>(message.size()), message.data());
   });
   fmloc::cli::stop_on_interrupt();
+  // Past a file-size limit (ulimit -f, prlimit --fsize) a write then fails with EFBIG, which fmloc
+  // reports and a rerun resumes from, instead of the signal killing it mid-write.
+  std::signal(SIGXFSZ, SIG_IGN);
   try {
     if (command == "demo") return fmloc::cli::run_demo(args);
     if (command == "map") return fmloc::cli::run_map(args);

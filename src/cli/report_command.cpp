@@ -12,20 +12,23 @@
 namespace fmloc::cli {
 namespace {
 
-constexpr const char* kHelp = R"(usage: fmloc report --map MAP --results RESULTS.csv --sequence DIR --out DIR [options]
+constexpr const char* kHelp = R"(usage: fmloc report --map MAP --results RESULTS.csv --sequence DIR --out DIR [--reference DIR] [options]
 
 Writes DIR/index.html, one page that needs no other file and no network: the per-room table of
 fmloc eval (mean and median error, room detection, Recall@N); a plot of the reference (red) and
 query (blue) positions in the floor plane with a line from each query to its rank-1 match,
 coloured by the error (green to red, legend in metres); and a gallery of every query beside its
 matched reference, worst first (refused queries first), with thumbnails, room labels, top objects
-and the error. An image that is not on disk (the synthetic world has poses only) is shown as a
-box with its name.
+and the error. The page embeds only images inside the folders passed: the query sequence's, and
+the reference sequence's with --reference (a map records where its images were, and a map from
+someone else may point anywhere). Any other image, and one that is not on disk (the synthetic
+world has poses only), is shown as a box with its name.
 
 options:
   --map MAP          the map the results were computed against
   --results FILE     RESULTS.csv of fmloc localize, or any method's in that form
   --sequence DIR     the query sequence with ground-truth poses
+  --reference DIR    the reference sequence, whose images the matched references show
   --out DIR          where index.html goes (written atomically)
   --plane NAME       xy (default), xz or yz: the plane the poses are drawn in, its first axis
                      pointing right, its second up
@@ -47,11 +50,12 @@ PlotPlane parse_plane(const std::string& text) {
 int run_report(const std::vector<std::string>& argv) {
   const Args args("fmloc report", argv,
                   {{"map", true}, {"results", true}, {"sequence", true}, {"out", true}, {"plane", true},
-                   {"gallery", true}, {"help", false}});
+                   {"gallery", true}, {"reference", true}, {"help", false}});
   if (print_help_if_asked(args, kHelp)) return 0;
   ReportOptions options;
   options.plane = parse_plane(args.last("plane").value_or("xy"));
   if (args.last("gallery")) options.gallery_size = args.positive_int("gallery", 0);
+  if (const auto reference = args.last("reference")) options.image_folders.push_back(*reference);
   ProgressLine line;
   options.on_thumbnail = [&](int done, int total, double seconds) {
     if (total >= kProgressFrom) line.images("report", done, total, done, seconds);

@@ -114,7 +114,8 @@ std::string to_json(const EvalResult& result) {
   }
   const nlohmann::json options{{"recall_distance_m", result.options.recall_distance_m},
                                {"recall_ns", result.options.recall_ns}};
-  return nlohmann::json{{"options", options}, {"rows", rows}}.dump(2) + "\n";
+  // Room names may come from a language model: invalid UTF-8 becomes U+FFFD rather than an error.
+  return nlohmann::json{{"options", options}, {"rows", rows}}.dump(2, ' ', false, nlohmann::json::error_handler_t::replace) + "\n";
 }
 
 namespace {

@@ -46,6 +46,31 @@ struct JpegErrorManager {
   bool truncated;
 };
 
+// Each scan of a progressive JPEG is a pass over the whole image, and libjpeg (Debian 12's
+// libjpeg-turbo 2.1.5) has no limit on their number: a 726 kB file of 20,000 repeated scans of a
+// 4096 x 4096 image took 141 s. Real files have a dozen or two. So the scans are limited to 256,
+// and to 2^30 pixels decoded over all scans (64 scans of a 16-megapixel image), at least 32.
+constexpr int kMaxJpegScans = 256, kMinJpegScanLimit = 32;
+constexpr std::uint64_t kMaxJpegScanPixels = std::uint64_t(1) << 30;
+
+int jpeg_scan_limit(const jpeg_decompress_struct& d) {
+  const std::uint64_t pixels = std::max<std::uint64_t>(1, std::uint64_t(d.image_width) * d.image_height);
+  return static_cast<int>(std::clamp<std::uint64_t>(kMaxJpegScanPixels / pixels, kMinJpegScanLimit, kMaxJpegScans));
+}
+// libjpeg's working memory (a progressive image keeps all its coefficients): enough for the
+// largest image the pixel limit lets through.
+constexpr long kJpegMemoryLimit = 1L << 30;
+
+void jpeg_count_scans(j_common_ptr cinfo) {
+  const auto* d = reinterpret_cast<j_decompress_ptr>(cinfo);
+  if (const int limit = jpeg_scan_limit(*d); d->input_scan_number > limit) {
+    auto* err = reinterpret_cast<JpegErrorManager*>(cinfo->err);
+    std::snprintf(err->message, sizeof err->message,
+                  "more than %d scans (a progressive JPEG that costly to decode is refused)", limit);
+    std::longjmp(err->jump, 1);
+  }
+}
+
 void jpeg_fail(j_common_ptr cinfo) {
   auto* err = reinterpret_cast<JpegErrorManager*>(cinfo->err);
   (*cinfo->err->format_message)(cinfo, err->message);
@@ -65,11 +90,13 @@ void jpeg_message(j_common_ptr cinfo, int level) {
 struct JpegDecoder {
   jpeg_decompress_struct cinfo{};  // zeroed, so that destroying it before creation is a no-op
   JpegErrorManager err{};
+  jpeg_progress_mgr progress{};
 
   JpegDecoder() {
     cinfo.err = jpeg_std_error(&err.pub);
     err.pub.error_exit = jpeg_fail;
     err.pub.emit_message = jpeg_message;
+    progress.progress_monitor = jpeg_count_scans;
   }
   ~JpegDecoder() { jpeg_destroy_decompress(&cinfo); }
   JpegDecoder(const JpegDecoder&) = delete;
@@ -79,6 +106,8 @@ struct JpegDecoder {
 bool jpeg_read_header_guarded(JpegDecoder& d, std::span<const std::uint8_t> bytes) {
   if (setjmp(d.err.jump)) return false;
   jpeg_create_decompress(&d.cinfo);
+  d.cinfo.progress = &d.progress;
+  d.cinfo.mem->max_memory_to_use = kJpegMemoryLimit;
   jpeg_mem_src(&d.cinfo, bytes.data(), bytes.size());
   jpeg_read_header(&d.cinfo, TRUE);
   return true;

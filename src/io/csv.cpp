@@ -6,6 +6,7 @@
 #include <cmath>
 
 #include "fmloc/error.hpp"
+#include "io/text.hpp"
 
 namespace fmloc {
 
@@ -96,8 +97,10 @@ double parse_number(std::string_view text, std::string_view column, const Locati
   return value;
 }
 
-std::string csv_field(std::string_view text) {
-  if (text.find_first_of(",\"\r\n") == std::string_view::npos) return std::string(text);
+std::string csv_field(std::string_view raw) {
+  // Names and labels may come from other people's files and servers: the CSV is valid UTF-8.
+  const std::string text = valid_utf8(raw);
+  if (text.find_first_of(",\"\r\n") == std::string_view::npos) return text;
   std::string out = "\"";
   for (char c : text) {
     if (c == '"') out += '"';

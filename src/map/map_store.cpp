@@ -1,12 +1,17 @@
 #include "map/map_store.hpp"
 
+#include <fcntl.h>
 #include <fmt/format.h>
 #include <sqlite3.h>
+#include <sys/file.h>
+#include <sys/stat.h>
+#include <unistd.h>
 
 #include <nlohmann/json.hpp>
 
 #include <algorithm>
 #include <bit>
+#include <cerrno>
 #include <cmath>
 #include <cstring>
 #include <map>
@@ -17,6 +22,7 @@
 #include <utility>
 
 #include "fmloc/error.hpp"
+#include "io/json.hpp"
 #include "map/sqlite.hpp"
 
 namespace fmloc {
@@ -89,10 +95,11 @@ std::string json_list(const Database& db, std::string_view what, const std::vect
 
 std::vector<std::string> parse_json_list(const Database& db, std::string_view what, const std::string& text) {
   try {
-    return nlohmann::json::parse(text).get<std::vector<std::string>>();
+    return parse_json(text, std::string(what)).get<std::vector<std::string>>();
   } catch (const nlohmann::json::exception&) {
-    throw db.error(fmt::format("{} are not a JSON list of strings", what));
+  } catch (const Error&) {
   }
+  throw db.error(fmt::format("{} are not a JSON list of strings", what));
 }
 
 std::int64_t query_int(const Database& db, const char* sql) {
@@ -103,6 +110,59 @@ std::int64_t query_int(const Database& db, const char* sql) {
 
 std::int64_t label_count(const Database& db) { return query_int(db, "SELECT count(*) FROM labels"); }
 std::int64_t frame_count(const Database& db) { return query_int(db, "SELECT count(*) FROM frames"); }
+
+std::string collapse_whitespace(std::string_view sql) {
+  std::string out;
+  for (const char c : sql) {
+    const bool space = c == ' ' || c == '\n' || c == '\t' || c == '\r';
+    if (space && (out.empty() || out.back() == ' ')) continue;
+    out += space ? ' ' : c;
+  }
+  while (!out.empty() && out.back() == ' ') out.pop_back();
+  return out;
+}
+
+// The file's schema must be exactly the one a map of its version has: its tables as fmloc creates
+// them and their automatic indexes, nothing else (no view, trigger or table of someone else's).
+void check_schema_is_ours(const Database& db, std::int64_t version) {
+  std::map<std::string, std::string> expected;  // table -> its CREATE statement, whitespace collapsed
+  std::string_view schema = kSchema;
+  while (!schema.empty()) {
+    const std::size_t end = schema.find(';');
+    const std::string statement = collapse_whitespace(schema.substr(0, end));
+    if (!statement.empty()) {
+      const std::size_t name_start = statement.find("TABLE ") + 6;
+      const std::string table = statement.substr(name_start, statement.find(' ', name_start) - name_start);
+      if (table != "local_features" || version >= 2) expected.emplace(table, statement);
+    }
+    schema.remove_prefix(end == std::string_view::npos ? schema.size() : end + 1);
+  }
+  Statement select(db, "SELECT type, name, tbl_name, sql FROM sqlite_master");
+  std::size_t tables = 0;
+  while (select.step()) {
+    const std::string type = select.column_text(0), name = select.column_text(1), table = select.column_text(2);
+    const auto ours = expected.find(table);
+    const bool ok = ours != expected.end() &&
+                    (type == "table" ? name == table && !select.is_null(3) &&
+                                           collapse_whitespace(select.column_text(3)) == ours->second
+                                     : type == "index" && select.is_null(3) && name.starts_with("sqlite_autoindex_" + table));
+    if (!ok) throw db.error(fmt::format("not an fmloc map: its schema has a {} '{}' a map does not have", type, name));
+    tables += type == "table";
+  }
+  if (tables != expected.size())
+    throw db.error(fmt::format("not an fmloc map: {} of the {} tables of a map", tables, expected.size()));
+}
+
+// Positions count from 0 without gaps: with the position as primary key, n rows whose smallest
+// position is 0 and largest n - 1 are exactly 0..n-1.
+void check_positions(const Database& db, const char* table) {
+  Statement select(db, fmt::format("SELECT count(*), min(position), max(position) FROM {}", table));
+  select.step();
+  const std::int64_t count = select.column_int(0);
+  if (count > 0 && (select.column_int(1) != 0 || select.column_int(2) != count - 1))
+    throw db.error(fmt::format("the {} table's positions are not 0..{} (they run from {} to {})", table, count - 1,
+                               select.column_int(1), select.column_int(2)));
+}
 
 // Makes sure the file is an fmloc map of a version this code reads; in a writable file that is
 // still empty (just created), creates the schema.
@@ -121,10 +181,15 @@ void check_or_create_schema(Database& db, bool writable) {
     throw db.error(fmt::format("map format version {} is newer than this fmloc reads ({})", version, kFormatVersion));
   } else if (version < 1) {
     throw db.error(fmt::format("map format version {} is not valid", version));
-  } else if (version == 1 && writable) {
-    db.exec(LOCAL_FEATURES_TABLE);
-    db.exec(fmt::format("PRAGMA user_version = {};", kFormatVersion).c_str());
+  } else {
+    check_schema_is_ours(db, version);
+    if (version == 1 && writable) {  // only a build migrates a map: a reader never writes
+      db.exec(LOCAL_FEATURES_TABLE);
+      db.exec(fmt::format("PRAGMA user_version = {};", kFormatVersion).c_str());
+    }
   }
+  check_positions(db, "frames");
+  check_positions(db, "labels");
   transaction.commit();
 }
 
@@ -247,17 +312,6 @@ bool has_nan(const Pose& pose) {
 
 std::string frame_what(const std::string& name) { return fmt::format("frame '{}'", name); }
 
-// The name of the frame at `index`, for a write of `what` ("a description", "local features");
-// name_of is "SELECT name FROM frames WHERE position = ?1", prepared once per transaction.
-std::string frame_name_at(const Database& db, Statement& name_of, int index, std::string_view what) {
-  name_of.bind_int(1, index);
-  if (!name_of.step())
-    throw db.error(fmt::format("cannot store {} for frame {}: the map has {} frames", what, index, frame_count(db)));
-  std::string name = name_of.column_text(0);
-  name_of.reset();
-  return name;
-}
-
 // Binds ?1 position, ?2..?8 the pose, ?9 true_room, ?10 name.
 void bind_frame(Statement& statement, int position, const MapFrame& frame) {
   statement.bind_int(1, position);
@@ -278,8 +332,58 @@ void bind_frame(Statement& statement, int position, const MapFrame& frame) {
 
 }  // namespace
 
+// The one writer of a map: an exclusive lock on MAP.lock for as long as the store is open for
+// writing, with the holder's process id in it for the message another writer gets. The kernel
+// drops the lock with the process, so a killed build leaves no stale lock.
+// The lock file exists only while a writer holds it: the holder removes it before it lets go,
+// and a newcomer that locked a file already removed (it opened the file just before) tries again.
+class WriterLock {
+ public:
+  explicit WriterLock(const std::filesystem::path& map) : path_(map.string() + ".lock") {
+    for (int attempt = 0; fd_ < 0; ++attempt) {
+      const int fd = ::open(path_.c_str(), O_RDWR | O_CREAT | O_CLOEXEC | O_NOFOLLOW, 0644);
+      if (fd < 0)
+        throw Error(fmt::format("{}: cannot open the map's lock file {}: {}", map.string(), path_.string(),
+                                std::strerror(errno)));
+      if (::flock(fd, LOCK_EX | LOCK_NB) != 0) {
+        char holder[32] = {};
+        const ssize_t n = ::pread(fd, holder, sizeof holder - 1, 0);
+        ::close(fd);
+        std::string pid(holder, n > 0 ? static_cast<std::size_t>(n) : 0);
+        while (!pid.empty() && (pid.back() == '\n' || pid.back() == ' ')) pid.pop_back();
+        throw Error(fmt::format("{}: another fmloc is writing this map (process {}, lock {}); wait for it to finish",
+                                map.string(), pid.empty() ? "unknown" : pid, path_.string()));
+      }
+      struct stat locked {}, named {};
+      if (::fstat(fd, &locked) == 0 && ::stat(path_.c_str(), &named) == 0 && locked.st_dev == named.st_dev &&
+          locked.st_ino == named.st_ino) {
+        fd_ = fd;
+      } else {
+        ::close(fd);
+        if (attempt == 8)
+          throw Error(fmt::format("{}: the map's lock file {} keeps being replaced", map.string(), path_.string()));
+      }
+    }
+    const std::string pid = std::to_string(::getpid()) + "\n";
+    if (::ftruncate(fd_, 0) != 0 || ::pwrite(fd_, pid.data(), pid.size(), 0) != static_cast<ssize_t>(pid.size())) {
+      // The lock holds without the note; only another writer's message loses the process id.
+    }
+  }
+  ~WriterLock() {
+    ::unlink(path_.c_str());
+    ::close(fd_);
+  }
+  WriterLock(const WriterLock&) = delete;
+  WriterLock& operator=(const WriterLock&) = delete;
+
+ private:
+  std::filesystem::path path_;
+  int fd_ = -1;
+};
+
 struct MapStore::Impl {
-  Impl(Database db, Mode mode) : db(std::move(db)), mode(mode) {}
+  Impl(Database db, Mode mode, std::unique_ptr<WriterLock> writer)
+      : db(std::move(db)), mode(mode), writer(std::move(writer)) {}
 
   // Serializes the calls, so that a read of several statements sees one state and a store can be
   // shared between threads.
@@ -288,9 +392,39 @@ struct MapStore::Impl {
     if (mode == Mode::ReadOnly) throw db.error(fmt::format("cannot {}: the map was opened read-only", action));
   }
 
+  // Writes name the frames by position; each is checked against the frame this store last read
+  // or synced at that position (name and content hash), so that a write never lands on another
+  // frame.
+  void remember(std::vector<std::pair<std::string, std::string>> frames) const {
+    seen = std::move(frames);
+    seen_any = true;
+  }
+  // The frame this store last read or synced at the position (before any, the map's now).
+  const std::pair<std::string, std::string>& seen_at(std::int64_t position, std::string_view what) const {
+    if (!seen_any) {
+      std::vector<std::pair<std::string, std::string>> now;
+      Statement select(db, "SELECT name, sha256 FROM frames ORDER BY position");
+      while (select.step()) now.emplace_back(select.column_text(0), select.column_text(1));
+      remember(std::move(now));
+    }
+    if (position < 0 || position >= static_cast<std::int64_t>(seen.size()))
+      throw db.error(fmt::format("cannot store {} for frame {}: the map has {} frames", what, position, seen.size()));
+    return seen[static_cast<std::size_t>(position)];
+  }
+  // After an UPDATE of the frame at a position with the name and hash seen there.
+  void require_one_change(std::int64_t position, std::string_view what) const {
+    if (db.changes() != 1)
+      throw db.error(fmt::format("cannot store {} for frame '{}': the map no longer holds it with the image it had "
+                                 "(did another program change the map?)",
+                                 what, seen[static_cast<std::size_t>(position)].first));
+  }
+
   Database db;
   Mode mode;
+  std::unique_ptr<WriterLock> writer;
   mutable std::mutex mutex;
+  mutable std::vector<std::pair<std::string, std::string>> seen;  // by position: name, sha256
+  mutable bool seen_any = false;
 };
 
 MapStore::MapStore(std::unique_ptr<Impl> impl) : impl_(std::move(impl)) {}
@@ -305,10 +439,11 @@ MapStore MapStore::open(const std::filesystem::path& file, Mode mode) {
   // The store's own mutex already serializes calls; FULLMUTEX keeps the connection safe regardless.
   const int flags =
       SQLITE_OPEN_FULLMUTEX | (writable ? SQLITE_OPEN_READWRITE | SQLITE_OPEN_CREATE : SQLITE_OPEN_READONLY);
+  std::unique_ptr<WriterLock> writer = writable ? std::make_unique<WriterLock>(file) : nullptr;
   Database db(file, flags);
   if (writable) db.exec("PRAGMA synchronous = FULL");  // a commit is on disk before it returns
   check_or_create_schema(db, writable);
-  return MapStore(std::make_unique<Impl>(std::move(db), mode));
+  return MapStore(std::make_unique<Impl>(std::move(db), mode, std::move(writer)));
 }
 
 const std::filesystem::path& MapStore::file() const { return impl_->db.file(); }
@@ -401,10 +536,12 @@ void MapStore::append_labels(std::span<const MapLabel> labels, std::span<const s
       extended.emplace_back(position, std::move(cosines));
     }
   }
-  Statement update(db, "UPDATE frames SET cosines = ?1 WHERE position = ?2");
+  Statement update(db, "UPDATE frames SET cosines = ?1 WHERE position = ?2 AND name = ?3 AND sha256 = ?4");
   for (const auto& [position, cosines] : extended) {
-    update.bind_blob(1, float_bytes(cosines)).bind_int(2, position);
+    const auto& [name, sha256] = impl_->seen_at(position, "new cosines");
+    update.bind_blob(1, float_bytes(cosines)).bind_int(2, position).bind_text(3, name).bind_text(4, sha256);
     update.run();
+    impl_->require_one_change(position, "new cosines");
   }
   transaction.commit();
 }
@@ -469,6 +606,9 @@ void MapStore::sync_frames(std::span<const MapFrame> frames) {
     }
   }
   transaction.commit();
+  std::vector<std::pair<std::string, std::string>> synced;
+  for (const MapFrame& frame : frames) synced.emplace_back(frame.name, frame.sha256);
+  impl_->remember(std::move(synced));
 }
 
 std::vector<StoredFrame> MapStore::frames() const {
@@ -517,7 +657,11 @@ std::vector<StoredFrame> MapStore::frames() const {
     }
     frames.push_back(std::move(stored));
   }
+  check_positions(db, "frames");
   transaction.commit();
+  std::vector<std::pair<std::string, std::string>> seen;
+  for (const StoredFrame& f : frames) seen.emplace_back(f.frame.name, f.frame.sha256);
+  impl_->remember(std::move(seen));
   return frames;
 }
 
@@ -528,20 +672,23 @@ void MapStore::put_descriptions(std::span<const std::pair<int, FrameDescription>
   Transaction transaction(db, Transaction::Kind::Write);
   const MapSettings settings = require_settings(db, "store descriptions");
   const std::int64_t labels = label_count(db);
-  Statement name_of(db, "SELECT name FROM frames WHERE position = ?1");
   Statement update(db,
                    "UPDATE frames SET image_embedding = ?1, cosines = ?2, room = ?3, room_candidates = ?4 "
-                   "WHERE position = ?5");
+                   "WHERE position = ?5 AND name = ?6 AND sha256 = ?7");
   for (const auto& [index, description] : descriptions) {
-    const std::string what = frame_what(frame_name_at(db, name_of, index, "a description"));
+    const auto& [name, sha256] = impl_->seen_at(index, "a description");
+    const std::string what = frame_what(name);
     check_embedding_size(db, what + ": image embedding", description.image_embedding.size(), settings.embedding_dim);
     check_cosine_count(db, what, description.cosines.size(), labels);
     update.bind_blob(1, float_bytes(description.image_embedding))
         .bind_blob(2, float_bytes(description.cosines))
         .bind_text(3, description.room)
         .bind_text(4, json_list(db, what + ": room candidates", description.room_candidates))
-        .bind_int(5, index);
+        .bind_int(5, index)
+        .bind_text(6, name)
+        .bind_text(7, sha256);
     update.run();
+    impl_->require_one_change(index, "a description");
   }
   transaction.commit();
 }
@@ -574,10 +721,16 @@ void MapStore::put_local_features(const std::string& extractor,
   impl_->require_writable("store local features");
   Database& db = impl_->db;
   Transaction transaction(db, Transaction::Kind::Write);
-  Statement name_of(db, "SELECT name FROM frames WHERE position = ?1");
+  Statement holds(db, "SELECT 1 FROM frames WHERE position = ?1 AND name = ?2 AND sha256 = ?3");
   Statement upsert(db, "INSERT OR REPLACE INTO local_features (name, extractor, features) VALUES (?1, ?2, ?3)");
   for (const auto& [index, frame_features] : features) {
-    const std::string name = frame_name_at(db, name_of, index, "local features");
+    const auto& [name, sha256] = impl_->seen_at(index, "local features");
+    holds.bind_int(1, index).bind_text(2, name).bind_text(3, sha256);
+    if (!holds.step())
+      throw db.error(fmt::format("cannot store local features for frame '{}': the map no longer holds it with the "
+                                 "image it had (did another program change the map?)",
+                                 name));
+    holds.reset();
     const std::string bytes = serialize_local_features(frame_features);
     upsert.bind_text(1, name).bind_text(2, extractor).bind_blob(3, std::as_bytes(std::span(bytes)));
     upsert.run();

@@ -3,6 +3,7 @@
 #include <fmt/format.h>
 #include <sqlite3.h>
 
+#include <cstring>
 #include <utility>
 
 namespace fmloc::sqlite {
@@ -27,7 +28,17 @@ Database::Database(const std::filesystem::path& file, int flags) : file_(file) {
   }
   sqlite3_extended_result_codes(db_, 1);
   sqlite3_busy_timeout(db_, kBusyTimeoutMs);
+  // A database file may come from anyone (a shared map): no SQL of its own runs (triggers, views,
+  // functions in its schema), and no statement can corrupt it on purpose (defensive mode).
+  const std::pair<int, int> hardening[] = {{SQLITE_DBCONFIG_DEFENSIVE, 1},
+                                           {SQLITE_DBCONFIG_ENABLE_TRIGGER, 0},
+                                           {SQLITE_DBCONFIG_ENABLE_VIEW, 0},
+                                           {SQLITE_DBCONFIG_TRUSTED_SCHEMA, 0}};
+  for (const auto& [option, value] : hardening)
+    if (sqlite3_db_config(db_, option, value, nullptr) != SQLITE_OK) throw_last_error();
 }
+
+int Database::changes() const { return sqlite3_changes(db_); }
 
 Database::~Database() { sqlite3_close_v2(db_); }
 
@@ -44,6 +55,13 @@ void Database::throw_last_error() const {
   // message for that ("attempt to write a readonly database") would mislead.
   if (sqlite3_extended_errcode(db_) == SQLITE_READONLY_ROLLBACK) {
     throw error("an interrupted write left a journal to roll back; open the file for writing once to recover it");
+  }
+  // A full disk, a file-size limit: SQLite says "disk I/O error"; the system may say which.
+  const int code = sqlite3_errcode(db_) & 0xff;  // the primary code of an extended one
+  if (code == SQLITE_IOERR || code == SQLITE_FULL) {
+    const int system = sqlite3_system_errno(db_);
+    throw error(fmt::format("{} ({})", sqlite3_errmsg(db_),
+                            system != 0 ? std::strerror(system) : "is the disk full, or the file past a size limit?"));
   }
   throw error(sqlite3_errmsg(db_));
 }

@@ -18,7 +18,8 @@ namespace fmloc::sqlite {
 class Database {
  public:
   // flags: SQLITE_OPEN_* as for sqlite3_open_v2 (never SQLITE_OPEN_URI: the path is taken as is).
-  // Sets a busy timeout, so that a lock held by another process is waited for instead of failing.
+  // Sets a busy timeout, so that a lock held by another process is waited for instead of failing,
+  // and distrusts the file: defensive mode, no triggers, no views, no functions of the schema.
   Database(const std::filesystem::path& file, int flags);
   ~Database();
   Database(Database&& other) noexcept;
@@ -29,6 +30,8 @@ class Database {
 
   // Runs SQL that returns no rows; it may hold several statements.
   void exec(const char* sql);
+  // Rows the last INSERT, UPDATE or DELETE changed.
+  int changes() const;
 
   // "<file>: <problem>", for problems found by the caller (a corrupt value, a bad argument).
   Error error(std::string_view problem) const;

@@ -307,16 +307,31 @@ std::string objects_text(std::span<const ObjectScore> objects, std::span<const M
   return text;
 }
 
-// Each image of the gallery once: a thumbnail, or nothing for an image that is not on disk.
+// Whether the file, its symlinks resolved, lies inside one of the folders.
+bool inside(const std::filesystem::path& file, std::span<const std::filesystem::path> folders) {
+  std::error_code ec;
+  const std::filesystem::path real = std::filesystem::weakly_canonical(file, ec);
+  if (ec) return false;
+  for (const std::filesystem::path& folder : folders) {
+    const std::filesystem::path root = std::filesystem::weakly_canonical(folder, ec);
+    if (ec) continue;
+    if (std::ranges::mismatch(root, real).in1 == root.end()) return true;
+  }
+  return false;
+}
+
+// Each image of the gallery once: a thumbnail, or nothing for an image that is not on disk or
+// lies outside the folders the page may embed images of.
 class Thumbnails {
  public:
-  Thumbnails(const std::vector<std::string>& files, const ReportOptions& options) {
+  Thumbnails(const std::vector<std::string>& files, std::span<const std::filesystem::path> folders,
+             const ReportOptions& options) {
     std::vector<std::string> present;
     for (const std::string& file : files) {
       std::error_code ec;
       if (by_file_.contains(file)) continue;
       by_file_[file] = std::nullopt;
-      if (std::filesystem::is_regular_file(file, ec)) present.push_back(file);
+      if (std::filesystem::is_regular_file(file, ec) && inside(file, folders)) present.push_back(file);
       else ++missing_;
     }
     const auto start = std::chrono::steady_clock::now();
@@ -448,7 +463,9 @@ HtmlReport html_report(const LoadedMap& map, std::span<const ResultRow> rows, co
     files.push_back(o->frame->image.string());
     if (o->reference >= 0) files.push_back(map.frames[o->reference].frame.path);
   }
-  const Thumbnails thumbnails(files, options);
+  std::vector<std::filesystem::path> folders = options.image_folders;
+  folders.push_back(queries.dir);
+  const Thumbnails thumbnails(files, folders, options);
 
   HtmlReport report;
   report.queries = static_cast<int>(outcomes.size());

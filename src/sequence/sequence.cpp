@@ -108,6 +108,9 @@ class FrameList {
     if (name.empty()) where.fail("empty image name");
     const fs::path relative(name);
     if (relative.is_absolute()) where.fail("image " + as_quoted(name) + " is not a path relative to the folder");
+    // A listing from someone else must not reach files outside its folder.
+    for (const fs::path& part : relative)
+      if (part == "..") where.fail("image " + as_quoted(name) + " climbs out of the folder (\"..\")");
     // "a.jpg" and "./a.jpg" are the same image.
     const auto [first, fresh] = first_line_.try_emplace(relative.lexically_normal().string(), where.line);
     if (!fresh) where.fail(fmt::format("image {} is listed twice (first on line {})", as_quoted(name), first->second));
