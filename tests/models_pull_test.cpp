@@ -2,6 +2,8 @@
 // 127.0.0.1 serving the tiny-a reference model under the Hugging Face URL layout.
 #include <gtest/gtest.h>
 
+#include <unistd.h>
+
 #include <cstdlib>
 #include <memory>
 
@@ -191,6 +193,54 @@ TEST_F(ModelsPull, CorruptedByteIsDetectedAndNothingIsLeftInPlace) {
   EXPECT_FALSE(fs::exists(repo_dir() / "blobs" / (expected + ".incomplete")));
   EXPECT_FALSE(fs::exists(snapshot()));
   EXPECT_EQ(find_pulled_model(kRepo), std::nullopt);
+}
+
+TEST_F(ModelsPull, SymlinkPlantedAtTheIncompleteFileIsNotWrittenThrough) {
+  const auto hub = serve(kHfFiles);
+  test::TempDir outside;
+  const std::string precious = "precious bytes that are not a model\n";
+  test::write_bytes(outside / "victim", precious);
+  const std::string sha = sha256_file_hex(tiny_a() / "model.safetensors");
+  fs::create_directories(repo_dir() / "blobs");
+  fs::create_symlink(outside / "victim", repo_dir() / "blobs" / (sha + ".incomplete"));
+
+  auto r = pull();
+  EXPECT_EQ(r.exit_code, 1);
+  EXPECT_TRUE(contains(r.err, sha + ".incomplete: is a symbolic link; refusing to download through it")) << r.err;
+  EXPECT_EQ(read_file(outside / "victim"), precious);
+  EXPECT_FALSE(fs::exists(snapshot()));
+
+  test::TempDir dir;
+  fs::create_symlink(outside / "victim", dir / "config.json.incomplete");
+  r = pull({"--dir", dir.path().string()});
+  EXPECT_EQ(r.exit_code, 1);
+  EXPECT_TRUE(contains(r.err, "config.json.incomplete: is a symbolic link")) << r.err;
+  EXPECT_EQ(read_file(outside / "victim"), precious);
+  EXPECT_FALSE(fs::exists(dir / "config.json"));
+}
+
+TEST_F(ModelsPull, NothingPlantedAtATemporaryNameRedirectsTheCacheWrites) {
+  // The names a pull in this process would have used for its temporaries, PATH.tmp-PID: a
+  // symlink to a file outside the cache at refs/main's, a folder at a snapshot link's.
+  const auto hub = serve(kHfFiles);
+  test::TempDir outside;
+  test::write_bytes(outside / "victim", "precious");
+  const std::string pid = std::to_string(::getpid());
+  fs::create_directories(repo_dir() / "refs");
+  fs::create_symlink(outside / "victim", repo_dir() / "refs" / ("main.tmp-" + pid));
+  fs::create_directories(snapshot() / ("config.json.tmp-" + pid) / "keep");
+
+  const PullResult result = pull_model(kRepo, {});
+  EXPECT_EQ(result.model_dir, snapshot());
+  EXPECT_EQ(read_file(outside / "victim"), "precious");
+  EXPECT_EQ(read_file(repo_dir() / "refs" / "main"), HubTestServer::kCommit);
+  EXPECT_EQ(read_file(snapshot() / "config.json"), read_file(tiny_a() / "config.json"));
+  // No temporary of this pull is left; the planted ones are not the pull's to remove.
+  for (const fs::path& folder : {repo_dir() / "refs", snapshot()})
+    for (const auto& entry : fs::directory_iterator(folder)) {
+      const std::string name = entry.path().filename().string();
+      EXPECT_TRUE(!contains(name, ".tmp-") || contains(name, ".tmp-" + pid)) << entry.path();
+    }
 }
 
 TEST_F(ModelsPull, MissingRepositoryRevisionOrWeightsFailClearly) {

@@ -67,9 +67,11 @@ struct PullResult {
 // Every file is written to FILE.incomplete first (resumed with a Range request when one is left
 // from an interrupted run), checked against the size and sha256 the hub announces, then renamed
 // into place; a checksum mismatch removes the download. Files already complete are not fetched.
-// Throws fmloc::Cancelled when progress returned false, and fmloc::Error for an invalid repository id, a refused token (401/403), an unreachable
-// server, an interrupted or corrupted download, and a repository without a loadable pair
-// (config.json + model.safetensors or open_clip_config.json + open_clip_model.safetensors).
+// FILE.incomplete is never written through a symbolic link.
+// Throws fmloc::Cancelled when progress returned false, and fmloc::Error for an invalid repository
+// id, a refused token (401/403), an unreachable server, an interrupted or corrupted download, a
+// FILE.incomplete that is a symbolic link, and a repository without a loadable pair (config.json +
+// model.safetensors or open_clip_config.json + open_clip_model.safetensors).
 // Messages name the URL, never the token.
 PullResult pull_model(const std::string& repo_id, const PullOptions& options);
 

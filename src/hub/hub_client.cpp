@@ -15,6 +15,8 @@
 #include <exception>
 #include <map>
 #include <memory>
+#include <random>
+#include <string_view>
 
 #include "fmloc/error.hpp"
 #include "fmloc/files.hpp"
@@ -113,6 +115,69 @@ std::optional<std::uint64_t> range_start(const std::string& content_range) {
   return parse_size(content_range.substr(6, content_range.find('-') - 6));
 }
 
+std::uint64_t random_u64() {
+  std::random_device device;  // the kernel's random source
+  return (static_cast<std::uint64_t>(device()) << 32) ^ device();
+}
+
+// Creates something new beside `path` under a name nobody can guess (PATH.tmp-RANDOM), with
+// `create(name)`, which must fail with EEXIST rather than reuse or follow what is there: a file or
+// symlink planted at a predictable name cannot redirect the write. Returns the name.
+template <typename Create>
+fs::path create_beside(const fs::path& path, Create create) {
+  for (int attempt = 0; attempt < 16; ++attempt) {
+    fs::path tmp = path;
+    tmp += fmt::format(".tmp-{:016x}", random_u64());
+    if (create(tmp.c_str())) return tmp;
+    if (errno != EEXIST) throw Error(fmt::format("{}: cannot create: {}", tmp.string(), std::strerror(errno)));
+  }
+  throw Error(fmt::format("{}: cannot create a temporary file beside it", path.string()));
+}
+
+// Makes the renames into `dir` durable: without it a crash can lose a new name whose bytes were
+// synced. EINVAL: a file system that cannot sync folders.
+void sync_dir(const fs::path& dir) {
+  const int fd = ::open(dir.c_str(), O_RDONLY | O_DIRECTORY | O_CLOEXEC);
+  if (fd < 0) throw Error(fmt::format("{}: cannot open the folder: {}", dir.string(), std::strerror(errno)));
+  const int rc = ::fsync(fd);
+  const int err = errno;
+  ::close(fd);
+  if (rc != 0 && err != EINVAL) throw Error(fmt::format("{}: cannot sync the folder: {}", dir.string(), std::strerror(err)));
+}
+
+void write_all(int fd, std::string_view bytes, const fs::path& path) {
+  while (!bytes.empty()) {
+    const ssize_t n = ::write(fd, bytes.data(), bytes.size());
+    if (n < 0 && errno == EINTR) continue;
+    if (n <= 0) throw Error(fmt::format("{}: write failed: {}", path.string(), std::strerror(errno)));
+    bytes.remove_prefix(static_cast<std::size_t>(n));
+  }
+}
+
+// Replaces `path` by a file of `bytes` in one step: an exclusively created temporary beside it,
+// synced, renamed over it (replacing a symlink there instead of writing through it).
+void write_small_file_atomic(const fs::path& path, std::string_view bytes) {
+  int fd = -1;
+  const fs::path tmp = create_beside(path, [&](const char* name) {
+    fd = ::open(name, O_WRONLY | O_CREAT | O_EXCL | O_NOFOLLOW | O_CLOEXEC, 0644);
+    return fd >= 0;
+  });
+  try {
+    write_all(fd, bytes, tmp);
+    if (::fsync(fd) != 0) throw Error(fmt::format("{}: write failed: {}", tmp.string(), std::strerror(errno)));
+    const int rc = ::close(fd);
+    fd = -1;
+    if (rc != 0) throw Error(fmt::format("{}: write failed: {}", tmp.string(), std::strerror(errno)));
+    if (::rename(tmp.c_str(), path.c_str()) != 0)
+      throw Error(fmt::format("{}: cannot rename into place: {}", path.string(), std::strerror(errno)));
+  } catch (...) {
+    if (fd >= 0) ::close(fd);
+    ::unlink(tmp.c_str());
+    throw;
+  }
+  sync_dir(path.parent_path());
+}
+
 bool is_redirect(int status) {
   return status == 301 || status == 302 || status == 303 || status == 307 || status == 308;
 }
@@ -143,24 +208,37 @@ class Http {
   std::string hub_origin_, token_;
 };
 
-// An FILE.incomplete download, locked against a second pull writing it at the same time.
+// A FILE.incomplete download, locked against a second pull writing it at the same time.
 class PartialFile {
  public:
   explicit PartialFile(fs::path path) : path_(std::move(path)) {
-    fd_ = ::open(path_.c_str(), O_WRONLY | O_CREAT | O_CLOEXEC, 0644);
+    // O_NOFOLLOW: a symlink planted at FILE.incomplete must not make the download write (and
+    // truncate) the file it points to. O_NONBLOCK: a planted FIFO must not block the open.
+    fd_ = ::open(path_.c_str(), O_WRONLY | O_CREAT | O_NOFOLLOW | O_NONBLOCK | O_CLOEXEC, 0644);
+    if (fd_ < 0 && errno == ELOOP)
+      throw Error(fmt::format("{}: is a symbolic link; refusing to download through it (remove it and run the command again)",
+                              path_.string()));
     if (fd_ < 0) throw Error(fmt::format("{}: cannot create: {}", path_.string(), std::strerror(errno)));
     if (::flock(fd_, LOCK_EX | LOCK_NB) != 0) {
       ::close(fd_);
       throw Error(fmt::format("{}: another fmloc models pull is downloading this file", path_.string()));
     }
+    struct stat st {};
+    if (::fstat(fd_, &st) != 0 || !S_ISREG(st.st_mode) || st.st_nlink != 1) {
+      ::close(fd_);
+      throw Error(fmt::format("{}: not a plain file of its own (a hard link or a special file); refusing to "
+                              "download into it (remove it and run the command again)",
+                              path_.string()));
+    }
   }
   ~PartialFile() {
+    if (fd_ < 0) return;
     try {
       flush();
-      if (size() == 0) ::unlink(path_.c_str());  // nothing to resume: leave no empty file behind
+      if (size() == 0) remove();  // nothing to resume: leave no empty file behind
     } catch (const Error&) {
     }
-    ::close(fd_);
+    if (fd_ >= 0) ::close(fd_);
   }
   PartialFile(const PartialFile&) = delete;
   PartialFile& operator=(const PartialFile&) = delete;
@@ -181,20 +259,33 @@ class PartialFile {
     if (buffer_.size() >= kWriteBuffer) flush();
   }
   void flush() {
-    const char* p = buffer_.data();
-    std::size_t left = buffer_.size();
-    while (left > 0) {
-      const ssize_t n = ::write(fd_, p, left);
-      if (n < 0 && errno == EINTR) continue;
-      if (n <= 0) throw Error(fmt::format("{}: write failed: {}", path_.string(), std::strerror(errno)));
-      p += n;
-      left -= static_cast<std::size_t>(n);
+    try {
+      write_all(fd_, buffer_, path_);
+    } catch (...) {
+      buffer_.clear();  // a second flush must not write again what may be half written
+      throw;
     }
     buffer_.clear();
   }
   void sync() {
     flush();
     if (::fsync(fd_) != 0) throw Error(fmt::format("{}: write failed: {}", path_.string(), std::strerror(errno)));
+  }
+  // Drops the download.
+  void remove() {
+    buffer_.clear();
+    ::unlink(path_.c_str());
+    ::close(fd_);
+    fd_ = -1;
+  }
+  // Syncs the bytes and renames them into place as `target`, durably.
+  void finish(const fs::path& target) {
+    sync();
+    if (::rename(path_.c_str(), target.c_str()) != 0)
+      throw Error(fmt::format("{}: cannot rename into place: {}", target.string(), std::strerror(errno)));
+    ::close(fd_);
+    fd_ = -1;
+    sync_dir(target.parent_path());
   }
 
  private:
@@ -413,36 +504,38 @@ PulledFileState Puller::fetch(const RemoteFile& f, const fs::path& target) {
     download(f, out, offset);
   out.sync();
 
-  const std::uint64_t size = fs::file_size(partial);
+  const std::uint64_t size = out.size();
   if (f.size && size < *f.size)
     throw Error(fmt::format("{}: download stopped after {} of {} bytes; run the command again to resume", f.resolve_url,
                             size, *f.size));
   if (f.size && size > *f.size) {
-    fs::remove(partial);
+    out.remove();
     throw Error(fmt::format("{}: got {} bytes, the hub announced {}; removed the download, run the command again",
                             f.resolve_url, size, *f.size));
   }
   if (!f.sha256.empty()) {
     const std::string actual = sha256_file_hex(partial);
     if (actual != f.sha256) {
-      fs::remove(partial);
+      out.remove();
       throw Error(
           fmt::format("{}: sha256 mismatch: expected {}, got {}; removed the corrupted download, run the "
                       "command again",
                       f.resolve_url, f.sha256, actual));
     }
   }
-  fs::rename(partial, target);
+  out.finish(target);
   return PulledFileState::Downloaded;
 }
 
-// Replaces `link` by a symlink to `target` in one step.
+// Replaces `link` by a symlink to `target` in one step: symlink() under a random name (it never
+// follows or reuses what is there), then a rename over `link`.
 void replace_symlink(const fs::path& target, const fs::path& link) {
-  fs::path tmp = link;
-  tmp += ".tmp-" + std::to_string(::getpid());
-  fs::remove(tmp);
-  fs::create_symlink(target, tmp);
-  fs::rename(tmp, link);
+  const fs::path tmp = create_beside(link, [&](const char* name) { return ::symlink(target.c_str(), name) == 0; });
+  if (::rename(tmp.c_str(), link.c_str()) != 0) {
+    const int err = errno;
+    ::unlink(tmp.c_str());
+    throw Error(fmt::format("{}: cannot rename into place: {}", link.string(), std::strerror(err)));
+  }
 }
 
 std::string hub_endpoint() {
@@ -545,10 +638,11 @@ PullResult pull(const std::string& repo_id, const PullOptions& options) {
     fs::create_directories(dir);
     for (std::size_t i = 0; i < remote.size(); ++i)
       if (remote[i].exists) replace_symlink(places[i].lexically_relative(dir), dir / remote[i].name);
+    sync_dir(dir);
     if (result.commit != options.revision) {
       const fs::path ref = repo_dir / "refs" / options.revision;
       fs::create_directories(ref.parent_path());
-      write_file_atomic(ref, result.commit);
+      write_small_file_atomic(ref, result.commit);
     }
   }
   result.model_dir = dir;
