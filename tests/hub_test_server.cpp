@@ -3,6 +3,7 @@
 #include <httplib.h>
 
 #include <chrono>
+#include <deque>
 #include <map>
 #include <mutex>
 #include <string_view>
@@ -40,9 +41,15 @@ struct RunningServer {
 };
 
 struct HubFile {
-  MappedFile mapped;
+  MappedFile mapped;   // the bytes of a file of the model folder
+  std::string owned;   // or of a file a test made
   std::string_view bytes;
   std::string sha256;
+
+  void set_bytes(std::string_view b) {
+    bytes = b;
+    sha256 = sha256_hex(bytes);
+  }
 };
 
 // Each file is mapped and hashed once per test run, which keeps every test fast.
@@ -52,10 +59,9 @@ const HubFile& load_file(const std::filesystem::path& path) {
   std::lock_guard lock(mutex);
   auto it = cache.find(path);
   if (it == cache.end()) {
-    HubFile file{MappedFile(path), {}, {}};
-    file.bytes = {reinterpret_cast<const char*>(file.mapped.data()), file.mapped.size()};
-    file.sha256 = sha256_hex(file.bytes);
-    it = cache.emplace(path, std::move(file)).first;
+    it = cache.emplace(path, HubFile{MappedFile(path), {}, {}, {}}).first;
+    HubFile& file = it->second;
+    file.set_bytes({reinterpret_cast<const char*>(file.mapped.data()), file.mapped.size()});
   }
   return it->second;
 }
@@ -71,11 +77,17 @@ void serve_bytes(httplib::Response& res, std::string_view bytes) {
 }  // namespace
 
 struct HubTestServer::Impl {
+  struct Revision {
+    std::string commit;
+    std::map<std::string, const HubFile*> files;  // by name
+  };
+
   std::string repo_id;
-  std::map<std::string, const HubFile*> files;  // by name
-  std::map<std::string, const HubFile*> blobs;  // the LFS files by sha256
 
   mutable std::mutex mutex;  // guards what follows: the servers' threads read and write it
+  std::map<std::string, std::shared_ptr<Revision>> revisions;  // by branch, tag and commit
+  std::deque<HubFile> made_files;                              // the files add_revision made
+  std::map<std::string, const HubFile*> blobs;                 // the LFS files by sha256
   CdnFault fault = CdnFault::None;
   bool dropped_once = false;
   int refuse_status = 0;
@@ -94,31 +106,32 @@ struct HubTestServer::Impl {
       return;
     }
     const std::string repo = req.matches[1], revision = req.matches[2], file = req.matches[3];
-    if (repo != repo_id || (revision != "main" && revision != kCommit)) {
+    const auto rev = revisions.find(revision);
+    if (repo != repo_id || rev == revisions.end()) {
       res.status = 404;
       res.set_header("X-Error-Code", repo != repo_id ? "RepositoryNotFound" : "RevisionNotFound");
       return;
     }
-    res.set_header("X-Repo-Commit", kCommit);
-    const auto it = files.find(file);
-    if (it == files.end()) {
+    res.set_header("X-Repo-Commit", rev->second->commit);
+    const auto it = rev->second->files.find(file);
+    if (it == rev->second->files.end()) {
       res.status = 404;
       res.set_header("X-Error-Code", "EntryNotFound");
       return;
     }
-    const std::string& sha = it->second->sha256;
-    const std::string etag = '"' + sha.substr(0, 40) + '"';
+    const HubFile& f = *it->second;
+    const std::string etag = '"' + f.sha256.substr(0, 40) + '"';
     if (is_lfs(file)) {
-      const std::string cdn_path = "/cdn/" + sha;
+      const std::string cdn_path = "/cdn/" + f.sha256;
       res.set_redirect(relative_redirects ? cdn_path : "http://127.0.0.1:" + std::to_string(cdn.port) + cdn_path, 302);
-      res.set_header("X-Linked-Etag", "\"" + sha + "\"");
-      res.set_header("X-Linked-Size", std::to_string(it->second->bytes.size()));
+      res.set_header("X-Linked-Etag", "\"" + f.sha256 + "\"");
+      res.set_header("X-Linked-Size", std::to_string(f.bytes.size()));
       res.set_header("ETag", etag);
       return;
     }
     // The hub's ETag of a small file is its git blob sha1; the client does not check it.
     res.set_header("ETag", etag);
-    serve_bytes(res, it->second->bytes);
+    serve_bytes(res, f.bytes);
   }
 
   void serve_cdn(const httplib::Request& req, httplib::Response& res) {
@@ -166,11 +179,14 @@ HubTestServer::HubTestServer(std::string repo_id, const std::filesystem::path& m
                              const std::vector<std::string>& files)
     : impl_(std::make_unique<Impl>()) {
   impl_->repo_id = std::move(repo_id);
+  auto main = std::make_shared<Impl::Revision>();
+  main->commit = kCommit;
   for (const std::string& name : files) {
     const HubFile& file = load_file(model_dir / name);
-    impl_->files[name] = &file;
+    main->files[name] = &file;
     if (is_lfs(name)) impl_->blobs[file.sha256] = &file;
   }
+  impl_->revisions["main"] = impl_->revisions[kCommit] = main;
   const char* kResolve = R"(/(.+)/resolve/([^/]+)/([^/]+))";
   const char* kCdn = R"(/cdn/([0-9a-f]{64}))";
   impl_->hub.server.Get(kResolve,
@@ -182,6 +198,21 @@ HubTestServer::HubTestServer(std::string repo_id, const std::filesystem::path& m
 }
 
 HubTestServer::~HubTestServer() = default;
+
+void HubTestServer::add_revision(const std::string& revision, const std::string& commit,
+                                 const std::map<std::string, std::string>& changed) {
+  std::lock_guard lock(impl_->mutex);
+  auto rev = std::make_shared<Impl::Revision>(*impl_->revisions.at("main"));
+  rev->commit = commit;
+  for (const auto& [name, bytes] : changed) {
+    HubFile& file = impl_->made_files.emplace_back();
+    file.owned = bytes;
+    file.set_bytes(file.owned);
+    rev->files[name] = &file;
+    if (is_lfs(name)) impl_->blobs[file.sha256] = &file;
+  }
+  impl_->revisions[revision] = impl_->revisions[commit] = rev;
+}
 
 std::string HubTestServer::endpoint() const { return "http://127.0.0.1:" + std::to_string(impl_->hub.port); }
 

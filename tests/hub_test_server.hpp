@@ -5,6 +5,7 @@
 // X-Linked-Etag (the sha256), X-Linked-Size and X-Repo-Commit to a second "CDN" server that serves
 // the bytes at /cdn/{sha256} and answers Range requests with 206.
 #include <filesystem>
+#include <map>
 #include <memory>
 #include <string>
 #include <vector>
@@ -27,6 +28,11 @@ class HubTestServer {
   ~HubTestServer();
   HubTestServer(const HubTestServer&) = delete;
   HubTestServer& operator=(const HubTestServer&) = delete;
+
+  // Another revision (a branch or tag name) at `commit`: the same files, but those in `changed`
+  // (name -> bytes) have these bytes.
+  void add_revision(const std::string& revision, const std::string& commit,
+                    const std::map<std::string, std::string>& changed);
 
   std::string endpoint() const;  // http://127.0.0.1:PORT, for HF_ENDPOINT
   void set_cdn_fault(CdnFault fault);

@@ -167,14 +167,18 @@ TEST_F(ModelsPull, InterruptedDownloadResumesWithARangeRequest) {
 
 TEST_F(ModelsPull, RestartsWhenTheServerIgnoresTheRange) {
   const auto hub = serve(kHfFiles);
-  hub->set_cdn_fault(HubTestServer::CdnFault::IgnoreRange);
+  hub->set_cdn_fault(HubTestServer::CdnFault::DropHalfwayOnce);
   test::TempDir dir;
-  test::write_bytes(dir / "model.safetensors.incomplete", std::string(1000, 'x'));
+  ASSERT_EQ(pull({"--dir", dir.path().string()}).exit_code, 1);
+  const std::uint64_t kept = fs::file_size(dir / "model.safetensors.incomplete");
+  hub->set_cdn_fault(HubTestServer::CdnFault::IgnoreRange);
   const auto r = pull({"--dir", dir.path().string()});
   ASSERT_EQ(r.exit_code, 0) << r.err;
-  EXPECT_EQ(hub->cdn_ranges(), std::vector<std::string>{"bytes=1000-"});
+  // The partial of the same file and commit is resumed; the 200 with the whole file restarts it.
+  EXPECT_EQ(hub->cdn_ranges(), (std::vector<std::string>{"", "bytes=" + std::to_string(kept) + "-"}));
   EXPECT_EQ(sha256_file_hex(dir / "model.safetensors"), sha256_file_hex(tiny_a() / "model.safetensors"));
   EXPECT_FALSE(fs::exists(dir / "model.safetensors.incomplete"));
+  EXPECT_EQ(std::distance(fs::directory_iterator(dir.path()), fs::directory_iterator()), 5);  // nor its .meta
 }
 
 TEST_F(ModelsPull, CorruptedByteIsDetectedAndNothingIsLeftInPlace) {
@@ -193,6 +197,29 @@ TEST_F(ModelsPull, CorruptedByteIsDetectedAndNothingIsLeftInPlace) {
   EXPECT_FALSE(fs::exists(repo_dir() / "blobs" / (expected + ".incomplete")));
   EXPECT_FALSE(fs::exists(snapshot()));
   EXPECT_EQ(find_pulled_model(kRepo), std::nullopt);
+}
+
+TEST_F(ModelsPull, PartialFromAnotherRevisionIsNotSplicedIn) {
+  // Revision v2 changes config.json but not its size ("float16" -> "float32").
+  std::string v2_config = read_file(tiny_a() / "config.json");
+  const std::size_t at = v2_config.find("float16");
+  ASSERT_NE(at, std::string::npos);
+  v2_config.replace(at, 7, "float32");
+  const auto hub = serve(kHfFiles);
+  hub->add_revision("v2", "fedcba9876543210fedcba9876543210fedcba98", {{"config.json", v2_config}});
+  test::TempDir dir;
+
+  // A pull of main stopped once config.json's bytes arrived: its FILE.incomplete holds main's file.
+  PullOptions options;
+  options.local_dir = dir.path();
+  options.progress = [](const DownloadProgress& p) { return p.file != "config.json"; };
+  EXPECT_THROW(pull_model(kRepo, options), Cancelled);
+  ASSERT_EQ(fs::file_size(dir / "config.json.incomplete"), v2_config.size());
+
+  const auto r = pull({"--revision", "v2", "--dir", dir.path().string()});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_EQ(read_file(dir / "config.json"), v2_config);
+  EXPECT_EQ(std::distance(fs::directory_iterator(dir.path()), fs::directory_iterator()), 5);  // no .incomplete left
 }
 
 TEST_F(ModelsPull, SymlinkPlantedAtTheIncompleteFileIsNotWrittenThrough) {

@@ -65,9 +65,10 @@ struct PullResult {
 // Downloads the kHubModelFiles the repository has from
 // {endpoint}/{repo_id}/resolve/{revision}/{file}, following the hub's redirects to its CDN.
 // Every file is written to FILE.incomplete first (resumed with a Range request when one is left
-// from an interrupted run), checked against the size and sha256 the hub announces, then renamed
-// into place; a checksum mismatch removes the download. Files already complete are not fetched.
-// FILE.incomplete is never written through a symbolic link.
+// from an interrupted run of the same file: in the cache its name is the ETag, in local_dir a
+// FILE.incomplete.meta beside it records the ETag and commit), checked against the size and
+// sha256 the hub announces, then renamed into place; a checksum mismatch removes the download.
+// Files already complete are not fetched. FILE.incomplete is never written through a symbolic link.
 // Throws fmloc::Cancelled when progress returned false, and fmloc::Error for an invalid repository
 // id, a refused token (401/403), an unreachable server, an interrupted or corrupted download, a
 // FILE.incomplete that is a symbolic link, and a repository without a loadable pair (config.json +

@@ -178,6 +178,18 @@ void write_small_file_atomic(const fs::path& path, std::string_view bytes) {
   sync_dir(path.parent_path());
 }
 
+// Up to 4 kB of a small file, "" when it cannot be read; never through a symlink.
+std::string read_small_file(const fs::path& path) {
+  const int fd = ::open(path.c_str(), O_RDONLY | O_NOFOLLOW | O_NONBLOCK | O_CLOEXEC);
+  if (fd < 0) return "";
+  char buffer[4096];
+  ssize_t n;
+  do n = ::read(fd, buffer, sizeof buffer);
+  while (n < 0 && errno == EINTR);
+  ::close(fd);
+  return n > 0 ? std::string(buffer, static_cast<std::size_t>(n)) : "";
+}
+
 bool is_redirect(int status) {
   return status == 301 || status == 302 || status == 303 || status == 307 || status == 308;
 }
@@ -209,9 +221,14 @@ class Http {
 };
 
 // A FILE.incomplete download, locked against a second pull writing it at the same time.
+//
+// `key` (local_dir only) names where the bytes come from (ETag and commit); it is kept in
+// FILE.incomplete.meta, and bytes left under another key, or none, are dropped: FILE.incomplete in
+// a folder could be from any revision, and splicing two files of the same size would go unnoticed
+// for a file without a checksum. In the cache the name is the ETag, so no key is needed.
 class PartialFile {
  public:
-  explicit PartialFile(fs::path path) : path_(std::move(path)) {
+  PartialFile(fs::path path, std::optional<std::string> key) : path_(std::move(path)) {
     // O_NOFOLLOW: a symlink planted at FILE.incomplete must not make the download write (and
     // truncate) the file it points to. O_NONBLOCK: a planted FIFO must not block the open.
     fd_ = ::open(path_.c_str(), O_WRONLY | O_CREAT | O_NOFOLLOW | O_NONBLOCK | O_CLOEXEC, 0644);
@@ -229,6 +246,22 @@ class PartialFile {
       throw Error(fmt::format("{}: not a plain file of its own (a hard link or a special file); refusing to "
                               "download into it (remove it and run the command again)",
                               path_.string()));
+    }
+    if (key) {
+      meta_ = path_;
+      meta_ += ".meta";
+      try {
+        if (key->empty() || read_small_file(meta_) != *key) {
+          keep(0);  // first: the new key must never describe old bytes
+          if (key->empty())
+            fs::remove(meta_);
+          else
+            write_small_file_atomic(meta_, *key);
+        }
+      } catch (...) {
+        ::close(fd_);
+        throw;
+      }
     }
   }
   ~PartialFile() {
@@ -271,10 +304,11 @@ class PartialFile {
     flush();
     if (::fsync(fd_) != 0) throw Error(fmt::format("{}: write failed: {}", path_.string(), std::strerror(errno)));
   }
-  // Drops the download.
+  // Drops the download (and its key).
   void remove() {
     buffer_.clear();
     ::unlink(path_.c_str());
+    if (!meta_.empty()) ::unlink(meta_.c_str());
     ::close(fd_);
     fd_ = -1;
   }
@@ -283,13 +317,14 @@ class PartialFile {
     sync();
     if (::rename(path_.c_str(), target.c_str()) != 0)
       throw Error(fmt::format("{}: cannot rename into place: {}", target.string(), std::strerror(errno)));
+    if (!meta_.empty()) ::unlink(meta_.c_str());
     ::close(fd_);
     fd_ = -1;
     sync_dir(target.parent_path());
   }
 
  private:
-  fs::path path_;
+  fs::path path_, meta_;
   int fd_ = -1;
   std::string buffer_;
 };
@@ -495,7 +530,12 @@ PulledFileState Puller::fetch(const RemoteFile& f, const fs::path& target) {
   fs::create_directories(target.parent_path());
   fs::path partial = target;
   partial += ".incomplete";
-  PartialFile out(partial);
+  // In local_dir, bytes kept are resumed only when they came from the same ETag and commit (no
+  // ETag and no commit: nothing to tell them apart, so never).
+  std::optional<std::string> key;
+  if (!options_.local_dir.empty())
+    key = f.etag.empty() && f.commit.empty() ? "" : fmt::format("etag {}\ncommit {}\n", f.etag, f.commit);
+  PartialFile out(partial, key);
   std::uint64_t offset = out.size();
   if (f.size && offset > *f.size) offset = 0;
   if (f.size && offset == *f.size)
