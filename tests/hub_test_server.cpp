@@ -45,10 +45,12 @@ struct HubFile {
   std::string owned;   // or of a file a test made
   std::string_view bytes;
   std::string sha256;
+  std::string git_sha1;  // git's blob id: the hub's ETag of a small file
 
   void set_bytes(std::string_view b) {
     bytes = b;
     sha256 = sha256_hex(bytes);
+    git_sha1 = git_blob_sha1_hex(bytes);
   }
 };
 
@@ -59,11 +61,17 @@ const HubFile& load_file(const std::filesystem::path& path) {
   std::lock_guard lock(mutex);
   auto it = cache.find(path);
   if (it == cache.end()) {
-    it = cache.emplace(path, HubFile{MappedFile(path), {}, {}, {}}).first;
+    it = cache.emplace(path, HubFile{MappedFile(path), {}, {}, {}, {}}).first;
     HubFile& file = it->second;
     file.set_bytes({reinterpret_cast<const char*>(file.mapped.data()), file.mapped.size()});
   }
   return it->second;
+}
+
+// The LFS pointer git keeps for an LFS file; the hub's ETag of an LFS file is its git blob id.
+std::string lfs_pointer(const HubFile& file) {
+  return "version https://git-lfs.github.com/spec/v1\noid sha256:" + file.sha256 + "\nsize " +
+         std::to_string(file.bytes.size()) + "\n";
 }
 
 // Serves the bytes in place, not copied; httplib answers a Range request with 206 and its part.
@@ -92,6 +100,7 @@ struct HubTestServer::Impl {
   bool dropped_once = false;
   int refuse_status = 0;
   bool relative_redirects = false;
+  bool corrupt_small = false;
   std::vector<std::string> cdn_ranges, hub_paths, hub_authorizations, cdn_authorizations;
 
   RunningServer hub, cdn;
@@ -120,17 +129,22 @@ struct HubTestServer::Impl {
       return;
     }
     const HubFile& f = *it->second;
-    const std::string etag = '"' + f.sha256.substr(0, 40) + '"';
     if (is_lfs(file)) {
       const std::string cdn_path = "/cdn/" + f.sha256;
       res.set_redirect(relative_redirects ? cdn_path : "http://127.0.0.1:" + std::to_string(cdn.port) + cdn_path, 302);
       res.set_header("X-Linked-Etag", "\"" + f.sha256 + "\"");
       res.set_header("X-Linked-Size", std::to_string(f.bytes.size()));
-      res.set_header("ETag", etag);
+      res.set_header("ETag", '"' + git_blob_sha1_hex(lfs_pointer(f)) + '"');
       return;
     }
-    // The hub's ETag of a small file is its git blob sha1; the client does not check it.
-    res.set_header("ETag", etag);
+    // The hub's ETag of a small file is its git blob sha1.
+    res.set_header("ETag", '"' + f.git_sha1 + '"');
+    if (corrupt_small) {
+      std::string flipped(f.bytes);
+      flipped[flipped.size() / 2] ^= 0x01;
+      res.set_content(flipped, "application/octet-stream");
+      return;
+    }
     serve_bytes(res, f.bytes);
   }
 
@@ -229,6 +243,11 @@ void HubTestServer::refuse_with(int status) {
 void HubTestServer::set_relative_redirects(bool relative) {
   std::lock_guard lock(impl_->mutex);
   impl_->relative_redirects = relative;
+}
+
+void HubTestServer::corrupt_small_files(bool corrupt) {
+  std::lock_guard lock(impl_->mutex);
+  impl_->corrupt_small = corrupt;
 }
 
 std::vector<std::string> HubTestServer::cdn_ranges() const {

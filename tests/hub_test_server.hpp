@@ -1,9 +1,9 @@
 #pragma once
 // A stand-in for the Hugging Face hub on 127.0.0.1 (ephemeral ports, own threads), serving some
 // files of a model folder under the hub's URL layout /{repo}/resolve/{revision}/{file} as the hub
-// does: small files with 200 + ETag + X-Repo-Commit; *.safetensors (LFS files) with a 302 carrying
-// X-Linked-Etag (the sha256), X-Linked-Size and X-Repo-Commit to a second "CDN" server that serves
-// the bytes at /cdn/{sha256} and answers Range requests with 206.
+// does: small files with 200 + ETag (their git blob SHA-1) + X-Repo-Commit; *.safetensors (LFS
+// files) with a 302 carrying X-Linked-Etag (the sha256), X-Linked-Size and X-Repo-Commit to a
+// second "CDN" server that serves the bytes at /cdn/{sha256} and answers Range requests with 206.
 #include <filesystem>
 #include <map>
 #include <memory>
@@ -38,6 +38,8 @@ class HubTestServer {
   void set_cdn_fault(CdnFault fault);
   void refuse_with(int status);                // answer every hub request with 401 or 403
   void set_relative_redirects(bool relative);  // Location /cdn/{sha} on the hub itself
+  // Small files come with their middle byte flipped (their ETag and length stay the true ones).
+  void corrupt_small_files(bool corrupt);
 
   // What the servers saw, in order.
   std::vector<std::string> cdn_ranges() const;              // the Range header of each CDN download, "" when none

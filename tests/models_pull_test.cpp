@@ -222,6 +222,37 @@ TEST_F(ModelsPull, PartialFromAnotherRevisionIsNotSplicedIn) {
   EXPECT_EQ(std::distance(fs::directory_iterator(dir.path()), fs::directory_iterator()), 5);  // no .incomplete left
 }
 
+TEST_F(ModelsPull, SmallFileIsCheckedAgainstItsGitBlobEtag) {
+  EXPECT_EQ(git_blob_sha1_hex("hello\n"), "ce013625030ba8dba906f756967f9e9ca394464a");  // git hash-object
+  const auto hub = serve(kHfFiles);
+  hub->corrupt_small_files(true);
+  const std::string config = read_file(tiny_a() / "config.json");
+  std::string flipped = config;
+  flipped[flipped.size() / 2] ^= 0x01;
+  const std::string expected = git_blob_sha1_hex(config);
+
+  auto r = pull();
+  EXPECT_EQ(r.exit_code, 1);
+  EXPECT_TRUE(contains(r.err, "/config.json: git blob sha1 mismatch: expected " + expected + ", got " +
+                                  git_blob_sha1_hex(flipped) + "; removed the corrupted download"))
+      << r.err;
+  EXPECT_FALSE(fs::exists(repo_dir() / "blobs" / expected));
+  EXPECT_FALSE(fs::exists(repo_dir() / "blobs" / (expected + ".incomplete")));
+  EXPECT_FALSE(fs::exists(snapshot()));
+
+  test::TempDir dir;
+  r = pull({"--dir", dir.path().string()});
+  EXPECT_EQ(r.exit_code, 1);
+  EXPECT_TRUE(contains(r.err, "git blob sha1 mismatch")) << r.err;
+  EXPECT_TRUE(fs::is_empty(dir.path()));
+
+  hub->corrupt_small_files(false);
+  r = pull();
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_EQ(read_file(repo_dir() / "blobs" / expected), config);
+  EXPECT_EQ(read_file(snapshot() / "config.json"), config);
+}
+
 TEST_F(ModelsPull, SymlinkPlantedAtTheIncompleteFileIsNotWrittenThrough) {
   const auto hub = serve(kHfFiles);
   test::TempDir outside;

@@ -46,7 +46,7 @@ struct PullOptions {
 
 enum class PulledFileState {
   Downloaded,       // fetched (or its interrupted download resumed) and verified
-  AlreadyComplete,  // already in place with the size and sha256 the hub gives
+  AlreadyComplete,  // already in place with the size and checksum the hub gives
   NotInRepository,  // the repository has no such file (404)
 };
 
@@ -67,8 +67,9 @@ struct PullResult {
 // Every file is written to FILE.incomplete first (resumed with a Range request when one is left
 // from an interrupted run of the same file: in the cache its name is the ETag, in local_dir a
 // FILE.incomplete.meta beside it records the ETag and commit), checked against the size and
-// sha256 the hub announces, then renamed into place; a checksum mismatch removes the download.
-// Files already complete are not fetched. FILE.incomplete is never written through a symbolic link.
+// checksum the hub announces (the sha256 of an LFS file, else the git blob SHA-1 its ETag is), then
+// renamed into place; a checksum mismatch removes the download. Files already complete are not
+// fetched. FILE.incomplete is never written through a symbolic link.
 // Throws fmloc::Cancelled when progress returned false, and fmloc::Error for an invalid repository
 // id, a refused token (401/403), an unreachable server, an interrupted or corrupted download, a
 // FILE.incomplete that is a symbolic link, and a repository without a loadable pair (config.json +

@@ -82,8 +82,13 @@ bool is_safe_name(const std::string& s) {
   });
 }
 
-bool is_sha256_hex(const std::string& s) {
-  return s.size() == 64 && std::all_of(s.begin(), s.end(), [](unsigned char c) { return std::isxdigit(c); });
+bool is_hex(const std::string& s, std::size_t length) {
+  return s.size() == length && std::all_of(s.begin(), s.end(), [](unsigned char c) { return std::isxdigit(c); });
+}
+
+std::string lower(std::string s) {
+  for (char& c : s) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
+  return s;
 }
 
 std::string unquote_etag(std::string etag) {
@@ -276,6 +281,7 @@ class PartialFile {
   PartialFile(const PartialFile&) = delete;
   PartialFile& operator=(const PartialFile&) = delete;
 
+  const fs::path& path() const { return path_; }
   std::uint64_t size() const {
     struct stat st {};
     if (::fstat(fd_, &st) != 0) throw Error(fmt::format("{}: cannot stat: {}", path_.string(), std::strerror(errno)));
@@ -336,6 +342,7 @@ struct RemoteFile {
   std::string resolve_url;  // where the download starts (the hub redirects to its CDN afresh) and messages name
   std::string etag;         // X-Linked-Etag (LFS: the sha256), else ETag (the git blob sha)
   std::string sha256;       // verified when the hub gave it
+  std::string git_sha1;     // the ETag when it is a git blob SHA-1 and there is no sha256: verified
   std::optional<std::uint64_t> size;
   std::string commit;  // X-Repo-Commit
 };
@@ -400,13 +407,15 @@ RemoteFile Puller::resolve(const std::string& file, const std::string& revision)
     if (f.commit.empty()) f.commit = res.header("X-Repo-Commit");
     if (f.etag.empty() && res.has_header("X-Linked-Etag")) {
       f.etag = unquote_etag(res.header("X-Linked-Etag"));
-      if (is_sha256_hex(f.etag)) f.sha256 = f.etag;
+      if (is_hex(f.etag, 64)) f.sha256 = lower(f.etag);
     }
     if (!f.size && res.has_header("X-Linked-Size")) f.size = parse_size(res.header("X-Linked-Size"));
     if (res.status == 200) {
       f.exists = true;
       if (f.etag.empty()) f.etag = unquote_etag(res.header("ETag"));
       if (!f.size) f.size = parse_size(res.header("Content-Length"));
+      // The ETag of a file kept in git (not LFS) is its git blob SHA-1: a checksum, for free.
+      if (f.sha256.empty() && is_hex(f.etag, 40)) f.git_sha1 = lower(f.etag);
       return f;
     }
     if (is_redirect(res.status)) {
@@ -517,12 +526,32 @@ void Puller::download(const RemoteFile& f, PartialFile& out, std::uint64_t offse
   throw Error(fmt::format("{}: more than {} redirects", f.resolve_url, kMaxRedirects));
 }
 
-// Whether `path` holds the file the hub describes (by size, and sha256 when known).
+// Whether `path` holds the file the hub describes (by size, and checksum when known).
 bool is_complete(const RemoteFile& f, const fs::path& path) {
   std::error_code ec;
   if (!fs::is_regular_file(path, ec)) return false;
   if (f.size && fs::file_size(path) != *f.size) return false;
-  return f.sha256.empty() || sha256_file_hex(path) == f.sha256;
+  if (!f.sha256.empty()) return sha256_file_hex(path) == f.sha256;
+  if (!f.git_sha1.empty()) return git_blob_sha1_file_hex(path) == f.git_sha1;
+  return true;
+}
+
+// Checks the download against the checksum the hub gave; a mismatch removes it.
+void verify(const RemoteFile& f, PartialFile& out) {
+  std::string kind, expected, actual;
+  if (!f.sha256.empty()) {
+    kind = "sha256";
+    expected = f.sha256;
+    actual = sha256_file_hex(out.path());
+  } else if (!f.git_sha1.empty()) {
+    kind = "git blob sha1";
+    expected = f.git_sha1;
+    actual = git_blob_sha1_file_hex(out.path());
+  }
+  if (actual == expected) return;
+  out.remove();
+  throw Error(fmt::format("{}: {} mismatch: expected {}, got {}; removed the corrupted download, run the command again",
+                          f.resolve_url, kind, expected, actual));
 }
 
 PulledFileState Puller::fetch(const RemoteFile& f, const fs::path& target) {
@@ -553,16 +582,7 @@ PulledFileState Puller::fetch(const RemoteFile& f, const fs::path& target) {
     throw Error(fmt::format("{}: got {} bytes, the hub announced {}; removed the download, run the command again",
                             f.resolve_url, size, *f.size));
   }
-  if (!f.sha256.empty()) {
-    const std::string actual = sha256_file_hex(partial);
-    if (actual != f.sha256) {
-      out.remove();
-      throw Error(
-          fmt::format("{}: sha256 mismatch: expected {}, got {}; removed the corrupted download, run the "
-                      "command again",
-                      f.resolve_url, f.sha256, actual));
-    }
-  }
+  verify(f, out);
   out.finish(target);
   return PulledFileState::Downloaded;
 }
