@@ -101,6 +101,7 @@ struct HubTestServer::Impl {
   int refuse_status = 0;
   bool relative_redirects = false;
   bool corrupt_small = false;
+  std::string linked_size;
   std::vector<std::string> cdn_ranges, hub_paths, hub_authorizations, cdn_authorizations;
 
   RunningServer hub, cdn;
@@ -133,7 +134,7 @@ struct HubTestServer::Impl {
       const std::string cdn_path = "/cdn/" + f.sha256;
       res.set_redirect(relative_redirects ? cdn_path : "http://127.0.0.1:" + std::to_string(cdn.port) + cdn_path, 302);
       res.set_header("X-Linked-Etag", "\"" + f.sha256 + "\"");
-      res.set_header("X-Linked-Size", std::to_string(f.bytes.size()));
+      res.set_header("X-Linked-Size", linked_size.empty() ? std::to_string(f.bytes.size()) : linked_size);
       res.set_header("ETag", '"' + git_blob_sha1_hex(lfs_pointer(f)) + '"');
       return;
     }
@@ -248,6 +249,11 @@ void HubTestServer::set_relative_redirects(bool relative) {
 void HubTestServer::corrupt_small_files(bool corrupt) {
   std::lock_guard lock(impl_->mutex);
   impl_->corrupt_small = corrupt;
+}
+
+void HubTestServer::set_linked_size(const std::string& value) {
+  std::lock_guard lock(impl_->mutex);
+  impl_->linked_size = value;
 }
 
 std::vector<std::string> HubTestServer::cdn_ranges() const {

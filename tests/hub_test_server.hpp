@@ -40,6 +40,8 @@ class HubTestServer {
   void set_relative_redirects(bool relative);  // Location /cdn/{sha} on the hub itself
   // Small files come with their middle byte flipped (their ETag and length stay the true ones).
   void corrupt_small_files(bool corrupt);
+  // The X-Linked-Size header of LFS files says this instead of their size ("": the true size).
+  void set_linked_size(const std::string& value);
 
   // What the servers saw, in order.
   std::vector<std::string> cdn_ranges() const;              // the Range header of each CDN download, "" when none

@@ -253,6 +253,18 @@ TEST_F(ModelsPull, SmallFileIsCheckedAgainstItsGitBlobEtag) {
   EXPECT_EQ(read_file(snapshot() / "config.json"), config);
 }
 
+TEST_F(ModelsPull, SizeHeaderThatIsNotANumberFailsNamingTheUrl) {
+  const auto hub = serve(kHfFiles);
+  for (const std::string& size : std::vector<std::string>{"99999999999999999999999", "12abc", "-1", "0x10"}) {
+    hub->set_linked_size(size);
+    const auto r = pull();
+    EXPECT_EQ(r.exit_code, 1) << size << ": " << r.err;  // not 3, "internal error"
+    EXPECT_TRUE(contains(r.err, "/model.safetensors: the server sent an invalid X-Linked-Size '" + size + "'"))
+        << r.err;
+  }
+  EXPECT_FALSE(fs::exists(snapshot()));
+}
+
 TEST_F(ModelsPull, SymlinkPlantedAtTheIncompleteFileIsNotWrittenThrough) {
   const auto hub = serve(kHfFiles);
   test::TempDir outside;

@@ -71,9 +71,10 @@ struct PullResult {
 // renamed into place; a checksum mismatch removes the download. Files already complete are not
 // fetched. FILE.incomplete is never written through a symbolic link.
 // Throws fmloc::Cancelled when progress returned false, and fmloc::Error for an invalid repository
-// id, a refused token (401/403), an unreachable server, an interrupted or corrupted download, a
-// FILE.incomplete that is a symbolic link, and a repository without a loadable pair (config.json +
-// model.safetensors or open_clip_config.json + open_clip_model.safetensors).
+// id, a refused token (401/403), an unreachable server, an interrupted or corrupted download,
+// a size header that is not a number, a FILE.incomplete that is a symbolic link, and a
+// repository without a loadable pair (config.json + model.safetensors or open_clip_config.json +
+// open_clip_model.safetensors).
 // Messages name the URL, never the token.
 PullResult pull_model(const std::string& repo_id, const PullOptions& options);
 

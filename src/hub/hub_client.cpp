@@ -9,6 +9,7 @@
 #include <algorithm>
 #include <cctype>
 #include <cerrno>
+#include <charconv>
 #include <chrono>
 #include <cstdlib>
 #include <cstring>
@@ -108,16 +109,38 @@ std::string percent_encode(const std::string& s) {
   return out;
 }
 
-std::optional<std::uint64_t> parse_size(const std::string& text) {
-  if (text.empty() || !std::all_of(text.begin(), text.end(), [](unsigned char c) { return std::isdigit(c); }))
-    return std::nullopt;
-  return std::stoull(text);
+// A decimal number a server sent: digits only and within 64 bits (from_chars checks the range,
+// where stoull would throw an exception that ends as "internal error").
+std::optional<std::uint64_t> parse_u64(std::string_view text) {
+  std::uint64_t value = 0;
+  const char* end = text.data() + text.size();
+  const auto [stop, ec] = std::from_chars(text.data(), end, value);
+  if (text.empty() || ec != std::errc() || stop != end) return std::nullopt;
+  return value;
 }
 
-// START of a Content-Range header "bytes START-END/TOTAL".
+// A server's text for a message: one short line whatever it sent.
+std::string printable(std::string_view text) {
+  std::string out;
+  for (unsigned char c : text.substr(0, 40)) out += c >= 0x20 && c < 0x7f ? static_cast<char>(c) : '?';
+  return text.size() > 40 ? out + "..." : out;
+}
+
+// The size header `name` announces; nullopt when absent, an error naming the URL when it is not a
+// number that fits 64 bits.
+std::optional<std::uint64_t> size_header(const HttpResponse& res, const char* name, const std::string& url) {
+  if (!res.has_header(name)) return std::nullopt;
+  const std::string text = res.header(name);
+  if (const auto size = parse_u64(text)) return size;
+  throw Error(fmt::format("{}: the server sent an invalid {} '{}'", url, name, printable(text)));
+}
+
+// START of a Content-Range header "bytes START-END/TOTAL"; nullopt for anything else.
 std::optional<std::uint64_t> range_start(const std::string& content_range) {
   if (!starts_with(content_range, "bytes ")) return std::nullopt;
-  return parse_size(content_range.substr(6, content_range.find('-') - 6));
+  const std::size_t dash = content_range.find('-');
+  if (dash == std::string::npos) return std::nullopt;
+  return parse_u64(std::string_view(content_range).substr(6, dash - 6));
 }
 
 std::uint64_t random_u64() {
@@ -409,11 +432,11 @@ RemoteFile Puller::resolve(const std::string& file, const std::string& revision)
       f.etag = unquote_etag(res.header("X-Linked-Etag"));
       if (is_hex(f.etag, 64)) f.sha256 = lower(f.etag);
     }
-    if (!f.size && res.has_header("X-Linked-Size")) f.size = parse_size(res.header("X-Linked-Size"));
+    if (!f.size) f.size = size_header(res, "X-Linked-Size", f.resolve_url);
     if (res.status == 200) {
       f.exists = true;
       if (f.etag.empty()) f.etag = unquote_etag(res.header("ETag"));
-      if (!f.size) f.size = parse_size(res.header("Content-Length"));
+      if (!f.size) f.size = size_header(res, "Content-Length", f.resolve_url);
       // The ETag of a file kept in git (not LFS) is its git blob SHA-1: a checksum, for free.
       if (f.sha256.empty() && is_hex(f.etag, 40)) f.git_sha1 = lower(f.etag);
       return f;
