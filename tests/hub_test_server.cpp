@@ -2,6 +2,7 @@
 
 #include <httplib.h>
 
+#include <atomic>
 #include <chrono>
 #include <deque>
 #include <map>
@@ -103,6 +104,7 @@ struct HubTestServer::Impl {
   bool corrupt_small = false;
   std::string linked_size;
   std::vector<std::string> cdn_ranges, hub_paths, hub_authorizations, cdn_authorizations;
+  std::atomic<std::uint64_t> cdn_sent{0};
 
   RunningServer hub, cdn;
 
@@ -173,6 +175,26 @@ struct HubTestServer::Impl {
       std::string flipped(bytes);
       flipped[flipped.size() / 2] ^= 0x01;
       res.set_content(flipped, "application/octet-stream");
+      return;
+    }
+    if (fault == CdnFault::SendsMore) {
+      // No length: the client has only X-Linked-Size to stop at. cdn_sent counts what the socket
+      // took, so a test sees whether the client stopped reading or swallowed it all.
+      res.status = 200;
+      res.set_chunked_content_provider("application/octet-stream", [this, bytes](std::size_t offset,
+                                                                                 httplib::DataSink& sink) {
+        static const std::string zeros(1 << 16, '\0');
+        const std::size_t end = bytes.size() + (std::size_t{256} << 20);
+        if (offset >= end) {
+          sink.done();
+          return true;
+        }
+        const std::string_view piece =
+            offset < bytes.size() ? bytes.substr(offset, zeros.size()) : std::string_view(zeros).substr(0, end - offset);
+        if (!sink.write(piece.data(), piece.size())) return false;
+        cdn_sent += piece.size();
+        return true;
+      });
       return;
     }
     if (fault == CdnFault::IgnoreRange) {
@@ -270,5 +292,7 @@ std::vector<std::string> HubTestServer::authorizations(bool cdn) const {
   std::lock_guard lock(impl_->mutex);
   return cdn ? impl_->cdn_authorizations : impl_->hub_authorizations;
 }
+
+std::uint64_t HubTestServer::cdn_bytes_sent() const { return impl_->cdn_sent; }
 
 }  // namespace fmloc::test

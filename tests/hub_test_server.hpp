@@ -4,6 +4,7 @@
 // does: small files with 200 + ETag (their git blob SHA-1) + X-Repo-Commit; *.safetensors (LFS
 // files) with a 302 carrying X-Linked-Etag (the sha256), X-Linked-Size and X-Repo-Commit to a
 // second "CDN" server that serves the bytes at /cdn/{sha256} and answers Range requests with 206.
+#include <cstdint>
 #include <filesystem>
 #include <map>
 #include <memory>
@@ -21,6 +22,7 @@ class HubTestServer {
     DropHalfwayOnce,  // the first download stops after half the bytes (the connection closes)
     FlipOneByte,      // every download has its middle byte flipped
     IgnoreRange,      // answers 200 with the whole file, whatever Range asks for
+    SendsMore,        // streams the file (chunked, no length), then up to 256 MiB of zeros more
   };
 
   // The repository repo_id at revisions "main" and kCommit has `files` of `model_dir` (only read).
@@ -47,6 +49,7 @@ class HubTestServer {
   std::vector<std::string> cdn_ranges() const;              // the Range header of each CDN download, "" when none
   std::vector<std::string> hub_paths() const;               // every hub request's path
   std::vector<std::string> authorizations(bool cdn) const;  // non-empty Authorization headers
+  std::uint64_t cdn_bytes_sent() const;                     // body bytes the CDN wrote under SendsMore
 
  private:
   struct Impl;

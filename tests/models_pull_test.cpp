@@ -253,6 +253,26 @@ TEST_F(ModelsPull, SmallFileIsCheckedAgainstItsGitBlobEtag) {
   EXPECT_EQ(read_file(snapshot() / "config.json"), config);
 }
 
+TEST_F(ModelsPull, ServerSendingMoreThanItAnnouncedIsStoppedAtTheSize) {
+  const auto hub = serve(kHfFiles);
+  hub->set_cdn_fault(HubTestServer::CdnFault::SendsMore);  // the file, then 256 MiB more
+  const std::uint64_t size = fs::file_size(tiny_a() / "model.safetensors");
+  const std::string sha = sha256_file_hex(tiny_a() / "model.safetensors");
+
+  const auto r = pull();
+  EXPECT_EQ(r.exit_code, 1);
+  EXPECT_TRUE(contains(r.err, "/model.safetensors (via http://127.0.0.1:")) << r.err;
+  EXPECT_TRUE(contains(r.err, "the server sends more than the " + std::to_string(size) +
+                                  " bytes announced for the file; stopped and removed the download"))
+      << r.err;
+  // The client stopped reading at the size: what the CDN got rid of is the file and what the
+  // sockets' buffers hold, far from the 256 MiB it had to send.
+  EXPECT_LT(hub->cdn_bytes_sent(), size + (32u << 20));
+  EXPECT_FALSE(fs::exists(repo_dir() / "blobs" / sha));
+  EXPECT_FALSE(fs::exists(repo_dir() / "blobs" / (sha + ".incomplete")));
+  EXPECT_FALSE(fs::exists(snapshot()));
+}
+
 TEST_F(ModelsPull, SizeHeaderThatIsNotANumberFailsNamingTheUrl) {
   const auto hub = serve(kHfFiles);
   for (const std::string& size : std::vector<std::string>{"99999999999999999999999", "12abc", "-1", "0x10"}) {

@@ -68,8 +68,9 @@ struct PullResult {
 // from an interrupted run of the same file: in the cache its name is the ETag, in local_dir a
 // FILE.incomplete.meta beside it records the ETag and commit), checked against the size and
 // checksum the hub announces (the sha256 of an LFS file, else the git blob SHA-1 its ETag is), then
-// renamed into place; a checksum mismatch removes the download. Files already complete are not
-// fetched. FILE.incomplete is never written through a symbolic link.
+// renamed into place; a checksum mismatch, or a server sending more bytes than it announced,
+// removes the download. Files already complete are not fetched. FILE.incomplete is never written
+// through a symbolic link.
 // Throws fmloc::Cancelled when progress returned false, and fmloc::Error for an invalid repository
 // id, a refused token (401/403), an unreachable server, an interrupted or corrupted download,
 // a size header that is not a number, a FILE.incomplete that is a symbolic link, and a

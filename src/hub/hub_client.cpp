@@ -14,6 +14,7 @@
 #include <cstdlib>
 #include <cstring>
 #include <exception>
+#include <limits>
 #include <map>
 #include <memory>
 #include <random>
@@ -481,8 +482,15 @@ void Puller::download(const RemoteFile& f, PartialFile& out, std::uint64_t offse
   Url u = parse_url(f.resolve_url);
   bool restarted = false;
   for (int hop = 0; hop <= kMaxRedirects; ++hop) {
+    // CDN URLs are signed: messages name the hub's URL and the CDN's origin only.
+    const bool from_hub = u.origin() == hub_origin_;
+    const std::string where = from_hub ? f.resolve_url : f.resolve_url + " (via " + u.origin() + ")";
     bool accepted = false;  // a 200 or a 206 for the range asked for: the body is the file's
     std::uint64_t done = offset, resumed_from = offset;
+    // The file's announced size (the hub's, else this answer's Content-Length): reading stops at
+    // the first byte past it, so a server streaming on cannot fill the disk.
+    std::optional<std::uint64_t> total = f.size;
+    bool too_long = false;
     std::exception_ptr failure;
     bool stopped = false;
     const HttpResult r = http_.send(
@@ -497,13 +505,23 @@ void Puller::download(const RemoteFile& f, PartialFile& out, std::uint64_t offse
               out.keep(offset);
               accepted = true;
             }
+            if (accepted) {
+              if (const auto length = size_header(res, "Content-Length", where)) {
+                if (!total && *length <= std::numeric_limits<std::uint64_t>::max() - done) total = done + *length;
+                too_long = total && *length > *total - done;
+              }
+            }
           } catch (...) {
             failure = std::current_exception();
             return false;
           }
-          return accepted;
+          return accepted && !too_long;
         },
         [&](const char* data, std::size_t n) {
+          if (total && n > *total - done) {
+            too_long = true;
+            return false;
+          }
           try {
             out.append(data, n);
           } catch (...) {
@@ -514,19 +532,22 @@ void Puller::download(const RemoteFile& f, PartialFile& out, std::uint64_t offse
           stopped = !report(f, done, resumed_from, start, false);
           return !stopped;
         });
+    if (too_long) {
+      out.remove();
+      throw Error(fmt::format("{}: the server sends more than the {} bytes announced for the file; stopped and "
+                              "removed the download",
+                              where, *total));
+    }
     out.flush();  // what arrived stays for the next run to resume
     if (failure) std::rethrow_exception(failure);
     if (stopped)
       throw Cancelled(fmt::format("{}: download stopped after {} bytes; run the command again to resume",
                                   f.resolve_url, done));
-    // CDN URLs are signed: messages name the hub's URL and the CDN's origin only.
-    const bool from_hub = u.origin() == hub_origin_;
-    const std::string where = from_hub ? f.resolve_url : f.resolve_url + " (via " + u.origin() + ")";
     if (accepted) {
       if (!r.ok()) {
-        const std::string total = f.size ? fmt::format(" of {}", *f.size) : "";
+        const std::string of = total ? fmt::format(" of {}", *total) : "";
         throw Error(fmt::format("{}: download interrupted after {}{} bytes ({}); run the command again to resume",
-                                where, done, total, r.failure_text));
+                                where, done, of, r.failure_text));
       }
       report(f, done, resumed_from, start, true);
       return;
@@ -600,11 +621,6 @@ PulledFileState Puller::fetch(const RemoteFile& f, const fs::path& target) {
   if (f.size && size < *f.size)
     throw Error(fmt::format("{}: download stopped after {} of {} bytes; run the command again to resume", f.resolve_url,
                             size, *f.size));
-  if (f.size && size > *f.size) {
-    out.remove();
-    throw Error(fmt::format("{}: got {} bytes, the hub announced {}; removed the download, run the command again",
-                            f.resolve_url, size, *f.size));
-  }
   verify(f, out);
   out.finish(target);
   return PulledFileState::Downloaded;
