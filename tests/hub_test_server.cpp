@@ -4,6 +4,7 @@
 
 #include <atomic>
 #include <chrono>
+#include <condition_variable>
 #include <deque>
 #include <map>
 #include <mutex>
@@ -104,9 +105,19 @@ struct HubTestServer::Impl {
   bool corrupt_small = false;
   std::string linked_size;
   std::vector<std::string> cdn_ranges, hub_paths, hub_authorizations, cdn_authorizations;
+  bool stopping = false;  // the servers are going: a stalled answer ends
+  std::condition_variable stopping_changed;
   std::atomic<std::uint64_t> cdn_sent{0};
 
-  RunningServer hub, cdn;
+  RunningServer hub, cdn;  // last: they stop (and their threads end) before the rest goes
+
+  ~Impl() {
+    {
+      std::lock_guard lock(mutex);
+      stopping = true;
+    }
+    stopping_changed.notify_all();
+  }
 
   void serve_hub(const httplib::Request& req, httplib::Response& res) {
     std::lock_guard lock(mutex);
@@ -195,6 +206,25 @@ struct HubTestServer::Impl {
         cdn_sent += piece.size();
         return true;
       });
+      return;
+    }
+    if (fault == CdnFault::StallAfterHeaders) {
+      // httplib sends the status line and headers before it asks the provider for bytes.
+      res.set_content_provider(bytes.size(), "application/octet-stream",
+                               [this](std::size_t, std::size_t, httplib::DataSink&) {
+                                 std::unique_lock lock(mutex);
+                                 stopping_changed.wait_for(lock, std::chrono::seconds(30), [this] { return stopping; });
+                                 return false;
+                               });
+      return;
+    }
+    if (fault == CdnFault::Trickle) {
+      res.set_content_provider(bytes.size(), "application/octet-stream",
+                               [bytes](std::size_t offset, std::size_t length, httplib::DataSink& sink) {
+                                 if (offset > 0) std::this_thread::sleep_for(std::chrono::milliseconds(500));
+                                 const std::size_t piece = std::min(length, (bytes.size() + 4) / 5);
+                                 return sink.write(bytes.data() + offset, piece);
+                               });
       return;
     }
     if (fault == CdnFault::IgnoreRange) {

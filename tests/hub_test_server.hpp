@@ -19,10 +19,12 @@ class HubTestServer {
 
   enum class CdnFault {
     None,
-    DropHalfwayOnce,  // the first download stops after half the bytes (the connection closes)
-    FlipOneByte,      // every download has its middle byte flipped
-    IgnoreRange,      // answers 200 with the whole file, whatever Range asks for
-    SendsMore,        // streams the file (chunked, no length), then up to 256 MiB of zeros more
+    DropHalfwayOnce,    // the first download stops after half the bytes (the connection closes)
+    FlipOneByte,        // every download has its middle byte flipped
+    IgnoreRange,        // answers 200 with the whole file, whatever Range asks for
+    SendsMore,          // streams the file (chunked, no length), then up to 256 MiB of zeros more
+    StallAfterHeaders,  // sends the status and headers, then nothing until the server stops
+    Trickle,            // sends the file in 5 pieces 0.5 s apart
   };
 
   // The repository repo_id at revisions "main" and kCommit has `files` of `model_dir` (only read).

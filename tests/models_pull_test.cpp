@@ -4,6 +4,7 @@
 
 #include <unistd.h>
 
+#include <chrono>
 #include <cstdlib>
 #include <memory>
 
@@ -331,6 +332,52 @@ TEST_F(ModelsPull, NothingPlantedAtATemporaryNameRedirectsTheCacheWrites) {
       const std::string name = entry.path().filename().string();
       EXPECT_TRUE(!contains(name, ".tmp-") || contains(name, ".tmp-" + pid)) << entry.path();
     }
+}
+
+TEST_F(ModelsPull, StalledDownloadFailsAfterTheStallTimeoutAndKeepsThePartial) {
+  const auto hub = serve(kHfFiles);
+  hub->set_cdn_fault(HubTestServer::CdnFault::DropHalfwayOnce);
+  const std::string sha = sha256_file_hex(tiny_a() / "model.safetensors");
+  const fs::path partial = repo_dir() / "blobs" / (sha + ".incomplete");
+  ASSERT_EQ(pull().exit_code, 1);
+  const std::uint64_t kept = fs::file_size(partial);
+
+  // The CDN answers the resuming request's headers, then sends nothing.
+  hub->set_cdn_fault(HubTestServer::CdnFault::StallAfterHeaders);
+  PullOptions options;
+  options.stall_timeout_s = 1;
+  const auto start = std::chrono::steady_clock::now();
+  const std::string error = test::error_of([&] { pull_model(kRepo, options); });
+  const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  EXPECT_TRUE(contains(error, "/model.safetensors (via http://127.0.0.1:")) << error;
+  EXPECT_TRUE(contains(error, "download interrupted after " + std::to_string(kept) + " of " +
+                                  std::to_string(fs::file_size(tiny_a() / "model.safetensors")) +
+                                  " bytes (no data for 1 s); run the command again to resume"))
+      << error;
+  EXPECT_LT(seconds, 10);
+  EXPECT_EQ(fs::file_size(partial), kept);
+
+  hub->set_cdn_fault(HubTestServer::CdnFault::None);
+  const auto r = pull();
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_EQ(hub->cdn_ranges().back(), "bytes=" + std::to_string(kept) + "-");
+  EXPECT_EQ(sha256_file_hex(snapshot() / "model.safetensors"), sha);
+
+  PullOptions zero;
+  zero.stall_timeout_s = 0;
+  EXPECT_EQ(test::error_of([&] { pull_model(kRepo, zero); }), "PullOptions::stall_timeout_s must be positive");
+}
+
+TEST_F(ModelsPull, SlowButSteadyDownloadHasNoDeadline) {
+  // 5 pieces 0.5 s apart: 2 s in all, longer than the 1 s stall limit, which no gap reaches.
+  const auto hub = serve(kHfFiles);
+  hub->set_cdn_fault(HubTestServer::CdnFault::Trickle);
+  PullOptions options;
+  options.stall_timeout_s = 1;
+  const auto start = std::chrono::steady_clock::now();
+  const PullResult result = pull_model(kRepo, options);
+  EXPECT_GT(std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count(), 1.5);
+  EXPECT_EQ(sha256_file_hex(result.model_dir / "model.safetensors"), sha256_file_hex(tiny_a() / "model.safetensors"));
 }
 
 TEST_F(ModelsPull, MissingRepositoryRevisionOrWeightsFailClearly) {

@@ -42,6 +42,10 @@ struct PullOptions {
   std::string revision = "main";    // branch, tag or commit
   std::filesystem::path local_dir;  // not empty: the files go straight into local_dir/FILE, not the cache
   DownloadCallback progress;
+  // A request that receives no byte for this long fails (what arrived is kept for the next pull to
+  // resume). A stall limit, not a deadline for the whole download: a 1.7 GB checkpoint on a slow
+  // line takes its time. Tests make it short.
+  double stall_timeout_s = 60;
 };
 
 enum class PulledFileState {
@@ -72,8 +76,8 @@ struct PullResult {
 // removes the download. Files already complete are not fetched. FILE.incomplete is never written
 // through a symbolic link.
 // Throws fmloc::Cancelled when progress returned false, and fmloc::Error for an invalid repository
-// id, a refused token (401/403), an unreachable server, an interrupted or corrupted download,
-// a size header that is not a number, a FILE.incomplete that is a symbolic link, and a
+// id, a refused token (401/403), an unreachable server, an interrupted, stalled or corrupted
+// download, a size header that is not a number, a FILE.incomplete that is a symbolic link, and a
 // repository without a loadable pair (config.json + model.safetensors or open_clip_config.json +
 // open_clip_model.safetensors).
 // Messages name the URL, never the token.

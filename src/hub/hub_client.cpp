@@ -225,11 +225,12 @@ bool is_redirect(int status) {
 
 // The origins a pull talks to, one keep-alive connection each. The token goes to the hub's own
 // origin only, never to the CDN its redirects point to. No deadline: a 1.7 GB checkpoint takes
-// its time; a server that sends nothing for 60 s fails the download, which the next run resumes.
+// its time; a server that sends nothing for PullOptions::stall_timeout_s (60 s) fails the
+// download, which the next run resumes.
 class Http {
  public:
-  Http(std::string hub_origin, std::string token)
-      : session_({.connect_timeout_s = 15, .stall_timeout_s = 60, .decompress = false, .keep_alive = true}),
+  Http(std::string hub_origin, std::string token, double stall_timeout_s)
+      : session_({.connect_timeout_s = 15, .stall_timeout_s = stall_timeout_s, .decompress = false, .keep_alive = true}),
         hub_origin_(std::move(hub_origin)),
         token_(std::move(token)) {}
 
@@ -378,7 +379,7 @@ class Puller {
         options_(options),
         endpoint_(std::move(endpoint)),
         hub_origin_(parse_url(endpoint_).origin()),
-        http_(hub_origin_, std::move(token)) {}
+        http_(hub_origin_, std::move(token), options.stall_timeout_s) {}
 
   RemoteFile resolve(const std::string& file, const std::string& revision);
   PulledFileState fetch(const RemoteFile& f, const fs::path& target);
@@ -670,6 +671,7 @@ PullResult pull(const std::string& repo_id, const PullOptions& options) {
         "'{}' is not a Hugging Face repository id (expected ORG/NAME, e.g. openai/clip-vit-base-patch32)", repo_id));
   if (!is_safe_relative_path(options.revision))
     throw Error(fmt::format("'{}' is not a valid revision (a branch, tag or commit)", options.revision));
+  if (!(options.stall_timeout_s > 0)) throw Error("PullOptions::stall_timeout_s must be positive");
   const std::string endpoint = hub_endpoint();
   Puller puller(repo_id, options, endpoint, hub_token());
 
