@@ -2,6 +2,9 @@
 // 127.0.0.1 serving the tiny-a reference model under the Hugging Face URL layout.
 #include <gtest/gtest.h>
 
+#include <unistd.h>
+
+#include <chrono>
 #include <cstdlib>
 #include <memory>
 
@@ -165,14 +168,18 @@ TEST_F(ModelsPull, InterruptedDownloadResumesWithARangeRequest) {
 
 TEST_F(ModelsPull, RestartsWhenTheServerIgnoresTheRange) {
   const auto hub = serve(kHfFiles);
-  hub->set_cdn_fault(HubTestServer::CdnFault::IgnoreRange);
+  hub->set_cdn_fault(HubTestServer::CdnFault::DropHalfwayOnce);
   test::TempDir dir;
-  test::write_bytes(dir / "model.safetensors.incomplete", std::string(1000, 'x'));
+  ASSERT_EQ(pull({"--dir", dir.path().string()}).exit_code, 1);
+  const std::uint64_t kept = fs::file_size(dir / "model.safetensors.incomplete");
+  hub->set_cdn_fault(HubTestServer::CdnFault::IgnoreRange);
   const auto r = pull({"--dir", dir.path().string()});
   ASSERT_EQ(r.exit_code, 0) << r.err;
-  EXPECT_EQ(hub->cdn_ranges(), std::vector<std::string>{"bytes=1000-"});
+  // The partial of the same file and commit is resumed; the 200 with the whole file restarts it.
+  EXPECT_EQ(hub->cdn_ranges(), (std::vector<std::string>{"", "bytes=" + std::to_string(kept) + "-"}));
   EXPECT_EQ(sha256_file_hex(dir / "model.safetensors"), sha256_file_hex(tiny_a() / "model.safetensors"));
   EXPECT_FALSE(fs::exists(dir / "model.safetensors.incomplete"));
+  EXPECT_EQ(std::distance(fs::directory_iterator(dir.path()), fs::directory_iterator()), 5);  // nor its .meta
 }
 
 TEST_F(ModelsPull, CorruptedByteIsDetectedAndNothingIsLeftInPlace) {
@@ -191,6 +198,186 @@ TEST_F(ModelsPull, CorruptedByteIsDetectedAndNothingIsLeftInPlace) {
   EXPECT_FALSE(fs::exists(repo_dir() / "blobs" / (expected + ".incomplete")));
   EXPECT_FALSE(fs::exists(snapshot()));
   EXPECT_EQ(find_pulled_model(kRepo), std::nullopt);
+}
+
+TEST_F(ModelsPull, PartialFromAnotherRevisionIsNotSplicedIn) {
+  // Revision v2 changes config.json but not its size ("float16" -> "float32").
+  std::string v2_config = read_file(tiny_a() / "config.json");
+  const std::size_t at = v2_config.find("float16");
+  ASSERT_NE(at, std::string::npos);
+  v2_config.replace(at, 7, "float32");
+  const auto hub = serve(kHfFiles);
+  hub->add_revision("v2", "fedcba9876543210fedcba9876543210fedcba98", {{"config.json", v2_config}});
+  test::TempDir dir;
+
+  // A pull of main stopped once config.json's bytes arrived: its FILE.incomplete holds main's file.
+  PullOptions options;
+  options.local_dir = dir.path();
+  options.progress = [](const DownloadProgress& p) { return p.file != "config.json"; };
+  EXPECT_THROW(pull_model(kRepo, options), Cancelled);
+  ASSERT_EQ(fs::file_size(dir / "config.json.incomplete"), v2_config.size());
+
+  const auto r = pull({"--revision", "v2", "--dir", dir.path().string()});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_EQ(read_file(dir / "config.json"), v2_config);
+  EXPECT_EQ(std::distance(fs::directory_iterator(dir.path()), fs::directory_iterator()), 5);  // no .incomplete left
+}
+
+TEST_F(ModelsPull, SmallFileIsCheckedAgainstItsGitBlobEtag) {
+  EXPECT_EQ(git_blob_sha1_hex("hello\n"), "ce013625030ba8dba906f756967f9e9ca394464a");  // git hash-object
+  const auto hub = serve(kHfFiles);
+  hub->corrupt_small_files(true);
+  const std::string config = read_file(tiny_a() / "config.json");
+  std::string flipped = config;
+  flipped[flipped.size() / 2] ^= 0x01;
+  const std::string expected = git_blob_sha1_hex(config);
+
+  auto r = pull();
+  EXPECT_EQ(r.exit_code, 1);
+  EXPECT_TRUE(contains(r.err, "/config.json: git blob sha1 mismatch: expected " + expected + ", got " +
+                                  git_blob_sha1_hex(flipped) + "; removed the corrupted download"))
+      << r.err;
+  EXPECT_FALSE(fs::exists(repo_dir() / "blobs" / expected));
+  EXPECT_FALSE(fs::exists(repo_dir() / "blobs" / (expected + ".incomplete")));
+  EXPECT_FALSE(fs::exists(snapshot()));
+
+  test::TempDir dir;
+  r = pull({"--dir", dir.path().string()});
+  EXPECT_EQ(r.exit_code, 1);
+  EXPECT_TRUE(contains(r.err, "git blob sha1 mismatch")) << r.err;
+  EXPECT_TRUE(fs::is_empty(dir.path()));
+
+  hub->corrupt_small_files(false);
+  r = pull();
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_EQ(read_file(repo_dir() / "blobs" / expected), config);
+  EXPECT_EQ(read_file(snapshot() / "config.json"), config);
+}
+
+TEST_F(ModelsPull, ServerSendingMoreThanItAnnouncedIsStoppedAtTheSize) {
+  const auto hub = serve(kHfFiles);
+  hub->set_cdn_fault(HubTestServer::CdnFault::SendsMore);  // the file, then 256 MiB more
+  const std::uint64_t size = fs::file_size(tiny_a() / "model.safetensors");
+  const std::string sha = sha256_file_hex(tiny_a() / "model.safetensors");
+
+  const auto r = pull();
+  EXPECT_EQ(r.exit_code, 1);
+  EXPECT_TRUE(contains(r.err, "/model.safetensors (via http://127.0.0.1:")) << r.err;
+  EXPECT_TRUE(contains(r.err, "the server sends more than the " + std::to_string(size) +
+                                  " bytes announced for the file; stopped and removed the download"))
+      << r.err;
+  // The client stopped reading at the size: what the CDN got rid of is the file and what the
+  // sockets' buffers hold, far from the 256 MiB it had to send.
+  EXPECT_LT(hub->cdn_bytes_sent(), size + (32u << 20));
+  EXPECT_FALSE(fs::exists(repo_dir() / "blobs" / sha));
+  EXPECT_FALSE(fs::exists(repo_dir() / "blobs" / (sha + ".incomplete")));
+  EXPECT_FALSE(fs::exists(snapshot()));
+}
+
+TEST_F(ModelsPull, SizeHeaderThatIsNotANumberFailsNamingTheUrl) {
+  const auto hub = serve(kHfFiles);
+  for (const std::string& size : std::vector<std::string>{"99999999999999999999999", "12abc", "-1", "0x10"}) {
+    hub->set_linked_size(size);
+    const auto r = pull();
+    EXPECT_EQ(r.exit_code, 1) << size << ": " << r.err;  // not 3, "internal error"
+    EXPECT_TRUE(contains(r.err, "/model.safetensors: the server sent an invalid X-Linked-Size '" + size + "'"))
+        << r.err;
+  }
+  EXPECT_FALSE(fs::exists(snapshot()));
+}
+
+TEST_F(ModelsPull, SymlinkPlantedAtTheIncompleteFileIsNotWrittenThrough) {
+  const auto hub = serve(kHfFiles);
+  test::TempDir outside;
+  const std::string precious = "precious bytes that are not a model\n";
+  test::write_bytes(outside / "victim", precious);
+  const std::string sha = sha256_file_hex(tiny_a() / "model.safetensors");
+  fs::create_directories(repo_dir() / "blobs");
+  fs::create_symlink(outside / "victim", repo_dir() / "blobs" / (sha + ".incomplete"));
+
+  auto r = pull();
+  EXPECT_EQ(r.exit_code, 1);
+  EXPECT_TRUE(contains(r.err, sha + ".incomplete: is a symbolic link; refusing to download through it")) << r.err;
+  EXPECT_EQ(read_file(outside / "victim"), precious);
+  EXPECT_FALSE(fs::exists(snapshot()));
+
+  test::TempDir dir;
+  fs::create_symlink(outside / "victim", dir / "config.json.incomplete");
+  r = pull({"--dir", dir.path().string()});
+  EXPECT_EQ(r.exit_code, 1);
+  EXPECT_TRUE(contains(r.err, "config.json.incomplete: is a symbolic link")) << r.err;
+  EXPECT_EQ(read_file(outside / "victim"), precious);
+  EXPECT_FALSE(fs::exists(dir / "config.json"));
+}
+
+TEST_F(ModelsPull, NothingPlantedAtATemporaryNameRedirectsTheCacheWrites) {
+  // The names a pull in this process would have used for its temporaries, PATH.tmp-PID: a
+  // symlink to a file outside the cache at refs/main's, a folder at a snapshot link's.
+  const auto hub = serve(kHfFiles);
+  test::TempDir outside;
+  test::write_bytes(outside / "victim", "precious");
+  const std::string pid = std::to_string(::getpid());
+  fs::create_directories(repo_dir() / "refs");
+  fs::create_symlink(outside / "victim", repo_dir() / "refs" / ("main.tmp-" + pid));
+  fs::create_directories(snapshot() / ("config.json.tmp-" + pid) / "keep");
+
+  const PullResult result = pull_model(kRepo, {});
+  EXPECT_EQ(result.model_dir, snapshot());
+  EXPECT_EQ(read_file(outside / "victim"), "precious");
+  EXPECT_EQ(read_file(repo_dir() / "refs" / "main"), HubTestServer::kCommit);
+  EXPECT_EQ(read_file(snapshot() / "config.json"), read_file(tiny_a() / "config.json"));
+  // No temporary of this pull is left; the planted ones are not the pull's to remove.
+  for (const fs::path& folder : {repo_dir() / "refs", snapshot()})
+    for (const auto& entry : fs::directory_iterator(folder)) {
+      const std::string name = entry.path().filename().string();
+      EXPECT_TRUE(!contains(name, ".tmp-") || contains(name, ".tmp-" + pid)) << entry.path();
+    }
+}
+
+TEST_F(ModelsPull, StalledDownloadFailsAfterTheStallTimeoutAndKeepsThePartial) {
+  const auto hub = serve(kHfFiles);
+  hub->set_cdn_fault(HubTestServer::CdnFault::DropHalfwayOnce);
+  const std::string sha = sha256_file_hex(tiny_a() / "model.safetensors");
+  const fs::path partial = repo_dir() / "blobs" / (sha + ".incomplete");
+  ASSERT_EQ(pull().exit_code, 1);
+  const std::uint64_t kept = fs::file_size(partial);
+
+  // The CDN answers the resuming request's headers, then sends nothing.
+  hub->set_cdn_fault(HubTestServer::CdnFault::StallAfterHeaders);
+  PullOptions options;
+  options.stall_timeout_s = 1;
+  const auto start = std::chrono::steady_clock::now();
+  const std::string error = test::error_of([&] { pull_model(kRepo, options); });
+  const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  EXPECT_TRUE(contains(error, "/model.safetensors (via http://127.0.0.1:")) << error;
+  EXPECT_TRUE(contains(error, "download interrupted after " + std::to_string(kept) + " of " +
+                                  std::to_string(fs::file_size(tiny_a() / "model.safetensors")) +
+                                  " bytes (no data for 1 s); run the command again to resume"))
+      << error;
+  EXPECT_LT(seconds, 10);
+  EXPECT_EQ(fs::file_size(partial), kept);
+
+  hub->set_cdn_fault(HubTestServer::CdnFault::None);
+  const auto r = pull();
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_EQ(hub->cdn_ranges().back(), "bytes=" + std::to_string(kept) + "-");
+  EXPECT_EQ(sha256_file_hex(snapshot() / "model.safetensors"), sha);
+
+  PullOptions zero;
+  zero.stall_timeout_s = 0;
+  EXPECT_EQ(test::error_of([&] { pull_model(kRepo, zero); }), "PullOptions::stall_timeout_s must be positive");
+}
+
+TEST_F(ModelsPull, SlowButSteadyDownloadHasNoDeadline) {
+  // 5 pieces 0.5 s apart: 2 s in all, longer than the 1 s stall limit, which no gap reaches.
+  const auto hub = serve(kHfFiles);
+  hub->set_cdn_fault(HubTestServer::CdnFault::Trickle);
+  PullOptions options;
+  options.stall_timeout_s = 1;
+  const auto start = std::chrono::steady_clock::now();
+  const PullResult result = pull_model(kRepo, options);
+  EXPECT_GT(std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count(), 1.5);
+  EXPECT_EQ(sha256_file_hex(result.model_dir / "model.safetensors"), sha256_file_hex(tiny_a() / "model.safetensors"));
 }
 
 TEST_F(ModelsPull, MissingRepositoryRevisionOrWeightsFailClearly) {

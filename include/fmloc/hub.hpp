@@ -42,11 +42,15 @@ struct PullOptions {
   std::string revision = "main";    // branch, tag or commit
   std::filesystem::path local_dir;  // not empty: the files go straight into local_dir/FILE, not the cache
   DownloadCallback progress;
+  // A request that receives no byte for this long fails (what arrived is kept for the next pull to
+  // resume). A stall limit, not a deadline for the whole download: a 1.7 GB checkpoint on a slow
+  // line takes its time. Tests make it short.
+  double stall_timeout_s = 60;
 };
 
 enum class PulledFileState {
   Downloaded,       // fetched (or its interrupted download resumed) and verified
-  AlreadyComplete,  // already in place with the size and sha256 the hub gives
+  AlreadyComplete,  // already in place with the size and checksum the hub gives
   NotInRepository,  // the repository has no such file (404)
 };
 
@@ -65,11 +69,17 @@ struct PullResult {
 // Downloads the kHubModelFiles the repository has from
 // {endpoint}/{repo_id}/resolve/{revision}/{file}, following the hub's redirects to its CDN.
 // Every file is written to FILE.incomplete first (resumed with a Range request when one is left
-// from an interrupted run), checked against the size and sha256 the hub announces, then renamed
-// into place; a checksum mismatch removes the download. Files already complete are not fetched.
-// Throws fmloc::Cancelled when progress returned false, and fmloc::Error for an invalid repository id, a refused token (401/403), an unreachable
-// server, an interrupted or corrupted download, and a repository without a loadable pair
-// (config.json + model.safetensors or open_clip_config.json + open_clip_model.safetensors).
+// from an interrupted run of the same file: in the cache its name is the ETag, in local_dir a
+// FILE.incomplete.meta beside it records the ETag and commit), checked against the size and
+// checksum the hub announces (the sha256 of an LFS file, else the git blob SHA-1 its ETag is), then
+// renamed into place; a checksum mismatch, or a server sending more bytes than it announced,
+// removes the download. Files already complete are not fetched. FILE.incomplete is never written
+// through a symbolic link.
+// Throws fmloc::Cancelled when progress returned false, and fmloc::Error for an invalid repository
+// id, a refused token (401/403), an unreachable server, an interrupted, stalled or corrupted
+// download, a size header that is not a number, a FILE.incomplete that is a symbolic link, and a
+// repository without a loadable pair (config.json + model.safetensors or open_clip_config.json +
+// open_clip_model.safetensors).
 // Messages name the URL, never the token.
 PullResult pull_model(const std::string& repo_id, const PullOptions& options);
 

@@ -9,12 +9,16 @@
 #include <algorithm>
 #include <cctype>
 #include <cerrno>
+#include <charconv>
 #include <chrono>
 #include <cstdlib>
 #include <cstring>
 #include <exception>
+#include <limits>
 #include <map>
 #include <memory>
+#include <random>
+#include <string_view>
 
 #include "fmloc/error.hpp"
 #include "fmloc/files.hpp"
@@ -80,8 +84,13 @@ bool is_safe_name(const std::string& s) {
   });
 }
 
-bool is_sha256_hex(const std::string& s) {
-  return s.size() == 64 && std::all_of(s.begin(), s.end(), [](unsigned char c) { return std::isxdigit(c); });
+bool is_hex(const std::string& s, std::size_t length) {
+  return s.size() == length && std::all_of(s.begin(), s.end(), [](unsigned char c) { return std::isxdigit(c); });
+}
+
+std::string lower(std::string s) {
+  for (char& c : s) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
+  return s;
 }
 
 std::string unquote_etag(std::string etag) {
@@ -101,16 +110,113 @@ std::string percent_encode(const std::string& s) {
   return out;
 }
 
-std::optional<std::uint64_t> parse_size(const std::string& text) {
-  if (text.empty() || !std::all_of(text.begin(), text.end(), [](unsigned char c) { return std::isdigit(c); }))
-    return std::nullopt;
-  return std::stoull(text);
+// A decimal number a server sent: digits only and within 64 bits (from_chars checks the range,
+// where stoull would throw an exception that ends as "internal error").
+std::optional<std::uint64_t> parse_u64(std::string_view text) {
+  std::uint64_t value = 0;
+  const char* end = text.data() + text.size();
+  const auto [stop, ec] = std::from_chars(text.data(), end, value);
+  if (text.empty() || ec != std::errc() || stop != end) return std::nullopt;
+  return value;
 }
 
-// START of a Content-Range header "bytes START-END/TOTAL".
+// A server's text for a message: one short line whatever it sent.
+std::string printable(std::string_view text) {
+  std::string out;
+  for (unsigned char c : text.substr(0, 40)) out += c >= 0x20 && c < 0x7f ? static_cast<char>(c) : '?';
+  return text.size() > 40 ? out + "..." : out;
+}
+
+// The size header `name` announces; nullopt when absent, an error naming the URL when it is not a
+// number that fits 64 bits.
+std::optional<std::uint64_t> size_header(const HttpResponse& res, const char* name, const std::string& url) {
+  if (!res.has_header(name)) return std::nullopt;
+  const std::string text = res.header(name);
+  if (const auto size = parse_u64(text)) return size;
+  throw Error(fmt::format("{}: the server sent an invalid {} '{}'", url, name, printable(text)));
+}
+
+// START of a Content-Range header "bytes START-END/TOTAL"; nullopt for anything else.
 std::optional<std::uint64_t> range_start(const std::string& content_range) {
   if (!starts_with(content_range, "bytes ")) return std::nullopt;
-  return parse_size(content_range.substr(6, content_range.find('-') - 6));
+  const std::size_t dash = content_range.find('-');
+  if (dash == std::string::npos) return std::nullopt;
+  return parse_u64(std::string_view(content_range).substr(6, dash - 6));
+}
+
+std::uint64_t random_u64() {
+  std::random_device device;  // the kernel's random source
+  return (static_cast<std::uint64_t>(device()) << 32) ^ device();
+}
+
+// Creates something new beside `path` under a name nobody can guess (PATH.tmp-RANDOM), with
+// `create(name)`, which must fail with EEXIST rather than reuse or follow what is there: a file or
+// symlink planted at a predictable name cannot redirect the write. Returns the name.
+template <typename Create>
+fs::path create_beside(const fs::path& path, Create create) {
+  for (int attempt = 0; attempt < 16; ++attempt) {
+    fs::path tmp = path;
+    tmp += fmt::format(".tmp-{:016x}", random_u64());
+    if (create(tmp.c_str())) return tmp;
+    if (errno != EEXIST) throw Error(fmt::format("{}: cannot create: {}", tmp.string(), std::strerror(errno)));
+  }
+  throw Error(fmt::format("{}: cannot create a temporary file beside it", path.string()));
+}
+
+// Makes the renames into `dir` durable: without it a crash can lose a new name whose bytes were
+// synced. EINVAL: a file system that cannot sync folders.
+void sync_dir(const fs::path& dir) {
+  const int fd = ::open(dir.c_str(), O_RDONLY | O_DIRECTORY | O_CLOEXEC);
+  if (fd < 0) throw Error(fmt::format("{}: cannot open the folder: {}", dir.string(), std::strerror(errno)));
+  const int rc = ::fsync(fd);
+  const int err = errno;
+  ::close(fd);
+  if (rc != 0 && err != EINVAL) throw Error(fmt::format("{}: cannot sync the folder: {}", dir.string(), std::strerror(err)));
+}
+
+void write_all(int fd, std::string_view bytes, const fs::path& path) {
+  while (!bytes.empty()) {
+    const ssize_t n = ::write(fd, bytes.data(), bytes.size());
+    if (n < 0 && errno == EINTR) continue;
+    if (n <= 0) throw Error(fmt::format("{}: write failed: {}", path.string(), std::strerror(errno)));
+    bytes.remove_prefix(static_cast<std::size_t>(n));
+  }
+}
+
+// Replaces `path` by a file of `bytes` in one step: an exclusively created temporary beside it,
+// synced, renamed over it (replacing a symlink there instead of writing through it).
+void write_small_file_atomic(const fs::path& path, std::string_view bytes) {
+  int fd = -1;
+  const fs::path tmp = create_beside(path, [&](const char* name) {
+    fd = ::open(name, O_WRONLY | O_CREAT | O_EXCL | O_NOFOLLOW | O_CLOEXEC, 0644);
+    return fd >= 0;
+  });
+  try {
+    write_all(fd, bytes, tmp);
+    if (::fsync(fd) != 0) throw Error(fmt::format("{}: write failed: {}", tmp.string(), std::strerror(errno)));
+    const int rc = ::close(fd);
+    fd = -1;
+    if (rc != 0) throw Error(fmt::format("{}: write failed: {}", tmp.string(), std::strerror(errno)));
+    if (::rename(tmp.c_str(), path.c_str()) != 0)
+      throw Error(fmt::format("{}: cannot rename into place: {}", path.string(), std::strerror(errno)));
+  } catch (...) {
+    if (fd >= 0) ::close(fd);
+    ::unlink(tmp.c_str());
+    throw;
+  }
+  sync_dir(path.parent_path());
+}
+
+// Up to 4 kB of a small file, "" when it cannot be read; never through a symlink.
+std::string read_small_file(const fs::path& path) {
+  const int fd = ::open(path.c_str(), O_RDONLY | O_NOFOLLOW | O_NONBLOCK | O_CLOEXEC);
+  if (fd < 0) return "";
+  char buffer[4096];
+  ssize_t n;
+  do n = ::read(fd, buffer, sizeof buffer);
+  while (n < 0 && errno == EINTR);
+  ::close(fd);
+  return n > 0 ? std::string(buffer, static_cast<std::size_t>(n)) : "";
 }
 
 bool is_redirect(int status) {
@@ -119,11 +225,12 @@ bool is_redirect(int status) {
 
 // The origins a pull talks to, one keep-alive connection each. The token goes to the hub's own
 // origin only, never to the CDN its redirects point to. No deadline: a 1.7 GB checkpoint takes
-// its time; a server that sends nothing for 60 s fails the download, which the next run resumes.
+// its time; a server that sends nothing for PullOptions::stall_timeout_s (60 s) fails the
+// download, which the next run resumes.
 class Http {
  public:
-  Http(std::string hub_origin, std::string token)
-      : session_({.connect_timeout_s = 15, .stall_timeout_s = 60, .decompress = false, .keep_alive = true}),
+  Http(std::string hub_origin, std::string token, double stall_timeout_s)
+      : session_({.connect_timeout_s = 15, .stall_timeout_s = stall_timeout_s, .decompress = false, .keep_alive = true}),
         hub_origin_(std::move(hub_origin)),
         token_(std::move(token)) {}
 
@@ -143,28 +250,63 @@ class Http {
   std::string hub_origin_, token_;
 };
 
-// An FILE.incomplete download, locked against a second pull writing it at the same time.
+// A FILE.incomplete download, locked against a second pull writing it at the same time.
+//
+// `key` (local_dir only) names where the bytes come from (ETag and commit); it is kept in
+// FILE.incomplete.meta, and bytes left under another key, or none, are dropped: FILE.incomplete in
+// a folder could be from any revision, and splicing two files of the same size would go unnoticed
+// for a file without a checksum. In the cache the name is the ETag, so no key is needed.
 class PartialFile {
  public:
-  explicit PartialFile(fs::path path) : path_(std::move(path)) {
-    fd_ = ::open(path_.c_str(), O_WRONLY | O_CREAT | O_CLOEXEC, 0644);
+  PartialFile(fs::path path, std::optional<std::string> key) : path_(std::move(path)) {
+    // O_NOFOLLOW: a symlink planted at FILE.incomplete must not make the download write (and
+    // truncate) the file it points to. O_NONBLOCK: a planted FIFO must not block the open.
+    fd_ = ::open(path_.c_str(), O_WRONLY | O_CREAT | O_NOFOLLOW | O_NONBLOCK | O_CLOEXEC, 0644);
+    if (fd_ < 0 && errno == ELOOP)
+      throw Error(fmt::format("{}: is a symbolic link; refusing to download through it (remove it and run the command again)",
+                              path_.string()));
     if (fd_ < 0) throw Error(fmt::format("{}: cannot create: {}", path_.string(), std::strerror(errno)));
     if (::flock(fd_, LOCK_EX | LOCK_NB) != 0) {
       ::close(fd_);
       throw Error(fmt::format("{}: another fmloc models pull is downloading this file", path_.string()));
     }
+    struct stat st {};
+    if (::fstat(fd_, &st) != 0 || !S_ISREG(st.st_mode) || st.st_nlink != 1) {
+      ::close(fd_);
+      throw Error(fmt::format("{}: not a plain file of its own (a hard link or a special file); refusing to "
+                              "download into it (remove it and run the command again)",
+                              path_.string()));
+    }
+    if (key) {
+      meta_ = path_;
+      meta_ += ".meta";
+      try {
+        if (key->empty() || read_small_file(meta_) != *key) {
+          keep(0);  // first: the new key must never describe old bytes
+          if (key->empty())
+            fs::remove(meta_);
+          else
+            write_small_file_atomic(meta_, *key);
+        }
+      } catch (...) {
+        ::close(fd_);
+        throw;
+      }
+    }
   }
   ~PartialFile() {
+    if (fd_ < 0) return;
     try {
       flush();
-      if (size() == 0) ::unlink(path_.c_str());  // nothing to resume: leave no empty file behind
+      if (size() == 0) remove();  // nothing to resume: leave no empty file behind
     } catch (const Error&) {
     }
-    ::close(fd_);
+    if (fd_ >= 0) ::close(fd_);
   }
   PartialFile(const PartialFile&) = delete;
   PartialFile& operator=(const PartialFile&) = delete;
 
+  const fs::path& path() const { return path_; }
   std::uint64_t size() const {
     struct stat st {};
     if (::fstat(fd_, &st) != 0) throw Error(fmt::format("{}: cannot stat: {}", path_.string(), std::strerror(errno)));
@@ -181,14 +323,11 @@ class PartialFile {
     if (buffer_.size() >= kWriteBuffer) flush();
   }
   void flush() {
-    const char* p = buffer_.data();
-    std::size_t left = buffer_.size();
-    while (left > 0) {
-      const ssize_t n = ::write(fd_, p, left);
-      if (n < 0 && errno == EINTR) continue;
-      if (n <= 0) throw Error(fmt::format("{}: write failed: {}", path_.string(), std::strerror(errno)));
-      p += n;
-      left -= static_cast<std::size_t>(n);
+    try {
+      write_all(fd_, buffer_, path_);
+    } catch (...) {
+      buffer_.clear();  // a second flush must not write again what may be half written
+      throw;
     }
     buffer_.clear();
   }
@@ -196,9 +335,27 @@ class PartialFile {
     flush();
     if (::fsync(fd_) != 0) throw Error(fmt::format("{}: write failed: {}", path_.string(), std::strerror(errno)));
   }
+  // Drops the download (and its key).
+  void remove() {
+    buffer_.clear();
+    ::unlink(path_.c_str());
+    if (!meta_.empty()) ::unlink(meta_.c_str());
+    ::close(fd_);
+    fd_ = -1;
+  }
+  // Syncs the bytes and renames them into place as `target`, durably.
+  void finish(const fs::path& target) {
+    sync();
+    if (::rename(path_.c_str(), target.c_str()) != 0)
+      throw Error(fmt::format("{}: cannot rename into place: {}", target.string(), std::strerror(errno)));
+    if (!meta_.empty()) ::unlink(meta_.c_str());
+    ::close(fd_);
+    fd_ = -1;
+    sync_dir(target.parent_path());
+  }
 
  private:
-  fs::path path_;
+  fs::path path_, meta_;
   int fd_ = -1;
   std::string buffer_;
 };
@@ -210,6 +367,7 @@ struct RemoteFile {
   std::string resolve_url;  // where the download starts (the hub redirects to its CDN afresh) and messages name
   std::string etag;         // X-Linked-Etag (LFS: the sha256), else ETag (the git blob sha)
   std::string sha256;       // verified when the hub gave it
+  std::string git_sha1;     // the ETag when it is a git blob SHA-1 and there is no sha256: verified
   std::optional<std::uint64_t> size;
   std::string commit;  // X-Repo-Commit
 };
@@ -221,7 +379,7 @@ class Puller {
         options_(options),
         endpoint_(std::move(endpoint)),
         hub_origin_(parse_url(endpoint_).origin()),
-        http_(hub_origin_, std::move(token)) {}
+        http_(hub_origin_, std::move(token), options.stall_timeout_s) {}
 
   RemoteFile resolve(const std::string& file, const std::string& revision);
   PulledFileState fetch(const RemoteFile& f, const fs::path& target);
@@ -274,13 +432,15 @@ RemoteFile Puller::resolve(const std::string& file, const std::string& revision)
     if (f.commit.empty()) f.commit = res.header("X-Repo-Commit");
     if (f.etag.empty() && res.has_header("X-Linked-Etag")) {
       f.etag = unquote_etag(res.header("X-Linked-Etag"));
-      if (is_sha256_hex(f.etag)) f.sha256 = f.etag;
+      if (is_hex(f.etag, 64)) f.sha256 = lower(f.etag);
     }
-    if (!f.size && res.has_header("X-Linked-Size")) f.size = parse_size(res.header("X-Linked-Size"));
+    if (!f.size) f.size = size_header(res, "X-Linked-Size", f.resolve_url);
     if (res.status == 200) {
       f.exists = true;
       if (f.etag.empty()) f.etag = unquote_etag(res.header("ETag"));
-      if (!f.size) f.size = parse_size(res.header("Content-Length"));
+      if (!f.size) f.size = size_header(res, "Content-Length", f.resolve_url);
+      // The ETag of a file kept in git (not LFS) is its git blob SHA-1: a checksum, for free.
+      if (f.sha256.empty() && is_hex(f.etag, 40)) f.git_sha1 = lower(f.etag);
       return f;
     }
     if (is_redirect(res.status)) {
@@ -323,8 +483,15 @@ void Puller::download(const RemoteFile& f, PartialFile& out, std::uint64_t offse
   Url u = parse_url(f.resolve_url);
   bool restarted = false;
   for (int hop = 0; hop <= kMaxRedirects; ++hop) {
+    // CDN URLs are signed: messages name the hub's URL and the CDN's origin only.
+    const bool from_hub = u.origin() == hub_origin_;
+    const std::string where = from_hub ? f.resolve_url : f.resolve_url + " (via " + u.origin() + ")";
     bool accepted = false;  // a 200 or a 206 for the range asked for: the body is the file's
     std::uint64_t done = offset, resumed_from = offset;
+    // The file's announced size (the hub's, else this answer's Content-Length): reading stops at
+    // the first byte past it, so a server streaming on cannot fill the disk.
+    std::optional<std::uint64_t> total = f.size;
+    bool too_long = false;
     std::exception_ptr failure;
     bool stopped = false;
     const HttpResult r = http_.send(
@@ -339,13 +506,23 @@ void Puller::download(const RemoteFile& f, PartialFile& out, std::uint64_t offse
               out.keep(offset);
               accepted = true;
             }
+            if (accepted) {
+              if (const auto length = size_header(res, "Content-Length", where)) {
+                if (!total && *length <= std::numeric_limits<std::uint64_t>::max() - done) total = done + *length;
+                too_long = total && *length > *total - done;
+              }
+            }
           } catch (...) {
             failure = std::current_exception();
             return false;
           }
-          return accepted;
+          return accepted && !too_long;
         },
         [&](const char* data, std::size_t n) {
+          if (total && n > *total - done) {
+            too_long = true;
+            return false;
+          }
           try {
             out.append(data, n);
           } catch (...) {
@@ -356,19 +533,22 @@ void Puller::download(const RemoteFile& f, PartialFile& out, std::uint64_t offse
           stopped = !report(f, done, resumed_from, start, false);
           return !stopped;
         });
+    if (too_long) {
+      out.remove();
+      throw Error(fmt::format("{}: the server sends more than the {} bytes announced for the file; stopped and "
+                              "removed the download",
+                              where, *total));
+    }
     out.flush();  // what arrived stays for the next run to resume
     if (failure) std::rethrow_exception(failure);
     if (stopped)
       throw Cancelled(fmt::format("{}: download stopped after {} bytes; run the command again to resume",
                                   f.resolve_url, done));
-    // CDN URLs are signed: messages name the hub's URL and the CDN's origin only.
-    const bool from_hub = u.origin() == hub_origin_;
-    const std::string where = from_hub ? f.resolve_url : f.resolve_url + " (via " + u.origin() + ")";
     if (accepted) {
       if (!r.ok()) {
-        const std::string total = f.size ? fmt::format(" of {}", *f.size) : "";
+        const std::string of = total ? fmt::format(" of {}", *total) : "";
         throw Error(fmt::format("{}: download interrupted after {}{} bytes ({}); run the command again to resume",
-                                where, done, total, r.failure_text));
+                                where, done, of, r.failure_text));
       }
       report(f, done, resumed_from, start, true);
       return;
@@ -391,12 +571,32 @@ void Puller::download(const RemoteFile& f, PartialFile& out, std::uint64_t offse
   throw Error(fmt::format("{}: more than {} redirects", f.resolve_url, kMaxRedirects));
 }
 
-// Whether `path` holds the file the hub describes (by size, and sha256 when known).
+// Whether `path` holds the file the hub describes (by size, and checksum when known).
 bool is_complete(const RemoteFile& f, const fs::path& path) {
   std::error_code ec;
   if (!fs::is_regular_file(path, ec)) return false;
   if (f.size && fs::file_size(path) != *f.size) return false;
-  return f.sha256.empty() || sha256_file_hex(path) == f.sha256;
+  if (!f.sha256.empty()) return sha256_file_hex(path) == f.sha256;
+  if (!f.git_sha1.empty()) return git_blob_sha1_file_hex(path) == f.git_sha1;
+  return true;
+}
+
+// Checks the download against the checksum the hub gave; a mismatch removes it.
+void verify(const RemoteFile& f, PartialFile& out) {
+  std::string kind, expected, actual;
+  if (!f.sha256.empty()) {
+    kind = "sha256";
+    expected = f.sha256;
+    actual = sha256_file_hex(out.path());
+  } else if (!f.git_sha1.empty()) {
+    kind = "git blob sha1";
+    expected = f.git_sha1;
+    actual = git_blob_sha1_file_hex(out.path());
+  }
+  if (actual == expected) return;
+  out.remove();
+  throw Error(fmt::format("{}: {} mismatch: expected {}, got {}; removed the corrupted download, run the command again",
+                          f.resolve_url, kind, expected, actual));
 }
 
 PulledFileState Puller::fetch(const RemoteFile& f, const fs::path& target) {
@@ -404,7 +604,12 @@ PulledFileState Puller::fetch(const RemoteFile& f, const fs::path& target) {
   fs::create_directories(target.parent_path());
   fs::path partial = target;
   partial += ".incomplete";
-  PartialFile out(partial);
+  // In local_dir, bytes kept are resumed only when they came from the same ETag and commit (no
+  // ETag and no commit: nothing to tell them apart, so never).
+  std::optional<std::string> key;
+  if (!options_.local_dir.empty())
+    key = f.etag.empty() && f.commit.empty() ? "" : fmt::format("etag {}\ncommit {}\n", f.etag, f.commit);
+  PartialFile out(partial, key);
   std::uint64_t offset = out.size();
   if (f.size && offset > *f.size) offset = 0;
   if (f.size && offset == *f.size)
@@ -413,36 +618,24 @@ PulledFileState Puller::fetch(const RemoteFile& f, const fs::path& target) {
     download(f, out, offset);
   out.sync();
 
-  const std::uint64_t size = fs::file_size(partial);
+  const std::uint64_t size = out.size();
   if (f.size && size < *f.size)
     throw Error(fmt::format("{}: download stopped after {} of {} bytes; run the command again to resume", f.resolve_url,
                             size, *f.size));
-  if (f.size && size > *f.size) {
-    fs::remove(partial);
-    throw Error(fmt::format("{}: got {} bytes, the hub announced {}; removed the download, run the command again",
-                            f.resolve_url, size, *f.size));
-  }
-  if (!f.sha256.empty()) {
-    const std::string actual = sha256_file_hex(partial);
-    if (actual != f.sha256) {
-      fs::remove(partial);
-      throw Error(
-          fmt::format("{}: sha256 mismatch: expected {}, got {}; removed the corrupted download, run the "
-                      "command again",
-                      f.resolve_url, f.sha256, actual));
-    }
-  }
-  fs::rename(partial, target);
+  verify(f, out);
+  out.finish(target);
   return PulledFileState::Downloaded;
 }
 
-// Replaces `link` by a symlink to `target` in one step.
+// Replaces `link` by a symlink to `target` in one step: symlink() under a random name (it never
+// follows or reuses what is there), then a rename over `link`.
 void replace_symlink(const fs::path& target, const fs::path& link) {
-  fs::path tmp = link;
-  tmp += ".tmp-" + std::to_string(::getpid());
-  fs::remove(tmp);
-  fs::create_symlink(target, tmp);
-  fs::rename(tmp, link);
+  const fs::path tmp = create_beside(link, [&](const char* name) { return ::symlink(target.c_str(), name) == 0; });
+  if (::rename(tmp.c_str(), link.c_str()) != 0) {
+    const int err = errno;
+    ::unlink(tmp.c_str());
+    throw Error(fmt::format("{}: cannot rename into place: {}", link.string(), std::strerror(err)));
+  }
 }
 
 std::string hub_endpoint() {
@@ -478,6 +671,7 @@ PullResult pull(const std::string& repo_id, const PullOptions& options) {
         "'{}' is not a Hugging Face repository id (expected ORG/NAME, e.g. openai/clip-vit-base-patch32)", repo_id));
   if (!is_safe_relative_path(options.revision))
     throw Error(fmt::format("'{}' is not a valid revision (a branch, tag or commit)", options.revision));
+  if (!(options.stall_timeout_s > 0)) throw Error("PullOptions::stall_timeout_s must be positive");
   const std::string endpoint = hub_endpoint();
   Puller puller(repo_id, options, endpoint, hub_token());
 
@@ -545,10 +739,11 @@ PullResult pull(const std::string& repo_id, const PullOptions& options) {
     fs::create_directories(dir);
     for (std::size_t i = 0; i < remote.size(); ++i)
       if (remote[i].exists) replace_symlink(places[i].lexically_relative(dir), dir / remote[i].name);
+    sync_dir(dir);
     if (result.commit != options.revision) {
       const fs::path ref = repo_dir / "refs" / options.revision;
       fs::create_directories(ref.parent_path());
-      write_file_atomic(ref, result.commit);
+      write_small_file_atomic(ref, result.commit);
     }
   }
   result.model_dir = dir;
