@@ -22,8 +22,10 @@ and prints the model folder on stdout, for --model. Fetches config.json, model.s
 preprocessor_config.json, vocab.json, merges.txt, tokenizer_config.json, special_tokens_map.json,
 open_clip_config.json and open_clip_model.safetensors, skipping those the repository lacks.
 Files go to the Hugging Face cache (shared with huggingface_hub and transformers) unless --dir is
-given. An interrupted download resumes on the next run; every file is checked against the size
-and sha256 the hub announces before it is put in place; complete files are not fetched again.
+given. An interrupted download resumes on the next run (only from the same ETag and commit), and
+one that receives no byte for 60 s stops so that the next run resumes it. Every file is checked
+against the size and checksum the hub announces (the sha256 of a large file, the git blob SHA-1
+of a small one) before it is put in place; complete files are not fetched again.
 
 options:
   --revision REV   branch, tag or commit (default main)
