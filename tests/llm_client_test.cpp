@@ -226,11 +226,15 @@ long max_rss_kb() {
 TEST_F(LlmClient, AnAnswerPastTheCapFailsWithMemoryBounded) {
   OpenAiTestServer server;
   server.fail_next(1, Failure::GzipBomb);
-  OpenAiClient client(server.url(), fast_options());
+  HttpOptions options = fast_options();
+  options.read_timeout_s = 30;  // the server deflates 256 MiB before it answers; a busy machine is slow at it
+  OpenAiClient client(server.url(), options);
   const long before = max_rss_kb();
   EXPECT_EQ(error_of([&] { client.completions("test-model", kPrompt, five_samples()); }),
             server.url() + "/v1/completions: the answer is larger than 67108864 bytes");
-  EXPECT_LT(max_rss_kb() - before, 150 * 1024);  // the cap and httplib's buffers, not 256 MiB
+#ifndef __SANITIZE_ADDRESS__  // AddressSanitizer's quarantine keeps freed buffers resident
+  EXPECT_LT(max_rss_kb() - before, 2 * 64 * 1024);  // below twice the cap, far from 256 MiB
+#endif
   EXPECT_EQ(server.requests("/v1/completions"), 1);  // not retried: it would be as large again
 }
 

@@ -169,7 +169,12 @@ HttpResult HttpSession::send(const HttpRequest& request, const HttpHeadersCallba
       stopped = !on_body(data, size);
       return !stopped;
     }
-    result.response->body.append(data, size);
+    // Grow as std::string would, but never past the cap: a bomb's answer then peaks below twice the
+    // cap, even while the string moves to its larger buffer.
+    std::string& body = result.response->body;
+    if (limits.max_body_bytes > 0 && body.size() + size > body.capacity())
+      body.reserve(std::min<std::uint64_t>(std::max(2 * body.capacity(), body.size() + size), limits.max_body_bytes));
+    body.append(data, size);
     return true;
   };
 
