@@ -231,6 +231,24 @@ TEST_F(Api, JointModeFollowsThePapersRule) {
   }
 }
 
+// scores(): the mode's score of every reference in map order, the numbers localize ranks by.
+TEST_F(Api, ScoresAreWhatLocalizeRanksByForEveryReference) {
+  const Map map = Map::open(map_file());
+  const std::vector<Frame> frames = map.frames();
+  const std::vector<ImageInput> two = {ImageInput(query()), ImageInput(photo("pillow_flower.jpg"))};
+  for (const MatchMode mode : {MatchMode::Semantic, MatchMode::Local, MatchMode::Joint, MatchMode::ClipGlobal}) {
+    const Localizer localizer(map, {.top_n = 3, .mode = mode});
+    const Matrix scores = localizer.scores(two);
+    ASSERT_EQ(scores.rows, 2);
+    ASSERT_EQ(scores.cols, 3);
+    for (int f = 0; f < 2; ++f)
+      for (const ReferenceMatch& m : localizer.localize(two[f]).matches) {
+        const auto r = std::ranges::find(frames, m.reference, &Frame::name) - frames.begin();
+        EXPECT_FLOAT_EQ(scores.row(f)[r], static_cast<float>(m.score)) << m.reference;
+      }
+  }
+}
+
 // Joint along a trajectory: online each frame is normalized by the frames so far, whole() by all
 // of them, which changes the choice once a later frame has a larger best local score.
 TEST_F(Api, TrajectoryKeepsTheJointNormalizer) {

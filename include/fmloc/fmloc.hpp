@@ -294,6 +294,11 @@ class Localizer {
   Localization localize(const ImageInput& frame) const;
   // Several frames, encoded in batches, each on its own; one result per frame, in order.
   std::vector<Localization> localize(std::span<const ImageInput> frames) const;
+  // The mode's score of every reference for each frame on its own, as localize ranks them (before
+  // top_n and min_score): [frames, map size], in map order, for fusing with other methods' scores.
+  // Local and joint verify only each frame's candidates (local_candidates, or every reference with
+  // local_scores): the others are NaN.
+  Matrix scores(std::span<const ImageInput> frames) const;
 
   const Map& map() const;
   const LocalizerOptions& options() const;

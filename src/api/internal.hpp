@@ -50,6 +50,7 @@ struct Evidence {
   std::vector<std::vector<float>> rooms;
   std::vector<std::vector<JointCandidate>> candidates;  // empty when not gathered
 
+  Evidence frame(std::size_t i) const;  // frame i's alone
   void append(Evidence&& more);
   std::size_t size() const { return descriptions.size(); }
 };

@@ -2,7 +2,9 @@
 #include <fmt/format.h>
 
 #include <chrono>
+#include <algorithm>
 #include <cmath>
+#include <limits>
 
 #include "api/internal.hpp"
 #include "map/map_labels.hpp"
@@ -92,6 +94,14 @@ std::vector<ResultRow> result_rows(std::string_view query, const Localization& l
 
 // ---- Localizer ---------------------------------------------------------------------------------
 
+Evidence Evidence::frame(std::size_t i) const {
+  Evidence one;
+  one.descriptions = {descriptions[i]};
+  one.rooms = {rooms[i]};
+  if (!candidates.empty()) one.candidates = {candidates[i]};
+  return one;
+}
+
 void Evidence::append(Evidence&& more) {
   std::ranges::move(more.descriptions, std::back_inserter(descriptions));
   std::ranges::move(more.rooms, std::back_inserter(rooms));
@@ -178,11 +188,24 @@ std::vector<Localization> Localizer::localize(std::span<const ImageInput> frames
   std::vector<Localization> out;
   for (std::size_t i = 0; i < evidence.size(); ++i) {
     // Each frame on its own: the joint rule normalizes by its own best local match.
-    Evidence one;
-    one.descriptions = {evidence.descriptions[i]};
-    one.rooms = {evidence.rooms[i]};
-    if (!evidence.candidates.empty()) one.candidates = {evidence.candidates[i]};
+    const Evidence one = evidence.frame(i);
     out.push_back(l.localization(one.descriptions[0], l.rank(l.method, one, l.ranking, LocalNormalization::Online, 0)[0]));
+  }
+  return out;
+}
+
+Matrix Localizer::scores(std::span<const ImageInput> frames) const {
+  const Impl& l = *impl_;
+  const Evidence evidence = l.gather(frames, 0, needs_local_scores(l.method));
+  const int references = static_cast<int>(l.map.size());
+  RankingOptions every = l.ranking;
+  every.top_n = references;
+  every.min_score = -std::numeric_limits<double>::infinity();
+  Matrix out(static_cast<int>(evidence.size()), references);
+  std::ranges::fill(out.data, std::numeric_limits<float>::quiet_NaN());
+  for (std::size_t i = 0; i < evidence.size(); ++i) {
+    const std::vector<Ranking> ranked = l.rank(l.method, evidence.frame(i), every, LocalNormalization::Online, 0);
+    for (const RankedReference& r : ranked[0]) out.row(static_cast<int>(i))[r.reference] = static_cast<float>(r.score);
   }
   return out;
 }

@@ -1,5 +1,7 @@
 #include "io/data_files.hpp"
 
+#include <dlfcn.h>
+
 #include <cstdlib>
 #include <vector>
 
@@ -13,6 +15,9 @@ std::filesystem::path find_data_file(const std::string& name) {
   std::error_code ec;
   const auto exe = std::filesystem::read_symlink("/proc/self/exe", ec);
   if (!ec) dirs.push_back(exe.parent_path().parent_path() / "share" / "fmloc");
+  // The Python package carries its data beside the extension module fmloc is linked into.
+  if (Dl_info library{}; ::dladdr(reinterpret_cast<void*>(&find_data_file), &library) && library.dli_fname)
+    dirs.push_back(std::filesystem::path(library.dli_fname).parent_path() / "data");
   dirs.emplace_back(FMLOC_INSTALLED_DATA_DIR);
   dirs.emplace_back(FMLOC_DATA_DIR);
   for (const auto& dir : dirs)
