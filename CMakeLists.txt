@@ -15,6 +15,7 @@ option(FMLOC_BUILD_TESTS "Build the test suite" ON)
 option(FMLOC_BUILD_BENCH "Build the Google Benchmark programs (bench/)" ON)
 option(FMLOC_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
 option(FMLOC_TSAN "Build with ThreadSanitizer" OFF)
+option(FMLOC_PYTHON "Build the Python package's extension module (python/)" OFF)
 set(FMLOC_SHARED_DIR "${CMAKE_SOURCE_DIR}/../shared" CACHE PATH
     "The shared folder with the reference test data (testdata/clip)")
 
@@ -137,6 +138,9 @@ write_basic_package_version_file(${CMAKE_BINARY_DIR}/fmlocConfigVersion.cmake CO
 install(FILES ${CMAKE_BINARY_DIR}/fmlocConfig.cmake ${CMAKE_BINARY_DIR}/fmlocConfigVersion.cmake
         DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/fmloc)
 add_subdirectory(examples)
+if(FMLOC_PYTHON)
+  add_subdirectory(python)
+endif()
 
 if(FMLOC_BUILD_TESTS)
   enable_testing()

@@ -3,9 +3,10 @@
 # user. Run it in a new minimal Debian 12 root, as root, from the project's folder:
 #   ../shared/tools/fresh-debian scripts/fresh-machine-check.sh      (.ci/run does)
 # 1. A normal user's ./fmloc demo names the missing packages in one apt-get line and exits 1.
-# 2. As root, ./fmloc demo && scripts/test.sh install the packages, build, and pass.
+# 2. As root, ./fmloc demo installs the packages, builds and runs.
 # 3. That apt-get line, run as root, then leaves nothing missing, and the user's ./fmloc demo and
-#    scripts/test.sh pass too; so does the install + find_package(fmloc) check.
+#    scripts/test.sh pass; so do the install + find_package(fmloc) check and the README's Python
+#    install commands and example. (The tests run once, as the user: twice would only cost time.)
 set -euo pipefail
 cd "$(dirname "$0")/.."
 [ "$(id -u)" = 0 ] || { echo "fresh-machine-check: run as root (in a fresh root)" >&2; exit 2; }
@@ -22,11 +23,13 @@ line=$(grep -m1 '^apt-get install ' <<<"$as_user" || true)
 [ "$status" -ne 0 ] && [ -n "$line" ] && [ -z "$(grep -v '^fmloc: \|^apt-get install ' <<<"$as_user")" ] ||
   { echo "fresh-machine-check: FAILED: a normal user's ./fmloc demo did not stop at one apt-get line (exit $status)" >&2; exit 1; }
 
-timed bash -c "./fmloc demo && scripts/test.sh"
+timed ./fmloc demo
 
 timed bash -c "$line"
 chown -R u "$(pwd)"
 su u -c "bash scripts/install-deps.sh" ||
   { echo "fresh-machine-check: FAILED: packages are still missing after '$line'" >&2; exit 1; }
-timed su u -c "./fmloc demo && scripts/test.sh && scripts/test-install.sh"
+timed su u -c "./fmloc demo && scripts/test.sh"
+timed su u -c scripts/test-install.sh
+timed su u -c scripts/readme-python-check.sh
 echo "fresh-machine-check: ok"

@@ -20,6 +20,9 @@ packages=(
   libopencv-dev               # ORB features, matching and RANSAC (the local-feature score)
   chromium                    # the tests open fmloc report's page in headless Chromium
   libgtest-dev libgmock-dev libbenchmark-dev
+  python3-dev pybind11-dev python3-numpy python3-pytest   # the Python package and its tests
+  python3-venv python3-setuptools python3-wheel           # pip install ./python into a venv, offline
+  python3-opencv              # cv2 in the README's Python example (frames as robot programs read them)
 )
 missing=()
 for p in "${packages[@]}"; do

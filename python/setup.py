@@ -1,0 +1,59 @@
+"""Builds the fmloc package's extension module with CMake from the checkout this folder is in.
+
+The module is the C++ library linked statically into fmloc/_fmloc*.so (FMLOC_SHARED=OFF), so the
+package needs no libfmloc.so at run time; the shipped data files (label lists, BPE vocabulary) go
+into fmloc/data, where the engine looks beside the module. CMake's build folder is build-python/
+at the checkout's root, so a second install rebuilds only what changed.
+Set CMAKE_ARGS for extra CMake options (for example -DCMAKE_CXX_FLAGS=-march=native).
+"""
+import os
+import re
+import shlex
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+from setuptools import Extension, setup
+from setuptools.command.build_ext import build_ext
+
+HERE = Path(__file__).resolve().parent
+ROOT = HERE.parent  # the checkout: CMakeLists.txt, src/, include/, data/
+
+
+def cmake_version():
+    """fmloc's version, from project(fmloc VERSION x.y.z): fmloc.__version__ is the C++ one."""
+    text = (ROOT / "CMakeLists.txt").read_text()
+    match = re.search(r"project\(fmloc\s+VERSION\s+([0-9.]+)", text)
+    if not match:
+        sys.exit(f"{ROOT / 'CMakeLists.txt'}: no project(fmloc VERSION ...) line")
+    return match.group(1)
+
+
+class CMakeBuild(build_ext):
+    def build_extension(self, ext):
+        build = ROOT / "build-python"
+        configure = [
+            "cmake", "-S", str(ROOT), "-B", str(build), "-G", "Ninja", "-DCMAKE_BUILD_TYPE=Release",
+            "-DFMLOC_SHARED=OFF", "-DFMLOC_BUILD_TESTS=OFF", "-DFMLOC_BUILD_BENCH=OFF", "-DFMLOC_PYTHON=ON",
+            f"-DPython_EXECUTABLE={sys.executable}",
+        ] + shlex.split(os.environ.get("CMAKE_ARGS", ""))
+        subprocess.run(configure, check=True)
+        subprocess.run(["cmake", "--build", str(build), "--target", "fmloc_python"], check=True)
+
+        module = Path(self.get_ext_fullpath(ext.name))
+        module.parent.mkdir(parents=True, exist_ok=True)
+        built = build / "python" / "fmloc" / module.name
+        if not built.exists():
+            sys.exit(f"{built}: CMake built no module of this name (is {sys.executable} the Python CMake found?)")
+        shutil.copyfile(built, module)
+        data = module.parent / "data"
+        shutil.rmtree(data, ignore_errors=True)
+        shutil.copytree(ROOT / "data", data)
+
+
+setup(
+    version=cmake_version(),
+    ext_modules=[Extension("fmloc._fmloc", sources=[])],
+    cmdclass={"build_ext": CMakeBuild},
+)

@@ -1,0 +1,149 @@
+#include "images.hpp"
+
+#include <fmt/format.h>
+
+#include <filesystem>
+
+#include "fmloc/error.hpp"
+
+namespace fmloc::python {
+namespace {
+
+PixelFormat parse_format(const std::string& format) {
+  if (format == "RGB") return PixelFormat::RGB8;
+  if (format == "BGR") return PixelFormat::BGR8;
+  if (format == "RGBA") return PixelFormat::RGBA8;
+  if (format == "GRAY") return PixelFormat::GRAY8;
+  throw Error(fmt::format("format must be 'RGB', 'BGR', 'RGBA' or 'GRAY', not '{}'", format));
+}
+
+std::string shape_text(const py::array& a) {
+  std::string text;
+  for (py::ssize_t d = 0; d < a.ndim(); ++d) text += (d ? "x" : "") + std::to_string(a.shape(d));
+  return text;
+}
+
+bool is_path(const py::handle& h) { return py::isinstance<py::str>(h) || py::hasattr(h, "__fspath__"); }
+
+std::filesystem::path as_path(const py::handle& h) {
+  return std::filesystem::path(py::str(py::module_::import("os").attr("fspath")(h)).cast<std::string>());
+}
+
+// The pixels of an HxW or HxWxC uint8 array whose rows are axis `axis` (1 for an image of a batch,
+// `offset` bytes into the array).
+ImageView view_of(const py::array& a, PixelFormat format, py::ssize_t offset, int axis) {
+  const int channels = a.ndim() - axis == 2 ? 1 : static_cast<int>(a.shape(axis + 2));
+  const int expected = bytes_per_pixel(format);
+  if (a.ndim() - axis == 2 ? format != PixelFormat::GRAY8 && format != PixelFormat::RGB8 : channels != expected)
+    throw Error(fmt::format("an image array of shape {} does not hold {}-channel pixels (format {}); pass the "
+                            "format its channels are in: RGB or BGR (3), RGBA (4), GRAY (1 or HxW)",
+                            shape_text(a), expected,
+                            format == PixelFormat::RGB8   ? "RGB"
+                            : format == PixelFormat::BGR8 ? "BGR"
+                            : format == PixelFormat::RGBA8 ? "RGBA"
+                                                           : "GRAY"));
+  const py::ssize_t height = a.shape(axis), width = a.shape(axis + 1);
+  if (height < 1 || width < 1) throw Error(fmt::format("an image array of shape {} has no pixels", shape_text(a)));
+  const py::ssize_t pixel_stride = a.strides(axis + 1);
+  const bool channels_packed = a.ndim() - axis == 2 || a.strides(axis + 2) == 1;
+  if (pixel_stride != channels || !channels_packed || a.strides(axis) < width * channels)
+    throw Error(fmt::format("an image array of shape {} is not contiguous along its rows; pass "
+                            "numpy.ascontiguousarray(image)",
+                            shape_text(a)));
+  ImageView view;
+  view.pixels = static_cast<const std::uint8_t*>(a.data()) + offset;
+  view.width = static_cast<int>(width);
+  view.height = static_cast<int>(height);
+  view.stride = static_cast<std::size_t>(a.strides(axis));
+  view.format = a.ndim() - axis == 2 ? PixelFormat::GRAY8 : format;
+  return view;
+}
+
+py::array uint8_array(const py::handle& h) {
+  const py::array a = py::reinterpret_borrow<py::array>(h);
+  if (!a.dtype().is(py::dtype::of<std::uint8_t>()))
+    throw Error(fmt::format("an image array must have dtype uint8, not {} (shape {})",
+                            py::str(a.dtype()).cast<std::string>(), shape_text(a)));
+  return a;
+}
+
+void append(ImageBatch& batch, const py::handle& image, PixelFormat format, std::string name) {
+  if (is_path(image)) {
+    const std::filesystem::path file = as_path(image);
+    batch.inputs.emplace_back(file, name.empty() ? file.filename().string() : std::move(name));
+  } else if (py::isinstance<py::bytes>(image) || py::isinstance<py::bytearray>(image)) {
+    const py::bytes bytes(py::reinterpret_borrow<py::object>(image));  // a bytearray is copied once
+    const std::string_view data(PyBytes_AS_STRING(bytes.ptr()), static_cast<std::size_t>(PyBytes_GET_SIZE(bytes.ptr())));
+    batch.inputs.push_back(ImageInput::encoded({reinterpret_cast<const std::uint8_t*>(data.data()), data.size()},
+                                               name.empty() ? "frame" : std::move(name)));
+    batch.keep.push_back(bytes);
+  } else if (py::isinstance<py::array>(image)) {
+    const py::array a = uint8_array(image);
+    if (a.ndim() != 2 && a.ndim() != 3)
+      throw Error(fmt::format("an image array must be HxW or HxWxC, not of shape {}", shape_text(a)));
+    batch.inputs.emplace_back(view_of(a, format, 0, 0), name.empty() ? "frame" : std::move(name));
+    batch.keep.push_back(a);
+  } else {
+    throw Error(fmt::format("an image must be a path, bytes or a uint8 numpy array, not {}",
+                            py::str(py::type::of(image).attr("__name__")).cast<std::string>()));
+  }
+}
+
+std::string name_at(const py::object& names, std::size_t i, std::size_t count) {
+  if (names.is_none()) return {};
+  const py::sequence list = names;
+  if (static_cast<std::size_t>(py::len(list)) != count)
+    throw Error(fmt::format("names has {} entries for {} images", py::len(list), count));
+  return list[i].cast<std::string>();
+}
+
+}  // namespace
+
+ImageBatch one_image(const py::handle& image, const std::string& format, const py::object& name) {
+  ImageBatch batch;
+  append(batch, image, parse_format(format), name.is_none() ? std::string() : name.cast<std::string>());
+  return batch;
+}
+
+ImageBatch image_batch(const py::handle& images, const std::string& format, const py::object& names) {
+  const PixelFormat pixel_format = parse_format(format);
+  ImageBatch batch;
+  if (py::isinstance<Sequence>(images)) {
+    const Sequence& sequence = images.cast<const Sequence&>();
+    for (std::size_t i = 0; i < sequence.frames.size(); ++i) {
+      const Frame& f = sequence.frames[i];
+      const std::string name = name_at(names, i, sequence.frames.size());
+      batch.inputs.emplace_back(f.image, name.empty() ? f.name : name);
+    }
+    batch.keep.push_back(py::reinterpret_borrow<py::object>(images));
+  } else if (py::isinstance<py::array>(images)) {
+    const py::array a = uint8_array(images);
+    if (a.ndim() != 4) throw Error(fmt::format("a batch array must be NxHxWxC, not of shape {}", shape_text(a)));
+    const auto count = static_cast<std::size_t>(a.shape(0));
+    for (std::size_t i = 0; i < count; ++i) {
+      const std::string name = name_at(names, i, count);
+      batch.inputs.emplace_back(view_of(a, pixel_format, static_cast<py::ssize_t>(i) * a.strides(0), 1),
+                                name.empty() ? fmt::format("frame{}", i) : name);
+    }
+    batch.keep.push_back(a);
+  } else if (py::isinstance<py::list>(images) || py::isinstance<py::tuple>(images)) {
+    const py::sequence list = py::reinterpret_borrow<py::sequence>(images);
+    const auto count = static_cast<std::size_t>(py::len(list));
+    for (std::size_t i = 0; i < count; ++i) append(batch, list[i], pixel_format, name_at(names, i, count));
+  } else {
+    throw Error(fmt::format("images must be a list of images (paths, bytes or uint8 arrays), an NxHxWxC uint8 array or an fmloc.Sequence, not {}",
+                            py::str(py::type::of(images).attr("__name__")).cast<std::string>()));
+  }
+  return batch;
+}
+
+ImageBatch images(const py::handle& x, const std::string& format, const py::object& names, bool& single) {
+  single = is_path(x) || py::isinstance<py::bytes>(x) || py::isinstance<py::bytearray>(x) ||
+           (py::isinstance<py::array>(x) && py::reinterpret_borrow<py::array>(x).ndim() < 4);
+  if (!single) return image_batch(x, format, names);
+  py::object name = py::none();
+  if (!names.is_none()) name = py::isinstance<py::str>(names) ? names : py::sequence(names)[0];
+  return one_image(x, format, name);
+}
+
+}  // namespace fmloc::python

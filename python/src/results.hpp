@@ -1,0 +1,37 @@
+#pragma once
+// fmloc's results as Python values: frames as arrays, evaluations and map information as dicts.
+#include <pybind11/numpy.h>
+#include <pybind11/pybind11.h>
+
+#include <optional>
+#include <span>
+#include <string>
+#include <vector>
+
+#include "fmloc/clip.hpp"
+#include "fmloc/eval.hpp"
+#include "fmloc/fmloc.hpp"
+#include "fmloc/landmarks.hpp"
+
+namespace fmloc::python {
+
+namespace py = pybind11;
+
+// A map's or a sequence's frames, column by column.
+struct FrameTable {
+  std::vector<std::string> names;
+  std::vector<std::string> images;          // paths
+  py::array_t<double> poses;                // [N, 7]: tx, ty, tz, qx, qy, qz, qw; NaN rows without a pose
+  std::vector<std::optional<std::string>> rooms;  // ground truth, None where not annotated
+};
+FrameTable frame_table(std::span<const Frame> frames);
+
+py::array_t<float> to_array(const Matrix& m);
+py::object pose_array(const std::optional<Pose>& pose);  // [7] or None
+
+py::dict to_dict(const EvalResult& result);
+EvalResult eval_result_of(const py::handle& dict);  // back from to_dict's form
+py::dict to_dict(const MapInfo& info);
+py::dict to_dict(const LandmarkStudyResult& study);
+
+}  // namespace fmloc::python

@@ -1,0 +1,118 @@
+"""build_map and Localizer give what the fmloc command gives, byte for byte in its files: on the
+synthetic office floor and on tiny-a with the test photos, in every mode."""
+import numpy as np
+import pytest
+
+import fmloc
+from conftest import run_cli
+
+
+def localized_file(localizer, sequence, path, mode):
+    """RESULTS.csv of the sequence as `fmloc localize` computes it: the joint rule normalizes over
+    the whole trajectory, the other modes take each frame on its own."""
+    queries = fmloc.read_sequence(sequence, require_image_files=localizer.map.reads_image_files)
+    if mode == "joint":
+        trajectory = fmloc.Trajectory(localizer)
+        trajectory.localize_batch(queries)
+        localized = trajectory.whole()
+    else:
+        localized = localizer.localize_batch(queries)
+    fmloc.write_results_csv(path, dict(zip(queries.frames.names, localized)))
+    return localized
+
+
+@pytest.mark.parametrize("mode", fmloc.MODES)
+def test_the_synthetic_floor_localizes_as_the_command_does(synthetic_world, tmp_path, mode):
+    world = synthetic_world
+    labels = fmloc.read_label_file(world / "labels.txt")
+    built = tmp_path / "map.fmloc"
+    summary = fmloc.build_map(world / "reference", built, model="synthetic:office-floor", labels=labels)
+    assert summary == {"frames": 200, "encoded": 200, "already_described": 0, "featured": 0}  # no image files
+    fmloc.export_map(built, tmp_path / "python.csv")
+    run_cli("map", "export", world / "map.sqlite", "--out", tmp_path / "cli.csv")
+    assert (tmp_path / "python.csv").read_bytes() == (tmp_path / "cli.csv").read_bytes()
+
+    localizer = fmloc.Localizer(fmloc.Map(built), mode=mode)
+    localized_file(localizer, world / "query", tmp_path / "python-results.csv", mode)
+    run_cli("localize", "--map", built, "--sequence", world / "query", "--mode", mode, "--out", tmp_path / "cli-results.csv")
+    assert (tmp_path / "python-results.csv").read_bytes() == (tmp_path / "cli-results.csv").read_bytes()
+
+
+@pytest.mark.parametrize("mode", fmloc.MODES)
+def test_photos_localize_as_the_command_does(photo_sequences, photo_map, tmp_path, mode, clip_data):
+    reference, query = photo_sequences
+    built = tmp_path / "tiny.fmloc"
+    fmloc.build_map(reference, built, model=str(clip_data / "tiny-a"), batch_size=3)
+    fmloc.export_map(built, tmp_path / "python.csv")
+    run_cli("map", "export", photo_map, "--out", tmp_path / "cli.csv")
+    assert (tmp_path / "python.csv").read_bytes() == (tmp_path / "cli.csv").read_bytes()
+
+    localizer = fmloc.Localizer(built, mode=mode, top_n=4)
+    localized = localized_file(localizer, query, tmp_path / "python-results.csv", mode)
+    run_cli("localize", "--map", built, "--sequence", query, "--mode", mode, "--top-n", "4", "--out",
+            tmp_path / "cli-results.csv")
+    assert (tmp_path / "python-results.csv").read_bytes() == (tmp_path / "cli-results.csv").read_bytes()
+
+    # One frame in memory is the same frame as its file.
+    first = query / "pillow_hopper_gray.jpg"
+    alone = localizer.localize(first.read_bytes(), name=first.name)
+    assert [m.reference for m in alone.matches] == [m.reference for m in localizer.localize(first).matches]
+    if mode != "joint":  # joint on its own normalizes by the frame's own best match
+        assert [(m.reference, m.score) for m in alone.matches] == [(m.reference, m.score) for m in localized[0].matches]
+
+
+def test_results_are_plain_python_values(photo_map, photo_sequences):
+    localizer = fmloc.Localizer(fmloc.Map(photo_map))
+    where = localizer.localize(photo_sequences[1] / "vpr_q3_portrait.jpg")
+    assert where.known and isinstance(where.room, str)
+    assert len(where.objects) == 5 and all(isinstance(l, str) and 0 < s <= 1 for l, s in where.objects)
+    best = where.matches[0]
+    assert best.pose.shape == (7,) and best.score == pytest.approx(best.s_obj + best.s_room)
+    m = fmloc.Map(photo_map)
+    assert len(m) == 10 and m.frames.poses.shape == (10, 7) and m.frames.rooms[0] == "kitchen"
+    assert m.embeddings().shape == (10, 32)
+    assert m.info()["frames"] == 10 and m.labels == fmloc.default_object_labels()
+
+
+def test_scores_cover_every_reference_in_map_order(photo_map, photo_sequences):
+    frame = photo_sequences[1] / "vpr_q3_portrait.jpg"
+    semantic = fmloc.Localizer(photo_map, top_n=3)
+    scores = semantic.scores(frame)
+    assert scores.shape == (10,) and scores.dtype == np.float32
+    names = fmloc.Map(photo_map).frames.names
+    best = semantic.localize(frame).matches
+    assert [names[i] for i in np.argsort(-scores, kind="stable")[:3]] == [m.reference for m in best]
+    np.testing.assert_allclose(np.sort(scores)[::-1][:3], [m.score for m in best], rtol=1e-6)
+    assert semantic.scores([frame, frame]).shape == (2, 10)
+    glob = fmloc.Localizer(photo_map, mode="clip-global").scores(frame)
+    embeddings = fmloc.Map(photo_map).embeddings()
+    query = fmloc.Clip(str(fmloc.Map(photo_map).model)).encode_images(frame, normalize=True)[0]
+    np.testing.assert_allclose(glob, embeddings @ query, atol=1e-5)
+
+
+def test_local_scores_from_an_array(photo_map, photo_sequences):
+    queries = fmloc.read_sequence(photo_sequences[1])
+    given = np.zeros((3, 10), np.float32)
+    given[:, 7] = 50  # every query's best local match is reference 7
+    localizer = fmloc.Localizer(photo_map, mode="local", local_scores=given)
+    names = fmloc.Map(photo_map).frames.names
+    assert all(l.matches[0].reference == names[7] for l in localizer.localize_batch(queries))
+
+
+def test_evaluate_gives_the_numbers_of_fmloc_eval(photo_map, photo_sequences, tmp_path):
+    reference, query = photo_sequences
+    results = tmp_path / "results.csv"
+    run_cli("localize", "--map", photo_map, "--sequence", query, "--out", results)
+    from_file = fmloc.evaluate(photo_map, results, query)
+    localizer = fmloc.Localizer(photo_map)
+    localized = localizer.localize_batch(fmloc.read_sequence(query))
+    assert fmloc.evaluate(fmloc.Map(photo_map), localized, query) == from_file
+    total = from_file["total"]
+    assert total["queries"] == 3 and set(total["recall_pct"]) == {1, 5, 10}
+    printed = run_cli("eval", "--map", photo_map, "--results", results, "--sequence", query).stdout
+    assert fmloc.to_markdown(from_file, "fmloc eval: results.csv") in printed
+
+    compared = fmloc.compare_modes(localizer, query)
+    assert list(compared) == list(fmloc.MODES)
+    assert "| semantic |" in fmloc.recall_comparison_markdown(compared)
+    assert "semantic" in fmloc.comparison_markdown(compared)
