@@ -66,7 +66,7 @@ set(FMLOC_SOURCES
   src/descriptor/label_list.cpp src/descriptor/room_proposer.cpp src/descriptor/scene_encoder.cpp
   src/descriptor/scene_encoders.cpp
   src/match/joint_rule.cpp src/match/matcher.cpp src/match/score_matrix.cpp src/match/similarity.cpp
-  src/llm/http_client.cpp src/llm/llm_room_proposer.cpp src/llm/openai_client.cpp src/llm/room_answers.cpp
+  src/llm/http_client.cpp src/llm/llm_room_proposer.cpp src/llm/object_answers.cpp src/llm/openai_client.cpp src/llm/room_answers.cpp
   src/map/answer_cache.cpp src/map/map_builder.cpp src/map/map_labels.cpp src/map/map_store.cpp
   src/map/room_embeddings.cpp src/map/room_proposers.cpp src/map/sqlite.cpp
   src/hub/hub_client.cpp
@@ -75,7 +75,7 @@ set(FMLOC_SOURCES
   src/landmarks/landmark_study.cpp
   src/eval/evaluation.cpp src/eval/evaluation_text.cpp src/eval/results_evaluation.cpp
   src/report/html_report.cpp src/report/thumbnail.cpp
-  src/api/eval_api.cpp src/api/landmarks_api.cpp src/api/localizer.cpp src/api/map_api.cpp
+  src/api/eval_api.cpp src/api/label_suggestions_api.cpp src/api/landmarks_api.cpp src/api/localizer.cpp src/api/map_api.cpp
   src/api/models.cpp src/api/report_api.cpp src/api/version.cpp)
 if(FMLOC_SHARED)
   add_library(fmloc SHARED ${FMLOC_SOURCES})
@@ -110,7 +110,7 @@ target_link_libraries(fmloc_sim PUBLIC fmloc PRIVATE nlohmann_json::nlohmann_jso
 add_executable(fmloc_cli
   src/cli/main.cpp src/cli/args.cpp src/cli/option_names.cpp src/cli/progress.cpp src/cli/command_options.cpp
   src/cli/bench_command.cpp src/cli/demo_command.cpp src/cli/embed_command.cpp src/cli/eval_command.cpp
-  src/cli/landmarks_command.cpp src/cli/localize_command.cpp src/cli/map_command.cpp src/cli/models_command.cpp
+  src/cli/labels_command.cpp src/cli/landmarks_command.cpp src/cli/localize_command.cpp src/cli/map_command.cpp src/cli/models_command.cpp
   src/cli/report_command.cpp src/cli/tokenize_command.cpp)
 set_target_properties(fmloc_cli PROPERTIES OUTPUT_NAME fmloc)
 target_include_directories(fmloc_cli PRIVATE ${CMAKE_SOURCE_DIR}/src)

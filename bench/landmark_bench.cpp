@@ -1,6 +1,7 @@
-// The leave-one-label-out landmark study on 2,000 references, 500 queries and 100 labels: the naive
-// definition against landmark_study, on one thread and on all cores. Before timing, the program
-// checks once that both give the same doubles and aborts otherwise.
+// The leave-one-label-out landmark study on 2,000 references, 500 queries and 100 labels, under
+// each landmark rule (intersect, restrict): the naive definition against landmark_study, on one
+// thread and on all cores. Before timing, the program checks once per rule that both give the
+// same doubles and counts and aborts otherwise.
 #include <benchmark/benchmark.h>
 
 #include <algorithm>
@@ -29,6 +30,26 @@ struct BenchStudy {
   std::vector<StudyFrame> references, queries;
   StudySettings settings{kClipScale, 5, kDefaultRoomThreshold};
 };
+
+constexpr LandmarkRule kRules[] = {LandmarkRule::Intersect, LandmarkRule::Restrict};
+
+bool same(const StudyError& a, const StudyError& b) {
+  return a.mean_error_m == b.mean_error_m && a.unknown == b.unknown && a.emptied_queries == b.emptied_queries &&
+         a.emptied_references == b.emptied_references;
+}
+
+bool same(const LandmarkStudy& a, const LandmarkStudy& b) {
+  return same(a.baseline, b.baseline) && std::ranges::equal(a.without, b.without, [](const auto& x, const auto& y) {
+           return same(x, y);
+         });
+}
+
+// The study under a rule (state.range(0): its index in kRules).
+StudySettings settings_of(const BenchStudy& study, int rule) {
+  StudySettings settings = study.settings;
+  settings.rule = kRules[rule];
+  return settings;
+}
 
 // A row of 8 m x 6 m rooms. Every label is an object with one to three instances in random rooms;
 // a frame's cosine for a label rises from about 0.17 to 0.33 as the nearest instance in its room
@@ -73,47 +94,54 @@ const BenchStudy& bench_study() {
     for (int r = 0; r < kReferences; ++r) study.references.push_back(frame(0.012f, 0.0));
     for (int q = 0; q < kQueries; ++q) study.queries.push_back(frame(0.02f, 1.0 / 7));
 
-    const LandmarkStudy naive = landmark_study_naive(study.references, study.queries, study.rooms, study.settings);
-    for (const int threads : {1, 0}) {
-      const LandmarkStudy fast =
-          landmark_study(study.references, study.queries, study.rooms, study.settings, threads);
-      if (fast.baseline_error_m != naive.baseline_error_m || fast.error_without_m != naive.error_without_m) {
-        std::fprintf(stderr, "landmark_bench: landmark_study (threads %d) differs from landmark_study_naive\n",
-                     threads);
-        std::abort();
+    for (int rule = 0; rule < 2; ++rule) {
+      const StudySettings settings = settings_of(study, rule);
+      const std::string name(landmark_rule_name(kRules[rule]));
+      const LandmarkStudy naive = landmark_study_naive(study.references, study.queries, study.rooms, settings);
+      for (const int threads : {1, 0})
+        if (!same(landmark_study(study.references, study.queries, study.rooms, settings, threads), naive)) {
+          std::fprintf(stderr, "landmark_bench: landmark_study (%s, threads %d) differs from landmark_study_naive\n",
+                       name.c_str(), threads);
+          std::abort();
+        }
+      int changed = 0;
+      double largest_gain = -1e9;
+      for (const StudyError& error : naive.without) {
+        changed += error.mean_error_m != naive.baseline.mean_error_m;
+        largest_gain = std::max(largest_gain, error.mean_error_m - naive.baseline.mean_error_m);
       }
+      std::fprintf(stderr,
+                   "landmark_bench: %s: fast == naive; baseline error %.3f m, %d of %d removals change it, the "
+                   "largest gain %.3f m, %zu landmarks\n",
+                   name.c_str(), naive.baseline.mean_error_m, changed, kLabels, largest_gain, select_landmarks(naive).size());
     }
-    int changed = 0;
-    double largest_gain = -1e9;
-    for (const double error : naive.error_without_m) {
-      changed += error != naive.baseline_error_m;
-      largest_gain = std::max(largest_gain, error - naive.baseline_error_m);
-    }
-    std::fprintf(stderr,
-                 "landmark_bench: fast == naive; baseline error %.3f m, %d of %d removals change it, the largest "
-                 "gain %.3f m, %zu landmarks\n",
-                 naive.baseline_error_m, changed, kLabels, largest_gain, select_landmarks(naive).size());
     return study;
   }();
   return study;
 }
 
+// rule 0: intersect, 1: restrict.
 void BM_LandmarkStudyNaive(benchmark::State& state) {
   const BenchStudy& study = bench_study();
+  const StudySettings settings = settings_of(study, static_cast<int>(state.range(0)));
   for (auto _ : state)
-    benchmark::DoNotOptimize(landmark_study_naive(study.references, study.queries, study.rooms, study.settings));
+    benchmark::DoNotOptimize(landmark_study_naive(study.references, study.queries, study.rooms, settings));
 }
-BENCHMARK(BM_LandmarkStudyNaive)->Unit(benchmark::kMillisecond)->UseRealTime();
+BENCHMARK(BM_LandmarkStudyNaive)->ArgName("rule")->Arg(0)->Arg(1)->Unit(benchmark::kMillisecond)->UseRealTime();
 
 // threads 0: all cores.
 void BM_LandmarkStudyFast(benchmark::State& state) {
   const BenchStudy& study = bench_study();
-  const int threads = static_cast<int>(state.range(0));
+  const StudySettings settings = settings_of(study, static_cast<int>(state.range(0)));
+  const int threads = static_cast<int>(state.range(1));
   for (auto _ : state)
-    benchmark::DoNotOptimize(
-        landmark_study(study.references, study.queries, study.rooms, study.settings, threads));
+    benchmark::DoNotOptimize(landmark_study(study.references, study.queries, study.rooms, settings, threads));
 }
-BENCHMARK(BM_LandmarkStudyFast)->ArgName("threads")->Arg(1)->Arg(0)->Unit(benchmark::kMillisecond)->UseRealTime();
+BENCHMARK(BM_LandmarkStudyFast)
+    ->ArgNames({"rule", "threads"})
+    ->ArgsProduct({{0, 1}, {1, 0}})
+    ->Unit(benchmark::kMillisecond)
+    ->UseRealTime();
 
 }  // namespace
 }  // namespace fmloc

@@ -17,7 +17,7 @@ LAYERS = ["io", "image", "clip", "sequence", "features", "descriptor", "match", 
 PUBLIC = {  # public header -> the layer it belongs to
     "error.hpp": "io", "pose.hpp": "io", "log.hpp": "io", "files.hpp": "io", "version.hpp": "io",
     "image.hpp": "image", "clip_geometry.hpp": "clip", "clip.hpp": "clip", "sequence.hpp": "sequence",
-    "prompts.hpp": "descriptor", "results.hpp": "localize", "hub.hpp": "hub",
+    "prompts.hpp": "descriptor", "landmark_filter.hpp": "descriptor", "results.hpp": "localize", "hub.hpp": "hub",
     "evaluation.hpp": "eval", "report.hpp": "report",
     "fmloc.hpp": "api", "eval.hpp": "api", "landmarks.hpp": "api",
     "synthetic.hpp": "sim",

@@ -4,6 +4,7 @@
 
 #include <regex>
 #include <set>
+#include <sstream>
 
 #include "fmloc/files.hpp"
 #include "openai_test_server.hpp"
@@ -227,6 +228,54 @@ TEST_F(CliLlm, AFailingServerStopsTheBuildWhichResumesLater) {
   const auto resumed = run_cli(build_args({"--llm-url", server_.url(), "--llm-model", "test-model"}));
   EXPECT_EQ(resumed.exit_code, 0) << resumed.err;
   EXPECT_NE(resumed.err.find("3 encoded now"), std::string::npos) << resumed.err;
+}
+
+TEST(CliLabels, SuggestAsksEachRoomOnceDeduplicatesAndCachesTheAnswers) {
+  test::TempDir dir;
+  test::OpenAiTestServer server;
+  server.set_answer([](const std::string& prompt, std::int64_t seed) -> std::string {
+    if (prompt.find("in a kitchen") != std::string::npos)
+      return seed % 2 ? "Here are some objects:\n1. A Refrigerator\n2. espresso machine\n3. chairs\n"
+                      : "refrigerator, dish rack, espresso machines";
+    return "Whiteboard; projector screen, and a podium.";
+  });
+  test::write_bytes(dir / "rooms.txt", "kitchen\nconference room\n");
+  const std::vector<std::string> args = {"labels", "suggest", "--llm-url", server.url(), "--llm-model", "test-model",
+                                         "--llm-samples", "2", "--rooms", (dir / "rooms.txt").string(), "--per-room",
+                                         "5", "--answer-cache", (dir / "answers.sqlite").string(), "--out",
+                                         (dir / "candidates.txt").string()};
+  const auto first = run_cli(args);
+  ASSERT_EQ(first.exit_code, 0) << first.err;
+  EXPECT_EQ(server.requests("/v1/completions"), 2);  // one per room, n = 2
+  const nlohmann::json body = server.bodies("/v1/completions").front();
+  EXPECT_EQ(body["n"], 2);
+  const std::string text = read_file(dir / "candidates.txt");
+  EXPECT_NE(text.find("# prompt (kitchen): List 5 static, distinctive objects that are typically found in a kitchen"),
+            std::string::npos) << text;
+  EXPECT_NE(text.find("# server: " + server.url()), std::string::npos) << text;
+  // Refrigerator, chair(s), whiteboard and projector screen are COCO or indoor labels already.
+  std::vector<std::string> labels;
+  std::istringstream lines(text);
+  for (std::string line; std::getline(lines, line);)
+    if (!line.empty() && !line.starts_with('#')) labels.push_back(line);
+  EXPECT_EQ(labels, (std::vector<std::string>{"espresso machines", "dish rack", "podium"})) << text;
+  EXPECT_NE(text.find("known already: refrigerator, chairs"), std::string::npos) << text;
+  EXPECT_NE(first.out.find("3 candidate labels"), std::string::npos) << first.out;
+
+  // A second run sends no request and writes the same file.
+  const auto second = run_cli(args);
+  ASSERT_EQ(second.exit_code, 0) << second.err;
+  EXPECT_EQ(server.requests("/v1/completions"), 2);
+  EXPECT_EQ(read_file(dir / "candidates.txt"), text);
+
+  const auto no_model = run_cli({"labels", "suggest", "--llm-url", server.url(), "--out", (dir / "x.txt").string()});
+  EXPECT_EQ(no_model.exit_code, 1);
+  EXPECT_NE(no_model.err.find("--llm-model"), std::string::npos) << no_model.err;
+  EXPECT_FALSE(fs::exists(dir / "x.txt"));
+  const auto bad_prompt = run_cli({"labels", "suggest", "--llm-url", server.url(), "--llm-model", "test-model",
+                                   "--prompt", "objects please", "--out", (dir / "x.txt").string()});
+  EXPECT_EQ(bad_prompt.exit_code, 1);
+  EXPECT_NE(bad_prompt.err.find("--prompt has no {room}"), std::string::npos) << bad_prompt.err;
 }
 
 }  // namespace

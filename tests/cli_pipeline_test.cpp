@@ -238,11 +238,82 @@ TEST(CliPipeline, LandmarksLearnWritesTheList) {
   ASSERT_EQ(learned.exit_code, 0) << learned.err;
   EXPECT_NE(learned.out.find("Room labels stay those of the full label list"), std::string::npos);
   EXPECT_NE(learned.out.find("| label | mean error without it [m] | change [m] | landmark |"), std::string::npos);
-  EXPECT_EQ(count_lines(learned.out), 3 + 2 + 112 + 2 + 1) << learned.out;
+  EXPECT_EQ(count_lines(learned.out), 3 + 2 + 112 + 2 + 1 + 1) << learned.out;
   EXPECT_NE(learned.out.find("Test on"), std::string::npos);
   // Every label with a change >= 0 is a landmark at --min-gain 0, and localize takes the list.
   EXPECT_TRUE(read_file(dir / "landmarks.txt").starts_with("# fmloc landmarks learn"));
+  EXPECT_NE(read_file(dir / "landmarks.txt").find("\n# landmark-rule: intersect\n"), std::string::npos);
   localize(dir.path(), map, dir / "r.csv", {"--landmarks", (dir / "landmarks.txt").string()});
+}
+
+TEST(CliPipeline, LandmarkRulesGreedySearchHoldoutAndFromMap) {
+  test::TempDir dir;
+  test::write_photo_sequences(dir.path());
+  const std::string map = (dir / "map.sqlite").string(), landmarks = (dir / "landmarks.txt").string();
+  ASSERT_EQ(build(dir.path(), map).exit_code, 0);
+  const auto learn = [&](std::vector<std::string> extra) {
+    std::vector<std::string> args = {"landmarks", "learn", "--map", map, "--out", landmarks};
+    args.insert(args.end(), extra.begin(), extra.end());
+    return run_cli(args);
+  };
+  const auto failure = [&](const test::CommandResult& r, const std::string& message) {
+    EXPECT_EQ(r.exit_code, 1) << r.err;
+    EXPECT_NE(r.err.find(message), std::string::npos) << r.err;
+    EXPECT_EQ(count_lines(r.err), 1) << r.err;
+  };
+  const std::string query = (dir / "query").string();
+  const auto greedy = learn({"--sequence", query, "--search", "greedy", "--min-gain", "0", "--holdout", "0.34",
+                             "--landmark-rule", "restrict", "--landmark-empty", "room"});
+  ASSERT_EQ(greedy.exit_code, 0) << greedy.err;
+  EXPECT_NE(greedy.out.find("Greedy backward elimination on"), std::string::npos) << greedy.out;
+  EXPECT_NE(greedy.out.find("(2 learning queries, 5 references, 112 labels; rule restrict, empty descriptors: room)"),
+            std::string::npos) << greedy.out;
+  EXPECT_NE(greedy.out.find("| step | removed | mean error [m] |"), std::string::npos);
+  EXPECT_NE(greedy.out.find("On the held-out queries (1 queries): mean error"), std::string::npos) << greedy.out;
+  const std::string file = read_file(landmarks);
+  EXPECT_NE(file.find("\n# landmark-rule: restrict\n"), std::string::npos) << file;
+
+  // localize takes the file's rule, and a different --landmark-rule is an error.
+  const auto restricted = run_cli({"localize", "--map", map, "--sequence", query, "--out", (dir / "r.csv").string(),
+                                   "--landmarks", landmarks, "--landmark-empty", "unknown"});
+  ASSERT_EQ(restricted.exit_code, 0) << restricted.err;
+  EXPECT_NE(restricted.err.find("landmarks (restrict) left 0 queries without an object (unknown)"), std::string::npos)
+      << restricted.err;
+  failure(run_cli({"localize", "--map", map, "--sequence", query, "--out", (dir / "r.csv").string(), "--landmarks",
+                   landmarks, "--landmark-rule", "intersect"}),
+          "--landmark-rule intersect differs from the rule " + landmarks + " was learned with (restrict)");
+  // A file without the rule line (an earlier fmloc's) means intersect.
+  std::string first_landmark;
+  std::istringstream lines(file);
+  while (std::getline(lines, first_landmark) && first_landmark.starts_with('#')) {
+  }
+  ASSERT_FALSE(first_landmark.empty()) << file;
+  test::write_bytes(dir / "old.txt", "# an earlier fmloc\n" + first_landmark + "\n");
+  const auto old = run_cli({"localize", "--map", map, "--sequence", query, "--out", (dir / "r.csv").string(),
+                            "--landmarks", (dir / "old.txt").string()});
+  ASSERT_EQ(old.exit_code, 0) << old.err;
+  EXPECT_NE(old.err.find("1 landmarks (intersect) left "), std::string::npos) << old.err;
+  failure(run_cli({"localize", "--map", map, "--sequence", query, "--out", (dir / "r.csv").string(), "--landmarks",
+                   (dir / "old.txt").string(), "--landmark-rule", "restrict"}),
+          "differs from the rule");
+  test::write_bytes(dir / "bad.txt", "# landmark-rule: refill\n" + first_landmark + "\n");
+  failure(run_cli({"localize", "--map", map, "--sequence", query, "--out", (dir / "r.csv").string(), "--landmarks",
+                   (dir / "bad.txt").string()}),
+          "bad.txt:1: 'refill' is not a landmark rule");
+  failure(run_cli({"localize", "--map", map, "--sequence", query, "--out", (dir / "r.csv").string(),
+                   "--landmark-empty", "bogus"}),
+          "--landmark-empty: 'bogus' is not a choice for empty descriptors");
+
+  // From the map alone: each reference a query against those farther than the radius.
+  const auto from_map = learn({"--from-map", "--exclude-radius", "1.5"});
+  ASSERT_EQ(from_map.exit_code, 0) << from_map.err;
+  EXPECT_NE(from_map.out.find("on the map's references (excluding 1.5 m around each) (5 learning queries"),
+            std::string::npos) << from_map.out;
+  // References 1 m apart: with the default 2 m the middle one has no reference farther away.
+  failure(learn({"--from-map"}), "no reference farther than 2 m");
+  failure(learn({"--from-map", "--sequence", query}), "either --sequence DIR");
+  failure(learn({"--sequence", query, "--holdout", "1"}), "--holdout must be at least 0 and below 1");
+  failure(learn({"--sequence", query, "--search", "best"}), "--search: 'best' is not a landmark search");
 }
 
 TEST(CliPipeline, DemoRunsEveryStageOnTheSyntheticWorld) {

@@ -6,6 +6,7 @@
 #include "descriptor/room_proposer.hpp"
 #include "fmloc/log.hpp"
 #include "llm/llm_room_proposer.hpp"
+#include "llm/object_answers.hpp"
 #include "llm/room_answers.hpp"
 #include "openai_test_server.hpp"
 #include "test_support.hpp"
@@ -16,6 +17,31 @@ namespace {
 using test::error_of;
 using test::MemoryAnswerCache;
 using test::OpenAiTestServer;
+
+TEST(ObjectAnswers, ParsesTheListsLanguageModelsWrite) {
+  using List = std::vector<std::string>;
+  EXPECT_EQ(parse_object_list("Refrigerator, a dish rack; the Espresso Machine."),
+            (List{"refrigerator", "dish rack", "espresso machine"}));
+  EXPECT_EQ(parse_object_list("Here are three objects:\n1. Oven\n2) Sink\n- and a range hood\n\nI hope that helps, really."),
+            (List{"oven", "sink", "range hood"}));
+  EXPECT_EQ(parse_object_list("* whiteboard\n\xE2\x80\xA2 podium, or lectern"), (List{"whiteboard", "podium", "lectern"}));
+  EXPECT_TRUE(parse_object_list("").empty());
+  EXPECT_TRUE(parse_object_list("\n\n:,;").empty());
+}
+
+TEST(ObjectAnswers, PluralsNameTheSameObject) {
+  EXPECT_TRUE(same_object("chair", "chairs"));
+  EXPECT_TRUE(same_object("boxes", "box"));
+  EXPECT_TRUE(same_object("sink", "sink"));
+  EXPECT_FALSE(same_object("chair", "chairman"));
+  EXPECT_FALSE(same_object("oven", "stove"));
+}
+
+TEST(ObjectAnswers, RanksObjectsByHowManyAnswersNameThem) {
+  const std::vector<std::string> answers{"sink, oven, sinks", "oven, kettle", "toaster, oven"};
+  // oven in 3 answers; sink (once per answer, its plural too) and kettle and toaster in 1, first seen first.
+  EXPECT_EQ(ranked_objects(answers), (std::vector<std::string>{"oven", "sink", "kettle", "toaster"}));
+}
 
 TEST(RoomAnswers, ParsesTheRoomOfAnAnswer) {
   EXPECT_EQ(parse_room_answer("Kitchen."), "kitchen");

@@ -2,6 +2,7 @@
 // pipeline run in-process as `fmloc demo` runs it: the simulated sensor as the encoder, build_map on
 // a temporary map file with the default settings, the built-in room proposer and grounding, the map
 // matcher, and the landmark study. Each test prints the numbers it judges.
+#include <fmt/format.h>
 #include <gtest/gtest.h>
 
 #include <algorithm>
@@ -9,10 +10,13 @@
 #include <cstdio>
 #include <map>
 #include <numbers>
+#include <random>
 #include <set>
 
+#include "descriptor/scene_encoders.hpp"
 #include "fmloc/landmarks.hpp"
 #include "fmloc/synthetic.hpp"
+#include "sim/simulated_scene_encoder.hpp"
 #include "sim/synthetic_world.hpp"
 #include "test_support.hpp"
 
@@ -36,9 +40,10 @@ struct Pipeline {
   std::vector<Localization> localized;  // per query
   std::vector<int> matched;             // per query: the rank-1 reference
   LandmarkStudyResult study;
+  SyntheticSequences sequences;
 
   Pipeline() {
-    const SyntheticSequences sequences = write_synthetic_world(dir.path());
+    sequences = write_synthetic_world(dir.path());
     build_map(sequences.reference, dir / "map.sqlite", {.model = kSyntheticModel, .labels = sequences.labels});
     const Map map = Map::open(dir / "map.sqlite");
     const Localizer localizer(map, {.top_n = 1});
@@ -155,6 +160,74 @@ TEST(SyntheticClaims, LandmarkLearningRanksStaticUniqueObjectsAboveMovableOnes) 
   EXPECT_GT(mean_gain(unique), mean_gain(movable));
   EXPECT_FALSE(study.landmarks.empty());
   for (const std::string& label : study.landmarks) EXPECT_FALSE(movable.contains(label)) << label;
+}
+
+// What the study reports for removing one label is what localizing with every other label as the
+// landmarks gives, under each rule and choice for empty descriptors: the study predicts the filter.
+TEST(SyntheticClaims, TheStudysErrorWithoutALabelIsTheFiltersError) {
+  const Pipeline& p = pipeline();
+  const Map map = Map::open(p.dir / "map.sqlite");
+  const Sequence queries = read_sequence(p.sequences.query, {.require_image_files = false});
+  std::mt19937 random(3);
+  for (const LandmarkRule rule : {LandmarkRule::Intersect, LandmarkRule::Restrict})
+    for (const LandmarkEmpty empty : {LandmarkEmpty::Fallback, LandmarkEmpty::Room, LandmarkEmpty::Unknown}) {
+      const Localizer localizer(map, {.top_n = 1, .landmark_rule = rule, .landmark_empty = empty});
+      const LandmarkStudyResult study = learn_landmarks(localizer, queries);
+      std::uniform_int_distribution<std::size_t> pick(0, study.labels.size() - 1);
+      int differs = 0;
+      for (int trial = 0; trial < 4; ++trial) {
+        const std::size_t removed = pick(random);
+        std::vector<std::string> others = study.labels;
+        others.erase(others.begin() + static_cast<std::ptrdiff_t>(removed));
+        const LandmarkTest filtered = test_landmarks(localizer, queries, others);
+        SCOPED_TRACE(fmt::format("{} {} without {}", landmark_rule_name(rule), landmark_empty_name(empty),
+                                 study.labels[removed]));
+        EXPECT_NEAR(filtered.error_landmarks_m, study.error_without_m[removed], 1e-9);
+        EXPECT_NEAR(filtered.error_all_labels_m, study.baseline_error_m, 1e-9);
+        differs += study.error_without_m[removed] != study.baseline_error_m;
+      }
+      std::printf("[agreement] %s, %s: %d of 4 removals change the error\n", std::string(landmark_rule_name(rule)).c_str(),
+                  std::string(landmark_empty_name(empty)).c_str(), differs);
+    }
+}
+
+// The default landmark pipeline (leave-one-out, 0.1 m, intersect, fallback), learned on the first
+// half of the queries and judged on the second, on sensor seeds other than the demo's (11): the
+// paper's claim is that it lowers the error with a non-trivial landmark set (at least 5 labels, at
+// most 10% of the descriptors left empty). This prints what it does; see the README for why.
+constexpr std::string_view kScheme = "test-sensor-seed:";  // + the sensor seed
+
+TEST(SyntheticClaims, HeldOutLandmarksAcrossSensorSeeds) {
+  register_scene_encoder_scheme(std::string(kScheme), [](const std::string& model) -> std::unique_ptr<SceneEncoder> {
+    return make_simulated_scene_encoder(kSyntheticModel, {.seed = std::stoull(model.substr(kScheme.size()))});
+  });
+  test::TempDir dir;
+  const SyntheticSequences sequences = write_synthetic_world(dir.path());
+  const Sequence queries = read_sequence(sequences.query, {.require_image_files = false});
+  int holds = 0;
+  for (const int seed : {1, 2, 3, 4, 5}) {
+    const std::filesystem::path file = dir / fmt::format("map{}.sqlite", seed);
+    build_map(sequences.reference, file, {.model = fmt::format("{}{}", kScheme, seed), .labels = sequences.labels});
+    const Map map = Map::open(file);
+    for (const LandmarkRule rule : {LandmarkRule::Intersect, LandmarkRule::Restrict})
+      for (const LandmarkSearch search : {LandmarkSearch::LeaveOneOut, LandmarkSearch::Greedy}) {
+        const Localizer localizer(map, {.landmark_rule = rule});
+        const LandmarkStudyResult study = learn_landmarks(localizer, queries, {.search = search, .holdout = 0.5});
+        const LandmarkTest& t = *study.held_out;
+        const double empty = 100.0 * (t.emptied_queries + t.emptied_references) / (t.queries + t.references);
+        const bool met = t.error_landmarks_m <= t.error_all_labels_m && study.landmarks.size() >= 5 && empty <= 10;
+        std::printf("[held-out] seed %d, %s, %s: %zu landmarks, %.1f%% empty, %.2f m with every label, %.2f m with "
+                    "the landmarks: %s\n",
+                    seed, std::string(landmark_rule_name(rule)).c_str(), std::string(landmark_search_name(search)).c_str(),
+                    study.landmarks.size(), empty, t.error_all_labels_m, t.error_landmarks_m, met ? "met" : "not met");
+        if (rule == LandmarkRule::Intersect && search == LandmarkSearch::LeaveOneOut) holds += met;
+        // Each greedy step lowers the learning error, so its landmarks never do worse there.
+        if (search == LandmarkSearch::Greedy)
+          EXPECT_LE(study.learning.error_landmarks_m, study.learning.error_all_labels_m);
+        EXPECT_EQ(t.queries, 50);
+      }
+  }
+  std::printf("[held-out] the default pipeline meets the bar on %d of 5 seeds\n", holds);
 }
 
 }  // namespace

@@ -40,6 +40,7 @@
 #include "fmloc/clip.hpp"
 #include "fmloc/error.hpp"
 #include "fmloc/image.hpp"
+#include "fmloc/landmark_filter.hpp"
 #include "fmloc/log.hpp"
 #include "fmloc/pose.hpp"
 #include "fmloc/prompts.hpp"
@@ -239,7 +240,9 @@ struct LocalizerOptions {
   std::optional<double> min_score;    // below this best score a frame is unknown
   std::optional<double> theta;        // default: the map's
   std::optional<int> top_k;           // objects per descriptor; default: the map's
-  std::vector<std::string> landmarks; // when given, descriptors keep only these labels
+  std::vector<std::string> landmarks; // when given, descriptors keep only these labels, by landmark_rule
+  LandmarkRule landmark_rule = LandmarkRule::Intersect;    // also how learn_landmarks removes labels
+  LandmarkEmpty landmark_empty = LandmarkEmpty::Fallback;  // a descriptor the landmarks leave empty
   MatchMode mode = MatchMode::Semantic;
   int local_candidates = 20;          // Local, Joint: references verified per frame, the top this
                                       // many by image-embedding cosine and by S_sem
@@ -273,8 +276,11 @@ struct ReferenceMatch {
 
 struct Localization {
   std::string room;                     // the frame's room label
-  std::vector<DetectedObject> objects;  // its top-k objects, best first (landmarks only, when given)
-  std::vector<ReferenceMatch> matches;  // best first; empty when below min_score
+  // Its top-k objects, best first; with landmarks, those the landmark rule leaves (what matching
+  // then used when none is left is LocalizerOptions::landmark_empty's choice).
+  std::vector<DetectedObject> objects;
+  bool landmarks_left_none = false;     // landmarks are given and left the descriptor no object
+  std::vector<ReferenceMatch> matches;  // best first; empty when below min_score or refused
   bool known() const { return !matches.empty(); }
 };
 

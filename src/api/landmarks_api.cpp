@@ -1,27 +1,23 @@
-// landmarks.hpp: the paper's leave-one-label-out study (section IV-C, Table III).
+// landmarks.hpp: the landmark study (section IV-C, Table III), landmark files and label suggestions.
 #include <fmt/format.h>
 
 #include <algorithm>
+#include <cmath>
+#include <numeric>
 #include <utility>
 
 #include "api/internal.hpp"
+#include "descriptor/label_list.hpp"
 #include "descriptor/scene_encoder.hpp"
+#include "fmloc/files.hpp"
 #include "fmloc/landmarks.hpp"
+#include "io/text.hpp"
 #include "landmarks/landmark_study.hpp"
 
 namespace fmloc {
 namespace {
 
-std::vector<StudyFrame> study_frames(std::span<const FrameDescription> descriptions, std::span<const Pose> poses,
-                                     const RoomTable& rooms) {
-  std::vector<StudyFrame> out;
-  for (std::size_t i = 0; i < descriptions.size(); ++i) {
-    const auto room = std::ranges::find(rooms.labels, descriptions[i].room);
-    out.push_back({descriptions[i].cosines,
-                   descriptions[i].room.empty() ? -1 : static_cast<int>(room - rooms.labels.begin()), poses[i].t});
-  }
-  return out;
-}
+constexpr std::string_view kRuleLine = "# landmark-rule:";
 
 std::vector<Pose> query_poses(const Sequence& queries) {
   std::vector<Pose> poses;
@@ -36,71 +32,220 @@ std::vector<FrameDescription> describe(const Localizer::Impl& l, const Sequence&
   return l.gather(image_inputs(queries.frames), 0, false).descriptions;
 }
 
-// The mean distance from each query to its rank-1 reference.
-double mean_error(const Localizer::Impl& l, const MatchOptions& options, std::span<const FrameDescription> described,
-                  std::span<const Pose> poses) {
-  const MapMatcher matcher(l.queries->map(), options, l.queries->room_embedder());
-  double sum = 0;
-  for (std::size_t q = 0; q < described.size(); ++q) {
-    const std::vector<Match> best = matcher.top(described[q], l.queries->room_embedding(described[q]), 1);
-    sum += translation_distance(poses[q], *l.queries->map().frames[best.front().reference].frame.pose);
-  }
-  return sum / described.size();
-}
-
 void require_reference_poses(const LoadedMap& map) {
   for (const StoredFrame& f : map.frames)
     if (!f.frame.pose) throw Error(fmt::format("map frame \"{}\" has no pose; the study needs them", f.frame.name));
 }
 
+void check_options(const LandmarkOptions& o) {
+  const auto fail = [](const std::string& why) { return Error("LandmarkOptions::" + why); };
+  if (!std::isfinite(o.min_gain)) throw fail("min_gain must be a finite number of metres");
+  if (o.search == LandmarkSearch::Greedy && o.min_gain < 0)
+    throw fail(fmt::format("min_gain must not be negative for the greedy search, not {}", o.min_gain));
+  if (!(o.holdout >= 0 && o.holdout < 1)) throw fail(fmt::format("holdout must be at least 0 and below 1, not {}", o.holdout));
+  if (!(std::isfinite(o.exclude_radius) && o.exclude_radius >= 0))
+    throw fail(fmt::format("exclude_radius must be 0 or more metres, not {}", o.exclude_radius));
+}
+
+// What the study runs on: the references, the queries (the learning ones first, then those held
+// out) and the rooms of both.
+struct StudyInput {
+  std::vector<StudyFrame> references, queries;
+  RoomTable rooms;
+  StudySettings settings;
+};
+
+StudyInput study_input(const Localizer::Impl& l, std::span<const FrameDescription> queries, std::span<const Pose> poses) {
+  const LoadedMap& map = l.queries->map();
+  require_reference_poses(map);
+  StudyInput input;
+  const auto study_frame = [&](const FrameDescription& d, const Pose& pose) {
+    int room = -1;
+    if (!d.room.empty()) {
+      const auto known = std::ranges::find(input.rooms.labels, d.room);
+      room = known != input.rooms.labels.end() ? static_cast<int>(known - input.rooms.labels.begin())
+                                               : input.rooms.add(d.room, l.queries->room_embedding(d));
+    }
+    return StudyFrame{d.cosines, room, pose.t};
+  };
+  for (const StoredFrame& f : map.frames) input.references.push_back(study_frame(*f.description, *f.frame.pose));
+  for (std::size_t q = 0; q < queries.size(); ++q) input.queries.push_back(study_frame(queries[q], poses[q]));
+  const MatchOptions& match = l.matcher->options();
+  input.settings = {map.settings.logit_scale_exp, match.top_k, match.theta, match.landmark_rule, match.landmark_empty};
+  return input;
+}
+
+LandmarkTest landmark_test(const StudyError& all, const StudyError& landmarks, int queries, int references) {
+  return {all.mean_error_m,        landmarks.mean_error_m,       queries,
+          references,              landmarks.unknown,            landmarks.emptied_queries,
+          landmarks.emptied_references};
+}
+
+// The search on the learning queries, and the landmarks tested on them and on those held out.
+LandmarkStudyResult run_study(const Localizer::Impl& l, const StudyInput& input, const LandmarkOptions& options) {
+  check_options(options);
+  const int count = static_cast<int>(input.queries.size());
+  int learning = count;
+  if (options.holdout > 0) {
+    learning = static_cast<int>(std::lround(count * (1 - options.holdout)));
+    if (learning < 1 || learning >= count)
+      throw Error(fmt::format("LandmarkOptions::holdout {} leaves none of the {} queries to {}", options.holdout, count,
+                              learning < 1 ? "learn on" : "test on"));
+  }
+  const std::span<const StudyFrame> queries(input.queries), learn = queries.first(learning),
+                                    test = queries.subspan(learning);
+  const int threads = l.options.engine.threads;
+
+  LandmarkStudyResult result;
+  result.labels = l.labels;
+  result.rule = input.settings.rule;
+  result.empty = input.settings.empty;
+  result.search = options.search;
+  result.min_gain = options.min_gain;
+  result.queries = learning;
+  result.references = static_cast<int>(input.references.size());
+  std::vector<int> landmarks;
+  StudyError baseline;
+  std::vector<StudyError> without;
+  if (options.search == LandmarkSearch::LeaveOneOut) {
+    const LandmarkStudy study = landmark_study(input.references, learn, input.rooms, input.settings, threads);
+    landmarks = select_landmarks(study, options.min_gain);
+    baseline = study.baseline;
+    without = study.without;
+  } else {
+    const Elimination search =
+        greedy_elimination(input.references, learn, input.rooms, input.settings, options.min_gain, threads);
+    landmarks = search.kept;
+    baseline = search.baseline;
+    without = search.first_pass;
+    for (const EliminationStep& step : search.steps)
+      result.steps.push_back({l.labels[step.removed], step.error.mean_error_m});
+  }
+  result.baseline_error_m = baseline.mean_error_m;
+  for (const StudyError& e : without) result.error_without_m.push_back(e.mean_error_m);
+  for (const int label : landmarks) result.landmarks.push_back(l.labels[label]);
+
+  const auto tested = [&](std::span<const StudyFrame> on, const StudyError& all) {
+    const StudyError with = landmarks.empty() ? all
+                                              : study_error(input.references, on, input.rooms, input.settings,
+                                                            landmarks, threads);
+    return landmark_test(all, with, static_cast<int>(on.size()), result.references);
+  };
+  // Without landmarks nothing is filtered: the error is the one with every label.
+  result.learning = tested(learn, baseline);
+  if (!test.empty()) {
+    std::vector<int> every(l.labels.size());
+    std::iota(every.begin(), every.end(), 0);
+    result.held_out = tested(test, study_error(input.references, test, input.rooms, input.settings, every, threads));
+  }
+  return result;
+}
+
+std::string_view trim(std::string_view s) {
+  const auto first = s.find_first_not_of(" \t\r\f\v");
+  if (first == std::string_view::npos) return {};
+  return s.substr(first, s.find_last_not_of(" \t\r\f\v") - first + 1);
+}
+
 }  // namespace
 
+std::string_view landmark_search_name(LandmarkSearch search) {
+  return search == LandmarkSearch::Greedy ? "greedy" : "leave-one-out";
+}
+
+LandmarkSearch parse_landmark_search(std::string_view name) {
+  for (const LandmarkSearch search : {LandmarkSearch::LeaveOneOut, LandmarkSearch::Greedy})
+    if (name == landmark_search_name(search)) return search;
+  throw Error(fmt::format("'{}' is not a landmark search (leave-one-out or greedy)", name));
+}
+
 LandmarkStudyResult learn_landmarks(const Localizer& localizer, const Sequence& queries, const LandmarkOptions& options) {
+  check_options(options);
+  const Localizer::Impl& l = LocalizerAccess::impl(localizer);
+  require_reference_poses(l.queries->map());
+  const std::vector<Pose> poses = query_poses(queries);
+  return run_study(l, study_input(l, describe(l, queries), poses), options);
+}
+
+LandmarkStudyResult learn_landmarks_from_map(const Localizer& localizer, const LandmarkOptions& options) {
+  check_options(options);
   const Localizer::Impl& l = LocalizerAccess::impl(localizer);
   const LoadedMap& map = l.queries->map();
   require_reference_poses(map);
-  std::vector<Pose> reference_poses;
   std::vector<FrameDescription> references;
+  std::vector<Pose> poses;
   for (const StoredFrame& f : map.frames) {
-    reference_poses.push_back(*f.frame.pose);
     references.push_back(*f.description);
+    poses.push_back(*f.frame.pose);
   }
-  const std::vector<Pose> poses = query_poses(queries);
-  const std::vector<FrameDescription> learned = describe(l, queries);
-
-  RoomTable rooms;
-  for (const std::vector<FrameDescription>* described : {&std::as_const(references), &learned})
-    for (const FrameDescription& d : *described)
-      if (!d.room.empty() && std::ranges::find(rooms.labels, d.room) == rooms.labels.end())
-        rooms.add(d.room, l.queries->room_embedding(d));
-  const MatchOptions& match = l.matcher->options();
-  const LandmarkStudy study = landmark_study(study_frames(references, reference_poses, rooms),
-                                             study_frames(learned, poses, rooms), rooms,
-                                             {map.settings.logit_scale_exp, match.top_k, match.theta},
-                                             l.options.engine.threads);
-  LandmarkStudyResult result;
-  result.labels = l.labels;
-  result.baseline_error_m = study.baseline_error_m;
-  result.error_without_m = study.error_without_m;
-  for (const int label : select_landmarks(study, options.min_gain)) result.landmarks.push_back(l.labels[label]);
-  result.queries = static_cast<int>(learned.size());
-  result.references = static_cast<int>(references.size());
-  return result;
+  StudyInput input = study_input(l, references, poses);
+  input.settings.exclude_radius_m = options.exclude_radius;
+  return run_study(l, input, options);
 }
 
 LandmarkTest test_landmarks(const Localizer& localizer, const Sequence& queries, const std::vector<std::string>& landmarks) {
   const Localizer::Impl& l = LocalizerAccess::impl(localizer);
-  require_reference_poses(l.queries->map());
+  const LoadedMap& map = l.queries->map();
+  require_reference_poses(map);
   const std::vector<Pose> poses = query_poses(queries);
   const std::vector<FrameDescription> tested = describe(l, queries);
   MatchOptions options = l.matcher->options();
   options.landmarks.reset();
   LandmarkTest test;
   test.queries = static_cast<int>(tested.size());
-  test.error_all_labels_m = mean_error(l, options, tested, poses);
-  options.landmarks = landmark_ids(landmarks, l.queries->map().labels, "landmarks");
-  test.error_landmarks_m = mean_error(l, options, tested, poses);
+  test.references = static_cast<int>(map.frames.size());
+  // The mean distance from each query the matcher does not refuse to its rank-1 reference.
+  const auto mean_error = [&](const MapMatcher& matcher) {
+    double sum = 0;
+    int localized = 0;
+    for (std::size_t q = 0; q < tested.size(); ++q) {
+      if (matcher.refuses(tested[q])) continue;
+      const std::vector<Match> best = matcher.top(tested[q], l.queries->room_embedding(tested[q]), 1);
+      sum += translation_distance(poses[q], *map.frames[best.front().reference].frame.pose);
+      ++localized;
+    }
+    return localized > 0 ? sum / localized : std::nan("");
+  };
+  test.error_all_labels_m = mean_error(MapMatcher(map, options, l.queries->room_embedder()));
+  if (!landmarks.empty()) options.landmarks = landmark_ids(landmarks, map.labels, "landmarks");
+  const MapMatcher filtered(map, options, l.queries->room_embedder());
+  test.error_landmarks_m = mean_error(filtered);
+  test.emptied_references = filtered.emptied_references();
+  for (const FrameDescription& d : tested) {
+    test.emptied_queries += filtered.query_objects(d).emptied;
+    test.unknown += filtered.refuses(d);
+  }
   return test;
+}
+
+LandmarkFile read_landmark_file(const std::filesystem::path& file) {
+  LandmarkFile landmarks{read_label_file(file), LandmarkRule::Intersect};
+  const std::string text = read_file(file);
+  int line_number = 0, rule_line = 0;
+  for (std::size_t start = 0; start < text.size();) {
+    const std::size_t end = std::min(text.find('\n', start), text.size());
+    const std::string_view line = trim(std::string_view(text).substr(start, end - start));
+    start = end + 1;
+    ++line_number;
+    if (!line.starts_with(kRuleLine)) continue;
+    if (rule_line) throw Error(fmt::format("{}:{}: a second landmark-rule line (the first is line {})", file.string(), line_number, rule_line));
+    rule_line = line_number;
+    try {
+      landmarks.rule = parse_landmark_rule(trim(line.substr(kRuleLine.size())));
+    } catch (const Error& e) {
+      throw Error(fmt::format("{}:{}: {}", file.string(), line_number, e.what()));
+    }
+  }
+  return landmarks;
+}
+
+void write_landmark_file(const std::filesystem::path& file, const LandmarkFile& landmarks,
+                         const std::vector<std::string>& comments) {
+  std::string text;
+  for (const std::string& comment : comments) text += "# " + printable(comment) + '\n';
+  text += fmt::format("{} {}\n", kRuleLine, landmark_rule_name(landmarks.rule));
+  for (const std::string& landmark : landmarks.landmarks) text += landmark + '\n';
+  write_file_atomic(file, text);
 }
 
 }  // namespace fmloc

@@ -47,6 +47,8 @@ MatchOptions match_options(const LoadedMap& map, const LocalizerOptions& o) {
   m.theta = o.theta.value_or(map.settings.theta);
   m.min_score = o.min_score.value_or(kNoMinScore);
   if (!o.landmarks.empty()) m.landmarks = landmark_ids(o.landmarks, map.labels, "LocalizerOptions::landmarks");
+  m.landmark_rule = o.landmark_rule;
+  m.landmark_empty = o.landmark_empty;
   return m;
 }
 
@@ -132,14 +134,19 @@ Evidence Localizer::Impl::gather(std::span<const ImageInput> frames, int first, 
 
 std::vector<Ranking> Localizer::Impl::rank(Method m, const Evidence& evidence, const RankingOptions& r,
                                            LocalNormalization normalization, double prior_local_max) const {
-  return rank_queries(m, *matcher, evidence.descriptions, evidence.rooms, evidence.candidates, r, normalization,
-                      prior_local_max);
+  std::vector<Ranking> rankings = rank_queries(m, *matcher, evidence.descriptions, evidence.rooms, evidence.candidates,
+                                               r, normalization, prior_local_max);
+  for (std::size_t q = 0; q < rankings.size(); ++q)
+    if (matcher->refuses(evidence.descriptions[q])) rankings[q].clear();
+  return rankings;
 }
 
 Localization Localizer::Impl::localization(const FrameDescription& description, const Ranking& ranking) const {
   Localization out;
   out.room = description.room;
-  for (const ObjectScore& o : matcher->query_descriptor(description).objects) out.objects.push_back({labels[o.label], o.score});
+  const FilteredObjects objects = matcher->query_objects(description);
+  for (const ObjectScore& o : objects.objects) out.objects.push_back({labels[o.label], o.score});
+  out.landmarks_left_none = objects.emptied;
   for (const RankedReference& m : ranking) {
     const MapFrame& reference = queries->map().frames[m.reference].frame;
     out.matches.push_back({reference.name, reference.pose, m.score, m.semantic.object, m.semantic.room});

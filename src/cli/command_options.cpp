@@ -6,6 +6,7 @@
 #include <cstdlib>
 
 #include "cli/progress.hpp"
+#include "fmloc/landmarks.hpp"
 
 namespace fmloc::cli {
 namespace {
@@ -25,16 +26,14 @@ std::vector<std::string> read_object_labels(const Args& args) {
   return labels;
 }
 
-// The per-user answer cache of the command line: $XDG_CACHE_HOME/fmloc/answers.sqlite, else
-// ~/.cache/fmloc/answers.sqlite; in memory when neither is set.
+}  // namespace
+
 std::filesystem::path user_answer_cache() {
   if (const char* xdg = std::getenv("XDG_CACHE_HOME"); xdg && *xdg) return std::filesystem::path(xdg) / "fmloc" / "answers.sqlite";
   if (const char* home = std::getenv("HOME"); home && *home)
     return std::filesystem::path(home) / ".cache" / "fmloc" / "answers.sqlite";
   return {};
 }
-
-}  // namespace
 
 const char* const kModelOrSyntheticHelp =
     "CLIP model folder (Hugging Face or OpenCLIP layout) or a pulled hub repository id, or\n"
@@ -160,19 +159,39 @@ std::string match_help() {
          option_line("--theta X", "room threshold θ (default: the map's; 1 turns the room term off)");
 }
 
+std::vector<OptionSpec> with_landmark_filter_options(std::vector<OptionSpec> options) {
+  for (const char* name : {"landmark-rule", "landmark-empty"}) options.push_back({name, true});
+  return options;
+}
+
+std::string landmark_filter_help() {
+  const LocalizerOptions d;
+  return option_line("--landmark-rule R",
+                     fmt::format("how landmarks filter a descriptor (default: the landmark file's, else {}):\n"
+                                 "                     intersect drops the other labels of each top-k, nothing moves up;\n"
+                                 "                     restrict takes the softmax and top-k over the landmarks alone",
+                                 landmark_rule_name(d.landmark_rule))) +
+         option_line("--landmark-empty E",
+                     fmt::format("a descriptor the landmarks leave without an object: fallback (the\n"
+                                 "                     unfiltered one), room (the room term alone) or unknown (the query\n"
+                                 "                     is unknown) (default {})",
+                                 landmark_empty_name(d.landmark_empty)));
+}
+
 std::vector<OptionSpec> with_ranking_options(std::vector<OptionSpec> options) {
   for (const char* name : {"top-n", "min-score", "landmarks", "mode", "local-candidates", "local-scores"})
     options.push_back({name, true});
   options.push_back({"online", false});
   options.push_back({"local-scores-are-distances", false});
-  return with_match_options(std::move(options));
+  return with_landmark_filter_options(with_match_options(std::move(options)));
 }
 
 std::string ranking_help() {
   const LocalizerOptions d;
   return option_line("--top-n N", fmt::format("references per query (default {})", d.top_n)) +
          option_line("--min-score S", "below this best score a query is \"unknown\" (default: never)") + match_help() +
-         option_line("--landmarks FILE", "keep only these labels of each descriptor's top-k (fmloc landmarks learn)") +
+         option_line("--landmarks FILE", "filter each descriptor's labels by this landmark list (fmloc landmarks learn)") +
+         landmark_filter_help() +
          option_line("--mode M", fmt::format("semantic, local, joint or clip-global (default {})", match_mode_name(d.mode))) +
          option_line("--online", "joint: normalize S_pat by the running maximum over the queries so far") +
          option_line("--local-candidates K",
@@ -213,14 +232,20 @@ LocalizerOptions localizer_options(const Args& args, const std::string& command,
   if (args.last("min-score")) o.min_score = args.number("min-score", 0);
   if (args.last("top-k")) o.top_k = args.positive_int("top-k", 0);
   if (args.last("theta")) o.theta = args.number("theta", 0);
-  if (const auto file = args.last("landmarks")) o.landmarks = read_label_file(*file);
-  if (const auto mode = args.last("mode")) {
-    try {
-      o.mode = parse_match_mode(*mode);
-    } catch (const Error& e) {
-      throw Error(std::string("--mode: ") + e.what());
-    }
+  std::optional<LandmarkRule> rule;
+  if (const auto name = args.last("landmark-rule")) rule = parse_flag("--landmark-rule", *name, parse_landmark_rule);
+  if (const auto name = args.last("landmark-empty"))
+    o.landmark_empty = parse_flag("--landmark-empty", *name, parse_landmark_empty);
+  if (const auto file = args.last("landmarks")) {
+    const LandmarkFile landmarks = read_landmark_file(*file);
+    if (rule && *rule != landmarks.rule)
+      throw Error(fmt::format("--landmark-rule {} differs from the rule {} was learned with ({})",
+                              landmark_rule_name(*rule), *file, landmark_rule_name(landmarks.rule)));
+    o.landmarks = landmarks.landmarks;
+    rule = landmarks.rule;
   }
+  o.landmark_rule = rule.value_or(o.landmark_rule);
+  if (const auto mode = args.last("mode")) o.mode = parse_flag("--mode", *mode, parse_match_mode);
   o.local_candidates = args.positive_int("local-candidates", o.local_candidates);
   if (const auto file = args.last("local-scores")) {
     o.local_scores.file = *file;

@@ -1,6 +1,7 @@
 #pragma once
 // The options the fmloc commands share, parsed into the API's option structs, and their help text,
 // whose defaults are those structs' default values.
+#include <filesystem>
 #include <string>
 #include <vector>
 
@@ -8,6 +9,20 @@
 #include "fmloc/fmloc.hpp"
 
 namespace fmloc::cli {
+
+// A flag's value parsed by `parse`, its error prefixed with the flag ("--mode: ...").
+template <typename Parse>
+auto parse_flag(const char* flag, const std::string& value, Parse parse) {
+  try {
+    return parse(value);
+  } catch (const Error& e) {
+    throw Error(std::string(flag) + ": " + e.what());
+  }
+}
+
+// The per-user answer cache of the command line: $XDG_CACHE_HOME/fmloc/answers.sqlite, else
+// ~/.cache/fmloc/answers.sqlite; in memory when neither is set.
+std::filesystem::path user_answer_cache();
 
 // --model and how the model is run: --layout, --threads, --batch-size, --max-pixels (and --help).
 std::vector<OptionSpec> with_engine_options(std::vector<OptionSpec> options);
@@ -25,7 +40,10 @@ MapBuildOptions map_build_options(const Args& args);
 // --top-k and --theta: how descriptors are compared.
 std::vector<OptionSpec> with_match_options(std::vector<OptionSpec> options);
 std::string match_help();
-// --top-n, --min-score, --landmarks, --mode, --online, --local-candidates, --local-scores and
+// --landmark-rule and --landmark-empty: how landmarks filter descriptors.
+std::vector<OptionSpec> with_landmark_filter_options(std::vector<OptionSpec> options);
+std::string landmark_filter_help();
+// Those and --top-n, --min-score, --landmarks, --mode, --online, --local-candidates, --local-scores and
 // --local-scores-are-distances: how queries are ranked.
 std::vector<OptionSpec> with_ranking_options(std::vector<OptionSpec> options);
 std::string ranking_help();

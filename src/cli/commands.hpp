@@ -13,6 +13,7 @@ int run_map(const std::vector<std::string>& args);
 int run_localize(const std::vector<std::string>& args);
 int run_eval(const std::vector<std::string>& args);
 int run_landmarks(const std::vector<std::string>& args);
+int run_labels(const std::vector<std::string>& args);
 int run_demo(const std::vector<std::string>& args);
 int run_models(const std::vector<std::string>& args);
 int run_report(const std::vector<std::string>& args);

@@ -52,14 +52,21 @@ int run_localize(const std::vector<std::string>& argv) {
   const std::vector<Localization> online = trajectory.localize(image_inputs(sequence.frames));
   const std::vector<Localization> results = args.flag("online") ? online : trajectory.whole();
   std::vector<ResultRow> rows;
-  int unknown = 0;
+  int unknown = 0, emptied = 0;
   for (std::size_t q = 0; q < results.size(); ++q) {
     unknown += !results[q].known();
+    emptied += results[q].landmarks_left_none;
     for (ResultRow& row : result_rows(sequence.frames[q].name, results[q])) rows.push_back(std::move(row));
   }
   write_results_csv(out_file, rows);
-  std::fprintf(stderr, "localize: %zu queries against %zu references (%s), %d unknown; wrote %s\n", results.size(),
-               map.size(), std::string(match_mode_name(localizer.options().mode)).c_str(), unknown, out_file.c_str());
+  const LocalizerOptions& used = localizer.options();
+  std::string landmarks;
+  if (!used.landmarks.empty())
+    landmarks = fmt::format(", {} landmarks ({}) left {} queries without an object ({})", used.landmarks.size(),
+                            landmark_rule_name(used.landmark_rule), emptied, landmark_empty_name(used.landmark_empty));
+  std::fprintf(stderr, "localize: %zu queries against %zu references (%s), %d unknown%s; wrote %s\n", results.size(),
+               map.size(), std::string(match_mode_name(used.mode)).c_str(), unknown, landmarks.c_str(),
+               out_file.c_str());
   return 0;
 }
 

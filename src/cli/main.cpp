@@ -25,7 +25,8 @@ commands:
   localize  match a query sequence against a map, write RESULTS.csv
   eval      the paper's table: mean error and room detection per room, Recall@N
   report    an HTML page of a results file: the table, a trajectory plot, query/match thumbnails
-  landmarks learn which labels matter (leave-one-label-out), write a landmark list
+  landmarks learn which labels matter (leave-one-label-out or greedy), write a landmark list
+  labels    suggest candidate object labels per room type from a language model
   models    download a CLIP model from the Hugging Face hub (models pull REPO_ID)
   embed     encode images and texts with a CLIP model, write a .safetensors file
   tokenize  print CLIP token ids of each text, one JSON array per line
@@ -62,6 +63,7 @@ int main(int argc, char** argv) {
     if (command == "eval") return fmloc::cli::run_eval(args);
     if (command == "report") return fmloc::cli::run_report(args);
     if (command == "landmarks") return fmloc::cli::run_landmarks(args);
+    if (command == "labels") return fmloc::cli::run_labels(args);
     if (command == "embed") return fmloc::cli::run_embed(args);
     if (command == "tokenize") return fmloc::cli::run_tokenize(args);
     if (command == "bench") return fmloc::cli::run_bench(args);

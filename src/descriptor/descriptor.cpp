@@ -163,4 +163,39 @@ Descriptor filter_to_landmarks(const Descriptor& descriptor, std::span<const int
   return filtered;
 }
 
+std::vector<ObjectScore> landmark_objects(std::span<const float> cosines, std::span<const ObjectScore> top,
+                                          std::span<const int> landmarks, LandmarkRule rule, float logit_scale_exp,
+                                          int k) {
+  if (rule == LandmarkRule::Restrict) return top_k_active(cosines, landmarks, logit_scale_exp, k);
+  std::vector<ObjectScore> kept;
+  for (const ObjectScore& object : top)
+    if (std::ranges::binary_search(landmarks, object.label)) kept.push_back(object);
+  return kept;
+}
+
+std::string_view landmark_rule_name(LandmarkRule rule) {
+  return rule == LandmarkRule::Restrict ? "restrict" : "intersect";
+}
+
+LandmarkRule parse_landmark_rule(std::string_view name) {
+  for (const LandmarkRule rule : {LandmarkRule::Intersect, LandmarkRule::Restrict})
+    if (name == landmark_rule_name(rule)) return rule;
+  throw Error(fmt::format("'{}' is not a landmark rule (intersect or restrict)", name));
+}
+
+std::string_view landmark_empty_name(LandmarkEmpty empty) {
+  switch (empty) {
+    case LandmarkEmpty::Fallback: return "fallback";
+    case LandmarkEmpty::Room: return "room";
+    case LandmarkEmpty::Unknown: return "unknown";
+  }
+  throw Error("not a LandmarkEmpty");
+}
+
+LandmarkEmpty parse_landmark_empty(std::string_view name) {
+  for (const LandmarkEmpty empty : {LandmarkEmpty::Fallback, LandmarkEmpty::Room, LandmarkEmpty::Unknown})
+    if (name == landmark_empty_name(empty)) return empty;
+  throw Error(fmt::format("'{}' is not a choice for empty descriptors (fallback, room or unknown)", name));
+}
+
 }  // namespace fmloc

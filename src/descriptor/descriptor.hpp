@@ -5,6 +5,8 @@
 #include <string>
 #include <vector>
 
+#include "fmloc/landmark_filter.hpp"
+
 namespace fmloc {
 
 struct ObjectScore {
@@ -59,5 +61,13 @@ std::string descriptor_problem(const Descriptor& descriptor, int room_count);
 
 // `descriptor` with only the objects whose label is a landmark, in its order, scores unchanged.
 Descriptor filter_to_landmarks(const Descriptor& descriptor, std::span<const int> landmarks);
+
+// The objects a landmark list (strictly increasing label ids) leaves of a frame's descriptor under
+// a rule: Intersect keeps the landmarks among `top` (the frame's top-k over every label, as
+// top_k(label_scores(cosines), k) gives it), Restrict is top_k_active over the landmarks. Empty
+// when the rule leaves none; what then happens is the caller's LandmarkEmpty.
+std::vector<ObjectScore> landmark_objects(std::span<const float> cosines, std::span<const ObjectScore> top,
+                                          std::span<const int> landmarks, LandmarkRule rule, float logit_scale_exp,
+                                          int k);
 
 }  // namespace fmloc

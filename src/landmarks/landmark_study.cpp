@@ -16,6 +16,8 @@
 namespace fmloc {
 namespace {
 
+constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
+
 void check_frames(std::span<const StudyFrame> frames, const char* kind, std::size_t label_count,
                   const RoomTable& rooms) {
   for (std::size_t f = 0; f < frames.size(); ++f) {
@@ -34,6 +36,16 @@ void check_frames(std::span<const StudyFrame> frames, const char* kind, std::siz
   }
 }
 
+double distance(const std::array<double, 3>& a, const std::array<double, 3>& b) {
+  const double dx = a[0] - b[0], dy = a[1] - b[1], dz = a[2] - b[2];
+  return std::sqrt(dx * dx + dy * dy + dz * dz);
+}
+
+// Whether query q may be matched to reference r.
+bool allowed(const StudyFrame& query, const StudyFrame& reference, const StudySettings& settings) {
+  return settings.exclude_radius_m < 0 || distance(query.position, reference.position) > settings.exclude_radius_m;
+}
+
 void check_study(std::span<const StudyFrame> references, std::span<const StudyFrame> queries, const RoomTable& rooms,
                  const StudySettings& settings) {
   if (references.empty()) throw Error("landmark study: there are no reference frames");
@@ -47,40 +59,104 @@ void check_study(std::span<const StudyFrame> references, std::span<const StudyFr
   if (settings.k < 0) throw Error(fmt::format("landmark study: k must not be negative, not {}", settings.k));
   if (!std::isfinite(settings.theta))
     throw Error(fmt::format("landmark study: the room threshold θ must be finite, not {}", settings.theta));
+  if (!std::isfinite(settings.exclude_radius_m))
+    throw Error(fmt::format("landmark study: the exclusion radius must be finite, not {} m", settings.exclude_radius_m));
+  for (std::size_t q = 0; q < queries.size(); ++q)
+    if (std::ranges::none_of(references, [&](const StudyFrame& r) { return allowed(queries[q], r, settings); }))
+      throw Error(fmt::format("landmark study: query {} has no reference farther than {} m from it", q,
+                              settings.exclude_radius_m));
 }
 
-// The mean over the queries of the distance to their matched reference, added in query order.
-double mean_translation_error(std::span<const StudyFrame> references, std::span<const StudyFrame> queries,
-                              std::span<const int> matched) {
-  double sum = 0;
-  for (std::size_t q = 0; q < queries.size(); ++q) {
-    const auto& a = queries[q].position;
-    const auto& b = references[matched[q]].position;
-    const double dx = a[0] - b[0], dy = a[1] - b[1], dz = a[2] - b[2];
-    sum += std::sqrt(dx * dx + dy * dy + dz * dz);
+// The top-k over every label: the descriptor without landmarks, and the fallback of an empty one.
+// Its scores must be valid descriptor scores (top_n_brute_force refuses a 0).
+std::vector<ObjectScore> unfiltered_objects(const StudyFrame& frame, const StudySettings& settings, const char* kind,
+                                            std::size_t index) {
+  std::vector<ObjectScore> top = top_k(label_scores(frame.cosines, settings.logit_scale_exp), settings.k);
+  if (!top.empty() && !(top.back().score > 0))
+    throw Error(fmt::format("landmark study: {} {}: the score of label {} is 0 in float", kind, index,
+                            top.back().label));
+  return top;
+}
+
+// Accumulates the errors of the queries, in query order.
+class ErrorSum {
+ public:
+  void add(const StudyFrame& query, const StudyFrame& matched) {
+    sum_ += distance(query.position, matched.position);
+    ++count_;
   }
-  return sum / static_cast<double>(queries.size());
-}
+  StudyError& counts() { return error_; }
+  StudyError result() const {
+    StudyError error = error_;
+    error.mean_error_m = count_ > 0 ? sum_ / static_cast<double>(count_) : kNaN;
+    return error;
+  }
 
-// What every pass reuses of a frame's softmax over all labels. Removing a label that is not the
-// only one with the largest logit leaves every other term as it was; only the sum changes.
-struct FrameSoftmax {
-  std::vector<double> terms;  // per label: softmax_term against the largest logit
-  std::vector<double> sums;   // per label l: the terms but l's, added in label order; last: all of them
-  std::vector<int> by_term;   // the labels, larger term first, equal terms in label order
-  int sole_top = -1;          // the label whose logit alone is the largest, else -1
+ private:
+  double sum_ = 0;
+  int count_ = 0;
+  StudyError error_;
 };
 
-FrameSoftmax frame_softmax(std::span<const float> cosines, float logit_scale_exp) {
-  const int label_count = static_cast<int>(cosines.size());
+// A frame's objects under the settings' empty rule once the label set left none: the unfiltered
+// ones (fallback) or none. Counts the case.
+void settle_empty(std::vector<ObjectScore>& objects, const std::vector<ObjectScore>& unfiltered,
+                  const StudySettings& settings, int& emptied) {
+  if (!objects.empty()) return;
+  ++emptied;
+  if (settings.empty == LandmarkEmpty::Fallback) objects = unfiltered;
+}
+
+// The greedy search over any definition of the errors. errors(labels) gives the error with the
+// labels and, per position i, without labels[i].
+struct SetErrors {
+  StudyError with;
+  std::vector<StudyError> without;
+};
+
+Elimination greedy_search(int label_count, double min_gain_m, const std::function<SetErrors(const std::vector<int>&)>& errors) {
+  if (!(std::isfinite(min_gain_m) && min_gain_m >= 0))
+    throw Error(fmt::format("greedy elimination: the minimum gain must be 0 or more, not {} m", min_gain_m));
+  Elimination search;
+  std::vector<int> labels(label_count);
+  std::iota(labels.begin(), labels.end(), 0);
+  SetErrors current = errors(labels);
+  search.baseline = current.with;
+  search.first_pass = current.without;
+  while (labels.size() > 1) {
+    int best = -1;
+    for (int i = 0; i < static_cast<int>(labels.size()); ++i)
+      if (!std::isnan(current.without[i].mean_error_m) &&
+          (best < 0 || current.without[i].mean_error_m < current.without[best].mean_error_m))
+        best = i;
+    if (best < 0 || !(current.with.mean_error_m - current.without[best].mean_error_m >= min_gain_m)) break;
+    search.steps.push_back({labels[best], current.without[best]});
+    labels.erase(labels.begin() + best);
+    current = errors(labels);
+  }
+  search.kept = labels;
+  return search;
+}
+
+// What every pass reuses of a frame's softmax over a label set. Removing a label that is not the
+// only one with the largest logit leaves every other term as it was; only the sum changes.
+struct FrameSoftmax {
+  std::vector<double> terms;  // per position of the set: softmax_term against the set's largest logit
+  std::vector<double> sums;   // per position i: the terms but i's, added in set order; last: all of them
+  std::vector<int> by_term;   // the positions, larger term first, equal terms in set order
+  int sole_top = -1;          // the position whose logit alone is the largest, else -1
+};
+
+FrameSoftmax frame_softmax(std::span<const float> cosines, std::span<const int> labels, float logit_scale_exp) {
+  const int count = static_cast<int>(labels.size());
   FrameSoftmax softmax;
   double max_logit = -std::numeric_limits<double>::infinity();
   int top_count = 0;
-  for (int l = 0; l < label_count; ++l) {
-    const double logit = softmax_logit(cosines[l], logit_scale_exp);
+  for (int i = 0; i < count; ++i) {
+    const double logit = softmax_logit(cosines[labels[i]], logit_scale_exp);
     if (logit > max_logit) {
       max_logit = logit;
-      softmax.sole_top = l;
+      softmax.sole_top = i;
       top_count = 1;
     } else if (logit == max_logit) {
       ++top_count;
@@ -88,56 +164,32 @@ FrameSoftmax frame_softmax(std::span<const float> cosines, float logit_scale_exp
   }
   if (top_count != 1) softmax.sole_top = -1;
 
-  softmax.terms.resize(label_count);
-  for (int l = 0; l < label_count; ++l) softmax.terms[l] = softmax_term(cosines[l], logit_scale_exp, max_logit);
+  softmax.terms.resize(count);
+  for (int i = 0; i < count; ++i) softmax.terms[i] = softmax_term(cosines[labels[i]], logit_scale_exp, max_logit);
 
-  // Each sum without l is added as top_k_active adds it: the prefix before l, then the terms after
+  // Each sum without i is added as top_k_active adds it: the prefix before i, then the terms after
   // it one by one. The sums are independent of each other, so the inner loop vectorizes.
-  softmax.sums.resize(label_count + 1);
+  softmax.sums.resize(count + 1);
   double prefix = 0;
-  for (int l = 0; l < label_count; ++l) {
-    softmax.sums[l] = prefix;
-    prefix += softmax.terms[l];
+  for (int i = 0; i < count; ++i) {
+    softmax.sums[i] = prefix;
+    prefix += softmax.terms[i];
   }
-  softmax.sums[label_count] = prefix;
-  for (int j = 1; j < label_count; ++j) {
+  softmax.sums[count] = prefix;
+  for (int j = 1; j < count; ++j) {
     const double term = softmax.terms[j];
-    for (int l = 0; l < j; ++l) softmax.sums[l] += term;
+    for (int i = 0; i < j; ++i) softmax.sums[i] += term;
   }
 
-  softmax.by_term.resize(label_count);
+  softmax.by_term.resize(count);
   std::iota(softmax.by_term.begin(), softmax.by_term.end(), 0);
-  std::ranges::stable_sort(softmax.by_term, std::greater{}, [&](int l) { return softmax.terms[l]; });
+  std::ranges::stable_sort(softmax.by_term, std::greater{}, [&](int i) { return softmax.terms[i]; });
   return softmax;
 }
 
-// top_k_active(frame.cosines, active, ...) where active is every label but `removed` (-1: none).
-void study_objects(const StudyFrame& frame, const FrameSoftmax& softmax, int removed, std::span<const int> active,
-                   const StudySettings& settings, std::vector<ObjectScore>& objects) {
-  if (removed >= 0 && removed == softmax.sole_top) {
-    // The largest logit leaves, so every term changes.
-    objects = top_k_active(frame.cosines, active, settings.logit_scale_exp, settings.k);
-    return;
-  }
-  const int label_count = static_cast<int>(softmax.terms.size());
-  const double sum = softmax.sums[removed >= 0 ? removed : label_count];
-  const std::size_t wanted = std::min(settings.k, label_count - (removed >= 0 ? 1 : 0));
-  objects.clear();
-  if (wanted == 0) return;
-  // Scores never rise along the term order, so the k best are the first k in it plus those that
-  // tie the k-th once rounded to float; ranks_before then orders them as top_k_active does.
-  for (const int label : softmax.by_term) {
-    if (label == removed) continue;
-    const float score = softmax_score(softmax.terms[label], sum);
-    if (objects.size() >= wanted && score < objects.back().score) break;
-    objects.push_back({label, score});
-  }
-  std::ranges::sort(objects, ranks_before);
-  objects.resize(wanted);
-}
-
-// The study's fixed parts: every frame's softmax, the references grouped by room, and eq. 4 per
-// query room and reference group, which no label removal changes.
+// The study's fixed parts: every frame's unfiltered top-k, the references grouped by room, eq. 4
+// per query room and reference group, and the references each query may not be matched to, which
+// no label set changes.
 class FastStudy {
   struct Posting {
     int reference;
@@ -145,6 +197,13 @@ class FastStudy {
   };
 
  public:
+  // The labels in play and, for Restrict, every frame's softmax over them.
+  struct LabelSet {
+    std::vector<int> labels;    // increasing
+    std::vector<char> member;   // per label
+    std::vector<FrameSoftmax> softmax;
+  };
+
   // One thread's buffers, reused from pass to pass.
   struct Workspace {
     std::vector<int> active;                     // the labels in play
@@ -155,7 +214,7 @@ class FastStudy {
     std::vector<Posting> postings;
     std::vector<double> object;  // per reference: S_obj of the current query
     std::vector<int> touched;
-    std::vector<int> matched;  // per query
+    std::vector<char> blocked;   // per reference: excluded for the current query
   };
 
   FastStudy(std::span<const StudyFrame> references, std::span<const StudyFrame> queries, const RoomTable& rooms,
@@ -163,12 +222,23 @@ class FastStudy {
       : references_(references),
         queries_(queries),
         settings_(settings),
+        threads_(threads),
         label_count_(static_cast<int>(references.front().cosines.size())),
-        softmax_(references.size() + queries.size()) {
-    const int frame_count = static_cast<int>(softmax_.size());
+        unfiltered_(references.size() + queries.size()) {
+    const int reference_count = static_cast<int>(references.size());
+    const int frame_count = static_cast<int>(unfiltered_.size());
+    std::vector<std::exception_ptr> failures(frame_count);
 #pragma omp parallel for schedule(dynamic, 16) num_threads(threads)
-    for (int f = 0; f < frame_count; ++f)
-      softmax_[f] = frame_softmax(frame(f).cosines, settings.logit_scale_exp);
+    for (int f = 0; f < frame_count; ++f) {
+      try {
+        unfiltered_[f] = unfiltered_objects(frame(f), settings, f < reference_count ? "reference" : "query",
+                                            f < reference_count ? f : f - reference_count);
+      } catch (...) {
+        failures[f] = std::current_exception();
+      }
+    }
+    for (const std::exception_ptr& failure : failures)
+      if (failure) std::rethrow_exception(failure);
 
     std::vector<int> group_of_room(rooms.size() + 1, -1);  // by room + 1
     std::vector<int> group_room;
@@ -180,8 +250,6 @@ class FastStudy {
       }
       group_of_reference_.push_back(group);
     }
-    group_first_.assign(group_room.size(), -1);
-    for (int r = static_cast<int>(references.size()) - 1; r >= 0; --r) group_first_[group_of_reference_[r]] = r;
 
     room_terms_.resize(rooms.size() + 1);
     for (const StudyFrame& query : queries) {
@@ -192,24 +260,54 @@ class FastStudy {
                                                    : room_similarity(rooms.embeddings[query.room],
                                                                      rooms.embeddings[room], settings.theta));
     }
+
+    // Per query the first reference of each group it may be matched to (-1: none), and the ones it
+    // may not (only with an exclusion radius).
+    excluded_.resize(settings.exclude_radius_m < 0 ? 0 : queries.size());
+    group_first_.assign(settings.exclude_radius_m < 0 ? 1 : queries.size(), std::vector<int>(group_room.size(), -1));
+    for (std::size_t q = 0; q < group_first_.size(); ++q)
+      for (int r = reference_count - 1; r >= 0; --r) {
+        if (settings.exclude_radius_m >= 0 && !allowed(queries[q], references[r], settings)) {
+          excluded_[q].push_back(r);
+          continue;
+        }
+        group_first_[q][group_of_reference_[r]] = r;
+      }
   }
 
   int label_count() const { return label_count_; }
 
-  // The mean error with label `removed` out of play (-1: none).
-  double mean_error_without(int removed, Workspace& w) const {
+  LabelSet label_set(std::vector<int> labels) const {
+    LabelSet set;
+    set.member.assign(label_count_, 0);
+    for (const int l : labels) set.member[l] = 1;
+    if (settings_.rule == LandmarkRule::Restrict) {
+      set.softmax.resize(unfiltered_.size());
+      const int frame_count = static_cast<int>(unfiltered_.size());
+#pragma omp parallel for schedule(dynamic, 16) num_threads(threads_)
+      for (int f = 0; f < frame_count; ++f)
+        set.softmax[f] = frame_softmax(frame(f).cosines, labels, settings_.logit_scale_exp);
+    }
+    set.labels = std::move(labels);
+    return set;
+  }
+
+  // The error with the set's labels but the one at position `removed` (-1: none).
+  StudyError error_without(const LabelSet& set, int removed, Workspace& w) const {
     const int reference_count = static_cast<int>(references_.size());
     const int stride = std::min(settings_.k, label_count_);
     w.active.clear();
-    for (int l = 0; l < label_count_; ++l)
-      if (l != removed) w.active.push_back(l);
+    for (int i = 0; i < static_cast<int>(set.labels.size()); ++i)
+      if (i != removed) w.active.push_back(set.labels[i]);
+    ErrorSum errors;
 
     // The references' descriptors as postings per label, references in order.
     w.reference_objects.resize(static_cast<std::size_t>(reference_count) * stride);
     w.object_count.resize(reference_count);
     w.posting_begin.assign(label_count_ + 1, 0);
     for (int r = 0; r < reference_count; ++r) {
-      descriptor_objects(r, removed, w);
+      descriptor_objects(r, set, removed, w);
+      settle_empty(w.objects, unfiltered_[r], settings_, errors.counts().emptied_references);
       std::ranges::copy(w.objects, w.reference_objects.begin() + r * stride);
       w.object_count[r] = static_cast<int>(w.objects.size());
       for (const ObjectScore& object : w.objects) ++w.posting_begin[object.label + 1];
@@ -224,12 +322,18 @@ class FastStudy {
       }
 
     w.object.assign(reference_count, 0.0);
-    w.matched.resize(queries_.size());
+    w.blocked.assign(reference_count, 0);
     for (int q = 0; q < static_cast<int>(queries_.size()); ++q) {
-      descriptor_objects(reference_count + q, removed, w);
-      w.matched[q] = best_reference(w, room_terms_[queries_[q].room + 1]);
+      descriptor_objects(reference_count + q, set, removed, w);
+      if (w.objects.empty() && settings_.empty == LandmarkEmpty::Unknown) {
+        ++errors.counts().emptied_queries;
+        ++errors.counts().unknown;
+        continue;
+      }
+      settle_empty(w.objects, unfiltered_[reference_count + q], settings_, errors.counts().emptied_queries);
+      errors.add(queries_[q], references_[best_reference(q, w, room_terms_[queries_[q].room + 1])]);
     }
-    return mean_translation_error(references_, queries_, w.matched);
+    return errors.result();
   }
 
  private:
@@ -238,28 +342,68 @@ class FastStudy {
     return f < reference_count ? references_[f] : queries_[f - reference_count];
   }
 
-  // Frame f's objects (references first, then queries) into w.objects.
-  void descriptor_objects(int f, int removed, Workspace& w) const {
-    study_objects(frame(f), softmax_[f], removed, w.active, settings_, w.objects);
+  // Frame f's objects (references first, then queries) under the set without position `removed`,
+  // into w.objects: empty when the set leaves none.
+  void descriptor_objects(int f, const LabelSet& set, int removed, Workspace& w) const {
+    if (settings_.rule == LandmarkRule::Intersect) {
+      const int removed_label = removed >= 0 ? set.labels[removed] : -1;
+      w.objects.clear();
+      for (const ObjectScore& object : unfiltered_[f])
+        if (set.member[object.label] && object.label != removed_label) w.objects.push_back(object);
+      return;
+    }
+    restricted_objects(f, set, removed, w);
     // A score that is 0 in float is no valid descriptor score (top_n_brute_force refuses it).
     if (!w.objects.empty() && !(w.objects.back().score > 0)) {
       const int reference_count = static_cast<int>(references_.size());
-      throw Error(fmt::format("landmark study: {} {}: the score of label {} is 0 in float {}",
+      throw Error(fmt::format("landmark study: {} {}: the score of label {} is 0 in float over {} labels",
                               f < reference_count ? "reference" : "query",
                               f < reference_count ? f : f - reference_count, w.objects.back().label,
-                              removed < 0 ? "with every label" : fmt::format("without label {}", removed)));
+                              w.active.size()));
     }
   }
 
-  // The rank-1 reference of the query in w.objects, as top_n_brute_force(..., 1) finds it.
-  int best_reference(Workspace& w, const std::vector<double>& room) const {
+  // top_k_active(cosines, w.active, ...) from the frame's softmax over the set.
+  void restricted_objects(int f, const LabelSet& set, int removed, Workspace& w) const {
+    const FrameSoftmax& softmax = set.softmax[f];
+    std::vector<ObjectScore>& objects = w.objects;
+    if (removed >= 0 && removed == softmax.sole_top) {
+      // The largest logit leaves, so every term changes.
+      objects = top_k_active(frame(f).cosines, w.active, settings_.logit_scale_exp, settings_.k);
+      return;
+    }
+    const int count = static_cast<int>(set.labels.size());
+    const double sum = softmax.sums[removed >= 0 ? removed : count];
+    const std::size_t wanted = std::min<std::size_t>(settings_.k, w.active.size());
+    objects.clear();
+    if (wanted == 0) return;
+    // Scores never rise along the term order, so the k best are the first k in it plus those that
+    // tie the k-th once rounded to float; ranks_before then orders them as top_k_active does.
+    for (const int i : softmax.by_term) {
+      if (i == removed) continue;
+      const float score = softmax_score(softmax.terms[i], sum);
+      if (objects.size() >= wanted && score < objects.back().score) break;
+      objects.push_back({set.labels[i], score});
+    }
+    std::ranges::sort(objects, ranks_before);
+    objects.resize(wanted);
+  }
+
+  // The rank-1 reference of query q with the objects in w.objects, as top_n_brute_force(..., 1)
+  // finds it among the references q may be matched to.
+  int best_reference(int q, Workspace& w, const std::vector<double>& room) const {
+    const bool excluding = !excluded_.empty();
+    if (excluding)
+      for (const int r : excluded_[q]) w.blocked[r] = 1;
     // S_obj added per reference in the order of the query's labels, as object_similarity does.
     // Every ratio is positive, so a sum that is still 0 marks a reference no posting touched.
-    for (const ObjectScore& q : w.objects)
-      for (int p = w.posting_begin[q.label]; p < w.posting_begin[q.label + 1]; ++p) {
-        double& sum = w.object[w.postings[p].reference];
-        if (sum == 0) w.touched.push_back(w.postings[p].reference);
-        sum += score_ratio(q.score, w.postings[p].score);
+    for (const ObjectScore& o : w.objects)
+      for (int p = w.posting_begin[o.label]; p < w.posting_begin[o.label + 1]; ++p) {
+        const int r = w.postings[p].reference;
+        if (w.blocked[r]) continue;
+        double& sum = w.object[r];
+        if (sum == 0) w.touched.push_back(r);
+        sum += score_ratio(o.score, w.postings[p].score);
       }
 
     int best = -1;
@@ -273,44 +417,50 @@ class FastStudy {
     for (const int r : w.touched) consider(r, w.object[r] + room[group_of_reference_[r]]);
     // The untouched references of a group all score its room term alone, so the group's first
     // reference, touched or not, scores at least as much as each of them and wins their ties.
-    for (std::size_t g = 0; g < group_first_.size(); ++g)
-      consider(group_first_[g], w.object[group_first_[g]] + room[g]);
+    const std::vector<int>& first = group_first_[excluding ? q : 0];
+    for (std::size_t g = 0; g < first.size(); ++g)
+      if (first[g] >= 0) consider(first[g], w.object[first[g]] + room[g]);
 
     for (const int r : w.touched) w.object[r] = 0;
     w.touched.clear();
+    if (excluding)
+      for (const int r : excluded_[q]) w.blocked[r] = 0;
     return best;
   }
 
   std::span<const StudyFrame> references_, queries_;
   StudySettings settings_;
+  int threads_;
   int label_count_;
-  std::vector<FrameSoftmax> softmax_;  // per frame: references, then queries
-  // The references grouped by room (no room is a group too), and each group's first reference.
-  std::vector<int> group_of_reference_, group_first_;
+  std::vector<std::vector<ObjectScore>> unfiltered_;  // per frame: references, then queries
+  std::vector<int> group_of_reference_;  // the references grouped by room (no room is a group too)
+  // Per query (one row for all when nothing is excluded): the first reference of each group it
+  // may be matched to.
+  std::vector<std::vector<int>> group_first_;
+  std::vector<std::vector<int>> excluded_;       // per query, when excluding: the references it may not be matched to
   std::vector<std::vector<double>> room_terms_;  // by query room + 1: eq. 4 per reference group
 };
 
-}  // namespace
-
-LandmarkStudy landmark_study(std::span<const StudyFrame> references, std::span<const StudyFrame> queries,
-                             const RoomTable& rooms, const StudySettings& settings, int threads) {
-  check_study(references, queries, rooms, settings);
+int thread_count(int threads) {
   if (threads < 0) throw Error(fmt::format("landmark study: the thread count must not be negative, not {}", threads));
-  const int thread_count = threads > 0 ? threads : omp_get_max_threads();
-  const FastStudy study(references, queries, rooms, settings, thread_count);
+  return threads > 0 ? threads : omp_get_max_threads();
+}
 
-  // Pass 0 keeps every label; pass l + 1 removes label l.
-  const int passes = study.label_count() + 1;
-  std::vector<double> errors(passes);
+// The error with the set and, per position, without it, the passes spread over the threads.
+SetErrors fast_errors(const FastStudy& study, const std::vector<int>& labels, bool without, int threads) {
+  const FastStudy::LabelSet set = study.label_set(labels);
+  // Pass 0 keeps every label of the set; pass i + 1 removes position i.
+  const int passes = without ? static_cast<int>(labels.size()) + 1 : 1;
+  std::vector<StudyError> errors(passes);
   std::vector<std::exception_ptr> failures(passes);
-#pragma omp parallel num_threads(thread_count)
+#pragma omp parallel num_threads(threads)
   {
     FastStudy::Workspace workspace;
 #pragma omp for schedule(dynamic)
     for (int pass = 0; pass < passes; ++pass) {
       // An exception must not leave the parallel region; the first pass's is rethrown below.
       try {
-        errors[pass] = study.mean_error_without(pass - 1, workspace);
+        errors[pass] = study.error_without(set, pass - 1, workspace);
       } catch (...) {
         failures[pass] = std::current_exception();
       }
@@ -318,46 +468,122 @@ LandmarkStudy landmark_study(std::span<const StudyFrame> references, std::span<c
   }
   for (const std::exception_ptr& failure : failures)
     if (failure) std::rethrow_exception(failure);
-  return {errors.front(), std::vector<double>(errors.begin() + 1, errors.end())};
+  return {errors.front(), std::vector<StudyError>(errors.begin() + 1, errors.end())};
+}
+
+// The definition: every descriptor anew with landmark_objects, every query matched by brute force
+// among the references it may be matched to.
+StudyError naive_error(std::span<const StudyFrame> references, std::span<const StudyFrame> queries,
+                       const RoomTable& rooms, const StudySettings& settings, std::span<const int> labels) {
+  ErrorSum errors;
+  StudyError& counts = errors.counts();
+  const auto descriptor = [&](const StudyFrame& frame, const char* kind, std::size_t index, int& emptied) {
+    const std::vector<ObjectScore> top = unfiltered_objects(frame, settings, kind, index);
+    Descriptor d{landmark_objects(frame.cosines, top, labels, settings.rule, settings.logit_scale_exp, settings.k),
+                 frame.room};
+    settle_empty(d.objects, top, settings, emptied);
+    return d;
+  };
+  std::vector<Descriptor> descriptors;
+  for (std::size_t r = 0; r < references.size(); ++r)
+    descriptors.push_back(descriptor(references[r], "reference", r, counts.emptied_references));
+  for (std::size_t q = 0; q < queries.size(); ++q) {
+    const int emptied_before = counts.emptied_queries;
+    const Descriptor query = descriptor(queries[q], "query", q, counts.emptied_queries);
+    if (counts.emptied_queries > emptied_before && settings.empty == LandmarkEmpty::Unknown) {
+      ++counts.unknown;
+      continue;
+    }
+    std::vector<Descriptor> candidates;
+    std::vector<int> reference_of;
+    for (std::size_t r = 0; r < references.size(); ++r)
+      if (allowed(queries[q], references[r], settings)) {
+        candidates.push_back(descriptors[r]);
+        reference_of.push_back(static_cast<int>(r));
+      }
+    const int best = top_n_brute_force(candidates, query, rooms, settings.theta, 1).front().reference;
+    errors.add(queries[q], references[reference_of[best]]);
+  }
+  return errors.result();
+}
+
+SetErrors naive_errors(std::span<const StudyFrame> references, std::span<const StudyFrame> queries,
+                       const RoomTable& rooms, const StudySettings& settings, const std::vector<int>& labels) {
+  SetErrors errors{naive_error(references, queries, rooms, settings, labels), {}};
+  for (std::size_t i = 0; i < labels.size(); ++i) {
+    std::vector<int> fewer = labels;
+    fewer.erase(fewer.begin() + static_cast<std::ptrdiff_t>(i));
+    errors.without.push_back(naive_error(references, queries, rooms, settings, fewer));
+  }
+  return errors;
+}
+
+std::vector<int> every_label(std::span<const StudyFrame> references) {
+  std::vector<int> labels(references.front().cosines.size());
+  std::iota(labels.begin(), labels.end(), 0);
+  return labels;
+}
+
+}  // namespace
+
+LandmarkStudy landmark_study(std::span<const StudyFrame> references, std::span<const StudyFrame> queries,
+                             const RoomTable& rooms, const StudySettings& settings, int threads) {
+  check_study(references, queries, rooms, settings);
+  const int workers = thread_count(threads);
+  const FastStudy study(references, queries, rooms, settings, workers);
+  SetErrors errors = fast_errors(study, every_label(references), true, workers);
+  return {errors.with, std::move(errors.without)};
 }
 
 LandmarkStudy landmark_study_naive(std::span<const StudyFrame> references, std::span<const StudyFrame> queries,
                                    const RoomTable& rooms, const StudySettings& settings) {
   check_study(references, queries, rooms, settings);
-  const auto mean_error = [&](std::span<const int> active) {
-    std::vector<Descriptor> descriptors;
-    for (const StudyFrame& reference : references)
-      descriptors.push_back(
-          {top_k_active(reference.cosines, active, settings.logit_scale_exp, settings.k), reference.room});
-    std::vector<int> matched;
-    for (const StudyFrame& query : queries) {
-      const Descriptor descriptor{top_k_active(query.cosines, active, settings.logit_scale_exp, settings.k),
-                                  query.room};
-      matched.push_back(top_n_brute_force(descriptors, descriptor, rooms, settings.theta, 1).front().reference);
-    }
-    return mean_translation_error(references, queries, matched);
-  };
+  SetErrors errors = naive_errors(references, queries, rooms, settings, every_label(references));
+  return {errors.with, std::move(errors.without)};
+}
 
+StudyError study_error(std::span<const StudyFrame> references, std::span<const StudyFrame> queries,
+                       const RoomTable& rooms, const StudySettings& settings, std::span<const int> labels,
+                       int threads) {
+  check_study(references, queries, rooms, settings);
   const int label_count = static_cast<int>(references.front().cosines.size());
-  std::vector<int> all(label_count);
-  std::iota(all.begin(), all.end(), 0);
-  LandmarkStudy study{mean_error(all), {}};
-  for (int removed = 0; removed < label_count; ++removed) {
-    std::vector<int> active;
-    for (const int label : all)
-      if (label != removed) active.push_back(label);
-    study.error_without_m.push_back(mean_error(active));
-  }
-  return study;
+  for (std::size_t i = 0; i < labels.size(); ++i)
+    if (labels[i] < 0 || labels[i] >= label_count || (i > 0 && labels[i] <= labels[i - 1]))
+      throw Error(fmt::format("landmark study: the labels must be increasing ids below {}, but {} is at position {}",
+                              label_count, labels[i], i));
+  const int workers = thread_count(threads);
+  const FastStudy study(references, queries, rooms, settings, workers);
+  return fast_errors(study, {labels.begin(), labels.end()}, false, workers).with;
 }
 
 std::vector<int> select_landmarks(const LandmarkStudy& study, double min_gain_m) {
   if (!std::isfinite(min_gain_m))
     throw Error(fmt::format("landmark selection: the minimum gain must be finite, not {} m", min_gain_m));
   std::vector<int> landmarks;
-  for (std::size_t l = 0; l < study.error_without_m.size(); ++l)
-    if (study.error_without_m[l] - study.baseline_error_m >= min_gain_m) landmarks.push_back(static_cast<int>(l));
+  for (std::size_t l = 0; l < study.without.size(); ++l)
+    if (study.without[l].mean_error_m - study.baseline.mean_error_m >= min_gain_m)
+      landmarks.push_back(static_cast<int>(l));
   return landmarks;
+}
+
+Elimination greedy_elimination(std::span<const StudyFrame> references, std::span<const StudyFrame> queries,
+                                      const RoomTable& rooms, const StudySettings& settings, double min_gain_m,
+                                      int threads) {
+  check_study(references, queries, rooms, settings);
+  const int workers = thread_count(threads);
+  const FastStudy study(references, queries, rooms, settings, workers);
+  return greedy_search(study.label_count(), min_gain_m,
+                       [&](const std::vector<int>& labels) { return fast_errors(study, labels, true, workers); });
+}
+
+Elimination greedy_elimination_naive(std::span<const StudyFrame> references,
+                                            std::span<const StudyFrame> queries, const RoomTable& rooms,
+                                            const StudySettings& settings, double min_gain_m) {
+  check_study(references, queries, rooms, settings);
+  return greedy_search(static_cast<int>(references.front().cosines.size()), min_gain_m,
+                       [&](const std::vector<int>& labels) {
+                         return naive_errors(references, queries, rooms, settings, labels);
+                       });
 }
 
 }  // namespace fmloc

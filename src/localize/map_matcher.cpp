@@ -29,12 +29,14 @@ int room_index(const RoomTable& rooms, const std::string& room) {
 }
 
 std::vector<Descriptor> reference_descriptors(const LoadedMap& map, const MatchOptions& options,
-                                              const RoomTable& rooms) {
+                                              const RoomTable& rooms, int& emptied) {
   std::vector<Descriptor> out;
   out.reserve(map.frames.size());
-  for (const StoredFrame& frame : map.frames)
-    out.push_back(descriptor_of(*frame.description, map.settings.logit_scale_exp, options,
-                                room_index(rooms, frame.description->room)));
+  for (const StoredFrame& frame : map.frames) {
+    FilteredObjects filtered = filtered_objects(*frame.description, map.settings.logit_scale_exp, options);
+    emptied += filtered.emptied;
+    out.push_back({std::move(filtered.matched), room_index(rooms, frame.description->room)});
+  }
   return out;
 }
 
@@ -62,17 +64,25 @@ LoadedMap LoadedMap::load(const std::filesystem::path& file) {
   return map;
 }
 
+FilteredObjects filtered_objects(const FrameDescription& description, float logit_scale_exp, const MatchOptions& options) {
+  std::vector<ObjectScore> top = top_k(label_scores(description.cosines, logit_scale_exp), options.top_k);
+  if (!options.landmarks) return {top, top, false};
+  std::vector<ObjectScore> kept = landmark_objects(description.cosines, top, *options.landmarks, options.landmark_rule,
+                                                   logit_scale_exp, options.top_k);
+  if (!kept.empty()) return {kept, kept, false};
+  return {{}, options.landmark_empty == LandmarkEmpty::Fallback ? std::move(top) : std::vector<ObjectScore>{}, true};
+}
+
 Descriptor descriptor_of(const FrameDescription& description, float logit_scale_exp, const MatchOptions& options,
                          int room) {
-  const Descriptor d{top_k(label_scores(description.cosines, logit_scale_exp), options.top_k), room};
-  return options.landmarks ? filter_to_landmarks(d, *options.landmarks) : d;
+  return {filtered_objects(description, logit_scale_exp, options).matched, room};
 }
 
 MapMatcher::MapMatcher(const LoadedMap& map, MatchOptions options, const RoomEmbedding& room_embedding)
     : options_(std::move(options)),
       logit_scale_exp_(map.settings.logit_scale_exp),
       rooms_(room_table(map, room_embedding)),
-      references_(reference_descriptors(map, options_, rooms_)),
+      references_(reference_descriptors(map, options_, rooms_, emptied_references_)),
       index_(references_, rooms_, options_.theta) {
   unit_embeddings_.reserve(map.frames.size());
   for (const StoredFrame& frame : map.frames) unit_embeddings_.push_back(unit_vector(frame.description->image_embedding));
@@ -92,6 +102,14 @@ std::vector<std::pair<int, double>> MapMatcher::global_top(const FrameDescriptio
 
 Descriptor MapMatcher::query_descriptor(const FrameDescription& query) const {
   return descriptor_of(query, logit_scale_exp_, options_, query.room.empty() ? -1 : 0);
+}
+
+FilteredObjects MapMatcher::query_objects(const FrameDescription& query) const {
+  return filtered_objects(query, logit_scale_exp_, options_);
+}
+
+bool MapMatcher::refuses(const FrameDescription& query) const {
+  return options_.landmark_empty == LandmarkEmpty::Unknown && query_objects(query).emptied;
 }
 
 std::vector<Match> MapMatcher::localize(const FrameDescription& query, std::span<const float> room_embedding) const {

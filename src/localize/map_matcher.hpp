@@ -35,13 +35,25 @@ struct MatchOptions {
   double theta = kDefaultRoomThreshold;
   int top_n = 5;
   double min_score = kNoMinScore;
-  // Landmark labels (ids into the map's labels): when set, every image's top-k keeps only these,
-  // with their scores unchanged.
+  // Landmark labels (ids into the map's labels, increasing): when set, every image's objects are
+  // those the rule leaves (landmark_objects), and `landmark_empty` decides about a descriptor the
+  // rule leaves without any.
   std::optional<std::vector<int>> landmarks;
+  LandmarkRule landmark_rule = LandmarkRule::Intersect;
+  LandmarkEmpty landmark_empty = LandmarkEmpty::Fallback;
 };
 
-// An image's descriptor from its description: the top-k over every label (then filtered by the
-// landmarks), the room as `room` (an index into a RoomTable the caller keeps, -1 for none).
+// What the landmark filter leaves of an image's descriptor (without landmarks: the top-k over
+// every label), and whether it left no object.
+struct FilteredObjects {
+  std::vector<ObjectScore> objects;  // what the rule leaves: what localization reports
+  std::vector<ObjectScore> matched;  // what matching uses: `objects`, or the top-k over every label (fallback)
+  bool emptied = false;              // landmarks are given and the rule left no object
+};
+FilteredObjects filtered_objects(const FrameDescription& description, float logit_scale_exp, const MatchOptions& options);
+
+// An image's descriptor for matching (filtered_objects(...).matched), the room as `room` (an index
+// into a RoomTable the caller keeps, -1 for none).
 Descriptor descriptor_of(const FrameDescription& description, float logit_scale_exp, const MatchOptions& options,
                          int room);
 
@@ -68,6 +80,12 @@ class MapMatcher {
   // S_sem of the query and one reference, as localize computes it.
   Similarity similarity(const PreparedQuery& query, int reference) const;
   Descriptor query_descriptor(const FrameDescription& query) const;
+  // The query's objects as the landmark filter leaves them, and whether it left none.
+  FilteredObjects query_objects(const FrameDescription& query) const;
+  // Whether the landmark filter leaves the query no object and the query is then unknown.
+  bool refuses(const FrameDescription& query) const;
+  // How many references the landmark filter left without an object.
+  int emptied_references() const { return emptied_references_; }
   // The n references whose image embeddings have the highest cosine with the query's, best first
   // (equal cosines in reference order): the CLIP global-descriptor ranking.
   std::vector<std::pair<int, double>> global_top(const FrameDescription& query, int n) const;
@@ -79,6 +97,7 @@ class MapMatcher {
   float logit_scale_exp_;
   RoomTable rooms_;
   std::vector<Descriptor> references_;
+  int emptied_references_ = 0;
   ReferenceIndex index_;
   std::vector<std::vector<float>> unit_embeddings_;  // the references' image embeddings, normalized
 };
