@@ -272,6 +272,16 @@ std::string positional_map(const Args& args, const std::string& usage) {
   return args.positionals().front();
 }
 
+int run_subcommand(const std::vector<std::string>& args, const std::string& command, const std::string& subcommand,
+                   const std::string& help, int (*run)(const std::vector<std::string>&)) {
+  if (!args.empty() && args[0] == subcommand) return run({args.begin() + 1, args.end()});
+  if (!args.empty() && (args[0] == "--help" || args[0] == "-h")) {
+    std::fputs(help.c_str(), stdout);
+    return 0;
+  }
+  throw Error(fmt::format("expected the subcommand {} (fmloc {} {} --help)", subcommand, command, subcommand));
+}
+
 bool print_help_if_asked(const Args& args, const std::string& help) {
   if (!args.flag("help")) return false;
   std::fputs(help.c_str(), stdout);

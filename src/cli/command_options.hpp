@@ -61,6 +61,11 @@ Sequence read_queries(const Map& map, const std::string& dir, bool require_poses
 // The map file named by the first positional argument.
 std::string positional_map(const Args& args, const std::string& usage);
 
+// A command with one subcommand (landmarks learn, labels suggest): runs `run` on the arguments after
+// its name, prints `help` for --help or -h alone, and throws for anything else.
+int run_subcommand(const std::vector<std::string>& args, const std::string& command, const std::string& subcommand,
+                   const std::string& help, int (*run)(const std::vector<std::string>&));
+
 // Prints help and returns true when --help was given.
 bool print_help_if_asked(const Args& args, const std::string& help);
 

@@ -1,7 +1,6 @@
 // fmloc labels suggest: candidate object labels from a language model (the paper's future work).
 #include <fmt/format.h>
 
-#include <cstdio>
 
 #include "cli/command_options.hpp"
 #include "cli/commands.hpp"
@@ -72,15 +71,6 @@ int run_suggest(const std::vector<std::string>& argv) {
 
 }  // namespace
 
-int run_labels(const std::vector<std::string>& args) {
-  if (args.empty() || args[0] != "suggest") {
-    if (!args.empty() && (args[0] == "--help" || args[0] == "-h")) {
-      std::fputs(help().c_str(), stdout);
-      return 0;
-    }
-    throw Error("expected the subcommand suggest (fmloc labels suggest --help)");
-  }
-  return run_suggest({args.begin() + 1, args.end()});
-}
+int run_labels(const std::vector<std::string>& args) { return run_subcommand(args, "labels", "suggest", help(), run_suggest); }
 
 }  // namespace fmloc::cli

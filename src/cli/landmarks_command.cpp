@@ -2,7 +2,6 @@
 #include <fmt/format.h>
 
 #include <algorithm>
-#include <cstdio>
 #include <numeric>
 
 #include "cli/command_options.hpp"
@@ -131,15 +130,6 @@ int run_learn(const std::vector<std::string>& argv) {
 
 }  // namespace
 
-int run_landmarks(const std::vector<std::string>& args) {
-  if (args.empty() || args[0] != "learn") {
-    if (!args.empty() && (args[0] == "--help" || args[0] == "-h")) {
-      std::fputs(help().c_str(), stdout);
-      return 0;
-    }
-    throw Error("expected the subcommand learn (fmloc landmarks learn --help)");
-  }
-  return run_learn({args.begin() + 1, args.end()});
-}
+int run_landmarks(const std::vector<std::string>& args) { return run_subcommand(args, "landmarks", "learn", help(), run_learn); }
 
 }  // namespace fmloc::cli

@@ -156,13 +156,6 @@ std::string descriptor_problem(const Descriptor& descriptor, int room_count) {
   return "";
 }
 
-Descriptor filter_to_landmarks(const Descriptor& descriptor, std::span<const int> landmarks) {
-  Descriptor filtered{{}, descriptor.room};
-  for (const ObjectScore& object : descriptor.objects)
-    if (std::ranges::find(landmarks, object.label) != landmarks.end()) filtered.objects.push_back(object);
-  return filtered;
-}
-
 std::vector<ObjectScore> landmark_objects(std::span<const float> cosines, std::span<const ObjectScore> top,
                                           std::span<const int> landmarks, LandmarkRule rule, float logit_scale_exp,
                                           int k) {

@@ -59,9 +59,6 @@ struct Descriptor {
 // Why `descriptor` is not a valid descriptor over a table of room_count rooms, or "" when it is.
 std::string descriptor_problem(const Descriptor& descriptor, int room_count);
 
-// `descriptor` with only the objects whose label is a landmark, in its order, scores unchanged.
-Descriptor filter_to_landmarks(const Descriptor& descriptor, std::span<const int> landmarks);
-
 // The objects a landmark list (strictly increasing label ids) leaves of a frame's descriptor under
 // a rule: Intersect keeps the landmarks among `top` (the frame's top-k over every label, as
 // top_k(label_scores(cosines), k) gives it), Restrict is top_k_active over the landmarks. Empty
