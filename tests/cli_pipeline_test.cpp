@@ -293,6 +293,13 @@ TEST(CliPipeline, LandmarkRulesGreedySearchHoldoutAndFromMap) {
                             "--landmarks", (dir / "old.txt").string()});
   ASSERT_EQ(old.exit_code, 0) << old.err;
   EXPECT_NE(old.err.find("1 landmarks (intersect) left "), std::string::npos) << old.err;
+  // eval counts the queries the landmarks left empty as localize did (their objects column is empty).
+  const std::size_t at = old.err.find("1 landmarks (intersect) left ") + 29;
+  const int emptied = std::stoi(old.err.substr(at));
+  const auto evaluated = run_cli({"eval", "--map", map, "--results", (dir / "r.csv").string(), "--sequence", query});
+  ASSERT_EQ(evaluated.exit_code, 0) << evaluated.err;
+  EXPECT_EQ(evaluated.out.find("had no object left by the landmarks") != std::string::npos, emptied > 0) << evaluated.out;
+  if (emptied > 0) EXPECT_NE(evaluated.out.find(std::to_string(emptied) + " of 3 queries had no object"), std::string::npos);
   failure(run_cli({"localize", "--map", map, "--sequence", query, "--out", (dir / "r.csv").string(), "--landmarks",
                    (dir / "old.txt").string(), "--landmark-rule", "restrict"}),
           "differs from the rule");

@@ -3,7 +3,9 @@
 
 #include <nlohmann/json.hpp>
 
+#include <algorithm>
 #include <cstdio>
+#include <span>
 
 #include "cli/command_options.hpp"
 #include "cli/commands.hpp"
@@ -20,7 +22,8 @@ std::string help() {
 Prints, per ground-truth room of the queries and in total, the mean (and median) translation error
 between each query and its rank-1 reference, the room detection rate (the matched reference's
 ground-truth room is the query's), and Recall@N (a reference within the distance among the first
-N), as Markdown; writes the same as eval.csv and eval.json.
+N), as Markdown; writes the same as eval.csv and eval.json. For a RESULTS.csv of localize
+--landmarks it also says how many queries the landmarks left without an object.
 
 options:
   --map MAP             the map the results were computed against (reference poses and rooms)
@@ -42,6 +45,14 @@ other methods' predictions compare with fmloc's. Writes compare.json to --out-di
 localize's matching and model options:
 )" + ranking_help() +
          server_help() + engine_help("where the map's model is now, if it moved (the same model)");
+}
+
+// The queries of a RESULTS.csv of fmloc localize whose objects column is empty: with --landmarks,
+// those the landmarks left without an object (without, every query has its top-k). A predictions
+// file has no objects column, so it has none.
+int queries_without_objects(const std::filesystem::path& file, std::span<const ResultRow> rows) {
+  if (!read_file(file).starts_with("query,rank,reference,score,s_obj,s_room,room,objects,")) return 0;
+  return static_cast<int>(std::ranges::count_if(rows, [](const ResultRow& r) { return r.rank == 1 && r.objects.empty(); }));
 }
 
 // A --results value of --compare: "NAME=FILE", or a file named by its path.
@@ -106,12 +117,17 @@ int run_eval(const std::vector<std::string>& argv) {
 
   const Sequence queries = read_sequence(sequence_dir, {.require_poses = true, .require_image_files = false});
   const std::filesystem::path results_file = args.required("results");
-  const EvalResult result = evaluate(map, read_results_csv(results_file), queries, results_file.string(), options);
+  const std::vector<ResultRow> rows = read_results_csv(results_file);
+  const EvalResult result = evaluate(map, rows, queries, results_file.string(), options);
   const std::filesystem::path out_dir = args.last("out-dir").value_or(results_file.parent_path().string());
   std::filesystem::create_directories(out_dir.empty() ? "." : out_dir);
   write_file_atomic(out_dir / "eval.csv", to_csv(result));
   write_file_atomic(out_dir / "eval.json", to_json(result));
   std::fputs(to_markdown(result, "fmloc eval: " + results_file.filename().string()).c_str(), stdout);
+  if (const int emptied = queries_without_objects(results_file, rows); emptied > 0)
+    fmt::print("\n{} of {} queries had no object left by the landmarks (localize --landmark-empty decided their "
+               "match).\n",
+               emptied, queries.frames.size());
   std::fprintf(stderr, "eval: wrote %s and %s\n", (out_dir / "eval.csv").c_str(), (out_dir / "eval.json").c_str());
   return 0;
 }
