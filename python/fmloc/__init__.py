@@ -38,10 +38,13 @@ from ._fmloc import (
     evaluate,
     export_map,
     learn_landmarks,
+    learn_landmarks_from_map,
     map_info,
     read_label_file,
+    read_landmark_file,
     read_sequence,
     recall_comparison_markdown,
+    test_landmarks,
     to_markdown,
     write_results_csv,
 )

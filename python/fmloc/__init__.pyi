@@ -18,6 +18,9 @@ Format = Literal["RGB", "BGR", "RGBA", "GRAY"]
 Layout = Literal["auto", "hf", "open_clip"]
 Mode = Literal["semantic", "local", "joint", "clip-global"]
 ProgressArg = Union[None, bool, Callable[["Progress"], Optional[bool]]]
+LandmarkRule = Literal["intersect", "restrict"]
+LandmarkEmpty = Literal["fallback", "room", "unknown"]
+LandmarkSearch = Literal["leave-one-out", "greedy"]
 
 class Error(RuntimeError): ...
 class Cancelled(Error): ...
@@ -117,13 +120,15 @@ class Match:
 class Localization:
     room: str
     objects: List[Tuple[str, float]]
+    landmarks_left_none: bool
     matches: List[Match]
     known: bool
 
 class Localizer:
     def __init__(self, map: Union[Map, PathLike], *, mode: Mode = "semantic", top_n: int = 5,
                  min_score: Optional[float] = None, theta: Optional[float] = None, top_k: Optional[int] = None,
-                 landmarks: Optional[List[str]] = None, local_candidates: int = 20,
+                 landmarks: Optional[List[str]] = None, landmark_rule: LandmarkRule = "intersect",
+                 landmark_empty: LandmarkEmpty = "fallback", local_candidates: int = 20,
                  local_scores: Union[None, PathLike, npt.NDArray[np.float32]] = None,
                  local_score_queries: Optional[List[str]] = None, local_scores_are_distances: bool = False,
                  model: Optional[str] = None, llm_url: Optional[str] = None, embedding_url: Optional[str] = None,
@@ -158,5 +163,9 @@ def to_markdown(result: Evaluation, title: str = "") -> str: ...
 def comparison_markdown(methods: Dict[str, Evaluation]) -> str: ...
 def recall_comparison_markdown(methods: Dict[str, Evaluation]) -> str: ...
 def write_results_csv(file: PathLike, results: Dict[str, Localization]) -> None: ...
-def learn_landmarks(localizer: Localizer, sequence: Union[Sequence, PathLike], *,
-                    min_gain: float = 0.1) -> Dict[str, object]: ...
+def learn_landmarks(localizer: Localizer, sequence: Union[Sequence, PathLike], *, search: LandmarkSearch = "leave-one-out",
+                    min_gain: float = 0.1, holdout: float = 0.0) -> Dict[str, object]: ...
+def learn_landmarks_from_map(localizer: Localizer, *, search: LandmarkSearch = "leave-one-out", min_gain: float = 0.1,
+                             holdout: float = 0.0, exclude_radius: float = 2.0) -> Dict[str, object]: ...
+def test_landmarks(localizer: Localizer, sequence: Union[Sequence, PathLike], landmarks: List[str]) -> Dict[str, object]: ...
+def read_landmark_file(file: PathLike) -> Tuple[List[str], LandmarkRule]: ...

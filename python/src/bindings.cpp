@@ -477,6 +477,8 @@ Returns {frames, encoded, already_described, featured}.)");
                                return objects;
                              },
                              "its top-k objects as (label, score), best first")
+      .def_readonly("landmarks_left_none", &Localization::landmarks_left_none,
+                    "landmarks are given and left the descriptor no object (landmark_empty chose what matched)")
       .def_readonly("matches", &Localization::matches, "best first; empty when below min_score")
       .def_property_readonly("known", &Localization::known)
       .def("__repr__", [](const Localization& l) {
@@ -489,8 +491,8 @@ Returns {frames, encoded, already_described, featured}.)");
 array (queries, references) in the order of local_score_queries (or of the frames localized).)")
       .def(py::init([](const py::handle& map, const std::string& mode, int top_n, std::optional<double> min_score,
                        std::optional<double> theta, std::optional<int> top_k,
-                       std::optional<std::vector<std::string>> landmarks, int local_candidates,
-                       const py::object& local_scores, std::optional<std::vector<std::string>> local_score_queries,
+                       std::optional<std::vector<std::string>> landmarks, const std::string& landmark_rule,
+                       const std::string& landmark_empty, int local_candidates, const py::object& local_scores, std::optional<std::vector<std::string>> local_score_queries,
                        bool local_scores_are_distances, std::optional<std::string> model,
                        std::optional<std::string> llm_url, std::optional<std::string> embedding_url,
                        double server_deadline_s, std::optional<Path> answer_cache, int threads, int batch_size,
@@ -503,6 +505,8 @@ array (queries, references) in the order of local_score_queries (or of the frame
              o.theta = theta;
              o.top_k = top_k;
              if (landmarks) o.landmarks = *landmarks;
+             o.landmark_rule = parse_landmark_rule(landmark_rule);
+             o.landmark_empty = parse_landmark_empty(landmark_empty);
              o.local_candidates = local_candidates;
              o.local_scores = local_scores_of(local_scores, local_score_queries, local_scores_are_distances);
              o.model = model;
@@ -518,7 +522,8 @@ array (queries, references) in the order of local_score_queries (or of the frame
            }),
            py::arg("map"), py::kw_only(), py::arg("mode") = "semantic", py::arg("top_n") = 5,
            py::arg("min_score") = py::none(), py::arg("theta") = py::none(), py::arg("top_k") = py::none(),
-           py::arg("landmarks") = py::none(), py::arg("local_candidates") = 20, py::arg("local_scores") = py::none(),
+           py::arg("landmarks") = py::none(), py::arg("landmark_rule") = "intersect",
+           py::arg("landmark_empty") = "fallback", py::arg("local_candidates") = 20, py::arg("local_scores") = py::none(),
            py::arg("local_score_queries") = py::none(), py::arg("local_scores_are_distances") = false,
            py::arg("model") = py::none(), py::arg("llm_url") = py::none(), py::arg("embedding_url") = py::none(),
            py::arg("server_deadline_s") = kDefaultServerDeadline, py::arg("answer_cache") = py::none(),
@@ -618,11 +623,46 @@ for VPR datasets).)");
         },
         py::arg("file"), py::arg("results"), "Writes {query name: Localization} as RESULTS.csv (for fmloc eval and report).");
 
+  const auto landmark_options = [](const std::string& search, double min_gain, double holdout, double exclude_radius) {
+    return LandmarkOptions{.search = parse_landmark_search(search), .min_gain = min_gain, .holdout = holdout,
+                           .exclude_radius = exclude_radius};
+  };
+  const LandmarkOptions landmark_defaults;
   m.def("learn_landmarks",
-        [](const PythonLocalizer& l, const py::handle& sequence, double min_gain) {
+        [landmark_options](const PythonLocalizer& l, const py::handle& sequence, const std::string& search,
+                           double min_gain, double holdout) {
           const Sequence queries = sequence_of(sequence, true);
-          return to_dict(l.progress.run([&] { return learn_landmarks(*l.localizer, queries, {min_gain}); }));
+          const LandmarkOptions o = landmark_options(search, min_gain, holdout, LandmarkOptions{}.exclude_radius);
+          return to_dict(l.progress.run([&] { return learn_landmarks(*l.localizer, queries, o); }));
         },
-        py::arg("localizer"), py::arg("sequence"), py::kw_only(), py::arg("min_gain") = LandmarkOptions{}.min_gain,
-        "The paper's landmark study over the queries (poses required), as `fmloc landmarks learn`.");
+        py::arg("localizer"), py::arg("sequence"), py::kw_only(), py::arg("search") = "leave-one-out",
+        py::arg("min_gain") = landmark_defaults.min_gain, py::arg("holdout") = landmark_defaults.holdout,
+        R"(The landmark study over posed queries, as `fmloc landmarks learn`, with the localizer's landmark_rule
+and landmark_empty. search: 'leave-one-out' (the paper's) or 'greedy'; holdout: the share of the queries,
+the last ones, held out to test the landmarks on. A dict: labels, rule, empty, search, min_gain,
+baseline_error_m, error_without_m, steps [(removed, error_m)], landmarks, learning and held_out (test dicts).)");
+  m.def("learn_landmarks_from_map",
+        [landmark_options](const PythonLocalizer& l, const std::string& search, double min_gain, double holdout,
+                           double exclude_radius) {
+          const LandmarkOptions o = landmark_options(search, min_gain, holdout, exclude_radius);
+          return to_dict(l.progress.run([&] { return learn_landmarks_from_map(*l.localizer, o); }));
+        },
+        py::arg("localizer"), py::kw_only(), py::arg("search") = "leave-one-out",
+        py::arg("min_gain") = landmark_defaults.min_gain, py::arg("holdout") = landmark_defaults.holdout,
+        py::arg("exclude_radius") = landmark_defaults.exclude_radius,
+        "The study with the map's references as the queries (`landmarks learn --from-map`): each matched "
+        "against the references farther than exclude_radius metres.");
+  m.def("test_landmarks",
+        [](const PythonLocalizer& l, const py::handle& sequence, const std::vector<std::string>& landmarks) {
+          const Sequence queries = sequence_of(sequence, true);
+          return to_dict(l.progress.run([&] { return test_landmarks(*l.localizer, queries, landmarks); }));
+        },
+        py::arg("localizer"), py::arg("sequence"), py::arg("landmarks"),
+        "The queries' mean error with every label and with the landmarks (the localizer's landmark_rule).");
+  m.def("read_landmark_file",
+        [](const py::handle& file) {
+          const LandmarkFile read = read_landmark_file(as_path(file));
+          return py::make_tuple(read.landmarks, std::string(landmark_rule_name(read.rule)));
+        },
+        py::arg("file"), "A landmark file (`landmarks learn --out`) -> (landmarks, rule).");
 }

@@ -122,12 +122,33 @@ py::dict to_dict(const MapInfo& info) {
   return d;
 }
 
+py::dict to_dict(const LandmarkTest& test) {
+  py::dict d;
+  d["error_all_labels_m"] = test.error_all_labels_m;
+  d["error_landmarks_m"] = test.error_landmarks_m;
+  d["queries"] = test.queries;
+  d["references"] = test.references;
+  d["unknown"] = test.unknown;
+  d["emptied_queries"] = test.emptied_queries;
+  d["emptied_references"] = test.emptied_references;
+  return d;
+}
+
 py::dict to_dict(const LandmarkStudyResult& study) {
   py::dict d;
   d["labels"] = study.labels;
+  d["rule"] = std::string(landmark_rule_name(study.rule));
+  d["empty"] = std::string(landmark_empty_name(study.empty));
+  d["search"] = std::string(landmark_search_name(study.search));
+  d["min_gain"] = study.min_gain;
   d["baseline_error_m"] = study.baseline_error_m;
   d["error_without_m"] = study.error_without_m;
+  py::list steps;
+  for (const LandmarkStep& step : study.steps) steps.append(py::make_tuple(step.removed, step.error_m));
+  d["steps"] = steps;
   d["landmarks"] = study.landmarks;
+  d["learning"] = to_dict(study.learning);
+  d["held_out"] = study.held_out ? py::object(to_dict(*study.held_out)) : py::none();
   d["queries"] = study.queries;
   d["references"] = study.references;
   return d;

@@ -32,6 +32,7 @@ py::object pose_array(const std::optional<Pose>& pose);  // [7] or None
 py::dict to_dict(const EvalResult& result);
 EvalResult eval_result_of(const py::handle& dict);  // back from to_dict's form
 py::dict to_dict(const MapInfo& info);
+py::dict to_dict(const LandmarkTest& test);
 py::dict to_dict(const LandmarkStudyResult& study);
 
 }  // namespace fmloc::python

@@ -116,3 +116,18 @@ def test_evaluate_gives_the_numbers_of_fmloc_eval(photo_map, photo_sequences, tm
     assert list(compared) == list(fmloc.MODES)
     assert "| semantic |" in fmloc.recall_comparison_markdown(compared)
     assert "semantic" in fmloc.comparison_markdown(compared)
+
+
+def test_landmarks_are_those_of_fmloc_landmarks_learn(synthetic_world, tmp_path):
+    world = synthetic_world
+    localizer = fmloc.Localizer(world / "map.sqlite", landmark_rule="restrict")
+    study = fmloc.learn_landmarks(localizer, world / "query", search="greedy", holdout=0.5)
+    run_cli("landmarks", "learn", "--map", world / "map.sqlite", "--sequence", world / "query", "--search", "greedy",
+            "--holdout", "0.5", "--landmark-rule", "restrict", "--out", tmp_path / "landmarks.txt")
+    assert fmloc.read_landmark_file(tmp_path / "landmarks.txt") == (study["landmarks"], "restrict")
+    assert study["rule"] == "restrict" and study["search"] == "greedy" and study["held_out"]["queries"] > 0
+    assert len(study["steps"]) == len(study["labels"]) - len(study["landmarks"])
+    tested = fmloc.test_landmarks(localizer, world / "query", study["landmarks"])
+    assert tested["queries"] == study["learning"]["queries"] + study["held_out"]["queries"]
+    with pytest.raises(fmloc.Error, match="rule"):
+        fmloc.Localizer(world / "map.sqlite", landmark_rule="sometimes")
