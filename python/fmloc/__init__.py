@@ -44,6 +44,7 @@ from ._fmloc import (
     read_landmark_file,
     read_sequence,
     recall_comparison_markdown,
+    suggest_labels,
     test_landmarks,
     to_markdown,
     write_results_csv,

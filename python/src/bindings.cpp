@@ -659,6 +659,42 @@ baseline_error_m, error_without_m, steps [(removed, error_m)], landmarks, learni
         },
         py::arg("localizer"), py::arg("sequence"), py::arg("landmarks"),
         "The queries' mean error with every label and with the landmarks (the localizer's landmark_rule).");
+  m.def("suggest_labels",
+        [](const std::string& llm_url, const std::string& llm_model, const std::string& llm_api, int llm_samples,
+           double llm_temperature, std::vector<std::string> rooms, int per_room, const std::string& prompt,
+           std::vector<std::string> known_labels, std::optional<Path> answer_cache, double server_deadline_s) {
+          LabelSuggestOptions o;
+          o.llm = {llm_url, llm_model, llm_api, llm_samples, llm_temperature};
+          o.rooms = std::move(rooms);
+          o.per_room = per_room;
+          o.prompt = prompt;
+          o.known_labels = std::move(known_labels);
+          if (answer_cache) o.answer_cache = *answer_cache;
+          o.server_deadline_s = server_deadline_s;
+          const LabelSuggestions found = without_gil([&] { return suggest_labels(o); });
+          py::list per_room_list;
+          for (const SuggestedRoom& r : found.rooms) {
+            py::dict room;
+            room["room"] = r.room;
+            room["prompt"] = r.prompt;
+            room["labels"] = r.labels;
+            room["known"] = r.known;
+            per_room_list.append(room);
+          }
+          py::dict out;
+          out["rooms"] = per_room_list;
+          out["labels"] = found.labels;
+          out["server"] = found.server;
+          out["text"] = label_suggestions_text(found);
+          return out;
+        },
+        py::kw_only(), py::arg("llm_url"), py::arg("llm_model"), py::arg("llm_api") = "completions",
+        py::arg("llm_samples") = LlmOptions{}.samples, py::arg("llm_temperature") = LlmOptions{}.temperature,
+        py::arg("rooms") = std::vector<std::string>{}, py::arg("per_room") = LabelSuggestOptions{}.per_room,
+        py::arg("prompt") = std::string(kDefaultSuggestPrompt), py::arg("known_labels") = std::vector<std::string>{},
+        py::arg("answer_cache") = py::none(), py::arg("server_deadline_s") = kDefaultServerDeadline,
+        R"(Candidate labels from a language model, as `fmloc labels suggest`: {'rooms': [{room, prompt, labels,
+known}], 'labels', 'server', 'text' (the label file)}. Candidates, not landmarks: study them with learn_landmarks.)");
   m.def("read_landmark_file",
         [](const py::handle& file) {
           const LandmarkFile read = read_landmark_file(as_path(file));

@@ -1,5 +1,9 @@
 """build_map and Localizer give what the fmloc command gives, byte for byte in its files: on the
 synthetic office floor and on tiny-a with the test photos, in every mode."""
+import http.server
+import json
+import threading
+
 import numpy as np
 import pytest
 
@@ -131,3 +135,51 @@ def test_landmarks_are_those_of_fmloc_landmarks_learn(synthetic_world, tmp_path)
     assert tested["queries"] == study["learning"]["queries"] + study["held_out"]["queries"]
     with pytest.raises(fmloc.Error, match="rule"):
         fmloc.Localizer(world / "map.sqlite", landmark_rule="sometimes")
+
+
+class _CompletionsServer(http.server.ThreadingHTTPServer):
+    """A stand-in OpenAI-compatible server on 127.0.0.1: /v1/completions answers every prompt with
+    n choices that name objects of the room the prompt asks about."""
+
+    def __init__(self):
+        super().__init__(("127.0.0.1", 0), _CompletionsHandler)
+        self.requests = 0
+
+
+class _CompletionsHandler(http.server.BaseHTTPRequestHandler):
+    OBJECTS = {"kitchen": "1. Stove\n2. a refrigerator\n3. Chair", "bedroom": "wardrobe, the bed, nightstand"}
+
+    def do_POST(self):
+        body = json.loads(self.rfile.read(int(self.headers["Content-Length"])))
+        self.server.requests += 1
+        room = next(r for r in self.OBJECTS if r in body["prompt"])
+        answer = {"object": "text_completion", "model": body["model"],
+                  "choices": [{"index": i, "text": self.OBJECTS[room], "finish_reason": "stop"}
+                              for i in range(body.get("n", 1))]}
+        data = json.dumps(answer).encode()
+        self.send_response(200)
+        self.send_header("Content-Type", "application/json")
+        self.send_header("Content-Length", str(len(data)))
+        self.end_headers()
+        self.wfile.write(data)
+
+    def log_message(self, *args):
+        pass
+
+
+def test_label_suggestions_are_those_of_fmloc_labels_suggest(tmp_path):
+    server = _CompletionsServer()
+    threading.Thread(target=server.serve_forever, daemon=True).start()
+    try:
+        url = f"http://127.0.0.1:{server.server_address[1]}"
+        (tmp_path / "rooms.txt").write_text("kitchen\nbedroom\n")
+        found = fmloc.suggest_labels(llm_url=url, llm_model="m", rooms=["kitchen", "bedroom"], per_room=3)
+        assert found["labels"] == ["stove", "wardrobe", "nightstand"]  # refrigerator, chair, bed: COCO's
+        assert [r["known"] for r in found["rooms"]] == [["refrigerator", "chair"], ["bed"]]
+        run_cli("labels", "suggest", "--llm-url", url, "--llm-model", "m", "--rooms", tmp_path / "rooms.txt",
+                "--per-room", "3", "--answer-cache", tmp_path / "answers.sqlite", "--out", tmp_path / "labels.txt")
+        assert (tmp_path / "labels.txt").read_text() == found["text"]
+        with pytest.raises(fmloc.Error, match="127.0.0.1:1"):
+            fmloc.suggest_labels(llm_url="http://127.0.0.1:1", llm_model="m", rooms=["kitchen"], server_deadline_s=2)
+    finally:
+        server.shutdown()
