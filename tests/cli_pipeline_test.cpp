@@ -317,7 +317,8 @@ TEST(CliPipeline, LandmarkRulesGreedySearchHoldoutAndFromMap) {
   EXPECT_NE(from_map.out.find("on the map's references (excluding 1.5 m around each) (5 learning queries"),
             std::string::npos) << from_map.out;
   // References 1 m apart: with the default 2 m the middle one has no reference farther away.
-  failure(learn({"--from-map"}), "no reference farther than 2 m");
+  failure(learn({"--from-map"}), "--exclude-radius: map frame \"pillow_dogs_progressive.jpg\" has no other reference "
+                                 "farther than 2 m from it");
   failure(learn({"--from-map", "--sequence", query}), "either --sequence DIR");
   failure(learn({"--sequence", query, "--holdout", "1"}), "--holdout must be at least 0 and below 1");
   failure(learn({"--sequence", query, "--search", "best"}), "--search: 'best' is not a landmark search");

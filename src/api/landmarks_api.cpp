@@ -178,6 +178,11 @@ LandmarkStudyResult learn_landmarks_from_map(const Localizer& localizer, const L
     references.push_back(*f.description);
     poses.push_back(*f.frame.pose);
   }
+  for (std::size_t r = 0; r < poses.size(); ++r)
+    if (std::ranges::none_of(poses, [&](const Pose& p) { return translation_distance(poses[r], p) > options.exclude_radius; }))
+      throw Error(fmt::format("LandmarkOptions::exclude_radius: map frame \"{}\" has no other reference farther than "
+                              "{} m from it",
+                              map.frames[r].frame.name, options.exclude_radius));
   StudyInput input = study_input(l, references, poses);
   input.settings.exclude_radius_m = options.exclude_radius;
   return run_study(l, input, options);
