@@ -268,6 +268,20 @@ TEST(CliLabels, SuggestAsksEachRoomOnceDeduplicatesAndCachesTheAnswers) {
   EXPECT_EQ(server.requests("/v1/completions"), 2);
   EXPECT_EQ(read_file(dir / "candidates.txt"), text);
 
+  // A server that refuses: one error line naming it, without the key it echoes; no file written.
+  test::OpenAiTestServer refusing;
+  refusing.fail_next(1, test::OpenAiTestServer::Failure::Unauthorized);
+  ::setenv("FMLOC_LLM_API_KEY", "sk-secret-key", 1);
+  const auto refused = run_cli({"labels", "suggest", "--llm-url", refusing.url(), "--llm-model", "test-model",
+                                "--rooms", (dir / "rooms.txt").string(), "--answer-cache",
+                                (dir / "answers.sqlite").string(), "--out", (dir / "x.txt").string()});
+  ::unsetenv("FMLOC_LLM_API_KEY");
+  EXPECT_EQ(refused.exit_code, 1);
+  EXPECT_NE(refused.err.find("401"), std::string::npos) << refused.err;
+  EXPECT_EQ(refused.err.find("sk-secret-key"), std::string::npos) << refused.err;
+  EXPECT_EQ(std::ranges::count(refused.err, '\n'), 1) << refused.err;
+  EXPECT_FALSE(fs::exists(dir / "x.txt"));
+
   const auto no_model = run_cli({"labels", "suggest", "--llm-url", server.url(), "--out", (dir / "x.txt").string()});
   EXPECT_EQ(no_model.exit_code, 1);
   EXPECT_NE(no_model.err.find("--llm-model"), std::string::npos) << no_model.err;
