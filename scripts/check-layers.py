@@ -13,7 +13,7 @@ import re
 import sys
 
 LAYERS = ["io", "image", "clip", "sequence", "features", "descriptor", "match", "llm", "map", "hub",
-          "localize", "landmarks", "eval", "report", "api", "cli"]
+          "localize", "filter", "landmarks", "eval", "report", "api", "cli"]
 PUBLIC = {  # public header -> the layer it belongs to
     "error.hpp": "io", "pose.hpp": "io", "log.hpp": "io", "files.hpp": "io", "version.hpp": "io",
     "image.hpp": "image", "clip_geometry.hpp": "clip", "clip.hpp": "clip", "sequence.hpp": "sequence",

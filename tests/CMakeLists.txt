@@ -8,7 +8,7 @@ add_executable(fmloc_tests
   joint_rule_test.cpp label_list_test.cpp landmark_study_test.cpp linear_test.cpp llm_client_test.cpp
   llm_room_proposer_test.cpp local_features_test.cpp map_store_test.cpp matcher_test.cpp model_config_test.cpp
   models_pull_test.cpp report_test.cpp results_file_test.cpp safetensors_test.cpp score_matrix_test.cpp
-  sequence_test.cpp similarity_test.cpp simulated_scene_encoder_test.cpp synthetic_claims_test.cpp
+  cli_filter_test.cpp sequence_filter_test.cpp sequence_test.cpp synthetic_filter_test.cpp similarity_test.cpp simulated_scene_encoder_test.cpp synthetic_claims_test.cpp
   synthetic_world_test.cpp tokenizer_test.cpp vector_math_test.cpp
   test_support.cpp openai_test_server.cpp hub_test_server.cpp)
 target_include_directories(fmloc_tests PRIVATE ${CMAKE_SOURCE_DIR}/src ${CMAKE_CURRENT_SOURCE_DIR})

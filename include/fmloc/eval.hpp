@@ -34,11 +34,15 @@ struct CompareOptions {
   EvalOptions eval;
   bool online = false;       // joint: normalize S_pat by the running maximum instead of the whole trajectory's
   std::optional<int> top_n;  // matches kept per query; default: the localizer's, at least the largest N of Recall@N
+  // Each filter other than None adds every mode once more, filtered (named "semantic+hmm", ...);
+  // the queries are then localized in time order (time_order).
+  std::vector<SequenceFilter> filters;
+  double filter_motion_m = TrajectoryOptions{}.filter_motion_m;
 };
 
 // Localizes the queries once and evaluates every mode of MatchMode on them, in that order (named
-// by match_mode_name), with the localizer's options (its mode aside). Local and joint need local
-// scores: the map's local features or LocalizerOptions::local_scores.
+// by match_mode_name), then each filter's modes, with the localizer's options (its mode aside).
+// Local and joint need local scores: the map's local features or LocalizerOptions::local_scores.
 std::vector<MethodResult> compare_modes(const Localizer& localizer, const Sequence& queries,
                                         const CompareOptions& options = {});
 

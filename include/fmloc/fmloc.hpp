@@ -305,22 +305,60 @@ class Localizer {
   std::unique_ptr<Impl> impl_;
 };
 
-// The frames of one camera path, localized in order. What depends on earlier frames lives here:
-// the joint rule's normalizer. One Trajectory per thread; several may share a Localizer.
+// How a Trajectory combines the evidence of its frames (fmloc localize --filter): a hidden Markov
+// model whose states are the map's reference frames. Each frame's scores under the mode become
+// likelihoods exp(score / τ), one temperature τ per mode (S_sem: 0.5, inliers: 4, S_sem + Ŝ_pat:
+// 0.5, cosine: 0.002; chosen on the synthetic floor, see README) over the mode's candidates
+// (semantic, clip-global: the best 64; local, joint: the verified ones), every other reference
+// taking the lowest candidate's. Transitions
+// follow the map's geometry: a Gaussian in the distance of the reference poses with the motion
+// scale as sigma, over each reference's 32 nearest within 3 sigma, cut where the room graph (rooms
+// whose references lie within 1.5 m of each other) does not join the two rooms; without reference
+// poses the same Gaussian along the map's order. A floor of 0.01 of uniform transitions lets the
+// filter recover when the robot is carried elsewhere. A match's score is then its posterior.
+enum class SequenceFilter {
+  None,       // every frame on its own
+  Hmm,        // the forward filter: frame t's posterior uses the frames up to t
+  HmmSmooth,  // forward-backward: Trajectory::whole() gives each frame its posterior given every
+              // frame (Trajectory::localize, online, is the forward filter)
+};
+// "none", "hmm", "hmm-smooth".
+std::string_view sequence_filter_name(SequenceFilter filter);
+// Throws fmloc::Error for any other name.
+SequenceFilter parse_sequence_filter(std::string_view name);
+
+struct TrajectoryOptions {
+  SequenceFilter filter = SequenceFilter::None;
+  // How far the camera moves per frame, metres: the sigma of the transitions' Gaussian. Without
+  // reference poses, in references along the map's order.
+  double filter_motion_m = 1.0;
+  // τ of the emissions, in the units of the mode's score; default: the mode's above. The cosines
+  // of a real CLIP model spread differently from the synthetic sensor's: calibrate it there.
+  std::optional<double> filter_temperature;
+};
+
+// The frames of one camera path, localized in order (time order: see time_order). What depends on
+// earlier frames lives here: the joint rule's normalizer and the sequence filter's belief. One
+// Trajectory per thread; several may share a Localizer, and the map's transitions, computed on a
+// Localizer's first filtered Trajectory, are shared too.
 class Trajectory {
  public:
-  explicit Trajectory(const Localizer& localizer);  // the localizer must outlive it
+  // The localizer must outlive it. Throws fmloc::Error for options out of range, naming them as
+  // TrajectoryOptions::field.
+  explicit Trajectory(const Localizer& localizer, const TrajectoryOptions& options = {});
   ~Trajectory();
   Trajectory(Trajectory&&) noexcept;
   Trajectory& operator=(Trajectory&&) noexcept;
 
-  // The next frame(s), online: frame t uses only frames up to t.
+  // The next frame(s), online: frame t uses only frames up to t (filtered: the forward filter).
   Localization localize(const ImageInput& frame);
   std::vector<Localization> localize(std::span<const ImageInput> frames);
   // Every frame so far, decided over the whole trajectory (joint: normalized by the maximum over
-  // all its frames, the paper's rule and fmloc localize's default; other modes as online).
+  // all its frames, the paper's rule and fmloc localize's default; Hmm: the forward filter over
+  // those scores; HmmSmooth: forward-backward; other modes unfiltered as online).
   std::vector<Localization> whole() const;
   std::size_t size() const;
+  const TrajectoryOptions& options() const;
 
  private:
   struct Impl;

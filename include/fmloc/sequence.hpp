@@ -18,6 +18,7 @@
 //    queries/, no images) is refused with a message saying which folder goes where.
 // Poses are camera-to-world in metres; quaternions are Hamilton, stored x, y, z, w.
 #include <array>
+#include <cstdint>
 #include <filesystem>
 #include <optional>
 #include <span>
@@ -35,6 +36,7 @@ struct Frame {
   std::filesystem::path image;  // the folder joined with name
   std::optional<Pose> pose;
   std::optional<std::string> room;
+  std::optional<std::int64_t> time_ns;  // when the image was taken, where the layout says (TUM)
 };
 
 struct SequenceOptions {
@@ -61,6 +63,11 @@ struct Sequence {
 // count, a wrong header, a quaternion whose norm is off 1 by more than 1e-3 (smaller errors are
 // normalised away), no images at all, an image of a VPR-datasets folder without UTM coordinates.
 Sequence read_sequence(const std::filesystem::path& dir, const SequenceOptions& options = {});
+
+// The frames' indices in the order they were taken, for filtering along the path: TUM by
+// timestamp (equal ones in file order), poses.csv in file order, an image folder by name. Throws
+// fmloc::Error for a VPR-datasets folder, whose images are places, not a path in time.
+std::vector<std::size_t> time_order(const Sequence& sequence);
 
 // Writes the frames as poses.csv (atomically): pose columns when the frames have poses (all or
 // none), a room column when any frame has a room, names quoted where CSV needs it, numbers in the

@@ -7,6 +7,7 @@
 //   fmloc::register_synthetic_models();
 //   const fmloc::SyntheticSequences world = fmloc::write_synthetic_world("demo");
 //   fmloc::build_map(world.reference, "demo/map.sqlite", {.model = fmloc::kSyntheticModel, .labels = ...});
+#include <cstdint>
 #include <filesystem>
 #include <string>
 #include <vector>
@@ -15,6 +16,10 @@ namespace fmloc {
 
 // The model name of the simulated sensor on the office floor.
 inline constexpr const char* kSyntheticModel = "synthetic:office-floor";
+
+// The same floor seen by a sensor with another noise seed (the vision-language and the local-feature
+// noise): "synthetic:office-floor,sensor-seed=N". kSyntheticModel's sensor seed is 11.
+std::string synthetic_model(std::uint64_t sensor_seed);
 
 // Makes "synthetic:..." models known to every fmloc call of the process (idempotent).
 void register_synthetic_models();

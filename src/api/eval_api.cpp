@@ -1,4 +1,6 @@
 // eval.hpp: results evaluated against a map, and every matching mode compared.
+#include <fmt/format.h>
+
 #include <algorithm>
 
 #include "api/internal.hpp"
@@ -30,25 +32,50 @@ EvalResult evaluate(const Map& map, std::span<const ResultRow> results, const Se
 std::vector<MethodResult> compare_modes(const Localizer& localizer, const Sequence& queries,
                                         const CompareOptions& options) {
   const Localizer::Impl& l = LocalizerAccess::impl(localizer);
-  const std::vector<ImageInput> frames = image_inputs(queries.frames);
-  const Evidence evidence = l.gather(frames, 0, true);
+  const bool filtered = std::ranges::any_of(options.filters, [](SequenceFilter f) { return f != SequenceFilter::None; });
+  if (filtered) check_filter_motion(options.filter_motion_m, "CompareOptions");
+  // Filtering runs along the path: the queries in time order.
+  std::vector<std::size_t> order(queries.frames.size());
+  for (std::size_t i = 0; i < order.size(); ++i) order[i] = i;
+  if (filtered) {
+    try {
+      order = time_order(queries);
+    } catch (const Error& e) {
+      throw Error(std::string("CompareOptions::filters: ") + e.what());
+    }
+  }
+  std::vector<Frame> frames;
+  for (const std::size_t q : order) frames.push_back(queries.frames[q]);
+  const Evidence evidence = l.gather(image_inputs(frames), 0, true);
   RankingOptions ranking = l.ranking;
   ranking.top_n = options.top_n.value_or(std::max(ranking.top_n, std::ranges::max(options.eval.recall_ns)));
+  const LocalNormalization normalization = options.online ? LocalNormalization::Online : LocalNormalization::Trajectory;
   const std::vector<MapFrame> references = reference_frames(l.queries->map());
   std::vector<MethodResult> methods;
-  for (const Method method : kMethods) {
-    const std::vector<Ranking> rankings = l.rank(
-        method, evidence, ranking, options.online ? LocalNormalization::Online : LocalNormalization::Trajectory, 0);
+  const auto add = [&](const std::string& name, const std::vector<Ranking>& rankings) {
     std::vector<ResultRow> rows;
     for (std::size_t q = 0; q < rankings.size(); ++q) {
-      if (rankings[q].empty()) rows.push_back({.query = queries.frames[q].name});
+      if (rankings[q].empty()) rows.push_back({.query = frames[q].name});
       for (std::size_t rank = 0; rank < rankings[q].size(); ++rank)
-        rows.push_back({.query = queries.frames[q].name,
+        rows.push_back({.query = frames[q].name,
                         .rank = static_cast<int>(rank) + 1,
                         .reference = references[rankings[q][rank].reference].name});
     }
-    const std::string name(method_name(method));
     methods.emplace_back(name, evaluate_results(references, rows, queries, name, options.eval));
+  };
+  for (const Method method : kMethods) add(std::string(method_name(method)), l.rank(method, evidence, ranking, normalization, 0));
+  for (const SequenceFilter filter : options.filters) {
+    if (filter == SequenceFilter::None) continue;
+    const std::shared_ptr<const TransitionGraph> graph = l.transitions(options.filter_motion_m);
+    for (const Method method : kMethods) {
+      const std::vector<Belief> posteriors =
+          l.posteriors(filter, {.temperature = emission_temperature(method)}, *graph,
+                        l.filter_candidates(method, evidence, normalization, 0));
+      std::vector<Ranking> rankings;
+      for (std::size_t q = 0; q < posteriors.size(); ++q)
+        rankings.push_back(l.posterior_ranking(evidence.descriptions[q], evidence.rooms[q], posteriors[q], ranking.top_n));
+      add(fmt::format("{}+{}", method_name(method), sequence_filter_name(filter)), rankings);
+    }
   }
   return methods;
 }

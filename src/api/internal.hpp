@@ -1,6 +1,7 @@
 #pragma once
 // What the public API's parts share behind fmloc.hpp: the implementations of Map, Localizer and
 // Trajectory, and the model a name resolves to.
+#include <map>
 #include <memory>
 #include <mutex>
 #include <optional>
@@ -9,6 +10,8 @@
 #include <vector>
 
 #include "descriptor/scene_encoder.hpp"
+#include "filter/sequence_filter.hpp"
+#include "filter/transitions.hpp"
 #include "fmloc/fmloc.hpp"
 #include "localize/local_score_sources.hpp"
 #include "localize/map_matcher.hpp"
@@ -74,9 +77,22 @@ struct Localizer::Impl {
   Localization localization(const FrameDescription& description, const Ranking& ranking) const;
   const LocalScoreSource& local_scores() const;  // made on first use
 
+  // Sequence filtering. The candidates of the frames as the filter reads them (kFilterCandidates
+  // or more per frame, no minimum score); the map's transitions for a motion scale, made on first
+  // use and shared; the posteriors of frames from their candidates; a frame's localization from
+  // its posterior (min_score applies to it).
+  std::vector<Ranking> filter_candidates(Method method, const Evidence& evidence, LocalNormalization normalization,
+                                         double prior_local_max) const;
+  std::shared_ptr<const TransitionGraph> transitions(double motion_m) const;
+  std::vector<Belief> posteriors(SequenceFilter filter, const FilterParameters& parameters, const TransitionGraph& graph,
+                                 std::span<const Ranking> candidates) const;
+  Ranking posterior_ranking(const FrameDescription& description, std::span<const float> room, const Belief& posterior,
+                            int top_n) const;
+
  private:
   mutable std::mutex mutex_;
   mutable std::unique_ptr<LocalScoreSource> local_scores_;
+  mutable std::map<double, std::shared_ptr<const TransitionGraph>> transitions_;  // by motion scale
 };
 
 struct LocalizerAccess {
@@ -84,5 +100,7 @@ struct LocalizerAccess {
 };
 
 Method method_of(MatchMode mode);
+// Throws fmloc::Error "Owner::filter_motion_m must ..." for a motion scale out of range.
+void check_filter_motion(double motion_m, const char* owner);
 
 }  // namespace fmloc

@@ -70,6 +70,26 @@ Method method_of(MatchMode mode) {
   throw Error("LocalizerOptions::mode: not a MatchMode");
 }
 
+std::string_view sequence_filter_name(SequenceFilter filter) {
+  switch (filter) {
+    case SequenceFilter::None: return "none";
+    case SequenceFilter::Hmm: return "hmm";
+    case SequenceFilter::HmmSmooth: return "hmm-smooth";
+  }
+  return "?";
+}
+
+SequenceFilter parse_sequence_filter(std::string_view name) {
+  for (const SequenceFilter filter : {SequenceFilter::None, SequenceFilter::Hmm, SequenceFilter::HmmSmooth})
+    if (name == sequence_filter_name(filter)) return filter;
+  throw Error(fmt::format("'{}' is not a sequence filter (none, hmm or hmm-smooth)", name));
+}
+
+void check_filter_motion(double motion_m, const char* owner) {
+  if (!(motion_m > 0 && std::isfinite(motion_m)))
+    throw Error(fmt::format("{}::filter_motion_m must be a positive number of metres per frame, not {}", owner, motion_m));
+}
+
 std::vector<ResultRow> result_rows(std::string_view query, const Localization& localization) {
   std::string objects;
   for (const DetectedObject& o : localization.objects)
@@ -147,6 +167,46 @@ Localization Localizer::Impl::localization(const FrameDescription& description, 
   return out;
 }
 
+std::vector<Ranking> Localizer::Impl::filter_candidates(Method m, const Evidence& evidence,
+                                                        LocalNormalization normalization, double prior_local_max) const {
+  // Every verified candidate of local and joint matching counts; a score matrix's best ones.
+  const RankingOptions candidates{.top_n = std::max({ranking.top_n, kFilterCandidates, 2 * ranking.local_candidates}),
+                                  .min_score = kNoMinScore,
+                                  .local_candidates = ranking.local_candidates};
+  return rank(m, evidence, candidates, normalization, prior_local_max);
+}
+
+std::shared_ptr<const TransitionGraph> Localizer::Impl::transitions(double motion_m) const {
+  const std::lock_guard lock(mutex_);
+  std::shared_ptr<const TransitionGraph>& graph = transitions_[motion_m];
+  if (!graph) {
+    std::vector<ReferencePlace> places;
+    for (const StoredFrame& f : queries->map().frames)
+      places.push_back({f.frame.pose ? std::optional(f.frame.pose->t) : std::nullopt, f.frame.true_room});
+    graph = std::make_shared<const TransitionGraph>(TransitionGraph::of_places(places, motion_m));
+  }
+  return graph;
+}
+
+std::vector<Belief> Localizer::Impl::posteriors(SequenceFilter filter, const FilterParameters& parameters,
+                                                const TransitionGraph& graph, std::span<const Ranking> candidates) const {
+  if (filter == SequenceFilter::HmmSmooth) return smooth(graph, parameters, candidates);
+  ForwardFilter forward(graph, parameters);
+  std::vector<Belief> out;
+  for (const Ranking& frame : candidates) out.push_back(forward.update(frame));
+  return out;
+}
+
+Ranking Localizer::Impl::posterior_ranking(const FrameDescription& description, std::span<const float> room,
+                                           const Belief& posterior, int top_n) const {
+  const MapMatcher::PreparedQuery query = matcher->prepare(description, room);
+  Ranking out;
+  for (const auto& [state, probability] : posterior.most_probable(top_n))
+    out.push_back({state, probability, matcher->similarity(query, state)});
+  if (!out.empty() && out.front().score < ranking.min_score) out.clear();
+  return out;
+}
+
 Localizer::Localizer(const Map& map, const LocalizerOptions& options) : impl_(std::make_unique<Impl>(map)) {
   Impl& l = *impl_;
   const std::shared_ptr<const LoadedMap>& loaded = MapAccess::impl(map).loaded;
@@ -191,36 +251,71 @@ std::vector<Localization> Localizer::localize(std::span<const ImageInput> frames
 
 struct Trajectory::Impl {
   const Localizer::Impl& localizer;
+  TrajectoryOptions options;
   Evidence evidence;
   double local_max = 0;  // joint: the best-match S_pat maximum of the frames so far
+  std::shared_ptr<const TransitionGraph> transitions;  // when filtering
+  FilterParameters parameters;                         // when filtering
+  std::unique_ptr<ForwardFilter> online;               // when filtering: the belief after the frames so far
 };
 
-Trajectory::Trajectory(const Localizer& localizer)
-    : impl_(std::make_unique<Impl>(Impl{LocalizerAccess::impl(localizer), {}, 0})) {}
+Trajectory::Trajectory(const Localizer& localizer, const TrajectoryOptions& options)
+    : impl_(std::make_unique<Impl>(Impl{LocalizerAccess::impl(localizer), options, {}, 0, nullptr, {}, nullptr})) {
+  const Localizer::Impl& l = impl_->localizer;
+  if (sequence_filter_name(options.filter) == "?") throw Error("TrajectoryOptions::filter: not a SequenceFilter");
+  check_filter_motion(options.filter_motion_m, "TrajectoryOptions");
+  if (options.filter_temperature && !(*options.filter_temperature > 0 && std::isfinite(*options.filter_temperature)))
+    throw Error(fmt::format("TrajectoryOptions::filter_temperature must be a positive number, not {}",
+                            *options.filter_temperature));
+  if (options.filter == SequenceFilter::None) return;
+  impl_->transitions = l.transitions(options.filter_motion_m);
+  impl_->parameters.temperature = options.filter_temperature.value_or(emission_temperature(l.method));
+  impl_->online = std::make_unique<ForwardFilter>(*impl_->transitions, impl_->parameters);
+}
 Trajectory::~Trajectory() = default;
 Trajectory::Trajectory(Trajectory&&) noexcept = default;
 Trajectory& Trajectory::operator=(Trajectory&&) noexcept = default;
 
 std::size_t Trajectory::size() const { return impl_->evidence.size(); }
+const TrajectoryOptions& Trajectory::options() const { return impl_->options; }
 
 Localization Trajectory::localize(const ImageInput& frame) { return localize(std::span(&frame, 1)).front(); }
 
 std::vector<Localization> Trajectory::localize(std::span<const ImageInput> frames) {
-  const Localizer::Impl& l = impl_->localizer;
+  Impl& t = *impl_;
+  const Localizer::Impl& l = t.localizer;
   Evidence fresh = l.gather(frames, static_cast<int>(size()), needs_local_scores(l.method));
-  const std::vector<Ranking> rankings = l.rank(l.method, fresh, l.ranking, LocalNormalization::Online, impl_->local_max);
-  if (!fresh.candidates.empty()) impl_->local_max = best_local_max(fresh.candidates, impl_->local_max);
+  std::vector<Ranking> rankings;
+  if (!t.online) {
+    rankings = l.rank(l.method, fresh, l.ranking, LocalNormalization::Online, t.local_max);
+  } else {
+    const std::vector<Ranking> candidates = l.filter_candidates(l.method, fresh, LocalNormalization::Online, t.local_max);
+    for (std::size_t i = 0; i < fresh.size(); ++i)
+      rankings.push_back(l.posterior_ranking(fresh.descriptions[i], fresh.rooms[i], t.online->update(candidates[i]),
+                                             l.ranking.top_n));
+  }
+  if (!fresh.candidates.empty()) t.local_max = best_local_max(fresh.candidates, t.local_max);
   std::vector<Localization> out;
   for (std::size_t i = 0; i < fresh.size(); ++i) out.push_back(l.localization(fresh.descriptions[i], rankings[i]));
-  impl_->evidence.append(std::move(fresh));
+  t.evidence.append(std::move(fresh));
   return out;
 }
 
 std::vector<Localization> Trajectory::whole() const {
-  const Localizer::Impl& l = impl_->localizer;
-  const std::vector<Ranking> rankings = l.rank(l.method, impl_->evidence, l.ranking, LocalNormalization::Trajectory, 0);
+  const Impl& t = *impl_;
+  const Localizer::Impl& l = t.localizer;
+  std::vector<Ranking> rankings;
+  if (!t.transitions) {
+    rankings = l.rank(l.method, t.evidence, l.ranking, LocalNormalization::Trajectory, 0);
+  } else {
+    const std::vector<Ranking> candidates = l.filter_candidates(l.method, t.evidence, LocalNormalization::Trajectory, 0);
+    const std::vector<Belief> posteriors = l.posteriors(t.options.filter, t.parameters, *t.transitions, candidates);
+    for (std::size_t i = 0; i < posteriors.size(); ++i)
+      rankings.push_back(
+          l.posterior_ranking(t.evidence.descriptions[i], t.evidence.rooms[i], posteriors[i], l.ranking.top_n));
+  }
   std::vector<Localization> out;
-  for (std::size_t i = 0; i < rankings.size(); ++i) out.push_back(l.localization(impl_->evidence.descriptions[i], rankings[i]));
+  for (std::size_t i = 0; i < rankings.size(); ++i) out.push_back(l.localization(t.evidence.descriptions[i], rankings[i]));
   return out;
 }
 

@@ -187,6 +187,63 @@ std::string ranking_help() {
          option_line("--local-scores-are-distances", "the file holds distances d; S_pat = 1 / (1 + d)");
 }
 
+std::vector<OptionSpec> with_filter_options(std::vector<OptionSpec> options, bool with_temperature) {
+  for (const char* name : {"filter", "filter-motion"}) options.push_back({name, true});
+  if (with_temperature) options.push_back({"filter-temperature", true});
+  return options;
+}
+
+std::string filter_help(bool with_temperature) {
+  const TrajectoryOptions d;
+  return option_line("--filter F",
+                     "none (default), hmm or hmm-smooth: filter the scores along the query path, an\n"
+                     "                     HMM over the map's references (hmm: forward, frame t uses frames <= t;\n"
+                     "                     hmm-smooth: forward-backward over the whole sequence); score is then\n"
+                     "                     the posterior. The queries must be in time order (not VPR-datasets)") +
+         option_line("--filter-motion M",
+                     fmt::format("metres the camera moves per frame, the transitions' sigma (default {};\n"
+                                 "                     without reference poses: references along the map's order)",
+                                 fixed(d.filter_motion_m))) +
+         (with_temperature ? option_line("--filter-temperature T",
+                                         "tau of the likelihoods exp(score / tau), in the mode's score units\n"
+                                         "                     (default: the mode's, above; calibrate it for a real model)")
+                           : std::string());
+}
+
+namespace {
+
+SequenceFilter parse_filter_flag(const std::string& value) {
+  try {
+    return parse_sequence_filter(value);
+  } catch (const Error& e) {
+    throw Error(std::string("--filter: ") + e.what());
+  }
+}
+
+}  // namespace
+
+TrajectoryOptions trajectory_options(const Args& args) {
+  TrajectoryOptions o;
+  if (const auto filter = args.last("filter")) o.filter = parse_filter_flag(*filter);
+  o.filter_motion_m = args.number("filter-motion", o.filter_motion_m);
+  if (args.last("filter-temperature")) o.filter_temperature = args.number("filter-temperature", 0);
+  return o;
+}
+
+std::vector<SequenceFilter> sequence_filters(const Args& args) {
+  std::vector<SequenceFilter> filters;
+  for (const std::string& value : args.all("filter")) filters.push_back(parse_filter_flag(value));
+  return filters;
+}
+
+std::vector<std::size_t> filter_order(const Sequence& sequence) {
+  try {
+    return time_order(sequence);
+  } catch (const Error& e) {
+    throw Error(std::string("--filter: ") + e.what());
+  }
+}
+
 std::vector<OptionSpec> with_server_options(std::vector<OptionSpec> options) {
   for (const char* name : {"llm-url", "embed-url", "answer-cache", "server-deadline", "config"})
     options.push_back({name, true});

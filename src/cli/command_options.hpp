@@ -29,6 +29,19 @@ std::string match_help();
 // --local-scores-are-distances: how queries are ranked.
 std::vector<OptionSpec> with_ranking_options(std::vector<OptionSpec> options);
 std::string ranking_help();
+// --filter and --filter-motion: sequence filtering along the query path; with_temperature:
+// --filter-temperature too (one trajectory in one mode).
+std::vector<OptionSpec> with_filter_options(std::vector<OptionSpec> options, bool with_temperature = false);
+std::string filter_help(bool with_temperature = false);
+// The last --filter, --filter-motion and --filter-temperature; "--filter: ..." for a name that is
+// not a filter.
+TrajectoryOptions trajectory_options(const Args& args);
+// Every --filter, in order.
+std::vector<SequenceFilter> sequence_filters(const Args& args);
+// The frames' order for filtering (time_order), naming --filter in the error for a sequence
+// without one.
+std::vector<std::size_t> filter_order(const Sequence& sequence);
+
 // --llm-url, --embed-url (where a map's servers are now), --answer-cache and --config.
 std::vector<OptionSpec> with_server_options(std::vector<OptionSpec> options);
 std::string server_help();

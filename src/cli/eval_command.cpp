@@ -39,8 +39,9 @@ options:
 local, joint, clip-global; see fmloc localize --help) and prints one table per room and one of
 Recall@N with them side by side, plus a line for each --results file (NAME=FILE names it), so
 other methods' predictions compare with fmloc's. Writes compare.json to --out-dir. It takes
-localize's matching and model options:
-)" + ranking_help() +
+localize's matching and model options; each --filter hmm or hmm-smooth (repeatable) adds every
+mode once more, filtered along the path ("semantic+hmm", ...; the queries in time order):
+)" + ranking_help() + filter_help() +
          server_help() + engine_help("where the map's model is now, if it moved (the same model)");
 }
 
@@ -73,9 +74,9 @@ std::vector<int> parse_ns(const std::string& text) {
 
 int run_eval(const std::vector<std::string>& argv) {
   const Args args("fmloc eval", argv,
-                  with_server_options(with_engine_options(with_ranking_options(
+                  with_server_options(with_engine_options(with_filter_options(with_ranking_options(
                       {{"map", true}, {"results", true}, {"sequence", true}, {"out-dir", true},
-                       {"recall-distance", true}, {"recall-n", true}, {"compare", false}}))));
+                       {"recall-distance", true}, {"recall-n", true}, {"compare", false}})))));
   if (print_help_if_asked(args, help())) return 0;
   const Map map = Map::open(args.required("map"));
   const std::filesystem::path sequence_dir = args.required("sequence");
@@ -86,7 +87,8 @@ int run_eval(const std::vector<std::string>& argv) {
   if (args.flag("compare")) {
     const Sequence queries = read_queries(map, sequence_dir.string(), true);
     const Localizer localizer(map, localizer_options(args, "eval", &queries));
-    CompareOptions compare{.eval = options, .online = args.flag("online")};
+    CompareOptions compare{.eval = options, .online = args.flag("online"), .filters = sequence_filters(args)};
+    compare.filter_motion_m = args.number("filter-motion", compare.filter_motion_m);
     if (args.last("top-n")) compare.top_n = localizer.options().top_n;
     std::vector<MethodResult> methods = compare_modes(localizer, queries, compare);
     for (const std::string& value : args.all("results")) {
@@ -104,6 +106,8 @@ int run_eval(const std::vector<std::string>& argv) {
     return 0;
   }
 
+  if (args.last("filter") || args.last("filter-motion"))
+    throw Error("--filter and --filter-motion go with --compare (or fmloc localize --filter)");
   const Sequence queries = read_sequence(sequence_dir, {.require_poses = true, .require_image_files = false});
   const std::filesystem::path results_file = args.required("results");
   const EvalResult result = evaluate(map, read_results_csv(results_file), queries, results_file.string(), options);

@@ -31,35 +31,61 @@ the matched reference's: the query's position estimate. A query whose best score
   clip-global  the cosine of the CLIP image embeddings (the global-descriptor baseline)
 On the synthetic world S_pat comes from its simulated local features.
 
+--filter hmm or hmm-smooth follows the robot along its path instead of matching each frame on its
+own: a hidden Markov model whose states are the map's references, with each frame's scores as
+likelihoods exp(score / tau) (tau = 0.5 for S_sem, 4 for inliers, 0.5 for S_sem + S_pat-hat,
+0.002 for the cosine, chosen on the synthetic floor; --filter-temperature sets another) and
+transitions from the map's geometry (a Gaussian of sigma --filter-motion in the distance of
+reference poses, cut between rooms whose references are not within 1.5 m of each other, and a
+floor of 0.01 for a robot carried elsewhere). Rank 1 is then the most probable reference, score
+its posterior, --min-score applies to it. Frames go in time order (TUM by timestamp, poses.csv by
+row, image folders by name); rows are written in the sequence's order.
+
 options:
   --map MAP          the map (fmloc map build)
   --sequence DIR     the query images (poses are not needed)
   --out FILE         the results file (written atomically)
-)") + ranking_help() + server_help() + engine_help("where the map's model is now, if it moved (the same model)");
+)") + ranking_help() + filter_help(true) + server_help() + engine_help("where the map's model is now, if it moved (the same model)");
 }
 
 }  // namespace
 
 int run_localize(const std::vector<std::string>& argv) {
   const Args args("fmloc localize", argv,
-                  with_server_options(with_engine_options(with_ranking_options({{"map", true}, {"sequence", true}, {"out", true}}))));
+                  with_server_options(with_engine_options(with_filter_options(
+                      with_ranking_options({{"map", true}, {"sequence", true}, {"out", true}}), true))));
   if (print_help_if_asked(args, help())) return 0;
   const std::string out_file = args.required("out");
+  const TrajectoryOptions filtering = trajectory_options(args);
+  const bool filtered = filtering.filter != SequenceFilter::None;
+  if (args.flag("online") && filtering.filter == SequenceFilter::HmmSmooth)
+    throw Error("--online and --filter hmm-smooth: smoothing decides every frame over the whole sequence; "
+                "--filter hmm is the online filter");
   const Map map = Map::open(args.required("map"));
   const Sequence sequence = read_queries(map, args.required("sequence"), false);
+  // Filtered, the frames go in time order; the rows keep the sequence's.
+  std::vector<std::size_t> order(sequence.frames.size());
+  for (std::size_t q = 0; q < order.size(); ++q) order[q] = q;
+  if (filtered) order = filter_order(sequence);
+  std::vector<Frame> frames;
+  for (const std::size_t q : order) frames.push_back(sequence.frames[q]);
   const Localizer localizer(map, localizer_options(args, "localize", &sequence));
-  Trajectory trajectory(localizer);
-  const std::vector<Localization> online = trajectory.localize(image_inputs(sequence.frames));
-  const std::vector<Localization> results = args.flag("online") ? online : trajectory.whole();
+  Trajectory trajectory(localizer, filtering);
+  const std::vector<Localization> online = trajectory.localize(image_inputs(frames));
+  const std::vector<Localization> localized = args.flag("online") ? online : trajectory.whole();
+  std::vector<const Localization*> results(localized.size());
+  for (std::size_t q = 0; q < localized.size(); ++q) results[order[q]] = &localized[q];
   std::vector<ResultRow> rows;
   int unknown = 0;
   for (std::size_t q = 0; q < results.size(); ++q) {
-    unknown += !results[q].known();
-    for (ResultRow& row : result_rows(sequence.frames[q].name, results[q])) rows.push_back(std::move(row));
+    unknown += !results[q]->known();
+    for (ResultRow& row : result_rows(sequence.frames[q].name, *results[q])) rows.push_back(std::move(row));
   }
   write_results_csv(out_file, rows);
+  std::string method(match_mode_name(localizer.options().mode));
+  if (filtered) method += fmt::format("+{}", sequence_filter_name(filtering.filter));
   std::fprintf(stderr, "localize: %zu queries against %zu references (%s), %d unknown; wrote %s\n", results.size(),
-               map.size(), std::string(match_mode_name(localizer.options().mode)).c_str(), unknown, out_file.c_str());
+               map.size(), method.c_str(), unknown, out_file.c_str());
   return 0;
 }
 

@@ -104,7 +104,8 @@ class FrameList {
  public:
   FrameList(const fs::path& dir, bool require_image_files) : dir_(dir), require_image_files_(require_image_files) {}
 
-  void add(const Location& where, const std::string& name, std::optional<Pose> pose, std::optional<std::string> room) {
+  void add(const Location& where, const std::string& name, std::optional<Pose> pose, std::optional<std::string> room,
+           std::optional<std::int64_t> time_ns = std::nullopt) {
     if (name.empty()) where.fail("empty image name");
     const fs::path relative(name);
     if (relative.is_absolute()) where.fail("image " + as_quoted(name) + " is not a path relative to the folder");
@@ -114,7 +115,7 @@ class FrameList {
     // "a.jpg" and "./a.jpg" are the same image.
     const auto [first, fresh] = first_line_.try_emplace(relative.lexically_normal().string(), where.line);
     if (!fresh) where.fail(fmt::format("image {} is listed twice (first on line {})", as_quoted(name), first->second));
-    Frame frame{name, dir_ / relative, std::move(pose), std::move(room)};
+    Frame frame{name, dir_ / relative, std::move(pose), std::move(room), time_ns};
     std::error_code ec;
     if (require_image_files_ && !fs::is_regular_file(frame.image, ec)) where.fail("image " + as_quoted(name) + " does not exist");
     frames_.push_back(std::move(frame));
@@ -258,7 +259,7 @@ std::vector<Frame> read_tum(const fs::path& dir, const SequenceOptions& options)
       }
       pose = nearest.pose;
     }
-    frames.add(where, name, pose, std::nullopt);
+    frames.add(where, name, pose, std::nullopt, time_ns);
   }
   std::vector<Frame> result = frames.take();
   if (result.empty())
@@ -348,6 +349,20 @@ Sequence read_sequence(const fs::path& dir, const SequenceOptions& options) {
   if (options.require_poses && !sequence.has_poses())
     throw Error(dir.string() + ": no poses (poses.csv with tx..qw columns or TUM groundtruth.txt); eval needs them");
   return sequence;
+}
+
+std::vector<std::size_t> time_order(const Sequence& sequence) {
+  if (sequence.layout == SequenceLayout::VprDatasets)
+    throw Error(fmt::format("{}: a VPR-datasets folder has no frame order (its images are places, not a path in time); "
+                            "filtering along a path needs frames in time order: poses.csv, TUM rgb.txt, or images "
+                            "named in order",
+                            sequence.dir.string()));
+  std::vector<std::size_t> order(sequence.frames.size());
+  for (std::size_t i = 0; i < order.size(); ++i) order[i] = i;
+  std::ranges::stable_sort(order, [&](std::size_t a, std::size_t b) {
+    return sequence.frames[a].time_ns.value_or(0) < sequence.frames[b].time_ns.value_or(0);
+  });
+  return order;
 }
 
 void write_poses_csv(const fs::path& file, std::span<const Frame> frames) {

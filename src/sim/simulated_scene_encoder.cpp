@@ -1,9 +1,11 @@
 #include "sim/simulated_scene_encoder.hpp"
 
 #include <algorithm>
+#include <charconv>
 #include <cmath>
 #include <fmt/format.h>
 #include <fmt/ranges.h>
+#include <optional>
 #include <set>
 #include <system_error>
 
@@ -111,18 +113,47 @@ Matrix SimulatedSceneEncoder::encode_frames(std::span<const ImageInput> frames) 
 
 std::unique_ptr<LocalScores> SimulatedSceneEncoder::simulated_local_scores(std::span<const std::string> queries,
                                                                           std::span<const std::string> references) const {
-  return std::make_unique<SimulatedLocalScores>(world_, queries, references);
+  return std::make_unique<SimulatedLocalScores>(world_, queries, references,
+                                                LocalSensorOptions{.seed = options_.seed + kLocalSeedOffset});
 }
 
+namespace {
+
+constexpr std::string_view kSensorSeedField = ",sensor-seed=";
+
+// The sensor seed a spec names after its world (kSyntheticModel,sensor-seed=N), if any.
+std::optional<std::uint64_t> spec_sensor_seed(std::string_view model_spec) {
+  const auto fail = [&](const char* why) {
+    return Error(fmt::format("model '{}': {} (the synthetic models are {} and {}N)", model_spec, why, kSyntheticModel,
+                             std::string(kSyntheticModel) + std::string(kSensorSeedField)));
+  };
+  if (!model_spec.starts_with(kSyntheticModelPrefix)) throw fail("not a synthetic model");
+  if (model_spec == kSyntheticModel) return std::nullopt;
+  const std::string_view seeded = std::string_view(kSyntheticModel);
+  if (!model_spec.starts_with(seeded) || !model_spec.substr(seeded.size()).starts_with(kSensorSeedField))
+    throw fail("no such synthetic world");
+  const std::string_view digits = model_spec.substr(seeded.size() + kSensorSeedField.size());
+  std::uint64_t seed = 0;
+  const auto [end, ec] = std::from_chars(digits.data(), digits.data() + digits.size(), seed);
+  if (digits.empty() || ec != std::errc() || end != digits.data() + digits.size())
+    throw fail("the sensor seed is not a non-negative integer");
+  return seed;
+}
+
+}  // namespace
+
 std::unique_ptr<SimulatedSceneEncoder> make_simulated_scene_encoder(std::string_view model_spec, SensorOptions options) {
+  if (const auto seed = spec_sensor_seed(model_spec)) options.seed = *seed;
   return std::make_unique<SimulatedSceneEncoder>(synthetic_world(model_spec), options);
 }
 
 SyntheticWorld synthetic_world(std::string_view model_spec) {
-  if (model_spec == kSyntheticModel) return SyntheticWorld::office_floor(7);
-  if (model_spec.starts_with(kSyntheticModelPrefix))
-    throw Error(fmt::format("model '{}': no such synthetic world (the one there is: {})", model_spec, kSyntheticModel));
-  throw Error(fmt::format("model '{}' is not a synthetic model (the one there is: {})", model_spec, kSyntheticModel));
+  spec_sensor_seed(model_spec);
+  return SyntheticWorld::office_floor(7);
+}
+
+std::string synthetic_model(std::uint64_t sensor_seed) {
+  return fmt::format("{}{}{}", kSyntheticModel, kSensorSeedField, sensor_seed);
 }
 
 void write_synthetic_sequences(const SyntheticWorld& world, const std::filesystem::path& dir) {

@@ -18,7 +18,9 @@
 //    room cosine, on each hashed axis base_cosine plus noise. Not normalised: its dot product with a
 //    text embedding is the cosine itself (with a label's, exactly the sensor's cosine).
 // Frames are looked up by ImageInput::name among the world's reference and query runs ("ref_0000.png",
-// "query_0000.png"); their files, poses and rooms are not read.
+// "query_0000.png"); their files, poses and rooms are not read. Its simulated local features are
+// seeded with the sensor's seed + kLocalSeedOffset (13 for the default 11), so one sensor seed
+// draws both kinds of noise.
 #include <cstdint>
 #include <filesystem>
 #include <memory>
@@ -40,6 +42,7 @@ inline constexpr std::string_view kSyntheticModelPrefix = "synthetic:";
 class SimulatedSceneEncoder : public SceneEncoder {
  public:
   static constexpr int hashed_dims = 64;
+  static constexpr std::uint64_t kLocalSeedOffset = 2;
   static constexpr float room_axis_weight = 0.8f, room_objects_weight = 0.6f;
 
   // Throws fmloc::Error for sensor options outside their ranges.
@@ -74,8 +77,9 @@ class SimulatedSceneEncoder : public SceneEncoder {
   std::vector<std::vector<float>> room_texts_;         // per room: its text embedding
 };
 
-// The encoder a "synthetic:..." model spec names: kSyntheticModel is the only one. Throws
-// fmloc::Error for any other spec.
+// The encoder a "synthetic:..." model spec names: kSyntheticModel, or synthetic_model(seed) for the
+// same world with another sensor seed (which replaces options.seed). Throws fmloc::Error for any
+// other spec.
 std::unique_ptr<SimulatedSceneEncoder> make_simulated_scene_encoder(std::string_view model_spec, SensorOptions options = {});
 // The world such a spec names, with the same errors.
 SyntheticWorld synthetic_world(std::string_view model_spec);

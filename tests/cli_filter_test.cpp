@@ -1,0 +1,173 @@
+// End-to-end tests of sequence filtering (fmloc localize --filter, fmloc eval --compare --filter)
+// on the synthetic world: the results file's format, the online filter's causality, the order of
+// the frames, and the errors for options and sequences the filter cannot take.
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <map>
+
+#include "fmloc/results.hpp"
+#include "fmloc/sequence.hpp"
+#include "sim/simulated_scene_encoder.hpp"
+#include "test_support.hpp"
+
+namespace fmloc {
+namespace {
+
+namespace fs = std::filesystem;
+using test::run_cli;
+
+class FilterCli : public ::testing::Test {
+ protected:
+  static void SetUpTestSuite() {
+    dir_ = new test::TempDir;
+    write_synthetic_sequences(synthetic_world(kSyntheticModel), dir_->path());
+    const auto built = run_cli({"map", "build", "--model", std::string(kSyntheticModel), "--sequence",
+                                (dir_->path() / "reference").string(), "--out", map()});
+    ASSERT_EQ(built.exit_code, 0) << built.err;
+  }
+  static void TearDownTestSuite() { delete dir_; }
+
+  static std::string map() { return (dir_->path() / "map.sqlite").string(); }
+  static fs::path query() { return dir_->path() / "query"; }
+  static fs::path file(const std::string& name) { return dir_->path() / name; }
+
+  // localize on `sequence` with the extra arguments; the rows of its results file.
+  static std::vector<ResultRow> localize(const fs::path& sequence, const std::string& out, std::vector<std::string> extra) {
+    std::vector<std::string> args = {"localize", "--map", map(), "--sequence", sequence.string(), "--out", file(out).string()};
+    args.insert(args.end(), extra.begin(), extra.end());
+    const auto result = run_cli(args);
+    EXPECT_EQ(result.exit_code, 0) << result.err;
+    return result.exit_code == 0 ? read_results_csv(file(out)) : std::vector<ResultRow>{};
+  }
+
+  // The first `count` frames of the query run, in their order, as a sequence of their own.
+  static fs::path first_queries(std::size_t count, const std::string& name) {
+    const Sequence all = read_sequence(query(), {.require_image_files = false});
+    const fs::path dir = file(name);
+    fs::create_directories(dir);
+    write_poses_csv(dir / "poses.csv", std::span(all.frames).first(count));
+    return dir;
+  }
+
+  static test::TempDir* dir_;
+};
+
+test::TempDir* FilterCli::dir_ = nullptr;
+
+TEST_F(FilterCli, ScoresArePosteriorsRankedByProbability) {
+  for (const std::string filter : {"hmm", "hmm-smooth"}) {
+    const std::vector<ResultRow> rows = localize(query(), filter + ".csv", {"--filter", filter, "--top-n", "4"});
+    ASSERT_EQ(rows.size(), 400u) << filter;
+    std::map<std::string, double> total;
+    for (std::size_t i = 0; i < rows.size(); ++i) {
+      ASSERT_TRUE(rows[i].reference) << filter << " " << rows[i].query;
+      EXPECT_EQ(rows[i].rank, static_cast<int>(i % 4) + 1);
+      EXPECT_GT(rows[i].score, 0);
+      EXPECT_LE(rows[i].score, 1);
+      if (rows[i].rank > 1) EXPECT_LE(rows[i].score, rows[i - 1].score) << filter << " " << rows[i].query;
+      total[rows[i].query] += rows[i].score;
+      EXPECT_TRUE(rows[i].pose.has_value());
+    }
+    ASSERT_EQ(total.size(), 100u);
+    for (const auto& [q, p] : total) EXPECT_LE(p, 1 + 1e-9) << q;
+  }
+}
+
+TEST_F(FilterCli, MinScoreAppliesToThePosterior) {
+  const std::vector<ResultRow> rows = localize(query(), "min.csv", {"--filter", "hmm", "--top-n", "1", "--min-score", "0.5"});
+  const std::vector<ResultRow> all = localize(query(), "all.csv", {"--filter", "hmm", "--top-n", "1"});
+  ASSERT_EQ(rows.size(), all.size());
+  int unknown = 0;
+  for (std::size_t i = 0; i < rows.size(); ++i) {
+    EXPECT_EQ(rows[i].reference.has_value(), all[i].score >= 0.5) << rows[i].query;
+    unknown += !rows[i].reference;
+  }
+  EXPECT_GT(unknown, 0);
+  EXPECT_LT(unknown, 100);
+}
+
+// The forward filter is online: a frame's result does not depend on the frames after it. Smoothing
+// uses them.
+TEST_F(FilterCli, TheForwardFilterUsesOnlyEarlierFrames) {
+  const fs::path half = first_queries(50, "half");
+  for (const std::string mode : {"semantic", "local", "joint", "clip-global"}) {
+    const std::vector<std::string> options = {"--filter", "hmm", "--top-n", "1", "--online", "--mode", mode};
+    const std::vector<ResultRow> whole = localize(query(), "whole.csv", options), part = localize(half, "part.csv", options);
+    ASSERT_EQ(part.size(), 50u) << mode;
+    for (std::size_t i = 0; i < part.size(); ++i) {
+      EXPECT_EQ(part[i].reference, whole[i].reference) << mode << " " << part[i].query;
+      EXPECT_DOUBLE_EQ(part[i].score, whole[i].score) << mode << " " << part[i].query;
+    }
+  }
+  const std::vector<ResultRow> whole = localize(query(), "whole.csv", {"--filter", "hmm-smooth", "--top-n", "1"}),
+                               part = localize(half, "part.csv", {"--filter", "hmm-smooth", "--top-n", "1"});
+  int differ = 0;
+  for (std::size_t i = 0; i < part.size(); ++i) differ += part[i].score != whole[i].score;
+  EXPECT_GT(differ, 0) << "smoothing looks ahead";
+}
+
+// The frames are filtered in time order whatever the file's order; the rows keep the file's.
+TEST_F(FilterCli, FramesGoInTimeOrderAndRowsInTheFilesOrder) {
+  const Sequence all = read_sequence(query(), {.require_image_files = false});
+  const fs::path tum = file("tum"), shuffled = file("tum-shuffled");
+  for (const fs::path& dir : {tum, shuffled}) fs::create_directories(dir);
+  std::string rgb, reversed;
+  for (std::size_t i = 0; i < all.frames.size(); ++i) {
+    const std::string line = std::to_string(1000 + i) + ".5 " + all.frames[i].name + "\n";
+    rgb += line;
+    reversed = line + reversed;
+  }
+  test::write_bytes(tum / "rgb.txt", rgb);
+  test::write_bytes(shuffled / "rgb.txt", reversed);
+  const std::vector<ResultRow> in_order = localize(tum, "tum.csv", {"--filter", "hmm", "--top-n", "1"}),
+                               backwards = localize(shuffled, "shuffled.csv", {"--filter", "hmm", "--top-n", "1"});
+  ASSERT_EQ(in_order.size(), 100u);
+  ASSERT_EQ(backwards.size(), 100u);
+  for (std::size_t i = 0; i < 100; ++i) {
+    const ResultRow& row = backwards[99 - i];
+    EXPECT_EQ(row.query, in_order[i].query);
+    EXPECT_EQ(row.reference, in_order[i].reference) << row.query;
+    EXPECT_DOUBLE_EQ(row.score, in_order[i].score) << row.query;
+  }
+}
+
+TEST_F(FilterCli, RefusesWhatItCannotFilter) {
+  const auto fails = [&](std::vector<std::string> extra, const fs::path& sequence) {
+    std::vector<std::string> args = {"localize", "--map", map(), "--sequence", sequence.string(), "--out",
+                                     file("refused.csv").string()};
+    args.insert(args.end(), extra.begin(), extra.end());
+    const auto result = run_cli(args);
+    EXPECT_NE(result.exit_code, 0);
+    EXPECT_FALSE(fs::exists(file("refused.csv")));
+    return result.err;
+  };
+  EXPECT_NE(fails({"--filter", "kalman"}, query()).find("--filter: 'kalman' is not a sequence filter"), std::string::npos);
+  EXPECT_NE(fails({"--filter", "hmm", "--filter-motion", "0"}, query()).find("--filter-motion"), std::string::npos);
+  EXPECT_NE(fails({"--filter", "hmm", "--filter-motion", "-1"}, query()).find("--filter-motion"), std::string::npos);
+  EXPECT_NE(fails({"--filter", "hmm-smooth", "--online"}, query()).find("--filter hmm is the online filter"),
+            std::string::npos);
+  // A VPR-datasets query folder holds places, not a path in time.
+  const fs::path vpr = file("vpr");
+  fs::create_directories(vpr);
+  test::write_bytes(vpr / "@0543256.96@4180019.62@10@S@037.75802@-122.51009@@@@@@@@@.jpg", "");
+  const std::string err = fails({"--filter", "hmm"}, vpr);
+  EXPECT_NE(err.find("--filter: "), std::string::npos) << err;
+  EXPECT_NE(err.find("VPR-datasets folder has no frame order"), std::string::npos) << err;
+}
+
+TEST_F(FilterCli, CompareAddsTheFilteredModes) {
+  const auto result = run_cli({"eval", "--compare", "--map", map(), "--sequence", query().string(), "--out-dir",
+                               file("compare").string(), "--filter", "hmm", "--filter", "hmm-smooth"});
+  ASSERT_EQ(result.exit_code, 0) << result.err;
+  for (const std::string mode : {"semantic", "local", "joint", "clip-global"})
+    for (const std::string filter : {"", "+hmm", "+hmm-smooth"})
+      EXPECT_NE(result.out.find("\n| " + mode + filter + " |"), std::string::npos) << mode + filter << "\n" << result.out;
+  const auto bad = run_cli({"eval", "--map", map(), "--sequence", query().string(), "--results", file("x.csv").string(),
+                            "--filter", "hmm"});
+  EXPECT_NE(bad.exit_code, 0);
+  EXPECT_NE(bad.err.find("--filter and --filter-motion go with --compare"), std::string::npos) << bad.err;
+}
+
+}  // namespace
+}  // namespace fmloc
