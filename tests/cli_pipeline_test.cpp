@@ -252,12 +252,15 @@ TEST(CliPipeline, DemoRunsEveryStageOnTheSyntheticWorld) {
   EXPECT_NE(demo.out.find("SYNTHETIC"), std::string::npos);
   EXPECT_NE(demo.out.find("| FM-Loc, all labels |"), std::string::npos) << demo.out;
   EXPECT_NE(demo.out.find("| random match |"), std::string::npos);
-  // stderr is no terminal here: a step that takes well under 10 s shows only its final line.
-  for (const std::string step : {"map build: ", "eval verify: ", "eval: "}) {
+  EXPECT_NE(demo.out.find("| semantic+hmm |"), std::string::npos) << demo.out;
+  EXPECT_NE(demo.out.find("| joint+hmm-smooth |"), std::string::npos) << demo.out;
+  // stderr is no terminal here: a step that takes well under 10 s shows only its final line (the
+  // comparisons, without and with the filter, run twice).
+  for (const auto& [step, count] : {std::pair<std::string, int>{"map build: ", 1}, {"eval verify: ", 2}, {"eval: ", 2}}) {
     int lines = 0;
     std::istringstream err(demo.err);
     for (std::string line; std::getline(err, line);) lines += line.starts_with(step) && line.find(" images (") != std::string::npos;
-    EXPECT_EQ(lines, 1) << step << "\n" << demo.err;
+    EXPECT_EQ(lines, count) << step << "\n" << demo.err;
   }
   for (const char* file : {"map.sqlite", "results.csv", "eval.csv", "eval.json", "landmarks.txt", "reference/poses.csv"})
     EXPECT_TRUE(fs::exists(dir / file)) << file;

@@ -18,9 +18,9 @@ namespace {
 constexpr const char* kHelp = R"(usage: fmloc demo [--out-dir DIR]
 
 Runs map build, localize, eval, landmarks learn and eval --compare (semantic, local-feature,
-joint and CLIP-global matching) on the synthetic office floor (a kitchen, a
-hallway, a conference room and an office; 200 reference and 100 query poses; objects that stay,
-repeat and move) with a simulated vision-language sensor instead of CLIP, and prints the tables.
+joint and CLIP-global matching, each also with the sequence filter) on the synthetic office floor
+(a kitchen, a hallway, a conference room and an office; 200 reference and 100 query poses;
+objects that stay, repeat and move) with a simulated vision-language sensor instead of CLIP, and prints the tables.
 The numbers are synthetic: they show the pipeline working, not how well CLIP localizes.
 
 options:
@@ -86,6 +86,10 @@ int run_demo(const std::vector<std::string>& argv) {
   std::fputs(comparison_markdown(methods).c_str(), stdout);
   heading("Semantic, local-feature, joint and CLIP-global matching (synthetic; simulated local features)");
   run_eval({"--compare", "--map", map, "--sequence", query, "--out-dir", dir.string()});
+  // The query run moves 1.36 m per frame on average: the motion scale chosen on other sensor seeds.
+  heading("Every mode with the sequence filter (synthetic): hmm online, hmm-smooth offline");
+  run_eval({"--compare", "--map", map, "--sequence", query, "--out-dir", (dir / "filter").string(), "--filter", "hmm",
+            "--filter", "hmm-smooth", "--filter-motion", "1.5"});
   return 0;
 }
 
