@@ -6,6 +6,7 @@
 #include <algorithm>
 #include <map>
 
+#include "fmloc/fmloc.hpp"
 #include "fmloc/results.hpp"
 #include "fmloc/sequence.hpp"
 #include "sim/simulated_scene_encoder.hpp"
@@ -147,6 +148,8 @@ TEST_F(FilterCli, RefusesWhatItCannotFilter) {
   EXPECT_NE(fails({"--filter", "hmm", "--filter-motion", "-1"}, query()).find("--filter-motion"), std::string::npos);
   EXPECT_NE(fails({"--filter", "hmm-smooth", "--online"}, query()).find("--filter hmm is the online filter"),
             std::string::npos);
+  const std::string temperature = fails({"--filter", "hmm", "--filter-temperature", "0"}, query());
+  EXPECT_NE(temperature.find("--filter-temperature must be a positive number"), std::string::npos) << temperature;
   // A VPR-datasets query folder holds places, not a path in time.
   const fs::path vpr = file("vpr");
   fs::create_directories(vpr);
@@ -154,6 +157,20 @@ TEST_F(FilterCli, RefusesWhatItCannotFilter) {
   const std::string err = fails({"--filter", "hmm"}, vpr);
   EXPECT_NE(err.find("--filter: "), std::string::npos) << err;
   EXPECT_NE(err.find("VPR-datasets folder has no frame order"), std::string::npos) << err;
+}
+
+// --filter-temperature replaces the mode's: a flatter likelihood changes the posteriors.
+TEST_F(FilterCli, TemperatureSetsTheLikelihoodsSharpness) {
+  const std::vector<ResultRow> sharp = localize(query(), "sharp.csv", {"--filter", "hmm", "--top-n", "1"}),
+                               flat = localize(query(), "flat.csv",
+                                               {"--filter", "hmm", "--top-n", "1", "--filter-temperature", "5"});
+  ASSERT_EQ(sharp.size(), flat.size());
+  double sharp_total = 0, flat_total = 0;
+  for (std::size_t i = 0; i < sharp.size(); ++i) {
+    sharp_total += sharp[i].score;
+    flat_total += flat[i].score;
+  }
+  EXPECT_LT(flat_total, sharp_total / 2) << "a flatter likelihood spreads the posterior";
 }
 
 TEST_F(FilterCli, CompareAddsTheFilteredModes) {
@@ -167,6 +184,38 @@ TEST_F(FilterCli, CompareAddsTheFilteredModes) {
                             "--filter", "hmm"});
   EXPECT_NE(bad.exit_code, 0);
   EXPECT_NE(bad.err.find("--filter and --filter-motion go with --compare"), std::string::npos) << bad.err;
+}
+
+// The API names its options in errors.
+TEST_F(FilterCli, TrajectoryOptionsOutOfRangeAreNamed) {
+  const Map opened = Map::open(map());
+  const Localizer localizer(opened);
+  EXPECT_NE(test::error_of([&] { Trajectory(localizer, {.filter = SequenceFilter::Hmm, .filter_motion_m = 0}); })
+                .find("TrajectoryOptions::filter_motion_m must be a positive number"),
+            std::string::npos);
+  EXPECT_NE(test::error_of([&] { Trajectory(localizer, {.filter = SequenceFilter::Hmm, .filter_temperature = -1}); })
+                .find("TrajectoryOptions::filter_temperature must be a positive number"),
+            std::string::npos);
+  EXPECT_NE(test::error_of([] { parse_sequence_filter("hmm2"); }).find("'hmm2' is not a sequence filter"), std::string::npos);
+  EXPECT_EQ(parse_sequence_filter(sequence_filter_name(SequenceFilter::HmmSmooth)), SequenceFilter::HmmSmooth);
+  // Filtering unfiltered is every frame on its own, as without options.
+  Trajectory plain(localizer), none(localizer, {.filter = SequenceFilter::None});
+  const Sequence queries = read_sequence(query(), {.require_image_files = false});
+  const std::vector<ImageInput> frames = image_inputs(std::span(queries.frames).first(10));
+  const std::vector<Localization> a = plain.localize(frames), b = none.localize(frames);
+  for (std::size_t i = 0; i < a.size(); ++i) EXPECT_EQ(a[i].matches.at(0).reference, b[i].matches.at(0).reference);
+}
+
+TEST(TimeOrder, TumByTimestampOthersInTheirOrder) {
+  const test::TempDir dir;
+  test::write_bytes(dir / "rgb.txt", "3.0 c.png\n1.0 a.png\n2.0 b.png\n1.0 d.png\n");
+  for (const char* name : {"a.png", "b.png", "c.png", "d.png"}) test::write_bytes(dir / name, "");
+  const Sequence tum = read_sequence(dir.path(), {.require_image_files = false});
+  EXPECT_EQ(time_order(tum), (std::vector<std::size_t>{1, 3, 2, 0}));  // equal timestamps in file order
+  EXPECT_EQ(tum.frames[0].time_ns, 3'000'000'000);
+  Sequence vpr = tum;
+  vpr.layout = SequenceLayout::VprDatasets;
+  EXPECT_NE(test::error_of([&] { time_order(vpr); }).find("has no frame order"), std::string::npos);
 }
 
 }  // namespace
