@@ -199,7 +199,8 @@ std::string filter_help(bool with_temperature) {
                      "none (default), hmm or hmm-smooth: filter the scores along the query path, an\n"
                      "                     HMM over the map's references (hmm: forward, frame t uses frames <= t;\n"
                      "                     hmm-smooth: forward-backward over the whole sequence); score is then\n"
-                     "                     the posterior. The queries must be in time order (not VPR-datasets)") +
+                     "                     the posterior. Frames are taken in time order; a VPR-datasets folder,\n"
+                     "                     which has none, is refused") +
          option_line("--filter-motion M",
                      fmt::format("metres the camera moves per frame, the transitions' sigma (default {};\n"
                                  "                     without reference poses: references along the map's order)",
