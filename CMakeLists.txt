@@ -73,6 +73,7 @@ set(FMLOC_SOURCES
   src/localize/local_score_sources.cpp src/localize/map_matcher.cpp src/localize/map_queries.cpp
   src/localize/method_rankings.cpp src/localize/results_file.cpp
   src/filter/sequence_filter.cpp src/filter/transitions.cpp
+  src/align/trajectory_alignment.cpp
   src/landmarks/landmark_study.cpp
   src/eval/evaluation.cpp src/eval/evaluation_text.cpp src/eval/results_evaluation.cpp
   src/report/html_report.cpp src/report/thumbnail.cpp
@@ -110,7 +111,7 @@ target_link_libraries(fmloc_sim PUBLIC fmloc PRIVATE nlohmann_json::nlohmann_jso
 
 add_executable(fmloc_cli
   src/cli/main.cpp src/cli/args.cpp src/cli/option_names.cpp src/cli/progress.cpp src/cli/command_options.cpp
-  src/cli/bench_command.cpp src/cli/demo_command.cpp src/cli/embed_command.cpp src/cli/eval_command.cpp
+  src/cli/align_command.cpp src/cli/bench_command.cpp src/cli/demo_command.cpp src/cli/embed_command.cpp src/cli/eval_command.cpp
   src/cli/landmarks_command.cpp src/cli/localize_command.cpp src/cli/map_command.cpp src/cli/models_command.cpp
   src/cli/report_command.cpp src/cli/tokenize_command.cpp)
 set_target_properties(fmloc_cli PROPERTIES OUTPUT_NAME fmloc)

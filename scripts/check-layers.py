@@ -13,13 +13,14 @@ import re
 import sys
 
 LAYERS = ["io", "image", "clip", "sequence", "features", "descriptor", "match", "llm", "map", "hub",
-          "localize", "filter", "landmarks", "eval", "report", "api", "cli"]
+          "localize", "filter", "align", "landmarks", "eval", "report", "api", "cli"]
 PUBLIC = {  # public header -> the layer it belongs to
     "error.hpp": "io", "pose.hpp": "io", "log.hpp": "io", "files.hpp": "io", "version.hpp": "io",
     "image.hpp": "image", "clip_geometry.hpp": "clip", "clip.hpp": "clip", "sequence.hpp": "sequence",
     "prompts.hpp": "descriptor", "results.hpp": "localize", "hub.hpp": "hub",
     "evaluation.hpp": "eval", "report.hpp": "report",
     "fmloc.hpp": "api", "eval.hpp": "api", "landmarks.hpp": "api",
+    "align.hpp": "align",
     "synthetic.hpp": "sim",
 }
 SIDE = "sim"

@@ -12,6 +12,7 @@ int run_bench(const std::vector<std::string>& args);
 int run_map(const std::vector<std::string>& args);
 int run_localize(const std::vector<std::string>& args);
 int run_eval(const std::vector<std::string>& args);
+int run_align(const std::vector<std::string>& args);
 int run_landmarks(const std::vector<std::string>& args);
 int run_demo(const std::vector<std::string>& args);
 int run_models(const std::vector<std::string>& args);

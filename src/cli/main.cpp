@@ -24,6 +24,7 @@ commands:
   map       build a map from a reference sequence (build), inspect it (info, export), add labels
   localize  match a query sequence against a map, write RESULTS.csv
   eval      the paper's table: mean error and room detection per room, Recall@N
+  align     move a query recording's poses into the reference recording's frame (image pairs)
   report    an HTML page of a results file: the table, a trajectory plot, query/match thumbnails
   landmarks learn which labels matter (leave-one-label-out), write a landmark list
   models    download a CLIP model from the Hugging Face hub (models pull REPO_ID)
@@ -60,6 +61,7 @@ int main(int argc, char** argv) {
     if (command == "map") return fmloc::cli::run_map(args);
     if (command == "localize") return fmloc::cli::run_localize(args);
     if (command == "eval") return fmloc::cli::run_eval(args);
+    if (command == "align") return fmloc::cli::run_align(args);
     if (command == "report") return fmloc::cli::run_report(args);
     if (command == "landmarks") return fmloc::cli::run_landmarks(args);
     if (command == "embed") return fmloc::cli::run_embed(args);
