@@ -30,6 +30,7 @@ from ._fmloc import (
     Trajectory,
     __version__,
     add_labels,
+    align_trajectories,
     build_map,
     compare_modes,
     comparison_markdown,
@@ -46,6 +47,7 @@ from ._fmloc import (
     recall_comparison_markdown,
     suggest_labels,
     test_landmarks,
+    time_order,
     to_markdown,
     write_results_csv,
 )

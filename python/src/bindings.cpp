@@ -13,6 +13,7 @@
 #include <memory>
 #include <optional>
 
+#include "fmloc/align.hpp"
 #include "fmloc/clip.hpp"
 #include "fmloc/eval.hpp"
 #include "fmloc/fmloc.hpp"
@@ -312,6 +313,7 @@ PYBIND11_MODULE(_fmloc, m) {
       .def_readonly("images", &FrameTable::images, "image paths")
       .def_readonly("poses", &FrameTable::poses, "float64 [N, 7]: tx, ty, tz, qx, qy, qz, qw (camera-to-world); NaN rows without a pose")
       .def_readonly("rooms", &FrameTable::rooms, "ground-truth rooms, None where not annotated")
+      .def_readonly("times_ns", &FrameTable::times_ns, "when each image was taken (TUM), None where not known")
       .def("__len__", [](const FrameTable& t) { return t.names.size(); });
 
   // ---- Clip ----
@@ -551,9 +553,24 @@ Local and joint verify only each frame's candidates; the other references are Na
       .def_property_readonly("map", [](const PythonLocalizer& l) { return l.localizer->map(); });
 
   py::class_<PythonTrajectory>(m, "Trajectory", R"(The frames of one camera path, localized in order: frame t uses
-only frames up to t (the joint rule's running normalizer). One per thread; several may share a Localizer.)")
-      .def(py::init([](const PythonLocalizer& l) { return std::make_unique<PythonTrajectory>(PythonTrajectory{l, Trajectory(*l.localizer)}); }),
-           py::arg("localizer"), py::keep_alive<1, 2>())
+only frames up to t (the joint rule's running normalizer, the filter's belief). One per thread; several may
+share a Localizer.)")
+      .def(py::init([](const PythonLocalizer& l, const std::string& filter, double filter_motion_m,
+                       std::optional<double> filter_temperature) {
+             const TrajectoryOptions o{.filter = parse_sequence_filter(filter), .filter_motion_m = filter_motion_m,
+                                       .filter_temperature = filter_temperature};
+             return std::make_unique<PythonTrajectory>(PythonTrajectory{l, Trajectory(*l.localizer, o)});
+           }),
+           py::arg("localizer"), py::kw_only(), py::arg("filter") = "none",
+           py::arg("filter_motion_m") = TrajectoryOptions{}.filter_motion_m, py::arg("filter_temperature") = py::none(),
+           py::keep_alive<1, 2>(),
+           R"(filter: 'none', 'hmm' (the forward filter over the map's reference frames: localize gives each frame's
+posterior given the frames so far) or 'hmm-smooth' (whole() gives it given every frame), as `localize --filter`;
+feed the frames in time order (fmloc.time_order). filter_motion_m: how far the camera moves per frame;
+filter_temperature: the emissions' tau, default the mode's.)")
+      .def_property_readonly("filter", [](const PythonTrajectory& t) {
+        return std::string(sequence_filter_name(t.trajectory.options().filter));
+      })
       .def("localize",
            [](PythonTrajectory& t, const py::handle& frame, const std::string& format, const py::object& name) {
              const ImageBatch batch = one_image(frame, format, name);
@@ -590,12 +607,15 @@ Localization in the sequence's frame order. recall_distance in metres; defaults:
 for VPR datasets).)");
   m.def("compare_modes",
         [](const PythonLocalizer& l, const py::handle& sequence, bool online, std::optional<int> top_n,
-           std::optional<double> recall_distance_m, std::optional<std::vector<int>> recall_ns) {
+           std::optional<double> recall_distance_m, std::optional<std::vector<int>> recall_ns,
+           const std::vector<std::string>& filters, double filter_motion_m) {
           const Sequence queries = sequence_of(sequence, true);
           CompareOptions o;
           o.eval = eval_options(queries, recall_distance_m, recall_ns);
           o.online = online;
           o.top_n = top_n;
+          for (const std::string& f : filters) o.filters.push_back(parse_sequence_filter(f));
+          o.filter_motion_m = filter_motion_m;
           py::dict out;
           for (const auto& [name, result] : l.progress.run([&] { return compare_modes(*l.localizer, queries, o); }))
             out[py::str(name)] = to_dict(result);
@@ -603,7 +623,55 @@ for VPR datasets).)");
         },
         py::arg("localizer"), py::arg("sequence"), py::kw_only(), py::arg("online") = false, py::arg("top_n") = py::none(),
         py::arg("recall_distance") = py::none(), py::arg("recall_ns") = py::none(),
-        "Every mode on the queries: {mode name: evaluate()'s dict}, as `fmloc eval --compare`.");
+        py::arg("filters") = std::vector<std::string>{}, py::arg("filter_motion_m") = CompareOptions{}.filter_motion_m,
+        "Every mode on the queries: {mode name: evaluate()'s dict}, as `fmloc eval --compare`; each of filters "
+        "('hmm', 'hmm-smooth') adds every mode once more, filtered ('semantic+hmm', ...).");
+  m.def("align_trajectories",
+        [](const py::handle& reference, const py::handle& query, const py::handle& pairs, double inlier_distance_m,
+           double inlier_angle_deg) {
+          const Sequence ref = sequence_of(reference, true), qry = sequence_of(query, true);
+          std::vector<AlignPair> given;
+          if (py::isinstance<py::list>(pairs) || py::isinstance<py::tuple>(pairs)) {
+            for (const py::handle& p : pairs) {
+              const auto t = p.cast<py::tuple>();
+              if (t.size() != 3) throw Error("align_trajectories: a pair is (query, reference, relative pose [7])");
+              const auto pose = py::array_t<double, py::array::c_style | py::array::forcecast>::ensure(t[2]);
+              if (!pose || pose.size() != 7) throw Error("align_trajectories: a relative pose is [tx, ty, tz, qx, qy, qz, qw]");
+              const double* v = pose.data();
+              given.push_back({t[0].cast<std::string>(), t[1].cast<std::string>(),
+                               Pose{{v[0], v[1], v[2]}, {v[3], v[4], v[5], v[6]}}});
+            }
+          } else {
+            given = read_align_pairs(as_path(pairs));
+          }
+          const AlignOptions o{.inlier_distance_m = inlier_distance_m, .inlier_angle_deg = inlier_angle_deg};
+          const Alignment a = without_gil([&] { return align_trajectories(ref, qry, given, o); });
+          py::list residuals;
+          for (const PairResidual& r : a.pairs) {
+            py::dict d;
+            d["query"] = r.query;
+            d["reference"] = r.reference;
+            d["distance_m"] = r.distance_m;
+            d["angle_deg"] = r.angle_deg;
+            d["inlier"] = r.inlier;
+            residuals.append(d);
+          }
+          py::dict out;
+          out["transform"] = pose_array(a.transform);
+          out["pairs"] = residuals;
+          out["inliers"] = a.inliers;
+          return out;
+        },
+        py::arg("reference"), py::arg("query"), py::arg("pairs"), py::kw_only(),
+        py::arg("inlier_distance_m") = AlignOptions{}.inlier_distance_m,
+        py::arg("inlier_angle_deg") = AlignOptions{}.inlier_angle_deg,
+        R"(The query recording's frame in the reference's, as `fmloc align`: pairs is a pairs CSV or a list of
+(query name, reference name, relative pose [7]). -> {'transform': [7] (query world in the reference world),
+'pairs': [{query, reference, distance_m, angle_deg, inlier}], 'inliers'}.)");
+  m.def("time_order", [](const py::handle& sequence) { return time_order(sequence_of(sequence, false)); },
+        py::arg("sequence"),
+        "The frames' indices in the order they were taken (TUM by timestamp, poses.csv in file order, an image "
+        "folder by name), for feeding a filtered Trajectory.");
   m.def("to_markdown", [](const py::dict& result, const std::string& title) { return to_markdown(eval_result_of(result), title); },
         py::arg("result"), py::arg("title") = "", "evaluate()'s dict as `fmloc eval`'s Markdown table.");
   m.def("comparison_markdown", [](const py::dict& methods) { return comparison_markdown(methods_of(methods)); },

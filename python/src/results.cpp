@@ -55,6 +55,7 @@ FrameTable frame_table(std::span<const Frame> frames) {
     t.names.push_back(f.name);
     t.images.push_back(f.image.string());
     t.rooms.push_back(f.room);
+    t.times_ns.push_back(f.time_ns);
     for (int c = 0; c < 7; ++c)
       poses(i, c) = !f.pose ? std::numeric_limits<double>::quiet_NaN() : c < 3 ? f.pose->t[c] : f.pose->q[c - 3];
   }

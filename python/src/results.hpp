@@ -23,6 +23,7 @@ struct FrameTable {
   std::vector<std::string> images;          // paths
   py::array_t<double> poses;                // [N, 7]: tx, ty, tz, qx, qy, qz, qw; NaN rows without a pose
   std::vector<std::optional<std::string>> rooms;  // ground truth, None where not annotated
+  std::vector<std::optional<std::int64_t>> times_ns;  // None where the layout has no timestamps
 };
 FrameTable frame_table(std::span<const Frame> frames);
 

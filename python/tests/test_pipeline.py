@@ -183,3 +183,44 @@ def test_label_suggestions_are_those_of_fmloc_labels_suggest(tmp_path):
             fmloc.suggest_labels(llm_url="http://127.0.0.1:1", llm_model="m", rooms=["kitchen"], server_deadline_s=2)
     finally:
         server.shutdown()
+
+
+def test_filtered_trajectories_give_what_fmloc_localize_filter_gives(synthetic_world, tmp_path):
+    world = synthetic_world
+    localizer = fmloc.Localizer(world / "map.sqlite")
+    queries = fmloc.read_sequence(world / "query", require_image_files=False)
+    order = fmloc.time_order(queries)
+    assert sorted(order) == list(range(len(queries)))
+    for kind in ("hmm", "hmm-smooth"):
+        trajectory = fmloc.Trajectory(localizer, filter=kind, filter_motion_m=1.5)
+        assert trajectory.filter == kind
+        names = [queries.frames.names[i] for i in order]
+        localized = trajectory.localize_batch([queries.frames.images[i] for i in order], names=names)
+        if kind == "hmm-smooth":
+            localized = trajectory.whole()
+        fmloc.write_results_csv(tmp_path / f"python-{kind}.csv", dict(zip(names, localized)))
+        run_cli("localize", "--map", world / "map.sqlite", "--sequence", world / "query", "--filter", kind,
+                "--filter-motion", "1.5", "--out", tmp_path / f"cli-{kind}.csv")
+        assert (tmp_path / f"python-{kind}.csv").read_bytes() == (tmp_path / f"cli-{kind}.csv").read_bytes()
+    compared = fmloc.compare_modes(localizer, world / "query", filters=["hmm"], filter_motion_m=1.5)
+    assert list(compared) == list(fmloc.MODES) + [m + "+hmm" for m in fmloc.MODES]
+    with pytest.raises(fmloc.Error, match="filter"):
+        fmloc.Trajectory(localizer, filter="kalman")
+
+
+def test_align_recovers_a_shifted_recording(synthetic_world, tmp_path):
+    reference = fmloc.read_sequence(synthetic_world / "reference", require_image_files=False)
+    shifted = tmp_path / "shifted"
+    shifted.mkdir()
+    rows = ["image,tx,ty,tz,qx,qy,qz,qw"]
+    for name, pose in list(zip(reference.frames.names, reference.frames.poses))[:20]:
+        rows.append(",".join([name, str(pose[0] + 10), str(pose[1] - 4)] + [str(v) for v in pose[2:]]))
+    (shifted / "poses.csv").write_text("\n".join(rows) + "\n")
+    identity = np.array([0, 0, 0, 0, 0, 0, 1.0])
+    pairs = [(name, name, identity) for name in reference.frames.names[:20]]
+    aligned = fmloc.align_trajectories(reference, shifted, pairs)
+    assert aligned["inliers"] == 20
+    np.testing.assert_allclose(aligned["transform"][:3], [-10, 4, 0], atol=1e-6)
+    np.testing.assert_allclose(np.abs(aligned["transform"][6]), 1, atol=1e-9)
+    with pytest.raises(fmloc.Error):
+        fmloc.align_trajectories(reference, shifted, [("no such image", reference.frames.names[0], identity)] * 2)
