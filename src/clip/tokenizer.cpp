@@ -464,7 +464,8 @@ Tokenizer::Tokenizer(const std::unordered_map<std::string_view, std::int32_t>& v
   merges_.reserve(merges.size());
   std::string joined;
   for (std::size_t rank = 0; rank < merges.size(); ++rank) {
-    const auto [first, second] = merges[rank];
+    // Not a structured binding: clang 14 (the fuzz build) cannot capture one in a lambda.
+    const std::string_view first = merges[rank].first, second = merges[rank].second;
     auto merge_id = [&](std::string_view token) {
       auto it = vocab.find(token);
       if (it == vocab.end()) {

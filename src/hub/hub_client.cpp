@@ -9,7 +9,6 @@
 #include <algorithm>
 #include <cctype>
 #include <cerrno>
-#include <charconv>
 #include <chrono>
 #include <cstdlib>
 #include <cstring>
@@ -22,6 +21,7 @@
 
 #include "fmloc/error.hpp"
 #include "fmloc/files.hpp"
+#include "hub/hub_names.hpp"
 #include "io/http.hpp"
 #include "io/sha256.hpp"
 
@@ -35,96 +35,14 @@ const std::vector<std::string> kHubModelFiles = {
 
 namespace {
 
+using namespace hub;
+
 constexpr int kMaxRedirects = 10;
 constexpr std::size_t kWriteBuffer = 1 << 20;
 
 std::string env(const char* name) {
   const char* value = std::getenv(name);
   return value ? value : "";
-}
-
-bool starts_with(const std::string& s, const char* prefix) { return s.rfind(prefix, 0) == 0; }
-
-// The hub's rules: NAME or ORG/NAME, each part of letters, digits, '-', '_' and '.', at most 96
-// long, neither starting nor ending with '-' or '.', without "--" or "..".
-bool is_valid_repo_id(const std::string& id) {
-  const std::size_t slash = id.find('/');
-  std::vector<std::string> parts{id.substr(0, slash)};
-  if (slash != std::string::npos) parts.push_back(id.substr(slash + 1));
-  for (const std::string& p : parts) {
-    if (p.empty() || p.size() > 96) return false;
-    if (!std::all_of(p.begin(), p.end(),
-                     [](unsigned char c) { return std::isalnum(c) || c == '-' || c == '_' || c == '.'; }))
-      return false;
-    if (p.front() == '-' || p.front() == '.' || p.back() == '-' || p.back() == '.') return false;
-    if (p.find("--") != std::string::npos || p.find("..") != std::string::npos) return false;
-  }
-  return true;
-}
-
-// Revisions become paths under refs/ (and snapshots/ when the hub names no commit): "main",
-// "v1.0" or "refs/pr/1", never one that climbs out.
-bool is_safe_relative_path(const std::string& s) {
-  if (s.empty() || s.front() == '/' || s.back() == '/') return false;
-  if (std::any_of(s.begin(), s.end(), [](unsigned char c) { return c < 0x20 || c == '\\'; })) return false;
-  std::size_t start = 0;
-  while (true) {
-    const std::size_t end = s.find('/', start);
-    const std::string part = s.substr(start, end - start);
-    if (part.empty() || part == "." || part == "..") return false;
-    if (end == std::string::npos) return true;
-    start = end + 1;
-  }
-}
-
-// A commit or ETag used as one file name.
-bool is_safe_name(const std::string& s) {
-  return !s.empty() && s != "." && s != ".." && std::all_of(s.begin(), s.end(), [](unsigned char c) {
-    return std::isalnum(c) || c == '-' || c == '_' || c == '.';
-  });
-}
-
-bool is_hex(const std::string& s, std::size_t length) {
-  return s.size() == length && std::all_of(s.begin(), s.end(), [](unsigned char c) { return std::isxdigit(c); });
-}
-
-std::string lower(std::string s) {
-  for (char& c : s) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
-  return s;
-}
-
-std::string unquote_etag(std::string etag) {
-  if (starts_with(etag, "W/")) etag.erase(0, 2);
-  if (etag.size() >= 2 && etag.front() == '"' && etag.back() == '"') etag = etag.substr(1, etag.size() - 2);
-  return etag;
-}
-
-std::string percent_encode(const std::string& s) {
-  std::string out;
-  for (unsigned char c : s) {
-    if (std::isalnum(c) || c == '-' || c == '_' || c == '.' || c == '~')
-      out += static_cast<char>(c);
-    else
-      out += fmt::format("%{:02X}", c);
-  }
-  return out;
-}
-
-// A decimal number a server sent: digits only and within 64 bits (from_chars checks the range,
-// where stoull would throw an exception that ends as "internal error").
-std::optional<std::uint64_t> parse_u64(std::string_view text) {
-  std::uint64_t value = 0;
-  const char* end = text.data() + text.size();
-  const auto [stop, ec] = std::from_chars(text.data(), end, value);
-  if (text.empty() || ec != std::errc() || stop != end) return std::nullopt;
-  return value;
-}
-
-// A server's text for a message: one short line whatever it sent.
-std::string printable(std::string_view text) {
-  std::string out;
-  for (unsigned char c : text.substr(0, 40)) out += c >= 0x20 && c < 0x7f ? static_cast<char>(c) : '?';
-  return text.size() > 40 ? out + "..." : out;
 }
 
 // The size header `name` announces; nullopt when absent, an error naming the URL when it is not a
@@ -134,14 +52,6 @@ std::optional<std::uint64_t> size_header(const HttpResponse& res, const char* na
   const std::string text = res.header(name);
   if (const auto size = parse_u64(text)) return size;
   throw Error(fmt::format("{}: the server sent an invalid {} '{}'", url, name, printable(text)));
-}
-
-// START of a Content-Range header "bytes START-END/TOTAL"; nullopt for anything else.
-std::optional<std::uint64_t> range_start(const std::string& content_range) {
-  if (!starts_with(content_range, "bytes ")) return std::nullopt;
-  const std::size_t dash = content_range.find('-');
-  if (dash == std::string::npos) return std::nullopt;
-  return parse_u64(std::string_view(content_range).substr(6, dash - 6));
 }
 
 std::uint64_t random_u64() {

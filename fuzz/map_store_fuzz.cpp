@@ -1,0 +1,49 @@
+// The map file (map/map_store.hpp): any bytes as a map someone shares, opened read-only and then
+// for writing, each followed by every read. What reads back must be consistent with the map's
+// settings: embeddings of embedding_dim values, one cosine per label, features for each frame.
+#include <filesystem>
+#include <string>
+
+#include "features/local_features.hpp"
+#include "fuzz_support.hpp"
+#include "map/map_store.hpp"
+
+namespace {
+
+using namespace fmloc;
+
+void read_everything(MapStore& store) {
+  const std::optional<MapSettings> settings = store.settings();
+  const std::vector<MapLabel> labels = store.labels();
+  for (const MapLabel& label : labels) FUZZ_CHECK(settings && label.embedding.size() == std::size_t(settings->embedding_dim));
+  const std::vector<StoredFrame> frames = store.frames();
+  for (const StoredFrame& frame : frames) {
+    if (!frame.description) continue;
+    FUZZ_CHECK(settings && frame.description->image_embedding.size() == std::size_t(settings->embedding_dim));
+    FUZZ_CHECK(frame.description->cosines.size() == labels.size());
+  }
+  for (const std::string& extractor : {local_feature_identity({}), std::string("orb-v0")}) {
+    const auto features = store.local_features(extractor);
+    FUZZ_CHECK(features.size() == frames.size());
+  }
+  for (const MapLabel& label : store.room_labels())
+    FUZZ_CHECK(settings && label.embedding.size() == std::size_t(settings->embedding_dim));
+  for (const auto& [key, answer] : store.cached_answers()) FUZZ_CHECK(store.cached_answer(key) == answer);
+}
+
+}  // namespace
+
+extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
+  const std::filesystem::path dir = fuzz::scratch_dir();
+  for (const char* stale : {"map.fmloc-journal", "map.fmloc-wal", "map.fmloc-shm"})
+    std::filesystem::remove(dir / stale);
+  const auto path = fuzz::scratch_file("map.fmloc", fuzz::as_text(data, size));
+  fuzz::run([&] {
+    MapStore store = MapStore::open(path, MapStore::Mode::ReadOnly);
+    read_everything(store);
+  });
+  return fuzz::run([&] {
+    MapStore store = MapStore::open(path, MapStore::Mode::ReadWrite);
+    read_everything(store);
+  });
+}
