@@ -4,6 +4,7 @@
 # exits 1, so that a missing package is named here instead of failing later in CMake.
 # Packages go in without their Recommends: what a -dev package's CMake or pkg-config files need
 # beyond its Depends is listed here (checked in a minimal Debian 12 root, ../shared/tools/fresh-debian).
+# With --fuzz it also installs what the fuzz targets need (fuzz/, scripts/fuzz.sh).
 set -euo pipefail
 packages=(
   build-essential cmake ninja-build pkg-config
@@ -21,6 +22,12 @@ packages=(
   chromium                    # the tests open fmloc report's page in headless Chromium
   libgtest-dev libgmock-dev libbenchmark-dev
 )
+if [ "${1:-}" = --fuzz ]; then
+  packages+=(
+    clang-14                  # the fuzz build's compiler
+    libclang-rt-14-dev        # libFuzzer, AddressSanitizer and UBSan runtimes (only a Recommends of clang-14)
+  )
+fi
 missing=()
 for p in "${packages[@]}"; do
   dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")
