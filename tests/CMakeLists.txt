@@ -7,7 +7,7 @@ add_executable(fmloc_tests
   clip_model_test.cpp descriptor_test.cpp evaluation_test.cpp image_decode_test.cpp image_preprocess_test.cpp
   joint_rule_test.cpp label_list_test.cpp landmark_study_test.cpp linear_test.cpp llm_client_test.cpp
   llm_room_proposer_test.cpp local_features_test.cpp map_store_test.cpp matcher_test.cpp model_config_test.cpp
-  models_pull_test.cpp report_test.cpp results_file_test.cpp safetensors_test.cpp score_matrix_test.cpp
+  hub_names_test.cpp models_pull_test.cpp report_test.cpp results_file_test.cpp safetensors_test.cpp score_matrix_test.cpp
   sequence_test.cpp similarity_test.cpp simulated_scene_encoder_test.cpp synthetic_claims_test.cpp
   synthetic_world_test.cpp tokenizer_test.cpp vector_math_test.cpp
   test_support.cpp openai_test_server.cpp hub_test_server.cpp)

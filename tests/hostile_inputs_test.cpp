@@ -120,6 +120,32 @@ TEST(HostileMap, ViewsTriggersAndForeignTablesAreRefusedAtOnce) {
   EXPECT_TRUE(contains(error_of([&] { Map::open(column); }), "a table 'frames' a map does not have"));
 }
 
+// Found by fuzz/map_store_fuzz.cpp: a map whose index disagrees with its table (one byte of an
+// index entry changed) read back an answer that cached_answers() listed but cached_answer() of its
+// key could not find. Opening the map now checks every page and index.
+TEST(HostileMap, AnIndexThatDisagreesWithItsTableIsOneClearError) {
+  const SyntheticMap base;
+  const fs::path map = base.dir / "index.fmloc";
+  fs::copy_file(base.file, map);
+  test::run_sql(map, "INSERT INTO answers (key, answer) VALUES ('key-of-one-answer', 'its-answer')");
+  std::string bytes = read_file(map);
+  // The table's row holds the key and then the answer; the index's entry the key alone.
+  std::size_t entry = bytes.find("key-of-one-answer");
+  ASSERT_NE(entry, std::string::npos);
+  if (bytes.compare(entry + 17, 10, "its-answer") == 0) entry = bytes.find("key-of-one-answer", entry + 1);
+  ASSERT_NE(entry, std::string::npos);
+  bytes[entry + 16] = 'x';  // the index now has "key-of-one-answex", the table "key-of-one-answer"
+  write_file_atomic(map, bytes);
+  for (const auto mode : {MapStore::Mode::ReadOnly, MapStore::Mode::ReadWrite}) {
+    const std::string message = error_of([&] { MapStore::open(map, mode); });
+    EXPECT_TRUE(contains(message, map.string() + ": the map is damaged (row ")) << message;
+  }
+  const auto info = test::run_cli({"map", "info", map.string()});
+  EXPECT_EQ(info.exit_code, 1);
+  EXPECT_TRUE(contains(info.err, "missing from index sqlite_autoindex_answers_1); rebuild it or use a copy")) << info.err;
+  EXPECT_EQ(std::count(info.err.begin(), info.err.end(), '\n'), 1) << info.err;
+}
+
 TEST(HostileMap, FramePositionsMustRunFromZeroWithoutGaps) {
   const SyntheticMap base;
   for (const char* sql : {"UPDATE frames SET position = 1000 WHERE position = 5",

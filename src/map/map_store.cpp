@@ -23,6 +23,7 @@
 
 #include "fmloc/error.hpp"
 #include "io/json.hpp"
+#include "io/text.hpp"
 #include "map/sqlite.hpp"
 
 namespace fmloc {
@@ -164,6 +165,16 @@ void check_positions(const Database& db, const char* table) {
                                select.column_int(1), select.column_int(2)));
 }
 
+// Every page and index of the file as SQLite wrote them. Reads notice a damaged page only where
+// they touch it, and never an index that disagrees with its table: a lookup would miss a row the
+// table has (an answer the cache holds but cannot find; found by fuzz/map_store_fuzz.cpp). The
+// check reads the whole file once (about 0.5 s for a 250 MB map).
+void check_integrity(const Database& db) {
+  Statement check(db, "PRAGMA integrity_check(1)");
+  if (check.step() && check.column_text(0) != "ok")
+    throw db.error(fmt::format("the map is damaged ({}); rebuild it or use a copy", printable(check.column_text(0))));
+}
+
 // Makes sure the file is an fmloc map of a version this code reads; in a writable file that is
 // still empty (just created), creates the schema.
 void check_or_create_schema(Database& db, bool writable) {
@@ -183,6 +194,7 @@ void check_or_create_schema(Database& db, bool writable) {
     throw db.error(fmt::format("map format version {} is not valid", version));
   } else {
     check_schema_is_ours(db, version);
+    check_integrity(db);
     if (version == 1 && writable) {  // only a build migrates a map: a reader never writes
       db.exec(LOCAL_FEATURES_TABLE);
       db.exec(fmt::format("PRAGMA user_version = {};", kFormatVersion).c_str());
