@@ -1,19 +1,23 @@
 #!/usr/bin/python3
 """fmloc's CLIP engine against its peers, side by side on this machine, in alternating rounds.
 
-Each round runs `fmloc bench clip --json`, PyTorch (../shared/bench/peers/clip_torch.py in its fastest
-configuration here: OpenMP OpenBLAS with its AVX-512 kernels, glibc malloc tuned to keep freed
-memory) and ONNX Runtime (ort_bench.js on the exported image encoder), all with the same thread
-count, and prints the per-round ratios and their medians. Host load moves two-thread timings by
-20-30% here, so only ratios measured in the same round are compared.
+Each round runs, for every geometry (ViT-B/32, B/16, L/14 with random weights), `fmloc bench clip
+--json`, PyTorch (../shared/bench/peers/clip_torch.py in its fastest configuration here: OpenMP
+OpenBLAS, glibc malloc tuned to keep freed memory) and ONNX Runtime (ort_bench.js on the exported
+image encoder), all with the same thread count; with --map-build it also times a whole map build
+against the PyTorch pipeline (bench/map_build_peer.py). It prints the per-round ratios, then one
+table of their medians with the CPU model, the instruction set and the FMA peak measured in the
+same run. Host load moves two-thread timings by 20-30% here, so only ratios measured in the same
+round are compared, and no absolute time is quoted in the table.
 
-Usage: bench/compare_peers.py [--rounds N] [--threads N] [--fmloc build/fmloc] [--peers DIR]
-Needs: python3-torch, python3-onnx, npm's onnxruntime-node in /tmp/peers/ort (see the peers' README);
-ONNX Runtime is skipped when it is not installed.
+Usage: bench/compare_peers.py [--rounds N] [--threads N] [--geometries b32,b16,l14] [--map-build]
+Needs: python3-torch, python3-onnx, libopenblas0-openmp, gcc, and npm's onnxruntime-node in
+/tmp/peers/ort (see the peers' README); ONNX Runtime is skipped when it is not installed.
 """
 import argparse
 import json
 import os
+import re
 import statistics
 import subprocess
 import sys
@@ -21,6 +25,17 @@ import tempfile
 
 LIB = "/usr/lib/x86_64-linux-gnu"
 TUNED_MALLOC = "glibc.malloc.mmap_threshold=4294967295:glibc.malloc.trim_threshold=17179869184"
+ORT_MODULES = "/tmp/peers/ort/node_modules"
+
+# fmloc bench clip's flags for the geometries the peers know (the text tower only matters for b32's
+# prompt timing, but each follows the real model).
+GEOMETRIES = {
+    "b32": [],
+    "b16": ["--patch-size", "16"],
+    "l14": ["--patch-size", "14", "--vision-width", "1024", "--vision-layers", "24", "--vision-heads", "16",
+            "--text-width", "768", "--text-heads", "12", "--embed-dim", "768"],
+}
+NAMES = {"b32": "ViT-B/32", "b16": "ViT-B/16", "l14": "ViT-L/14"}
 
 
 def bench_env(**extra):
@@ -29,30 +44,74 @@ def bench_env(**extra):
     return env
 
 
-def run_fmloc(exe, threads, runs):
-    out = subprocess.run([exe, "bench", "clip", "--json", "--threads", str(threads), "--runs", str(runs)],
-                         env=bench_env(), check=True, capture_output=True, text=True).stdout
+def cpu_description():
+    fields = {}
+    for line in subprocess.run(["lscpu"], capture_output=True, text=True).stdout.splitlines():
+        key, _, value = line.partition(":")
+        fields[key.strip()] = value.strip()
+    flags = fields.get("Flags", "").split()
+    isa = "AVX-512" if "avx512f" in flags else "AVX2" if "avx2" in flags else "no AVX2"
+    if "avx512_bf16" in flags:
+        isa += " (avx512_bf16)"
+    model = f"{fields.get('Model name', '?')} (family {fields.get('CPU family', '?')} model {fields.get('Model', '?')})"
+    return model, isa, "avx512f" in flags
+
+
+def fma_peak(peers, threads, avx512):
+    """The fp32 FMA peak of this machine at `threads` threads, GFLOP/s, from the peers' own programs."""
+    exe = os.path.join(tempfile.gettempdir(), "fmloc-fma-peak" + ("" if avx512 else "-avx2"))
+    if avx512:
+        subprocess.run(["gcc", "-O2", "-mavx512f", "-mfma", "-pthread", os.path.join(peers, "fma_peak.c"), "-o", exe],
+                       check=True)
+        out = subprocess.run([exe, str(threads)], check=True, capture_output=True, text=True).stdout
+        return float(re.findall(r"zmm=([0-9.]+)", out)[-1])
+    subprocess.run(["gcc", "-O2", "-mavx2", "-mfma", "-fopenmp", os.path.join(peers, "fma_peak_avx2.c"), "-o", exe],
+                   check=True)
+    out = subprocess.run([exe], check=True, capture_output=True, text=True,
+                         env=bench_env(OMP_NUM_THREADS=str(threads))).stdout
+    return float(re.findall(r"peak ([0-9.]+)", out)[-1])
+
+
+def run_fmloc(exe, geometry, threads, runs):
+    out = subprocess.run([exe, "bench", "clip", "--json", "--threads", str(threads), "--runs", str(runs), "--batch", "8"]
+                         + GEOMETRIES[geometry], env=bench_env(), check=True, capture_output=True, text=True).stdout
     return json.loads(out.strip().splitlines()[-1])
 
 
-def run_torch(peers, threads, runs):
+def run_torch(peers, geometry, threads, runs):
+    cases = "img1,img8,txt80" if geometry == "b32" else "img1,img8"
     with tempfile.NamedTemporaryFile(suffix=".jsonl") as f:
         subprocess.run(["/usr/bin/python3", os.path.join(peers, "clip_torch.py"), "--threads", str(threads),
-                        "--cases", "img1,img8,txt80", "--runs", str(runs), "--json", f.name, "--label", "torch"],
+                        "--geometry", geometry, "--cases", cases, "--runs", str(runs), "--json", f.name,
+                        "--label", "torch"],
                        env=bench_env(LD_LIBRARY_PATH=f"{LIB}/openblas-openmp", GLIBC_TUNABLES=TUNED_MALLOC),
                        check=True, capture_output=True)
         rows = {r["case"]: r for r in map(json.loads, open(f.name))}
-    return {"image_ms_b1": rows["img1"]["median_s"] * 1e3, "images_per_s_b8": rows["img8"]["items_per_s"],
-            "text_ms_80": rows["txt80"]["median_s"] * 1e3}
+    result = {"image_ms_b1": rows["img1"]["median_s"] * 1e3, "images_per_s_b8": rows["img8"]["items_per_s"]}
+    if "txt80" in rows:
+        result["text_ms_80"] = rows["txt80"]["median_s"] * 1e3
+    return result
 
 
 def run_ort(peers, model_dir, threads, runs):
     with tempfile.NamedTemporaryFile(suffix=".jsonl") as f:
         subprocess.run(["node", os.path.join(peers, "ort_bench.js"), model_dir, "--threads", str(threads),
                         "--batches", "1,8", "--runs", str(runs), "--json", f.name],
-                       env=bench_env(ORT_NODE_MODULES="/tmp/peers/ort/node_modules"), check=True, capture_output=True)
+                       env=bench_env(ORT_NODE_MODULES=ORT_MODULES), check=True, capture_output=True)
         rows = {r["case"]: r for r in map(json.loads, open(f.name))}
     return {"image_ms_b1": rows["img1"]["median_s"] * 1e3, "images_per_s_b8": rows["img8"]["items_per_s"]}
+
+
+def onnx_model(peers, base, geometry):
+    directory = f"{base}-{geometry}"
+    if not os.path.exists(os.path.join(directory, "geometry.json")):
+        subprocess.run(["/usr/bin/python3", os.path.join(peers, "export_onnx.py"), directory, "--geometry", geometry],
+                       check=True, capture_output=True)
+    return directory
+
+
+def median(values):
+    return statistics.median(values) if values else None
 
 
 def main():
@@ -60,36 +119,80 @@ def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--rounds", type=int, default=3)
     ap.add_argument("--threads", type=int, default=2)
-    ap.add_argument("--runs", type=int, default=10)
+    ap.add_argument("--runs", type=int, default=10, help="timed runs per case (L/14 uses half)")
+    ap.add_argument("--geometries", default="b32,b16,l14")
+    ap.add_argument("--map-build", action="store_true", help="also time map build against the PyTorch pipeline")
     ap.add_argument("--fmloc", default=os.path.join(here, "..", "build", "fmloc"))
     ap.add_argument("--peers", default=os.path.join(here, "..", "..", "shared", "bench", "peers"))
-    ap.add_argument("--onnx-dir", default="/tmp/peers/onnx")
+    ap.add_argument("--onnx-dir", default="/tmp/peers/onnx", help="exported models go to DIR-<geometry>")
     args = ap.parse_args()
+    geometries = args.geometries.split(",")
+    for g in geometries:
+        if g not in GEOMETRIES:
+            sys.exit(f"compare_peers.py: unknown geometry '{g}' (b32, b16 or l14)")
 
-    have_ort = os.path.exists("/tmp/peers/ort/node_modules/onnxruntime-node")
-    if have_ort and not os.path.exists(os.path.join(args.onnx_dir, "clip_vit_b32_image.onnx")):
-        subprocess.run(["/usr/bin/python3", os.path.join(args.peers, "export_onnx.py"), args.onnx_dir], check=True,
-                       capture_output=True)
-    ratios = {k: [] for k in ("b1_vs_torch", "b8_vs_torch", "text_vs_torch", "b1_vs_ort", "b8_vs_ort")}
+    model, isa, avx512 = cpu_description()
+    peak = fma_peak(args.peers, args.threads, avx512)
+    print(f"CPU: {model}, {isa}; fp32 FMA peak {peak:.0f} GFLOP/s at {args.threads} threads", flush=True)
+    have_ort = os.path.exists(os.path.join(ORT_MODULES, "onnxruntime-node"))
+    onnx_dirs = {g: onnx_model(args.peers, args.onnx_dir, g) for g in geometries} if have_ort else {}
+    map_build = None
+    if args.map_build:
+        sys.path.insert(0, here)
+        import map_build_peer
+        map_build = map_build_peer.Comparison(fmloc=args.fmloc, peers=args.peers, threads=args.threads)
+
+    ratios = {g: {k: [] for k in ("b1_vs_ort", "b8_vs_ort", "b1_vs_torch", "b8_vs_torch", "text_vs_torch",
+                                  "b8_peak_share")} for g in geometries}
+    map_ratios = []
+    kernels = "?"
     for r in range(args.rounds):
-        f = run_fmloc(args.fmloc, args.threads, args.runs)
-        t = run_torch(args.peers, args.threads, args.runs)
-        o = run_ort(args.peers, args.onnx_dir, args.threads, args.runs) if have_ort else None
-        ratios["b1_vs_torch"].append(t["image_ms_b1"] / f["image_ms_b1"])
-        ratios["b8_vs_torch"].append(f["images_per_s_b8"] / t["images_per_s_b8"])
-        ratios["text_vs_torch"].append(t["text_ms_80"] / f["text_ms_80"])
-        line = (f"round {r + 1}: fmloc b1 {f['image_ms_b1']:.1f} ms, b8 {f['images_per_s_b8']:.1f} img/s, "
-                f"80 prompts {f['text_ms_80']:.0f} ms | torch {t['image_ms_b1']:.1f} ms, {t['images_per_s_b8']:.1f} img/s, "
-                f"{t['text_ms_80']:.0f} ms")
-        if o:
-            ratios["b1_vs_ort"].append(o["image_ms_b1"] / f["image_ms_b1"])
-            ratios["b8_vs_ort"].append(f["images_per_s_b8"] / o["images_per_s_b8"])
-            line += f" | ort {o['image_ms_b1']:.1f} ms, {o['images_per_s_b8']:.1f} img/s"
-        print(line, flush=True)
-    print(f"medians of per-round ratios ({args.threads} threads, {f['kernel_isa']} kernels; >1 means fmloc is faster):")
-    for name, values in ratios.items():
-        if values:
-            print(f"  {name:14s} {statistics.median(values):.2f}x   (rounds: {', '.join(f'{v:.2f}' for v in values)})")
+        for g in geometries:
+            runs = max(3, args.runs // 2) if g == "l14" else args.runs
+            f = run_fmloc(args.fmloc, g, args.threads, runs)
+            t = run_torch(args.peers, g, args.threads, runs)
+            o = run_ort(args.peers, onnx_dirs[g], args.threads, runs) if have_ort else None
+            kernels = f["kernel_isa"]
+            q = ratios[g]
+            q["b1_vs_torch"].append(t["image_ms_b1"] / f["image_ms_b1"])
+            q["b8_vs_torch"].append(f["images_per_s_b8"] / t["images_per_s_b8"])
+            q["b8_peak_share"].append(f["gflops_b8"] / peak)
+            line = (f"round {r + 1} {NAMES[g]}: fmloc b1 {f['image_ms_b1']:.1f} ms, b8 {f['images_per_s_b8']:.1f} img/s"
+                    f" ({f['gflops_b8']:.0f} GFLOP/s) | torch {t['image_ms_b1']:.1f} ms, {t['images_per_s_b8']:.1f} img/s")
+            if "text_ms_80" in t:
+                q["text_vs_torch"].append(t["text_ms_80"] / f["text_ms_80"])
+                line += f" | 80 prompts fmloc {f['text_ms_80']:.0f} ms, torch {t['text_ms_80']:.0f} ms"
+            if o:
+                q["b1_vs_ort"].append(o["image_ms_b1"] / f["image_ms_b1"])
+                q["b8_vs_ort"].append(f["images_per_s_b8"] / o["images_per_s_b8"])
+                line += f" | ort {o['image_ms_b1']:.1f} ms, {o['images_per_s_b8']:.1f} img/s"
+            print(line, flush=True)
+        if map_build:
+            fmloc_s, torch_s = map_build.round()
+            map_ratios.append(fmloc_s / torch_s)
+            print(f"round {r + 1} map build of {map_build.images} images: fmloc {fmloc_s:.1f} s, "
+                  f"PyTorch {torch_s:.1f} s", flush=True)
+
+    def cell(values, fmt="{:.2f}x"):
+        return fmt.format(median(values)) if values else "-"
+
+    print()
+    print(f"Medians of per-round ratios over {args.rounds} rounds; {model}, {isa}, {args.threads} threads, fp32, "
+          f"oneDNN kernels {kernels}, FMA peak {peak:.0f} GFLOP/s. >1 means fmloc is faster.")
+    print()
+    print("| geometry | batch 1 vs ONNX Runtime | batch 8 vs ONNX Runtime | batch 1 vs PyTorch | batch 8 vs PyTorch "
+          "| batch 8, share of FMA peak | 80 prompts vs PyTorch |")
+    print("| --- | --- | --- | --- | --- | --- | --- |")
+    for g in geometries:
+        q = ratios[g]
+        print(f"| {NAMES[g]} | {cell(q['b1_vs_ort'])} | {cell(q['b8_vs_ort'])} | {cell(q['b1_vs_torch'])} | "
+              f"{cell(q['b8_vs_torch'])} | {cell([100 * v for v in q['b8_peak_share']], '{:.0f} %')} | "
+              f"{cell(q['text_vs_torch'])} |")
+    if map_ratios:
+        print()
+        print(f"map build --no-local-features of {map_build.images} images, start to exit: fmloc takes "
+              f"{median(map_ratios):.2f}x the PyTorch pipeline's time (rounds: "
+              f"{', '.join(f'{v:.2f}' for v in map_ratios)})")
 
 
 if __name__ == "__main__":

@@ -68,6 +68,20 @@ struct ImageEncoding {
   Matrix embeds;        // [N, embed_dim]: projected, not normalised
 };
 
+// Where forward passes spend their time, stage by stage (fmloc bench clip --profile). Each stage
+// sums its wall time, calls and work over every pass while the profile is attached.
+struct ClipStage {
+  std::string name;    // "<tower> <stage>", GEMMs with their shape M x N x K
+  long calls = 0;
+  double seconds = 0;
+  double flops = 0;    // floating-point operations done (0 for memory-bound stages)
+  double bytes = 0;    // bytes read and written (memory-bound stages)
+};
+struct ClipProfile {
+  std::vector<ClipStage> stages;  // in order of first appearance
+  void add(std::string_view name, double seconds, double flops, double bytes);
+};
+
 class ClipModel {
  public:
   // Loads and validates the model folder; throws fmloc::Error naming the file and the problem.
@@ -80,6 +94,9 @@ class ClipModel {
   const ImageNormalization& normalization() const;
   const ClipModelInfo& info() const;
   void set_threads(int threads);  // 0: all cores
+  // Times every stage of later forward passes into profile (not owned; nullptr stops). Costs a
+  // clock read per stage, so leave it off outside measurements.
+  void set_profile(ClipProfile* profile);
   float logit_scale() const;      // as stored
   float logit_scale_exp() const;  // exp(logit_scale), the factor of the logits
 

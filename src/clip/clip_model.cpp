@@ -83,6 +83,10 @@ void ClipModel::set_threads(int threads) {
   std::lock_guard lock(impl_->mutex);
   impl_->options.threads = threads;
 }
+void ClipModel::set_profile(ClipProfile* profile) {
+  std::lock_guard lock(impl_->mutex);
+  impl_->workspace.profile.profile = profile;
+}
 float ClipModel::logit_scale() const { return impl_->weights.logit_scale; }
 float ClipModel::logit_scale_exp() const { return std::exp(impl_->weights.logit_scale); }
 
@@ -134,22 +138,30 @@ void ClipModel::Impl::encode_text_batch(const std::vector<std::vector<std::int32
     rows += pooled_at + 1;
   }
   float* x = workspace.activations(static_cast<std::size_t>(rows) * w);
+  workspace.profile.tower = "text";
+  const ProfileSink& sink = workspace.profile;
+  timed(sink, "token + position embedding", 0, 12.0 * rows * w, [&] {
 #pragma omp parallel for
-  for (int i = 0; i < count; ++i) {
-    for (int p = 0; p < segments[i].length; ++p) {
-      float* xr = x + static_cast<std::size_t>(segments[i].offset + p) * w;
-      weights.token_embedding_row(ids[first + i][p], xr);
-      const float* pos = weights.text.positional_embedding.data() + static_cast<std::size_t>(p) * w;
-      for (int c = 0; c < w; ++c) xr[c] += pos[c];
+    for (int i = 0; i < count; ++i) {
+      for (int p = 0; p < segments[i].length; ++p) {
+        float* xr = x + static_cast<std::size_t>(segments[i].offset + p) * w;
+        weights.token_embedding_row(ids[first + i][p], xr);
+        const float* pos = weights.text.positional_embedding.data() + static_cast<std::size_t>(p) * w;
+        for (int c = 0; c < w; ++c) xr[c] += pos[c];
+      }
     }
-  }
+  });
   run_transformer(weights.text.blocks, geometry.text, x, segments, /*causal=*/true, workspace);
   float* last = workspace.pooled(static_cast<std::size_t>(count) * w);
-  for (int i = 0; i < count; ++i)
-    std::copy_n(x + static_cast<std::size_t>(segments[i].offset + segments[i].length - 1) * w, w,
-                last + static_cast<std::size_t>(i) * w);
-  layer_norm(last, count, w, weights.text.ln_final, geometry.text.layer_norm_eps, out.pooled.row(first));
-  weights.text.projection.forward(out.pooled.row(first), count, out.embeds.row(first));
+  timed(sink, "pooling + final layer norm", 0, 16.0 * count * w, [&] {
+    for (int i = 0; i < count; ++i)
+      std::copy_n(x + static_cast<std::size_t>(segments[i].offset + segments[i].length - 1) * w, w,
+                  last + static_cast<std::size_t>(i) * w);
+    layer_norm(last, count, w, weights.text.ln_final, geometry.text.layer_norm_eps, out.pooled.row(first));
+  });
+  const Linear& projection = weights.text.projection;
+  timed(sink, gemm_stage("projection", count, projection.out, projection.in), 2.0 * count * projection.out * projection.in, 0,
+        [&] { projection.forward(out.pooled.row(first), count, out.embeds.row(first)); });
 }
 
 void ClipModel::preprocess(const ImageInput& image, float* chw) const {
@@ -211,41 +223,56 @@ void ClipModel::Impl::encode_image_batch(const float* pixels, int count, float* 
   // Sizes in size_t: the caps of model_config.hpp keep each below 2^31, not their products.
   const int tokens = geometry.image_tokens(), patch_len = 3 * p * p;
   const std::int64_t n_patches = static_cast<std::int64_t>(count) * grid * grid;
+  workspace.profile.tower = "vision";
+  const ProfileSink& sink = workspace.profile;
   // im2col: one row per patch, ordered (channel, y, x) like the rows of conv1's weight.
   float* cols = workspace.patches(static_cast<std::size_t>(n_patches) * patch_len);
+  timed(sink, "patch im2col", 0, 8.0 * n_patches * patch_len, [&] {
 #pragma omp parallel for
-  for (std::int64_t q = 0; q < n_patches; ++q) {
-    const int image = static_cast<int>(q / (grid * grid)), py = static_cast<int>((q / grid) % grid),
-              px = static_cast<int>(q % grid);
-    float* dst = cols + static_cast<std::size_t>(q) * patch_len;
-    for (int c = 0; c < 3; ++c)
-      for (int y = 0; y < p; ++y) {
-        const float* src = pixels + ((static_cast<std::size_t>(image) * 3 + c) * s + py * p + y) * s + px * p;
-        std::copy_n(src, p, dst + (c * p + y) * p);
-      }
-  }
+    for (std::int64_t q = 0; q < n_patches; ++q) {
+      const int image = static_cast<int>(q / (grid * grid)), py = static_cast<int>((q / grid) % grid),
+                px = static_cast<int>(q % grid);
+      float* dst = cols + static_cast<std::size_t>(q) * patch_len;
+      for (int c = 0; c < 3; ++c)
+        for (int y = 0; y < p; ++y) {
+          const float* src = pixels + ((static_cast<std::size_t>(image) * 3 + c) * s + py * p + y) * s + px * p;
+          std::copy_n(src, p, dst + (c * p + y) * p);
+        }
+    }
+  });
   float* embedded = workspace.normed(static_cast<std::size_t>(n_patches) * w);  // free until the blocks run
-  weights.vision.patch_embed.forward(cols, static_cast<int>(n_patches), embedded);
+  const Linear& patch_embed = weights.vision.patch_embed;
+  timed(sink, gemm_stage("patch embedding", static_cast<int>(n_patches), w, patch_len), 2.0 * n_patches * w * patch_len, 0,
+        [&] { patch_embed.forward(cols, static_cast<int>(n_patches), embedded); });
 
   // Class token first, then the patches, each plus its positional embedding.
   float* x = workspace.activations(static_cast<std::size_t>(count) * tokens * w);
   const float* pos = weights.vision.positional_embedding.data();
   const float* cls = weights.vision.class_embedding.data();
+  const double token_bytes = 4.0 * count * tokens * w;
+  timed(sink, "class + position embedding", 0, 3 * token_bytes, [&] {
 #pragma omp parallel for
-  for (std::int64_t r = 0; r < static_cast<std::int64_t>(count) * tokens; ++r) {
-    const int t = static_cast<int>(r % tokens);
-    const float* src = t == 0 ? cls : embedded + (static_cast<std::size_t>(r / tokens) * grid * grid + t - 1) * w;
-    float* dst = x + static_cast<std::size_t>(r) * w;
-    for (int c = 0; c < w; ++c) dst[c] = src[c] + pos[static_cast<std::size_t>(t) * w + c];
-  }
-  layer_norm(x, count * tokens, w, weights.vision.ln_pre, geometry.vision.layer_norm_eps, x);
+    for (std::int64_t r = 0; r < static_cast<std::int64_t>(count) * tokens; ++r) {
+      const int t = static_cast<int>(r % tokens);
+      const float* src = t == 0 ? cls : embedded + (static_cast<std::size_t>(r / tokens) * grid * grid + t - 1) * w;
+      float* dst = x + static_cast<std::size_t>(r) * w;
+      for (int c = 0; c < w; ++c) dst[c] = src[c] + pos[static_cast<std::size_t>(t) * w + c];
+    }
+  });
+  timed(sink, "layer norm", 0, 2 * token_bytes,
+        [&] { layer_norm(x, count * tokens, w, weights.vision.ln_pre, geometry.vision.layer_norm_eps, x); });
   std::vector<Segment> segments(count);
   for (int i = 0; i < count; ++i) segments[i] = {i * tokens, tokens};
   run_transformer(weights.vision.blocks, geometry.vision, x, segments, /*causal=*/false, workspace);
   float* cls_out = workspace.pooled(static_cast<std::size_t>(count) * w);
-  for (int i = 0; i < count; ++i) std::copy_n(x + static_cast<std::size_t>(i) * tokens * w, w, cls_out + static_cast<std::size_t>(i) * w);
-  layer_norm(cls_out, count, w, weights.vision.ln_post, geometry.vision.layer_norm_eps, pooled);
-  weights.vision.projection.forward(pooled, count, embeds);
+  timed(sink, "pooling + final layer norm", 0, 16.0 * count * w, [&] {
+    for (int i = 0; i < count; ++i)
+      std::copy_n(x + static_cast<std::size_t>(i) * tokens * w, w, cls_out + static_cast<std::size_t>(i) * w);
+    layer_norm(cls_out, count, w, weights.vision.ln_post, geometry.vision.layer_norm_eps, pooled);
+  });
+  const Linear& projection = weights.vision.projection;
+  timed(sink, gemm_stage("projection", count, projection.out, projection.in), 2.0 * count * projection.out * projection.in, 0,
+        [&] { projection.forward(pooled, count, embeds); });
 }
 
 Matrix normalize_rows(const Matrix& m) {

@@ -3,7 +3,9 @@
 #include <omp.h>
 
 #include <oneapi/dnnl/dnnl.hpp>
+#include <mutex>
 #include <thread>
+#include <unordered_map>
 
 #include "clip/clip_weights.hpp"
 #include "fmloc/error.hpp"
@@ -31,42 +33,60 @@ dnnl::algorithm eltwise_of(Activation activation) {
 
 }  // namespace
 
+// A primitive made for the exact row count runs oneDNN's brgemm kernels, 1.2-2x faster on these
+// shapes than the one runtime-sized primitive (its plain sgemm). The packed weight layout does not
+// depend on the rows, so one packed copy serves every row count; primitives are made on first use
+// of a row count and kept (a few hundred microseconds each, shared through oneDNN's own cache).
 struct LinearKernel::Impl {
   memory::dim in, out;
-  dnnl::matmul matmul;
+  memory::desc weights_desc;
+  dnnl::primitive_attr attr;
   memory weights, bias;
   bool has_bias;
+  mutable std::mutex mutex;
+  mutable std::unordered_map<int, dnnl::matmul> by_rows;
+
+  dnnl::matmul::primitive_desc describe(memory::dim rows, const memory::desc& weights) const {
+    const memory::desc src({rows, in}, dt::f32, tag::ab), dst({rows, out}, dt::f32, tag::ab);
+    const memory::desc bias_md({1, out}, dt::f32, tag::ab);
+    const auto desc = has_bias ? dnnl::matmul::desc(src, weights, bias_md, dst) : dnnl::matmul::desc(src, weights, dst);
+    return dnnl::matmul::primitive_desc(desc, attr, cpu_engine());
+  }
+
+  const dnnl::matmul& for_rows(int rows) const {
+    constexpr std::size_t kMaxKept = 256;  // row counts seen; text batches vary, so bound the set
+    std::lock_guard lock(mutex);
+    auto it = by_rows.find(rows);
+    if (it != by_rows.end()) return it->second;
+    if (by_rows.size() >= kMaxKept) by_rows.clear();
+    return by_rows.emplace(rows, dnnl::matmul(describe(rows, weights_desc))).first->second;
+  }
 };
 
 LinearKernel::LinearKernel(const Linear& layer, Epilogue epilogue, Activation activation)
     : impl_(std::make_unique<Impl>()) {
-  const memory::dim in = layer.in, out = layer.out;
-  // Rows are only known per call: DNNL_RUNTIME_DIM_VAL keeps one kernel for every batch size.
-  const memory::desc src({DNNL_RUNTIME_DIM_VAL, in}, dt::f32, tag::ab);
-  const memory::desc dst({DNNL_RUNTIME_DIM_VAL, out}, dt::f32, tag::ab);
-  const memory::desc weights_any({in, out}, dt::f32, tag::any);
-  const memory::desc bias_md({1, out}, dt::f32, tag::ab);
+  Impl& k = *impl_;
+  k.in = layer.in;
+  k.out = layer.out;
+  k.has_bias = !layer.bias.empty();
   dnnl::post_ops post;
   if (epilogue == Epilogue::Accumulate) post.append_sum(1.0f);
   if (epilogue == Epilogue::Activate) post.append_eltwise(1.0f, eltwise_of(activation), activation == Activation::QuickGelu ? 1.702f : 0.0f, 0.0f);
-  dnnl::primitive_attr attr;
-  attr.set_post_ops(post);
-  const bool has_bias = !layer.bias.empty();
-  const auto desc = has_bias ? dnnl::matmul::desc(src, weights_any, bias_md, dst) : dnnl::matmul::desc(src, weights_any, dst);
-  const dnnl::matmul::primitive_desc pd(desc, attr, cpu_engine());
+  k.attr.set_post_ops(post);
+  // The layout oneDNN wants for a typical row count (one ViT image's tokens) is the one packed.
+  constexpr memory::dim kTypicalRows = 64;
+  k.weights_desc = k.describe(kTypicalRows, memory::desc({k.in, k.out}, dt::f32, tag::any)).weights_desc();
 
   // W is [out, in] row-major, i.e. the [in, out] matrix oneDNN multiplies by in layout "ba".
   dnnl::stream stream(cpu_engine());
-  memory plain({{in, out}, dt::f32, tag::ba}, cpu_engine(), const_cast<float*>(layer.weight.data()));
-  memory packed(pd.weights_desc(), cpu_engine());
-  dnnl::reorder(plain, packed).execute(stream, plain, packed);
-  memory bias;
-  if (has_bias) {
-    bias = memory(bias_md, cpu_engine());
-    std::copy(layer.bias.begin(), layer.bias.end(), static_cast<float*>(bias.get_data_handle()));
+  memory plain({{k.in, k.out}, dt::f32, tag::ba}, cpu_engine(), const_cast<float*>(layer.weight.data()));
+  k.weights = memory(k.weights_desc, cpu_engine());
+  dnnl::reorder(plain, k.weights).execute(stream, plain, k.weights);
+  if (k.has_bias) {
+    k.bias = memory({{1, k.out}, dt::f32, tag::ab}, cpu_engine());
+    std::copy(layer.bias.begin(), layer.bias.end(), static_cast<float*>(k.bias.get_data_handle()));
   }
   stream.wait();
-  *impl_ = {in, out, dnnl::matmul(pd), packed, bias, has_bias};
 }
 
 LinearKernel::~LinearKernel() = default;
@@ -74,12 +94,13 @@ LinearKernel::~LinearKernel() = default;
 void LinearKernel::run(const float* x, int rows, float* y) const {
   if (rows == 0) return;
   const Impl& k = *impl_;
+  const dnnl::matmul& matmul = k.for_rows(rows);
   const memory src({{rows, k.in}, dt::f32, tag::ab}, cpu_engine(), const_cast<float*>(x));
   const memory dst({{rows, k.out}, dt::f32, tag::ab}, cpu_engine(), y);
   dnnl::stream stream(cpu_engine());
   std::unordered_map<int, memory> args = {{DNNL_ARG_SRC, src}, {DNNL_ARG_WEIGHTS, k.weights}, {DNNL_ARG_DST, dst}};
   if (k.has_bias) args[DNNL_ARG_BIAS] = k.bias;
-  k.matmul.execute(stream, args);
+  matmul.execute(stream, args);
   stream.wait();
 }
 

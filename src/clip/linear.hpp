@@ -2,7 +2,8 @@
 // Dense layers on oneDNN's matmul. Measured on these shapes (2 cores, AVX-512) it is 1.5x faster
 // than OpenBLAS sgemm at the 50 rows of one ViT-B/32 image and 1.1x at batch 8, so every weight
 // matrix is packed once at load into the layout oneDNN's kernel wants, with the bias and what
-// follows the product (activation, residual sum) fused into the same kernel.
+// follows the product (activation, residual sum) fused into the same kernel. Each row count gets
+// its own primitive (see linear.cpp): with AVX-512 that selects the brgemm kernels.
 #include <memory>
 #include <string>
 

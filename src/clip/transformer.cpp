@@ -75,20 +75,31 @@ void layer_norm(const float* x, int rows, int w, const LayerNormWeights& ln, flo
 void run_transformer(std::span<const BlockWeights> blocks, const TowerGeometry& g, float* x,
                      std::span<const Segment> segments, bool causal, TransformerWorkspace& workspace) {
   int rows = 0;
-  for (const auto& s : segments) rows = std::max(rows, s.offset + s.length);
+  double attention_flops = 0;
+  for (const auto& s : segments) {
+    rows = std::max(rows, s.offset + s.length);
+    attention_flops += 4.0 * s.length * s.length * g.width;  // q kᵀ and p v
+  }
   const std::size_t r = static_cast<std::size_t>(rows);
   float* normed = workspace.normed(r * g.width);
   float* qkv = workspace.qkv(r * 3 * g.width);
   float* attended = workspace.attention(r * g.width);
   float* hidden = workspace.hidden(r * g.mlp_hidden);
+  const ProfileSink& sink = workspace.profile;
+  const double norm_bytes = 8.0 * r * g.width;
+  auto dense = [&](const char* name, const Linear& layer, const float* in, float* out) {
+    timed(sink, gemm_stage(name, rows, layer.out, layer.in), 2.0 * rows * layer.out * layer.in, 0,
+          [&] { layer.forward(in, rows, out); });
+  };
   for (const BlockWeights& b : blocks) {
-    layer_norm(x, rows, g.width, b.ln_1, g.layer_norm_eps, normed);
-    b.qkv.forward(normed, rows, qkv);
-    attention(qkv, segments, g.width, g.heads, causal, attended, workspace);
-    b.out_proj.forward(attended, rows, x);  // adds to x
-    layer_norm(x, rows, g.width, b.ln_2, g.layer_norm_eps, normed);
-    b.fc1.forward(normed, rows, hidden);  // with the activation
-    b.fc2.forward(hidden, rows, x);       // adds to x
+    timed(sink, "layer norm", 0, norm_bytes, [&] { layer_norm(x, rows, g.width, b.ln_1, g.layer_norm_eps, normed); });
+    dense("qkv", b.qkv, normed, qkv);
+    timed(sink, "attention", attention_flops, 0,
+          [&] { attention(qkv, segments, g.width, g.heads, causal, attended, workspace); });
+    dense("out_proj + residual", b.out_proj, attended, x);
+    timed(sink, "layer norm", 0, norm_bytes, [&] { layer_norm(x, rows, g.width, b.ln_2, g.layer_norm_eps, normed); });
+    dense("fc1 + activation", b.fc1, normed, hidden);
+    dense("fc2 + residual", b.fc2, hidden, x);
   }
 }
 

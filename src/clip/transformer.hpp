@@ -5,6 +5,7 @@
 #include <vector>
 
 #include "clip/clip_weights.hpp"
+#include "clip/profile.hpp"
 
 namespace fmloc {
 
@@ -28,6 +29,8 @@ class TransformerWorkspace {
   float* activations(std::size_t n) { return grow(activations_, n); }
   float* patches(std::size_t n) { return grow(patches_, n); }
   float* pooled(std::size_t n) { return grow(pooled_, n); }
+
+  ProfileSink profile;  // where stages are timed, when a profile is attached
 
  private:
   static float* grow(std::vector<float>& buffer, std::size_t n) {
