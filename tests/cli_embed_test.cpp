@@ -2,6 +2,8 @@
 // models, its output compared with the outputs of the original implementation.
 #include <gtest/gtest.h>
 
+#include <map>
+
 #include <nlohmann/json.hpp>
 
 #include "fmloc/files.hpp"
@@ -158,6 +160,38 @@ TEST(CliBench, PrintsOneJsonLineWithTheDocumentedKeys) {
     EXPECT_TRUE(j.contains(key)) << key;
   EXPECT_EQ(j["threads"], 1);
   EXPECT_GT(j["image_ms_b1"].get<double>(), 0);
+}
+
+TEST(CliBench, ProfilesEveryStageAtTheGivenBatch) {
+  const auto r = run_cli({"bench", "clip", "--json", "--threads", "1", "--runs", "2", "--batch", "3", "--profile",
+                          "--image-size", "32", "--patch-size", "16", "--vision-width", "32", "--vision-layers", "2",
+                          "--vision-heads", "2", "--text-width", "32", "--text-layers", "1", "--text-heads", "2",
+                          "--embed-dim", "16"});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  const auto j = nlohmann::json::parse(r.out);
+  EXPECT_EQ(j["batch"], 3);
+  EXPECT_TRUE(j.contains("images_per_s_b3"));
+  EXPECT_FALSE(j.contains("images_per_s_b8"));
+  // 3 images of 2x2 patches + the class token = 15 rows; the MLP is 4 x 32 wide.
+  std::map<std::string, nlohmann::json> stages;
+  for (const auto& row : j["profile"]["image_b3"]) stages[row["stage"]] = row;
+  ASSERT_TRUE(stages.count("vision fc1 + activation 15x128x32")) << j["profile"]["image_b3"].dump();
+  EXPECT_EQ(stages["vision fc1 + activation 15x128x32"]["calls_per_pass"], 2.0);  // one per layer
+  EXPECT_GT(stages["vision fc1 + activation 15x128x32"]["gflops"].get<double>(), 0);
+  EXPECT_EQ(stages["vision layer norm"]["calls_per_pass"], 5.0);  // ln_pre + 2 per layer
+  EXPECT_TRUE(stages.count("vision attention"));
+  EXPECT_TRUE(stages.count("vision patch embedding 12x32x768"));
+  double share = 0;
+  for (const auto& [name, row] : stages) share += row["share"].get<double>();
+  EXPECT_NEAR(share, 1.0, 1e-9);
+  EXPECT_FALSE(j["profile"]["text_80"].empty());
+  EXPECT_FALSE(j["profile"]["image_b1"].empty());
+}
+
+TEST(CliBench, RefusesABatchAboveTheLimit) {
+  const auto r = run_cli({"bench", "clip", "--batch", "5000"});
+  EXPECT_NE(r.exit_code, 0);
+  EXPECT_NE(r.err.find("--batch"), std::string::npos) << r.err;
 }
 
 }  // namespace
