@@ -1,9 +1,9 @@
 find_package(GTest REQUIRED)
-find_package(OpenCV 4 REQUIRED COMPONENTS core imgproc imgcodecs)
+find_package(OpenCV 4 REQUIRED COMPONENTS core imgproc imgcodecs calib3d)
 include(GoogleTest)
 
 add_executable(fmloc_tests
-  align_test.cpp api_test.cpp faults_test.cpp hostile_inputs_test.cpp cli_embed_test.cpp cli_joint_test.cpp cli_llm_test.cpp cli_pipeline_test.cpp clip_model_load_test.cpp
+  align_images_test.cpp align_test.cpp api_test.cpp faults_test.cpp hostile_inputs_test.cpp cli_embed_test.cpp cli_joint_test.cpp cli_llm_test.cpp cli_pipeline_test.cpp clip_model_load_test.cpp
   clip_model_test.cpp descriptor_test.cpp evaluation_test.cpp image_decode_test.cpp image_preprocess_test.cpp
   joint_rule_test.cpp label_list_test.cpp landmark_study_test.cpp linear_test.cpp llm_client_test.cpp
   llm_room_proposer_test.cpp local_features_test.cpp map_store_test.cpp matcher_test.cpp model_config_test.cpp
@@ -14,11 +14,12 @@ add_executable(fmloc_tests
   test_support.cpp openai_test_server.cpp hub_test_server.cpp)
 target_include_directories(fmloc_tests PRIVATE ${CMAKE_SOURCE_DIR}/src ${CMAKE_CURRENT_SOURCE_DIR})
 # The image tests write PNG and JPEG files with libpng and libjpeg themselves, the local-feature
-# tests transform photographs with OpenCV; the language-model tests serve the OpenAI API with
+# tests transform photographs with OpenCV, the alignment tests render views of them (calib3d's
+# rotation vectors); the language-model tests serve the OpenAI API with
 # cpp-httplib.
 target_link_libraries(fmloc_tests PRIVATE fmloc fmloc_sim OpenMP::OpenMP_CXX GTest::gtest GTest::gtest_main
                       nlohmann_json::nlohmann_json PNG::PNG JPEG::JPEG ZLIB::ZLIB PkgConfig::HTTPLIB
-                      fmt::fmt SQLite::SQLite3 opencv_core opencv_imgproc opencv_imgcodecs)
+                      fmt::fmt SQLite::SQLite3 opencv_core opencv_imgproc opencv_imgcodecs opencv_calib3d)
 target_compile_definitions(fmloc_tests PRIVATE
   FMLOC_CLI_PATH="$<TARGET_FILE:fmloc_cli>" FMLOC_REPO_DATA_DIR="${CMAKE_SOURCE_DIR}/data"
   FMLOC_CONFIGURED_SHARED_DIR="${FMLOC_SHARED_DIR}")

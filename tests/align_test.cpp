@@ -51,20 +51,23 @@ double distance(const Pose& a, const Pose& b) { return std::hypot(a.t[0] - b.t[0
 struct Case {
   test::TempDir dir;
   Sequence reference, query, moved;  // moved: the query run in another frame
-  Pose motion;                       // moved = motion · query
+  Alignment motion;                  // moved = motion · query (a scale too)
   std::vector<AlignPair> pairs;
   std::vector<bool> wrong;
 
   // Each query frame paired with its nearest reference frame; relative poses with noise (metres,
   // radians), `wrong_share` of them replaced by random ones.
-  Case(double noise_m, double noise_rad, double wrong_share) {
+  // direction_only: the pairs' translations cut to unit length (as an essential matrix gives
+  // them); scale: that of the moved run.
+  Case(double noise_m, double noise_rad, double wrong_share, bool direction_only = false, double scale = 1) {
     write_synthetic_sequences(synthetic_world(kSyntheticModel), dir.path());
     reference = read_sequence(dir / "reference", {.require_image_files = false});
     query = read_sequence(dir / "query", {.require_image_files = false});
     std::mt19937 random(7);
-    motion = random_rotation_pose(random, std::numbers::pi, 50);
+    motion.transform = random_rotation_pose(random, std::numbers::pi, 50);
+    motion.scale = scale;
     moved = query;
-    for (Frame& f : moved.frames) f.pose = transformed(motion, *f.pose);
+    for (Frame& f : moved.frames) f.pose = aligned(motion, *f.pose);
     std::bernoulli_distribution is_wrong(wrong_share);
     for (const Frame& q : query.frames) {
       const Frame* nearest = &reference.frames[0];
@@ -76,7 +79,11 @@ struct Case {
                   multiply(relative.q, noise.q)};
       wrong.push_back(is_wrong(random));
       if (wrong.back()) relative = random_rotation_pose(random, std::numbers::pi, 5);
-      pairs.push_back({q.name, nearest->name, relative});
+      if (direction_only) {
+        const double length = std::hypot(relative.t[0], relative.t[1], relative.t[2]);
+        for (double& x : relative.t) x /= length;
+      }
+      pairs.push_back({q.name, nearest->name, relative, direction_only});
     }
   }
 
@@ -84,9 +91,9 @@ struct Case {
   std::pair<double, double> worst_error(const Alignment& a) const {
     double d = 0, angle = 0;
     for (std::size_t i = 0; i < query.frames.size(); ++i) {
-      const Pose aligned = transformed(a.transform, *moved.frames[i].pose);
-      d = std::max(d, distance(aligned, *query.frames[i].pose));
-      angle = std::max(angle, angle_deg(aligned.q, query.frames[i].pose->q));
+      const Pose back = aligned(a, *moved.frames[i].pose);
+      d = std::max(d, distance(back, *query.frames[i].pose));
+      angle = std::max(angle, angle_deg(back.q, query.frames[i].pose->q));
     }
     return {d, angle};
   }
@@ -132,7 +139,7 @@ TEST(Align, RefusesWhatItCannotAlign) {
   const Case c(0, 0, 0);
   std::vector<AlignPair> pairs = c.pairs;
   pairs[3].relative.reset();
-  EXPECT_NE(test::error_of([&] { align_trajectories(c.reference, c.moved, pairs); }).find("not implemented"),
+  EXPECT_NE(test::error_of([&] { align_trajectories(c.reference, c.moved, pairs); }).find("needs AlignOptions::intrinsics"),
             std::string::npos);
   pairs = {c.pairs[0]};
   pairs[0].reference = "nowhere.png";
@@ -146,6 +153,43 @@ TEST(Align, RefusesWhatItCannotAlign) {
             std::string::npos);
   test::write_bytes(c.dir / "bad.csv", "query,reference,tx\na,b,1\n");
   EXPECT_NE(test::error_of([&] { read_align_pairs(c.dir / "bad.csv"); }).find("needs all of tx"), std::string::npos);
+}
+
+// The moved run also scaled (a monocular trajectory's unknown scale): --similarity recovers it.
+TEST(Align, RecoversAKnownScaleWithSimilarity) {
+  const Case c(0.05, 1.0 * std::numbers::pi / 180, 0.3, false, 0.37);
+  const Alignment a = align_trajectories(c.reference, c.moved, c.pairs, {.similarity = true});
+  const auto [d, angle] = c.worst_error(a);
+  std::printf("[align] similarity, scale 0.37, 30%% wrong pairs: scale %.4f (1/0.37 = %.4f), worst frame %.3f m, %.3f "
+              "degrees off\n",
+              a.scale, 1 / 0.37, d, angle);
+  EXPECT_NEAR(a.scale * 0.37, 1, 0.01);
+  EXPECT_LT(d, 0.05);
+  EXPECT_LT(angle, 1);
+  // Rigid, the scale stays 1 and the scaled run cannot be fitted within 5 cm.
+  const Alignment rigid = align_trajectories(c.reference, c.moved, c.pairs);
+  EXPECT_EQ(rigid.scale, 1);
+  EXPECT_GT(c.worst_error(rigid).first, 0.5);
+}
+
+// Pairs that give only the direction of the query camera (as the essential matrix of an image pair
+// does): the translation, and with --similarity the scale, come from the fit across pairs.
+TEST(Align, RecoversItFromDirectionsAlone) {
+  const Case exact(0, 0, 0, true);
+  const auto [exact_d, exact_angle] = exact.worst_error(align_trajectories(exact.reference, exact.moved, exact.pairs));
+  EXPECT_LT(exact_d, 1e-6);
+  EXPECT_LT(exact_angle, 1e-4);
+  const Case c(0.02, 1.0 * std::numbers::pi / 180, 0.3, true, 0.37);
+  const Alignment a = align_trajectories(c.reference, c.moved, c.pairs, {.similarity = true});
+  const auto [d, angle] = c.worst_error(a);
+  int wrong_kept = 0;
+  for (std::size_t j = 0; j < c.pairs.size(); ++j) wrong_kept += c.wrong[j] && a.pairs[j].inlier;
+  std::printf("[align] directions only, scale 0.37, 30%% wrong pairs: scale %.4f (1/0.37 = %.4f), worst frame %.3f m, "
+              "%.3f degrees off, %d wrong pairs kept\n",
+              a.scale, 1 / 0.37, d, angle, wrong_kept);
+  EXPECT_NEAR(a.scale * 0.37, 1, 0.02);
+  EXPECT_LT(d, 0.05);
+  EXPECT_LT(angle, 1);
 }
 
 // fmloc align, then fmloc eval of the same results on the aligned and on the unmoved query poses.
@@ -170,7 +214,7 @@ TEST(Align, CommandOutputEvaluatesLikeTheUnmovedTrajectory) {
   ASSERT_EQ(aligned.exit_code, 0) << aligned.err;
   EXPECT_NE(aligned.out.find("rejected: "), std::string::npos) << aligned.out;
   const std::string report = read_file(c.dir / "aligned" / "alignment.csv");
-  EXPECT_TRUE(report.starts_with("query,reference,distance_m,angle_deg,inlier\n")) << report;
+  EXPECT_TRUE(report.starts_with("query,reference,distance_m,angle_deg,inlier,matches\n")) << report;
   const Map opened = Map::open(map);
   const std::vector<ResultRow> rows = read_results_csv(c.dir / "results.csv");
   const auto evaluated = [&](const fs::path& sequence) {

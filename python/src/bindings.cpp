@@ -628,23 +628,33 @@ for VPR datasets).)");
         "('hmm', 'hmm-smooth') adds every mode once more, filtered ('semantic+hmm', ...).");
   m.def("align_trajectories",
         [](const py::handle& reference, const py::handle& query, const py::handle& pairs, double inlier_distance_m,
-           double inlier_angle_deg) {
+           double inlier_angle_deg, const std::optional<std::array<double, 4>>& intrinsics, bool similarity,
+           int min_inliers, int query_stride) {
           const Sequence ref = sequence_of(reference, true), qry = sequence_of(query, true);
+          AlignOptions o{.inlier_distance_m = inlier_distance_m, .inlier_angle_deg = inlier_angle_deg,
+                         .similarity = similarity, .min_inliers = min_inliers, .query_stride = query_stride};
+          if (intrinsics) o.intrinsics = CameraIntrinsics{(*intrinsics)[0], (*intrinsics)[1], (*intrinsics)[2], (*intrinsics)[3]};
           std::vector<AlignPair> given;
-          if (py::isinstance<py::list>(pairs) || py::isinstance<py::tuple>(pairs)) {
+          if (pairs.is_none()) {
+            given = without_gil([&] { return find_align_pairs(ref, qry, o); });
+          } else if (py::isinstance<py::list>(pairs) || py::isinstance<py::tuple>(pairs)) {
             for (const py::handle& p : pairs) {
               const auto t = p.cast<py::tuple>();
-              if (t.size() != 3) throw Error("align_trajectories: a pair is (query, reference, relative pose [7])");
-              const auto pose = py::array_t<double, py::array::c_style | py::array::forcecast>::ensure(t[2]);
-              if (!pose || pose.size() != 7) throw Error("align_trajectories: a relative pose is [tx, ty, tz, qx, qy, qz, qw]");
-              const double* v = pose.data();
-              given.push_back({t[0].cast<std::string>(), t[1].cast<std::string>(),
-                               Pose{{v[0], v[1], v[2]}, {v[3], v[4], v[5], v[6]}}});
+              if (t.size() != 2 && t.size() != 3)
+                throw Error("align_trajectories: a pair is (query, reference) or (query, reference, relative pose [7])");
+              AlignPair pair{t[0].cast<std::string>(), t[1].cast<std::string>(), std::nullopt};
+              if (t.size() == 3) {
+                const auto pose = py::array_t<double, py::array::c_style | py::array::forcecast>::ensure(t[2]);
+                if (!pose || pose.size() != 7)
+                  throw Error("align_trajectories: a relative pose is [tx, ty, tz, qx, qy, qz, qw]");
+                const double* v = pose.data();
+                pair.relative = Pose{{v[0], v[1], v[2]}, {v[3], v[4], v[5], v[6]}};
+              }
+              given.push_back(std::move(pair));
             }
           } else {
             given = read_align_pairs(as_path(pairs));
           }
-          const AlignOptions o{.inlier_distance_m = inlier_distance_m, .inlier_angle_deg = inlier_angle_deg};
           const Alignment a = without_gil([&] { return align_trajectories(ref, qry, given, o); });
           py::list residuals;
           for (const PairResidual& r : a.pairs) {
@@ -654,20 +664,26 @@ for VPR datasets).)");
             d["distance_m"] = r.distance_m;
             d["angle_deg"] = r.angle_deg;
             d["inlier"] = r.inlier;
+            d["matches"] = r.matches < 0 ? py::object(py::none()) : py::object(py::int_(r.matches));
             residuals.append(d);
           }
           py::dict out;
           out["transform"] = pose_array(a.transform);
+          out["scale"] = a.scale;
           out["pairs"] = residuals;
           out["inliers"] = a.inliers;
           return out;
         },
-        py::arg("reference"), py::arg("query"), py::arg("pairs"), py::kw_only(),
+        py::arg("reference"), py::arg("query"), py::arg("pairs") = py::none(), py::kw_only(),
         py::arg("inlier_distance_m") = AlignOptions{}.inlier_distance_m,
-        py::arg("inlier_angle_deg") = AlignOptions{}.inlier_angle_deg,
-        R"(The query recording's frame in the reference's, as `fmloc align`: pairs is a pairs CSV or a list of
-(query name, reference name, relative pose [7]). -> {'transform': [7] (query world in the reference world),
-'pairs': [{query, reference, distance_m, angle_deg, inlier}], 'inliers'}.)");
+        py::arg("inlier_angle_deg") = AlignOptions{}.inlier_angle_deg, py::arg("intrinsics") = py::none(),
+        py::arg("similarity") = false, py::arg("min_inliers") = AlignOptions{}.min_inliers,
+        py::arg("query_stride") = AlignOptions{}.query_stride,
+        R"(The query recording's frame in the reference's, as `fmloc align`: pairs is a pairs CSV, a list of
+(query name, reference name[, relative pose [7]]) (without a pose it comes from the images and needs
+intrinsics (fx, fy, cx, cy)), or None: found from the images. similarity estimates a scale too.
+-> {'transform': [7] (query world in the reference world), 'scale', 'pairs': [{query, reference,
+distance_m, angle_deg, inlier, matches}], 'inliers'}.)");
   m.def("time_order", [](const py::handle& sequence) { return time_order(sequence_of(sequence, false)); },
         py::arg("sequence"),
         "The frames' indices in the order they were taken (TUM by timestamp, poses.csv in file order, an image "

@@ -208,19 +208,38 @@ def test_filtered_trajectories_give_what_fmloc_localize_filter_gives(synthetic_w
         fmloc.Trajectory(localizer, filter="kalman")
 
 
-def test_align_recovers_a_shifted_recording(synthetic_world, tmp_path):
+def moved_recording(synthetic_world, folder, scale, shift):
+    """The first 20 reference frames at scale * position + shift (rotations kept), as a poses.csv
+    sequence in folder, and their pairs with the reference frames (identity relative poses)."""
     reference = fmloc.read_sequence(synthetic_world / "reference", require_image_files=False)
-    shifted = tmp_path / "shifted"
-    shifted.mkdir()
+    folder.mkdir()
     rows = ["image,tx,ty,tz,qx,qy,qz,qw"]
     for name, pose in list(zip(reference.frames.names, reference.frames.poses))[:20]:
-        rows.append(",".join([name, str(pose[0] + 10), str(pose[1] - 4)] + [str(v) for v in pose[2:]]))
-    (shifted / "poses.csv").write_text("\n".join(rows) + "\n")
+        rows.append(",".join([name] + [str(pose[k] * scale + shift[k]) for k in range(3)] + [str(v) for v in pose[3:]]))
+    (folder / "poses.csv").write_text("\n".join(rows) + "\n")
     identity = np.array([0, 0, 0, 0, 0, 0, 1.0])
-    pairs = [(name, name, identity) for name in reference.frames.names[:20]]
+    return reference, [(name, name, identity) for name in reference.frames.names[:20]]
+
+
+def test_align_recovers_a_shifted_recording(synthetic_world, tmp_path):
+    shifted = tmp_path / "shifted"
+    reference, pairs = moved_recording(synthetic_world, shifted, 1, [10, -4, 0])
     aligned = fmloc.align_trajectories(reference, shifted, pairs)
     assert aligned["inliers"] == 20
     np.testing.assert_allclose(aligned["transform"][:3], [-10, 4, 0], atol=1e-6)
     np.testing.assert_allclose(np.abs(aligned["transform"][6]), 1, atol=1e-9)
     with pytest.raises(fmloc.Error):
-        fmloc.align_trajectories(reference, shifted, [("no such image", reference.frames.names[0], identity)] * 2)
+        fmloc.align_trajectories(reference, shifted, [("no such image", pairs[0][1], pairs[0][2])] * 2)
+
+
+def test_align_estimates_a_scale_and_wants_intrinsics_for_image_pairs(synthetic_world, tmp_path):
+    scaled = tmp_path / "scaled"
+    reference, pairs = moved_recording(synthetic_world, scaled, 0.5, [3, 0, 0])
+    aligned = fmloc.align_trajectories(reference, scaled, pairs, similarity=True)
+    assert aligned["inliers"] == 20
+    assert aligned["scale"] == pytest.approx(2, abs=1e-9)
+    np.testing.assert_allclose(aligned["transform"][:3], [-6, 0, 0], atol=1e-6)
+    assert aligned["pairs"][0]["matches"] is None
+    assert fmloc.align_trajectories(reference, scaled, pairs)["scale"] == 1
+    with pytest.raises(fmloc.Error, match="intrinsics"):
+        fmloc.align_trajectories(reference, scaled, [(query, ref) for query, ref, _ in pairs[:2]])

@@ -2,79 +2,59 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <map>
-#include <numbers>
 #include <opencv2/core.hpp>
+#include <random>
+#include <span>
+#include <tuple>
 
+#include "align/relative_pose.hpp"
+#include "align/rotations.hpp"
 #include "fmloc/align.hpp"
 #include "fmloc/error.hpp"
 #include "fmloc/files.hpp"
+#include "image/decode.hpp"
 #include "io/csv.hpp"
+#include "io/parallel.hpp"
 
 namespace fmloc {
 namespace {
 
 constexpr std::array<std::string_view, 7> kPoseColumns = {"tx", "ty", "tz", "qx", "qy", "qz", "qw"};
 constexpr double kMaxQuaternionNormError = 1e-3;
+// Two-pair RANSAC samples: each pair is tried with this many partners, drawn with a fixed seed
+// (so the answer is the same every run); 20 partners find an all-inlier sample with 99.9%
+// confidence down to an inlier share of 30% (1 - 0.3^20 per first pair that is an inlier).
+constexpr int kPartnersPerPair = 20;
+constexpr std::uint32_t kSampleSeed = 16;
+// Least-squares systems whose smallest singular value is below this share of the largest do not
+// fix the unknowns (parallel rays).
+constexpr double kMinConditionShare = 1e-9;
 
 struct Rigid {
   cv::Matx33d r;
   cv::Vec3d t;
 };
 
-cv::Matx33d rotation_of(const std::array<double, 4>& q) {
-  const double x = q[0], y = q[1], z = q[2], w = q[3];
-  return {1 - 2 * (y * y + z * z), 2 * (x * y - z * w),     2 * (x * z + y * w),
-          2 * (x * y + z * w),     1 - 2 * (x * x + z * z), 2 * (y * z - x * w),
-          2 * (x * z - y * w),     2 * (y * z + x * w),     1 - 2 * (x * x + y * y)};
-}
-
-std::array<double, 4> quaternion_of(const cv::Matx33d& m) {
-  // Shepperd's method: the largest of w, x, y, z first, for precision.
-  const double trace = m(0, 0) + m(1, 1) + m(2, 2);
-  std::array<double, 4> q;
-  if (trace > 0) {
-    const double s = 2 * std::sqrt(1 + trace);
-    q = {(m(2, 1) - m(1, 2)) / s, (m(0, 2) - m(2, 0)) / s, (m(1, 0) - m(0, 1)) / s, s / 4};
-  } else if (m(0, 0) > m(1, 1) && m(0, 0) > m(2, 2)) {
-    const double s = 2 * std::sqrt(1 + m(0, 0) - m(1, 1) - m(2, 2));
-    q = {s / 4, (m(0, 1) + m(1, 0)) / s, (m(0, 2) + m(2, 0)) / s, (m(2, 1) - m(1, 2)) / s};
-  } else if (m(1, 1) > m(2, 2)) {
-    const double s = 2 * std::sqrt(1 + m(1, 1) - m(0, 0) - m(2, 2));
-    q = {(m(0, 1) + m(1, 0)) / s, s / 4, (m(1, 2) + m(2, 1)) / s, (m(0, 2) - m(2, 0)) / s};
-  } else {
-    const double s = 2 * std::sqrt(1 + m(2, 2) - m(0, 0) - m(1, 1));
-    q = {(m(0, 2) + m(2, 0)) / s, (m(1, 2) + m(2, 1)) / s, s / 4, (m(1, 0) - m(0, 1)) / s};
-  }
-  if (q[3] < 0)
-    for (double& c : q) c = -c;
-  return q;
-}
-
 Rigid rigid_of(const Pose& p) { return {rotation_of(p.q), {p.t[0], p.t[1], p.t[2]}}; }
 Pose pose_of(const Rigid& m) { return {{m.t[0], m.t[1], m.t[2]}, quaternion_of(m.r)}; }
 Rigid compose(const Rigid& a, const Rigid& b) { return {a.r * b.r, a.r * b.t + a.t}; }
-Rigid inverse(const Rigid& a) { return {a.r.t(), -(a.r.t() * a.t)}; }
 
-double angle_deg(const cv::Matx33d& a, const cv::Matx33d& b) {
-  const cv::Matx33d d = a.t() * b;
-  const double c = std::clamp((d(0, 0) + d(1, 1) + d(2, 2) - 1) / 2, -1.0, 1.0);
-  return std::acos(c) * 180 / std::numbers::pi;
-}
+// x_ref = s R x_query + t.
+struct Similarity {
+  cv::Matx33d r;
+  cv::Vec3d t;
+  double s = 1;
+};
 
-// The nearest rotation to m (Frobenius): U diag(1, 1, det(U Vᵀ)) Vᵀ.
-cv::Matx33d nearest_rotation(const cv::Matx33d& m) {
-  cv::Matx33d u, vt;
-  cv::Matx31d w;
-  cv::SVD::compute(m, w, u, vt);
-  const double d = cv::determinant(u * vt) < 0 ? -1 : 1;
-  return u * cv::Matx33d(1, 0, 0, 0, 1, 0, 0, 0, d) * vt;
-}
-
-// One pair in the reference frame: where it puts the query camera, and the query camera's own pose.
-struct PairPoses {
-  Rigid target;  // T_ref · T_rel
-  Rigid query;   // T_query
+// What one pair says about the transform, in the reference frame.
+struct PairConstraint {
+  cv::Matx33d rotation;       // the transform's rotation it implies, R_ref R_rel R_queryᵀ
+  cv::Vec3d query_centre;     // the query camera's position in the query frame
+  cv::Vec3d anchor;           // a given pose: where it puts the query camera; images: the reference camera
+  std::optional<cv::Vec3d> ray;  // images: the unit direction from the anchor to the query camera
+  bool usable = true;         // false: an image pair whose essential matrix failed
 };
 
 const Frame& frame_named(const Sequence& sequence, const std::string& name, const char* which) {
@@ -83,6 +63,108 @@ const Frame& frame_named(const Sequence& sequence, const std::string& name, cons
     throw Error(fmt::format("align: pair image '{}' is not in the {} sequence {}", name, which, sequence.dir.string()));
   if (!it->pose) throw Error(fmt::format("align: {} image '{}' has no pose", which, name));
   return *it;
+}
+
+// How far the pair's query camera lands from where the pair puts it: from its point, or from its
+// ray (half-line).
+double distance_of(const Similarity& m, const PairConstraint& p) {
+  const cv::Vec3d v = m.s * (m.r * p.query_centre) + m.t - p.anchor;
+  if (!p.ray) return cv::norm(v);
+  const double along = v.dot(*p.ray);
+  return along > 0 ? cv::norm(v - along * *p.ray) : cv::norm(v);
+}
+
+// The least-squares t (and s) of the pairs' constraints P (s R c_q + t - anchor) = 0 for rotation
+// r, P the identity for a given pose and the projection orthogonal to the ray for an image pair;
+// nullopt when they do not fix the unknowns (or give a scale that is not positive).
+std::optional<Similarity> fit_translation(const cv::Matx33d& r, std::span<const PairConstraint* const> pairs,
+                                          bool similarity) {
+  const int unknowns = similarity ? 4 : 3;
+  cv::Matx44d normal = cv::Matx44d::zeros();
+  cv::Vec4d right(0, 0, 0, 0);
+  for (const PairConstraint* p : pairs) {
+    const cv::Matx33d projection =
+        p->ray ? cv::Matx33d::eye() - (*p->ray) * p->ray->t() : cv::Matx33d::eye();
+    const cv::Vec3d rotated = r * p->query_centre;
+    // Rows of A = [P | P R c_q] and b = P anchor (rigid: A = P, b = P (anchor - R c_q)).
+    cv::Matx<double, 3, 4> a = cv::Matx<double, 3, 4>::zeros();
+    for (int i = 0; i < 3; ++i)
+      for (int j = 0; j < 3; ++j) a(i, j) = projection(i, j);
+    const cv::Vec3d pr = projection * rotated;
+    for (int i = 0; i < 3; ++i) a(i, 3) = similarity ? pr[i] : 0;
+    const cv::Vec3d b = similarity ? projection * p->anchor : projection * (p->anchor - rotated);
+    normal += a.t() * a;
+    right += a.t() * b;
+  }
+  const cv::Mat n = cv::Mat(normal)(cv::Rect(0, 0, unknowns, unknowns)), y = cv::Mat(right)(cv::Rect(0, 0, 1, unknowns));
+  cv::Mat w, u, vt;
+  cv::SVD::compute(n, w, u, vt);
+  if (!(w.at<double>(unknowns - 1) > kMinConditionShare * w.at<double>(0))) return std::nullopt;
+  cv::Mat x;
+  cv::solve(n, y, x, cv::DECOMP_SVD);
+  Similarity m{r, {x.at<double>(0), x.at<double>(1), x.at<double>(2)}, similarity ? x.at<double>(3) : 1};
+  if (!(m.s > 0)) return std::nullopt;
+  return m;
+}
+
+// Each pair's constraint; pairs without a relative pose get it from their images (each image's
+// features extracted once).
+std::vector<PairConstraint> constraints_of(const Sequence& reference, const Sequence& query,
+                                           std::span<const AlignPair> pairs, const AlignOptions& options,
+                                           std::vector<int>& matches) {
+  std::vector<const Frame*> reference_frames, query_frames;
+  for (const AlignPair& p : pairs) {
+    reference_frames.push_back(&frame_named(reference, p.reference, "reference"));
+    query_frames.push_back(&frame_named(query, p.query, "query"));
+    if (!p.relative && !options.intrinsics)
+      throw Error(fmt::format("align: pair ({}, {}) has no relative pose; estimating it from the images needs "
+                              "AlignOptions::intrinsics (fx,fy,cx,cy)",
+                              p.query, p.reference));
+  }
+  matches.assign(pairs.size(), -1);
+  std::vector<std::optional<Pose>> relative(pairs.size());
+  std::vector<std::size_t> image_pairs;
+  std::map<std::filesystem::path, ViewFeatures> views;  // the images of the image pairs
+  for (std::size_t j = 0; j < pairs.size(); ++j) {
+    relative[j] = pairs[j].relative;
+    if (relative[j]) continue;
+    image_pairs.push_back(j);
+    views.try_emplace(reference_frames[j]->image);
+    views.try_emplace(query_frames[j]->image);
+  }
+  if (!image_pairs.empty()) {
+    check_intrinsics(*options.intrinsics);
+    std::vector<std::pair<const std::filesystem::path, ViewFeatures>*> entries;
+    for (auto& entry : views) entries.push_back(&entry);
+    parallel_for(int(entries.size()), [&](int i) { entries[i]->second = view_features(decode_image_file(entries[i]->first)); });
+    parallel_for(int(image_pairs.size()), [&](int k) {
+      const std::size_t j = image_pairs[k];
+      const auto estimate = relative_pose(views.at(query_frames[j]->image), views.at(reference_frames[j]->image),
+                                          *options.intrinsics, options.min_inliers);
+      matches[j] = estimate ? estimate->inliers : 0;
+      if (estimate) relative[j] = estimate->relative;
+    });
+  }
+  std::vector<PairConstraint> out;
+  for (std::size_t j = 0; j < pairs.size(); ++j) {
+    const Rigid ref = rigid_of(*reference_frames[j]->pose), q = rigid_of(*query_frames[j]->pose);
+    if (!relative[j]) {
+      out.push_back({ref.r, q.t, ref.t, std::nullopt, false});
+      continue;
+    }
+    const Rigid target = compose(ref, rigid_of(*relative[j]));
+    const cv::Matx33d rotation = target.r * q.r.t();
+    if (pairs[j].relative && !pairs[j].direction_only) {
+      out.push_back({rotation, q.t, target.t, std::nullopt, true});
+      continue;
+    }
+    const cv::Vec3d direction = ref.r * rigid_of(*relative[j]).t;  // in the reference frame
+    const double length = cv::norm(direction);
+    if (!(length > 0))
+      throw Error(fmt::format("align: pair ({}, {}) gives a direction of length 0", pairs[j].query, pairs[j].reference));
+    out.push_back({rotation, q.t, ref.t, direction / length, true});
+  }
+  return out;
 }
 
 }  // namespace
@@ -123,14 +205,22 @@ std::vector<AlignPair> read_align_pairs(const std::filesystem::path& file) {
 }
 
 void write_alignment_csv(const std::filesystem::path& file, const Alignment& alignment) {
-  std::string csv = "query,reference,distance_m,angle_deg,inlier\n";
-  for (const PairResidual& p : alignment.pairs)
-    csv += fmt::format("{},{},{},{},{}\n", csv_field(p.query), csv_field(p.reference), p.distance_m, p.angle_deg,
-                       p.inlier ? 1 : 0);
+  std::string csv = "query,reference,distance_m,angle_deg,inlier,matches\n";
+  for (const PairResidual& p : alignment.pairs) {
+    const bool failed = std::isnan(p.distance_m);
+    csv += fmt::format("{},{},{},{},{},{}\n", csv_field(p.query), csv_field(p.reference),
+                       failed ? "" : fmt::format("{}", p.distance_m), failed ? "" : fmt::format("{}", p.angle_deg),
+                       p.inlier ? 1 : 0, p.matches < 0 ? "" : std::to_string(p.matches));
+  }
   write_file_atomic(file, csv);
 }
 
 Pose transformed(const Pose& transform, const Pose& pose) { return pose_of(compose(rigid_of(transform), rigid_of(pose))); }
+
+Pose aligned(const Alignment& alignment, const Pose& query_pose) {
+  const Rigid m = rigid_of(alignment.transform), p = rigid_of(query_pose);
+  return pose_of({m.r * p.r, alignment.scale * (m.r * p.t) + m.t});
+}
 
 Alignment align_trajectories(const Sequence& reference, const Sequence& query, std::span<const AlignPair> pairs,
                              const AlignOptions& options) {
@@ -138,65 +228,89 @@ Alignment align_trajectories(const Sequence& reference, const Sequence& query, s
     throw Error(fmt::format("AlignOptions::inlier_distance_m must be positive, not {}", options.inlier_distance_m));
   if (!(options.inlier_angle_deg > 0 && options.inlier_angle_deg < 180))
     throw Error(fmt::format("AlignOptions::inlier_angle_deg must be in (0, 180), not {}", options.inlier_angle_deg));
+  if (options.min_inliers < 5)
+    throw Error(fmt::format("AlignOptions::min_inliers must be at least 5 (the essential matrix's minimum), not {}",
+                            options.min_inliers));
   if (pairs.empty()) throw Error("align: no pairs");
-  std::vector<PairPoses> poses;
-  for (const AlignPair& p : pairs) {
-    if (!p.relative)
-      throw Error(fmt::format("align: pair ({}, {}) has no relative pose; estimating it from the images (the "
-                              "essential matrix) is not implemented: give tx..qw in the pairs file",
-                              p.query, p.reference));
-    const Rigid ref = rigid_of(*frame_named(reference, p.reference, "reference").pose);
-    poses.push_back({compose(ref, rigid_of(*p.relative)), rigid_of(*frame_named(query, p.query, "query").pose)});
-  }
-  // Residual of pair j under a transform: how far it moves the query camera from the pair's target.
-  const auto residual = [&](const Rigid& m, const PairPoses& p) {
-    const Rigid moved = compose(m, p.query);
-    return std::pair(cv::norm(moved.t - p.target.t), angle_deg(moved.r, p.target.r));
+  std::vector<int> matches;
+  const std::vector<PairConstraint> constraints = constraints_of(reference, query, pairs, options, matches);
+  const auto residual = [&](const Similarity& m, const PairConstraint& p) {
+    return std::pair(distance_of(m, p), angle_deg(m.r, p.rotation));
   };
   const auto agrees = [&](const std::pair<double, double>& r) {
     return r.first <= options.inlier_distance_m && r.second <= options.inlier_angle_deg;
   };
-  // RANSAC with every candidate as a hypothesis (one pair is a minimal sample).
-  std::size_t best = 0;
+  std::vector<std::size_t> usable;
+  for (std::size_t j = 0; j < constraints.size(); ++j)
+    if (constraints[j].usable) usable.push_back(j);
+  // RANSAC over minimal samples: pair i's rotation, and the translation (and scale) of pair i alone
+  // when it fixes them (a given pose, rigid), else of pair i with each of its partners.
+  std::mt19937 random(kSampleSeed);
+  std::optional<Similarity> best;
   int best_count = -1;
   double best_cost = 0;
-  for (std::size_t i = 0; i < poses.size(); ++i) {
-    const Rigid hypothesis = compose(poses[i].target, inverse(poses[i].query));
+  const auto try_hypothesis = [&](const std::optional<Similarity>& hypothesis) {
+    if (!hypothesis) return;
     int count = 0;
     double cost = 0;
-    for (const PairPoses& p : poses) {
-      const auto r = residual(hypothesis, p);
+    for (const std::size_t j : usable) {
+      const auto r = residual(*hypothesis, constraints[j]);
       if (agrees(r)) {
         ++count;
         cost += r.first;
       }
     }
     if (count > best_count || (count == best_count && cost < best_cost)) {
-      best = i;
+      best = hypothesis;
       best_count = count;
       best_cost = cost;
+    }
+  };
+  for (const std::size_t i : usable) {
+    const PairConstraint& first = constraints[i];
+    if (!first.ray && !options.similarity) {
+      const PairConstraint* sample[] = {&first};
+      try_hypothesis(fit_translation(first.rotation, sample, false));
+      continue;
+    }
+    std::vector<std::size_t> partners;
+    for (const std::size_t j : usable)
+      if (j != i) partners.push_back(j);
+    if (int(partners.size()) > kPartnersPerPair) {
+      std::shuffle(partners.begin(), partners.end(), random);
+      partners.resize(kPartnersPerPair);
+    }
+    for (const std::size_t j : partners) {
+      const PairConstraint* sample[] = {&first, &constraints[j]};
+      try_hypothesis(fit_translation(first.rotation, sample, options.similarity));
     }
   }
   if (best_count < 2)
     throw Error(fmt::format("align: no two of the {} pairs agree on a transform (within {} m and {} degrees)",
                             pairs.size(), options.inlier_distance_m, options.inlier_angle_deg));
-  // Refined on the inliers: R the chordal mean of R_target R_queryᵀ, t the mean of t_target - R t_query.
-  const Rigid hypothesis = compose(poses[best].target, inverse(poses[best].query));
+  // Refined on the inliers: R the chordal mean of their rotations, then their least-squares t (and s).
   cv::Matx33d sum = cv::Matx33d::zeros();
-  std::vector<const PairPoses*> inliers;
-  for (const PairPoses& p : poses)
-    if (agrees(residual(hypothesis, p))) {
-      inliers.push_back(&p);
-      sum += p.target.r * p.query.r.t();
+  std::vector<const PairConstraint*> inliers;
+  for (const std::size_t j : usable)
+    if (agrees(residual(*best, constraints[j]))) {
+      inliers.push_back(&constraints[j]);
+      sum += constraints[j].rotation;
     }
-  Rigid m{nearest_rotation(sum), {0, 0, 0}};
-  for (const PairPoses* p : inliers) m.t += (p->target.t - m.r * p->query.t) * (1.0 / inliers.size());
-  Alignment out{pose_of(m), {}, 0};
+  const std::optional<Similarity> m = fit_translation(nearest_rotation(sum), inliers, options.similarity);
+  if (!m)
+    throw Error(fmt::format("align: the {} agreeing pairs do not fix the translation{} (image pairs whose rays are "
+                            "parallel); add pairs from other places or with given relative poses",
+                            inliers.size(), options.similarity ? " and scale" : ""));
+  Alignment out{pose_of({m->r, m->t}), m->s, {}, 0};
+  constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
   for (std::size_t j = 0; j < pairs.size(); ++j) {
-    const auto [distance, angle] = residual(m, poses[j]);
-    const bool inlier = distance <= options.inlier_distance_m && angle <= options.inlier_angle_deg;
-    out.pairs.push_back({pairs[j].query, pairs[j].reference, distance, angle, inlier});
-    out.inliers += inlier;
+    PairResidual row{pairs[j].query, pairs[j].reference, kNaN, kNaN, false, matches[j]};
+    if (constraints[j].usable) {
+      std::tie(row.distance_m, row.angle_deg) = residual(*m, constraints[j]);
+      row.inlier = agrees({row.distance_m, row.angle_deg});
+    }
+    out.pairs.push_back(row);
+    out.inliers += row.inlier;
   }
   return out;
 }

@@ -1,6 +1,8 @@
 // fmloc align: the query recording's poses moved into the reference recording's frame.
 #include <fmt/format.h>
 
+#include <charconv>
+#include <cmath>
 #include <cstdio>
 #include <filesystem>
 #include <string>
@@ -9,61 +11,123 @@
 #include "cli/command_options.hpp"
 #include "cli/commands.hpp"
 #include "fmloc/align.hpp"
+#include "fmloc/error.hpp"
 #include "fmloc/files.hpp"
 #include "fmloc/sequence.hpp"
 
 namespace fmloc::cli {
 namespace {
 
+namespace fs = std::filesystem;
+
 std::string help() {
   const AlignOptions d;
-  return fmt::format(R"(usage: fmloc align --reference DIR --query DIR --pairs FILE --out DIR [options]
+  return fmt::format(R"(usage: fmloc align --reference DIR --query DIR [--pairs FILE] [--intrinsics fx,fy,cx,cy]
+                   [--similarity] --out DIR [options]
 
 Moves the query recording's poses into the reference recording's coordinate frame, as the paper
-aligns its runs before measuring errors: each pair of images showing the same place, with the
-query camera's pose in the reference camera's frame, gives a candidate transform
-T = T_ref * T_rel * T_query^-1; RANSAC over the candidates keeps the pairs that agree with the best
-one and the transform is refined on them (rigid: the pairs give the scale). Writes DIR/poses.csv
-(the query frames, same image names, poses in the reference frame: a sequence for fmloc eval) and
-DIR/alignment.csv (each pair's residual and whether it was kept), and prints the transform and
-the rejected pairs. Pairs without a relative pose (estimating it from the images) are not
-supported yet.
+aligns its runs before measuring errors. Each pair of images showing the same place constrains
+the transform x_ref = s R x_query + t: a pair with the query camera's pose in the reference
+camera's frame puts the query camera at T_ref * T_rel; a pair without one gets the rotation and
+the direction of the query camera from the images (ORB matches, the essential matrix with RANSAC;
+needs --intrinsics) and puts the query camera on that ray. RANSAC over the pairs keeps those that
+agree with the best hypothesis, and the transform is refined on them (chordal-mean rotation, least-
+squares translation and, with --similarity, scale). Without --pairs, each query image is paired
+with the reference image with the most local-feature inliers (every query against every
+reference). Writes DIR/poses.csv (the query frames, poses in the reference frame, a sequence for
+fmloc eval; DIR/<image> links to the original query image), DIR/alignment.csv (each pair's
+residual and whether it was kept) and prints the transform, the scale and the rejected pairs.
 
 options:
   --reference DIR    the reference sequence (with poses)
   --query DIR        the query sequence (with poses in its own frame)
-  --pairs FILE       CSV: query,reference,tx,ty,tz,qx,qy,qz,qw (the relative pose, camera-to-camera)
-  --out DIR          where poses.csv and alignment.csv go (created)
+  --pairs FILE       CSV: query,reference[,tx,ty,tz,qx,qy,qz,qw] (the relative pose, camera-to-camera)
+  --intrinsics fx,fy,cx,cy  the camera in pixels of the stored images (pairs without a relative pose)
+  --similarity       estimate a scale too (monocular SLAM trajectories)
+  --min-inliers N    an image pair counts with N essential-matrix inliers, an automatic pair with
+                     N local-feature inliers (default {})
+  --query-stride N   automatic pairs: every N-th query image only (default {})
+  --out DIR          where poses.csv and alignment.csv go (created; not the query folder)
   --inlier-distance M  a pair agrees within M metres (default {})
   --inlier-angle D   and D degrees (default {})
 )",
-                     d.inlier_distance_m, d.inlier_angle_deg);
+                     d.min_inliers, d.query_stride, d.inlier_distance_m, d.inlier_angle_deg);
+}
+
+CameraIntrinsics parse_intrinsics(const std::string& text) {
+  std::array<double, 4> v{};
+  const char* at = text.data();
+  const char* const end = text.data() + text.size();
+  for (std::size_t k = 0; k < v.size(); ++k) {
+    const auto [next, ec] = std::from_chars(at, end, v[k]);
+    const bool last = k + 1 == v.size();
+    if (ec != std::errc() || !std::isfinite(v[k]) || (last ? next != end : (next == end || *next != ',')))
+      throw Error("--intrinsics expects fx,fy,cx,cy (four numbers, pixels), got '" + text + "'");
+    at = next + 1;
+  }
+  return {v[0], v[1], v[2], v[3]};
+}
+
+// DIR/<name> links to the query image, so that DIR is a sequence whose images are the originals.
+void link_image(const fs::path& out, const Frame& frame) {
+  const fs::path link = out / frame.name;
+  std::error_code ec;
+  if (fs::is_symlink(fs::symlink_status(link, ec))) fs::remove(link);
+  else if (fs::exists(fs::symlink_status(link, ec)))
+    throw Error(link.string() + ": exists and is not a link; choose an empty --out folder");
+  fs::create_directories(link.parent_path());
+  fs::create_symlink(fs::absolute(frame.image), link);
 }
 
 }  // namespace
 
 int run_align(const std::vector<std::string>& argv) {
   const Args args("fmloc align", argv,
-                  {{"reference", true}, {"query", true}, {"pairs", true}, {"out", true}, {"inlier-distance", true},
+                  {{"reference", true}, {"query", true}, {"pairs", true}, {"out", true}, {"intrinsics", true},
+                   {"similarity", false}, {"min-inliers", true}, {"query-stride", true}, {"inlier-distance", true},
                    {"inlier-angle", true}, {"help", false}});
   if (print_help_if_asked(args, help())) return 0;
-  const std::filesystem::path out = args.required("out");
-  const Sequence reference = read_sequence(args.required("reference"), {.require_poses = true, .require_image_files = false});
-  Sequence query = read_sequence(args.required("query"), {.require_poses = true, .require_image_files = false});
-  const std::vector<AlignPair> pairs = read_align_pairs(args.required("pairs"));
+  const fs::path out = args.required("out");
+  const auto pairs_file = args.last("pairs");
   AlignOptions options;
   options.inlier_distance_m = args.number("inlier-distance", options.inlier_distance_m);
   options.inlier_angle_deg = args.number("inlier-angle", options.inlier_angle_deg);
+  options.similarity = args.flag("similarity");
+  options.min_inliers = args.positive_int("min-inliers", options.min_inliers);
+  options.query_stride = args.positive_int("query-stride", options.query_stride);
+  if (const auto k = args.last("intrinsics")) options.intrinsics = parse_intrinsics(*k);
+  // Image pairs (automatic ones always) read the images; given relative poses need none.
+  const bool needs_images = !pairs_file || options.intrinsics;
+  const Sequence reference =
+      read_sequence(args.required("reference"), {.require_poses = true, .require_image_files = needs_images});
+  Sequence query = read_sequence(args.required("query"), {.require_poses = true, .require_image_files = needs_images});
+  std::error_code ec;
+  if (fs::exists(out, ec) && fs::equivalent(out, query.dir, ec))
+    throw Error("--out " + out.string() + " is the query folder; its poses would be overwritten");
+  if (!pairs_file && !options.intrinsics)
+    throw Error("without --pairs the pairs come from the images, whose relative poses need --intrinsics fx,fy,cx,cy");
+  const std::vector<AlignPair> pairs = pairs_file ? read_align_pairs(*pairs_file) : find_align_pairs(reference, query, options);
+  if (!pairs_file)
+    std::fprintf(stderr, "align: %zu pairs found among %zu query and %zu reference images\n", pairs.size(),
+                 (query.frames.size() + options.query_stride - 1) / options.query_stride, reference.frames.size());
   const Alignment alignment = align_trajectories(reference, query, pairs, options);
-  for (Frame& f : query.frames) f.pose = transformed(alignment.transform, *f.pose);
-  std::filesystem::create_directories(out);
+  fs::create_directories(out);
+  for (Frame& f : query.frames) {
+    f.pose = aligned(alignment, *f.pose);
+    if (fs::exists(f.image, ec)) link_image(out, f);
+  }
   write_poses_csv(out / "poses.csv", query.frames);
   write_alignment_csv(out / "alignment.csv", alignment);
   const Pose& t = alignment.transform;
-  std::printf("align: %d of %zu pairs agree; query frame in the reference frame: t = (%g, %g, %g), q = (%g, %g, %g, %g)\n",
-              alignment.inliers, alignment.pairs.size(), t.t[0], t.t[1], t.t[2], t.q[0], t.q[1], t.q[2], t.q[3]);
+  std::printf("align: %d of %zu pairs agree; query frame in the reference frame: t = (%g, %g, %g), q = (%g, %g, %g, %g), "
+              "scale %g\n",
+              alignment.inliers, alignment.pairs.size(), t.t[0], t.t[1], t.t[2], t.q[0], t.q[1], t.q[2], t.q[3],
+              alignment.scale);
   for (const PairResidual& p : alignment.pairs)
-    if (!p.inlier)
+    if (std::isnan(p.distance_m))
+      std::printf("  rejected: %s / %s (%d essential-matrix inliers, fewer than %d)\n", p.query.c_str(),
+                  p.reference.c_str(), p.matches, options.min_inliers);
+    else if (!p.inlier)
       std::printf("  rejected: %s / %s (%.3f m, %.2f degrees off)\n", p.query.c_str(), p.reference.c_str(), p.distance_m,
                   p.angle_deg);
   std::fprintf(stderr, "align: wrote %s and %s\n", (out / "poses.csv").c_str(), (out / "alignment.csv").c_str());

@@ -224,17 +224,18 @@ LocalFeatures extract_local_features(const std::filesystem::path& image_file, co
   return extract_local_features(decode_image_file(image_file), options);
 }
 
-int local_feature_score(const LocalFeatures& query, const LocalFeatures& reference,
-                        const LocalFeatureOptions& options) {
+namespace {
+
+// The ratio-test (and mutual) matches of query to reference into scratch.from and scratch.to;
+// false, leaving them unfinished, as soon as fewer than `needed` can remain.
+bool collect_matches(const LocalFeatures& query, const LocalFeatures& reference, const LocalFeatureOptions& options,
+                     int needed, ScoreScratch& scratch) {
   check_options(options);
   check_consistent(query);
   check_consistent(reference);
-  use_opencv_single_threaded();
   const int n = query.size(), m = reference.size();
-  const int needed = std::max(options.min_inliers, 4);  // a homography needs 4 matches
-  if (n < needed || m < needed) return 0;
+  if (n < needed || m < needed) return false;
 
-  thread_local ScoreScratch scratch;
   // The reference descriptors word by word (word k of keypoint j at words[k * m + j]), so that the
   // distances of one query descriptor to all of them are a vectorisable loop.
   scratch.reference_words.resize(4 * std::size_t(m));
@@ -265,7 +266,7 @@ int local_feature_score(const LocalFeatures& query, const LocalFeatures& referen
       ++candidates;
     }
   }
-  if (candidates < needed) return 0;
+  if (candidates < needed) return false;
 
   scratch.from.clear();
   scratch.to.clear();
@@ -275,13 +276,34 @@ int local_feature_score(const LocalFeatures& query, const LocalFeatures& referen
     scratch.from.emplace_back(query.points[2 * i], query.points[2 * i + 1]);
     scratch.to.emplace_back(reference.points[2 * j], reference.points[2 * j + 1]);
   }
-  if (int(scratch.from.size()) < needed) return 0;
+  return int(scratch.from.size()) >= needed;
+}
 
+}  // namespace
+
+int local_feature_score(const LocalFeatures& query, const LocalFeatures& reference,
+                        const LocalFeatureOptions& options) {
+  use_opencv_single_threaded();
+  const int needed = std::max(options.min_inliers, 4);  // a homography needs 4 matches
+  thread_local ScoreScratch scratch;
+  if (!collect_matches(query, reference, options, needed, scratch)) return 0;
   const cv::Mat homography = cv::findHomography(scratch.from, scratch.to, cv::USAC_DEFAULT, options.ransac_threshold_px,
                                                 scratch.inlier_mask, kRansacIterations, kRansacConfidence);
   if (homography.empty()) return 0;
   const int inliers = int(std::count(scratch.inlier_mask.begin(), scratch.inlier_mask.end(), std::uint8_t(1)));
   return inliers < options.min_inliers ? 0 : inliers;
+}
+
+FeatureMatches match_local_features(const LocalFeatures& query, const LocalFeatures& reference,
+                                    const LocalFeatureOptions& options) {
+  thread_local ScoreScratch scratch;
+  FeatureMatches matches;
+  if (!collect_matches(query, reference, options, 1, scratch)) return matches;
+  for (std::size_t k = 0; k < scratch.from.size(); ++k) {
+    matches.query.push_back({scratch.from[k].x, scratch.from[k].y});
+    matches.reference.push_back({scratch.to[k].x, scratch.to[k].y});
+  }
+  return matches;
 }
 
 std::string serialize_local_features(const LocalFeatures& features) {

@@ -7,6 +7,7 @@
 // OpenCV threading: the first extraction or score calls cv::setNumThreads(1) for the whole
 // process. fmloc parallelises over images with OpenMP, and Debian's OpenCV would otherwise run
 // every resize and pyramid on its own TBB pool beside ours, oversubscribing the cores.
+#include <array>
 #include <cstdint>
 #include <filesystem>
 #include <string>
@@ -77,6 +78,15 @@ LocalFeatures extract_local_features(const std::filesystem::path& image_file,
 // order of calls. Safe to call from several threads at once.
 int local_feature_score(const LocalFeatures& query, const LocalFeatures& reference,
                         const LocalFeatureOptions& options);
+
+// The matches local_feature_score verifies, before RANSAC: for geometry of another model (the
+// essential matrix of fmloc align). query[k] and reference[k] are the positions (x, y, in the
+// resized images) of match k. Safe to call from several threads at once.
+struct FeatureMatches {
+  std::vector<std::array<float, 2>> query, reference;
+};
+FeatureMatches match_local_features(const LocalFeatures& query, const LocalFeatures& reference,
+                                    const LocalFeatureOptions& options);
 
 // The map file's form of the features, little-endian: "FMLF", u32 version (1), u32 width,
 // u32 height, u32 keypoint count, then count x (f32 x, f32 y), then count x 32 descriptor bytes.

@@ -1,0 +1,119 @@
+#include "align/relative_pose.hpp"
+
+#include <fmt/format.h>
+
+#include <algorithm>
+#include <cmath>
+#include <opencv2/calib3d.hpp>
+#include <vector>
+
+#include "align/rotations.hpp"
+#include "fmloc/error.hpp"
+#include "image/decode.hpp"
+#include "image/image_input.hpp"
+#include "io/parallel.hpp"
+
+namespace fmloc {
+namespace {
+
+// RANSAC's threshold on the Sampson distance, in pixels of the 640-pixel feature images: ORB
+// places keypoints to about a pixel at its finest levels (its coarse levels' matches, up to ~3.6 px
+// off, then count as outliers, which costs inliers, not accuracy).
+constexpr double kEssentialThresholdFeaturePx = 1.0;
+constexpr double kEssentialConfidence = 0.999;
+constexpr int kEssentialIterations = 2000;
+// The thread's cv::theRNG() is reseeded before every estimate, so that a pair's answer cannot
+// depend on what the thread computed before.
+constexpr std::uint64_t kRansacSeed = 0x666d6c6f63;
+
+}  // namespace
+
+ViewFeatures view_features(const Image& image) {
+  ViewFeatures view{extract_local_features(image, LocalFeatureOptions{}), 1, 1};
+  if (view.features.width > 0 && view.features.height > 0) {
+    view.pixels_per_feature_x = double(image.width) / view.features.width;
+    view.pixels_per_feature_y = double(image.height) / view.features.height;
+  }
+  return view;
+}
+
+void check_intrinsics(const CameraIntrinsics& k) {
+  if (!(k.fx > 0 && k.fy > 0 && std::isfinite(k.fx) && std::isfinite(k.fy) && std::isfinite(k.cx) &&
+        std::isfinite(k.cy)))
+    throw Error(fmt::format("AlignOptions::intrinsics must be fx,fy,cx,cy with fx, fy > 0, not {},{},{},{}", k.fx, k.fy,
+                            k.cx, k.cy));
+}
+
+std::optional<RelativePoseEstimate> relative_pose(const ViewFeatures& query, const ViewFeatures& reference,
+                                                  const CameraIntrinsics& intrinsics, int min_inliers) {
+  check_intrinsics(intrinsics);
+  const FeatureMatches matches = match_local_features(query.features, reference.features, LocalFeatureOptions{});
+  constexpr int kFivePoint = 5;
+  if (int(matches.query.size()) < std::max(min_inliers, kFivePoint)) return std::nullopt;
+  const auto pixels = [](const std::vector<std::array<float, 2>>& points, const ViewFeatures& view) {
+    std::vector<cv::Point2d> out;
+    out.reserve(points.size());
+    for (const auto& p : points) out.emplace_back(p[0] * view.pixels_per_feature_x, p[1] * view.pixels_per_feature_y);
+    return out;
+  };
+  const std::vector<cv::Point2d> from = pixels(matches.query, query), to = pixels(matches.reference, reference);
+  const cv::Matx33d camera(intrinsics.fx, 0, intrinsics.cx, 0, intrinsics.fy, intrinsics.cy, 0, 0, 1);
+  // The threshold in the stored images' pixels (the query's scale; both come from one camera).
+  const double threshold = kEssentialThresholdFeaturePx * std::max(query.pixels_per_feature_x, query.pixels_per_feature_y);
+  cv::theRNG() = cv::RNG(kRansacSeed);
+  cv::Mat mask;
+  const cv::Mat essential =
+      cv::findEssentialMat(from, to, camera, cv::RANSAC, kEssentialConfidence, threshold, kEssentialIterations, mask);
+  if (essential.rows != 3 || essential.cols != 3) return std::nullopt;  // none, or several solutions stacked
+  cv::Matx33d r;
+  cv::Vec3d t;
+  const int inliers = cv::recoverPose(essential, from, to, camera, r, t, mask);
+  if (inliers < min_inliers) return std::nullopt;
+  // recoverPose's R, t move points from the query camera's frame into the reference camera's:
+  // the query camera's pose in the reference camera's frame, the translation of unit length.
+  return RelativePoseEstimate{{{t[0], t[1], t[2]}, quaternion_of(r)}, inliers};
+}
+
+std::optional<RelativePoseEstimate> estimate_relative_pose(const ImageInput& query, const ImageInput& reference,
+                                                           const CameraIntrinsics& intrinsics, int min_inliers) {
+  check_intrinsics(intrinsics);
+  return relative_pose(view_features(decode_input(query, kDefaultMaxImagePixels)),
+                       view_features(decode_input(reference, kDefaultMaxImagePixels)), intrinsics, min_inliers);
+}
+
+std::vector<AlignPair> find_align_pairs(const Sequence& reference, const Sequence& query, const AlignOptions& options) {
+  if (options.query_stride < 1)
+    throw Error(fmt::format("AlignOptions::query_stride must be at least 1, not {}", options.query_stride));
+  if (options.min_inliers < 1)
+    throw Error(fmt::format("AlignOptions::min_inliers must be at least 1, not {}", options.min_inliers));
+  std::vector<const Frame*> queries;
+  for (std::size_t i = 0; i < query.frames.size(); i += std::size_t(options.query_stride)) queries.push_back(&query.frames[i]);
+  const auto features_of = [](const std::vector<const Frame*>& frames) {
+    std::vector<LocalFeatures> features(frames.size());
+    parallel_for(int(frames.size()), [&](int i) {
+      features[i] = extract_local_features(decode_image_file(frames[i]->image), LocalFeatureOptions{});
+    });
+    return features;
+  };
+  std::vector<const Frame*> references;
+  for (const Frame& f : reference.frames) references.push_back(&f);
+  const std::vector<LocalFeatures> reference_features = features_of(references), query_features = features_of(queries);
+  // Each query's best reference: the most inliers, the first of equals.
+  std::vector<int> best(queries.size(), -1), best_inliers(queries.size(), 0);
+  parallel_for(int(queries.size()), [&](int i) {
+    for (std::size_t j = 0; j < references.size(); ++j) {
+      const int inliers = local_feature_score(query_features[i], reference_features[j], LocalFeatureOptions{});
+      if (inliers > best_inliers[i]) {
+        best_inliers[i] = inliers;
+        best[i] = int(j);
+      }
+    }
+  });
+  std::vector<AlignPair> pairs;
+  for (std::size_t i = 0; i < queries.size(); ++i)
+    if (best[i] >= 0 && best_inliers[i] >= options.min_inliers)
+      pairs.push_back({queries[i]->name, references[best[i]]->name, std::nullopt});
+  return pairs;
+}
+
+}  // namespace fmloc
