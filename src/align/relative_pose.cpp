@@ -22,9 +22,6 @@ namespace {
 constexpr double kEssentialThresholdFeaturePx = 1.0;
 constexpr double kEssentialConfidence = 0.999;
 constexpr int kEssentialIterations = 2000;
-// The thread's cv::theRNG() is reseeded before every estimate, so that a pair's answer cannot
-// depend on what the thread computed before.
-constexpr std::uint64_t kRansacSeed = 0x666d6c6f63;
 
 }  // namespace
 
@@ -60,10 +57,9 @@ std::optional<RelativePoseEstimate> relative_pose(const ViewFeatures& query, con
   const cv::Matx33d camera(intrinsics.fx, 0, intrinsics.cx, 0, intrinsics.fy, intrinsics.cy, 0, 0, 1);
   // The threshold in the stored images' pixels (the query's scale; both come from one camera).
   const double threshold = kEssentialThresholdFeaturePx * std::max(query.pixels_per_feature_x, query.pixels_per_feature_y);
-  cv::theRNG() = cv::RNG(kRansacSeed);
   cv::Mat mask;
   const cv::Mat essential =
-      cv::findEssentialMat(from, to, camera, cv::RANSAC, kEssentialConfidence, threshold, kEssentialIterations, mask);
+      cv::findEssentialMat(from, to, camera, cv::USAC_ACCURATE, kEssentialConfidence, threshold, kEssentialIterations, mask);
   if (essential.rows != 3 || essential.cols != 3) return std::nullopt;  // none, or several solutions stacked
   cv::Matx33d r;
   cv::Vec3d t;
