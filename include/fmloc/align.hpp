@@ -62,8 +62,8 @@ struct AlignOptions {
 };
 
 // The relative pose of the query camera in the reference camera's frame from two images (the
-// query and reference views of one camera): ORB matches, cv::findEssentialMat (RANSAC, 1 pixel of
-// the 640-pixel feature images, seeded: the same answer every call) and cv::recoverPose. The
+// query and reference views of one camera): ORB matches, cv::findEssentialMat (USAC_ACCURATE, 1
+// pixel of the 640-pixel feature images, seeded: the same answer every call) and cv::recoverPose. The
 // translation has unit length: an essential matrix has no scale. nullopt when fewer than
 // min_inliers matches agree. Throws fmloc::Error for an image that cannot be decoded.
 struct RelativePoseEstimate {
