@@ -107,9 +107,15 @@ int run_align(const std::vector<std::string>& argv) {
   if (!pairs_file && !options.intrinsics)
     throw Error("without --pairs the pairs come from the images, whose relative poses need --intrinsics fx,fy,cx,cy");
   const std::vector<AlignPair> pairs = pairs_file ? read_align_pairs(*pairs_file) : find_align_pairs(reference, query, options);
-  if (!pairs_file)
-    std::fprintf(stderr, "align: %zu pairs found among %zu query and %zu reference images\n", pairs.size(),
-                 (query.frames.size() + options.query_stride - 1) / options.query_stride, reference.frames.size());
+  if (!pairs_file) {
+    const std::size_t queries = (query.frames.size() + options.query_stride - 1) / options.query_stride;
+    if (pairs.empty())
+      throw Error(fmt::format("no query image has a reference image with {} local-feature inliers (of {} query and {} "
+                              "reference images); give --pairs or a lower --min-inliers",
+                              options.min_inliers, queries, reference.frames.size()));
+    std::fprintf(stderr, "align: %zu pairs found among %zu query and %zu reference images\n", pairs.size(), queries,
+                 reference.frames.size());
+  }
   const Alignment alignment = align_trajectories(reference, query, pairs, options);
   fs::create_directories(out);
   for (Frame& f : query.frames) {
