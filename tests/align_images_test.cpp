@@ -260,6 +260,13 @@ TEST(AlignImages, CommandAlignsFromTheImagesAndLinksThem) {
     EXPECT_NE(r.exit_code, 0) << bad;
     EXPECT_NE(r.err.find("--intrinsics"), std::string::npos) << bad << ": " << r.err;
   }
+  const auto none_found = test::run_cli({"align", "--reference", (places.dir / "reference").string(), "--query",
+                                         (places.dir / "query").string(), "--intrinsics", "520,520,320,240",
+                                         "--min-inliers", "100000", "--out", out.string()});
+  EXPECT_NE(none_found.exit_code, 0);
+  EXPECT_NE(none_found.err.find("no query image has a reference image with 100000 local-feature inliers"),
+            std::string::npos)
+      << none_found.err;
   const auto onto_query = test::run_cli({"align", "--reference", (places.dir / "reference").string(), "--query",
                                          (places.dir / "query").string(), "--intrinsics", "520,520,320,240", "--out",
                                          (places.dir / "query").string()});
