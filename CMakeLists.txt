@@ -57,7 +57,7 @@ configure_file(cmake/version.hpp.in ${CMAKE_BINARY_DIR}/include/fmloc/version.hp
 # The library: layers from io up to api (README, "Architecture").
 set(FMLOC_SOURCES
   src/io/csv.cpp src/io/data_files.cpp src/io/file_io.cpp src/io/http.cpp src/io/json.cpp src/io/log.cpp
-  src/io/mapped_file.cpp src/io/safetensors.cpp src/io/sha256.cpp src/io/text.cpp src/io/url.cpp
+  src/io/huge_page_arena.cpp src/io/mapped_file.cpp src/io/safetensors.cpp src/io/sha256.cpp src/io/text.cpp src/io/url.cpp
   src/image/decode.cpp src/image/image_input.cpp src/image/preprocess.cpp src/image/resize.cpp
   src/clip/clip_model.cpp src/clip/clip_weights.cpp src/clip/linear.cpp src/clip/model_config.cpp
   src/clip/embedding_file.cpp src/clip/model_files.cpp src/clip/tokenizer.cpp src/clip/transformer.cpp src/clip/unicode_tables.cpp
@@ -113,7 +113,7 @@ target_link_libraries(fmloc_sim PUBLIC fmloc PRIVATE nlohmann_json::nlohmann_jso
 
 add_executable(fmloc_cli
   src/cli/main.cpp src/cli/args.cpp src/cli/option_names.cpp src/cli/progress.cpp src/cli/command_options.cpp
-  src/cli/align_command.cpp src/cli/bench_command.cpp src/cli/demo_command.cpp src/cli/embed_command.cpp
+  src/cli/align_command.cpp src/cli/bench_command.cpp src/cli/bench_localize.cpp src/cli/demo_command.cpp src/cli/embed_command.cpp
   src/cli/eval_command.cpp src/cli/labels_command.cpp src/cli/landmarks_command.cpp src/cli/localize_command.cpp
   src/cli/map_command.cpp src/cli/models_command.cpp
   src/cli/report_command.cpp src/cli/tokenize_command.cpp)

@@ -6,6 +6,7 @@
 #include <random>
 
 #include "clip/clip_weights.hpp"
+#include "io/huge_page_arena.hpp"
 
 namespace fmloc {
 namespace {
@@ -46,6 +47,7 @@ TEST(LinearKernel, EveryEpilogueMatchesItsDefinition) {
       {Epilogue::Activate, Activation::GeluTanh,
        [](double p, double) { return 0.5 * p * (1 + std::tanh(0.7978845608028654 * (p + 0.044715 * p * p * p))); }},
   };
+  const auto arena = std::make_shared<HugePageArena>();
   for (const auto& c : cases)
     for (int rows : {1, 7, 50}) {
       const Linear layer = random_layer(48, 80, rows != 7, rng);
@@ -54,7 +56,7 @@ TEST(LinearKernel, EveryEpilogueMatchesItsDefinition) {
       for (auto& v : y) v = normal(rng);
       const std::vector<float> before = y;
       const std::vector<double> product = reference_product(x, rows, layer);
-      LinearKernel(layer, c.epilogue, c.activation).run(x.data(), rows, y.data());
+      LinearKernel(layer, arena, c.epilogue, c.activation).run(x.data(), rows, y.data());
       for (std::size_t i = 0; i < y.size(); ++i)
         ASSERT_NEAR(y[i], c.f(product[i], before[i]), 1e-5 * (1 + std::abs(product[i])))
             << "epilogue " << int(c.epilogue) << " activation " << activation_name(c.activation) << " rows " << rows;
@@ -66,9 +68,22 @@ TEST(LinearKernel, ZeroRowsIsANoOp) {
   const Linear layer = random_layer(4, 4, true, rng);
   std::vector<float> x(4, 1.0f), y(4, 42.0f);
   for (const Epilogue epilogue : {Epilogue::Store, Epilogue::Accumulate, Epilogue::Activate}) {
-    LinearKernel(layer, epilogue).run(x.data(), 0, y.data());
+    LinearKernel(layer, std::make_shared<HugePageArena>(), epilogue).run(x.data(), 0, y.data());
     EXPECT_EQ(y, std::vector<float>(4, 42.0f));
   }
+}
+
+TEST(LinearKernel, KeepsItsPackedWeightsAlive) {
+  std::mt19937 rng(5);
+  Linear layer = random_layer(64, 96, true, rng);
+  const std::vector<double> product = reference_product(std::vector<float>(64, 0.5f), 1, layer);
+  auto arena = std::make_shared<HugePageArena>();
+  const LinearKernel kernel(layer, arena, Epilogue::Store);
+  arena.reset();         // the kernel's share of the arena remains
+  layer.weight.clear();  // and it reads only its packed copy
+  std::vector<float> x(64, 0.5f), y(96);
+  kernel.run(x.data(), 1, y.data());
+  for (int o = 0; o < 96; ++o) ASSERT_NEAR(y[o], product[o], 1e-5 * (1 + std::abs(product[o])));
 }
 
 }  // namespace

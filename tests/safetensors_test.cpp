@@ -2,6 +2,7 @@
 
 #include <gtest/gtest.h>
 
+#include <bit>
 #include <cmath>
 #include <cstring>
 
@@ -49,6 +50,28 @@ TEST(Safetensors, RoundTripsWrittenTensors) {
   EXPECT_EQ(f.metadata().at("format"), "pt");
   EXPECT_EQ(f.find("b"), nullptr);
   EXPECT_THROW(f.at("b"), Error);
+}
+
+TEST(Safetensors, F16TensorsConvertLikeTheScalarConversionAndReleaseKeepsThem) {
+  // Every bit pattern but NaNs, at an odd offset and length so that the vector loop's tail runs.
+  std::vector<std::uint16_t> halves;
+  for (std::uint32_t h = 0; h < 0x10000; ++h)
+    if ((h & 0x7c00) != 0x7c00 || (h & 0x3ff) == 0) halves.push_back(static_cast<std::uint16_t>(h));
+  halves.push_back(0x3555);
+  TempDir dir;
+  SafetensorsWriter w;
+  w.add("pad", DType::U8, {2}, std::vector<std::uint8_t>{1, 2});
+  w.add("h", DType::F16, {static_cast<std::int64_t>(halves.size())},
+        {reinterpret_cast<const std::uint8_t*>(halves.data()), 2 * halves.size()});
+  w.write(dir / "h.safetensors");
+  const SafetensorsFile f(dir / "h.safetensors");
+  for (int pass = 0; pass < 2; ++pass) {
+    const std::vector<float> values = f.to_f32(f.at("h"));
+    ASSERT_EQ(values.size(), halves.size());
+    for (std::size_t i = 0; i < halves.size(); ++i)
+      ASSERT_EQ(std::bit_cast<std::uint32_t>(values[i]), std::bit_cast<std::uint32_t>(f16_to_f32(halves[i]))) << i;
+    f.release(f.at("h"));  // the second pass reads the pages again from the file
+  }
 }
 
 TEST(Safetensors, HalfPrecisionConversion) {

@@ -12,6 +12,7 @@
 
 #include "cli/commands.hpp"
 #include "cli/args.hpp"
+#include "cli/bench_support.hpp"
 #include "fmloc/clip.hpp"
 #include "clip/linear.hpp"
 #include "sim/random_model.hpp"
@@ -21,11 +22,13 @@ namespace fmloc::cli {
 namespace {
 
 constexpr const char* kHelp = R"(usage: fmloc bench clip [--threads N] [--json] [--runs N] [geometry options]
+       fmloc bench localize [options]   (per-frame latency of localize; see fmloc bench localize --help)
 
 Writes a CLIP model with random weights (default: ViT-B/32) to a temporary folder, loads it and
 prints median timings: ms per image at batch 1, images/s at batch 8, ms to encode the 80 COCO
 prompts "a photo of a {label}.", and GFLOP/s. Without --threads it measures 1 thread and all cores.
-With --json it prints one JSON line per thread count.
+With --json it prints one JSON line per thread count. Each also gives the model load time
+(load_ms) and the peak resident memory so far (peak_rss_mb).
 
 options:
   --threads N        measure only with N threads
@@ -37,20 +40,6 @@ options:
 
 The matmul kernels are oneDNN's; ONEDNN_MAX_CPU_ISA limits the instruction set they use.
 )";
-
-// A temporary folder that is removed when the benchmark ends.
-struct TempModelDir {
-  std::filesystem::path path;
-  TempModelDir() {
-    std::string pattern = (std::filesystem::temp_directory_path() / "fmloc-bench-XXXXXX").string();
-    if (!::mkdtemp(pattern.data())) throw Error("cannot create a temporary directory under " + pattern);
-    path = pattern;
-  }
-  ~TempModelDir() {
-    std::error_code ec;
-    std::filesystem::remove_all(path, ec);
-  }
-};
 
 double tower_flops(const TowerGeometry& t, double tokens) {
   const double w = t.width, h = t.mlp_hidden;
@@ -87,6 +76,7 @@ std::vector<std::string> coco_prompts() {
 }  // namespace
 
 int run_bench(const std::vector<std::string>& argv) {
+  if (!argv.empty() && argv[0] == "localize") return run_bench_localize({argv.begin() + 1, argv.end()});
   const std::vector<std::string> geometry_options = {"image-size", "patch-size", "vision-width", "vision-layers",
                                                      "vision-heads", "text-width", "text-layers", "text-heads",
                                                      "embed-dim"};
@@ -123,7 +113,9 @@ int run_bench(const std::vector<std::string>& argv) {
 
   TempModelDir dir;
   write_random_clip_model(dir.path, g, 42);
+  const auto load_start = std::chrono::steady_clock::now();
   ClipModel model = ClipModel::load(dir.path);
+  const double load_ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - load_start).count();
   const int pixels_per_image = 3 * g.image_size * g.image_size;
   Matrix batch8(8, pixels_per_image);
   std::mt19937 rng(7);
@@ -137,9 +129,9 @@ int run_bench(const std::vector<std::string>& argv) {
 
   if (!json)
     std::printf("CLIP image %d/%d, vision width %d x %d layers, text width %d x %d layers; oneDNN kernels for %s; "
-                "median of %d runs\n",
+                "median of %d runs; model load %.0f ms\n",
                 g.image_size, g.patch_size, g.vision.width, g.vision.layers, g.text.width, g.text.layers,
-                kernel_isa().c_str(), runs);
+                kernel_isa().c_str(), runs, load_ms);
   for (int threads : thread_counts) {
     model.set_threads(threads);
     model.encode_pixels(batch8);  // warm-up: buffers reach their size, threads start
@@ -153,12 +145,12 @@ int run_bench(const std::vector<std::string>& argv) {
       const nlohmann::json line = {{"threads", threads},       {"image_ms_b1", b1},         {"images_per_s_b8", images_per_s},
                                    {"text_ms_80", text},       {"gflops_b1", gflops_b1},   {"gflops_b8", gflops_b8},
                                    {"prompts", prompts.size()}, {"image_gflop", flops / 1e9}, {"kernel_isa", kernel_isa()},
-                                   {"runs", runs}};
+                                   {"runs", runs},              {"load_ms", load_ms},       {"peak_rss_mb", peak_rss_mb()}};
       std::printf("%s\n", line.dump().c_str());
     } else {
       std::printf("threads %d: image batch 1 %.2f ms (%.0f GFLOP/s), batch 8 %.1f images/s (%.0f GFLOP/s), "
-                  "%zu prompts %.2f ms\n",
-                  threads, b1, gflops_b1, images_per_s, gflops_b8, prompts.size(), text);
+                  "%zu prompts %.2f ms; peak resident memory %.0f MB\n",
+                  threads, b1, gflops_b1, images_per_s, gflops_b8, prompts.size(), text, peak_rss_mb());
     }
     std::fflush(stdout);
   }

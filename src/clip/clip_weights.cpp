@@ -5,6 +5,7 @@
 #include <string>
 
 #include "fmloc/error.hpp"
+#include "io/huge_page_arena.hpp"
 
 namespace fmloc {
 namespace {
@@ -22,6 +23,9 @@ class TensorSource {
   virtual std::vector<float> take(const std::string& name, const Shape& shape) = 0;
   // A tensor left in the mapped file (the large token embedding); nullptr from the recorder.
   virtual const TensorInfo* take_mapped(const std::string& name, const Shape& shape) = 0;
+  // Packs a layer into its kernel as soon as it is loaded and frees the float32 weights, so that
+  // only one layer's converted copy exists next to the packed ones; the recorder packs nothing.
+  virtual void pack(Linear& layer, Epilogue epilogue, Activation activation) = 0;
 };
 
 // Hands out the tensors of one file by name, checking dtype and shape, and remembers which were
@@ -42,7 +46,15 @@ class FileSource : public TensorSource {
   }
 
   std::vector<float> take(const std::string& name, const Shape& shape) override {
-    return file_.to_f32(*take_mapped(name, shape));
+    const TensorInfo& tensor = *take_mapped(name, shape);
+    std::vector<float> values = file_.to_f32(tensor);
+    file_.release(tensor);
+    return values;
+  }
+
+  void pack(Linear& layer, Epilogue epilogue, Activation activation) override {
+    layer.kernel = std::make_shared<LinearKernel>(layer, packed_weights_, epilogue, activation);
+    layer.weight = {};
   }
 
   void check_nothing_left() const {
@@ -64,6 +76,7 @@ class FileSource : public TensorSource {
   const SafetensorsFile& file_;
   std::string note_;
   std::set<std::string> used_;
+  std::shared_ptr<HugePageArena> packed_weights_ = std::make_shared<HugePageArena>();
 };
 
 class SpecRecorder : public TensorSource {
@@ -76,6 +89,7 @@ class SpecRecorder : public TensorSource {
     take(name, shape);
     return nullptr;
   }
+  void pack(Linear&, Epilogue, Activation) override {}
   std::vector<TensorSpec> specs;
 };
 
@@ -138,6 +152,10 @@ std::vector<BlockWeights> load_blocks(TensorSource& source, WeightNames names, c
       b.fc1 = linear(source, p + "mlp.c_fc", w, h);
       b.fc2 = linear(source, p + "mlp.c_proj", h, w);
     }
+    source.pack(b.qkv, Epilogue::Store, t.activation);
+    source.pack(b.out_proj, Epilogue::Accumulate, t.activation);
+    source.pack(b.fc1, Epilogue::Activate, t.activation);
+    source.pack(b.fc2, Epilogue::Accumulate, t.activation);
     blocks.push_back(std::move(b));
   }
   return blocks;
@@ -154,6 +172,7 @@ ClipWeights build_weights(TensorSource& source, WeightNames names, const ClipGeo
   v.patch_embed = {3 * p * p, wv,
                    source.take(hf ? "vision_model.embeddings.patch_embedding.weight" : "visual.conv1.weight", {wv, 3, p, p}),
                    {}};
+  source.pack(v.patch_embed, Epilogue::Store, g.vision.activation);
   v.class_embedding = source.take(hf ? "vision_model.embeddings.class_embedding" : "visual.class_embedding", {wv});
   v.positional_embedding = source.take(
       hf ? "vision_model.embeddings.position_embedding.weight" : "visual.positional_embedding", {g.image_tokens(), wv});
@@ -162,6 +181,7 @@ ClipWeights build_weights(TensorSource& source, WeightNames names, const ClipGeo
   v.ln_post = layer_norm(source, hf ? "vision_model.post_layernorm" : "visual.ln_post", wv);
   v.projection = hf ? Linear{wv, e, source.take("visual_projection.weight", {e, wv}), {}}
                     : projection_from_openai(source, "visual.proj", wv, e);
+  source.pack(v.projection, Epilogue::Store, g.vision.activation);
 
   t.token_embedding = source.take_mapped(hf ? "text_model.embeddings.token_embedding.weight" : "token_embedding.weight",
                                          {g.vocab_size, wt});
@@ -171,6 +191,7 @@ ClipWeights build_weights(TensorSource& source, WeightNames names, const ClipGeo
   t.ln_final = layer_norm(source, hf ? "text_model.final_layer_norm" : "ln_final", wt);
   t.projection = hf ? Linear{wt, e, source.take("text_projection.weight", {e, wt}), {}}
                     : projection_from_openai(source, "text_projection", wt, e);
+  source.pack(t.projection, Epilogue::Store, g.text.activation);
   const std::vector<float> scale = source.take("logit_scale", {});
   w.logit_scale = scale.empty() ? 0.0f : scale[0];
   return w;
@@ -192,30 +213,11 @@ void ClipWeights::token_embedding_row(std::int32_t id, float* out) const {
   }
 }
 
-void pack(Linear& layer, Epilogue epilogue, Activation activation = Activation::QuickGelu) {
-  layer.kernel = std::make_shared<LinearKernel>(layer, epilogue, activation);
-  layer.weight = {};
-}
-
-void pack_blocks(std::vector<BlockWeights>& blocks, Activation activation) {
-  for (BlockWeights& b : blocks) {
-    pack(b.qkv, Epilogue::Store);
-    pack(b.out_proj, Epilogue::Accumulate);
-    pack(b.fc1, Epilogue::Activate, activation);
-    pack(b.fc2, Epilogue::Accumulate);
-  }
-}
-
 ClipWeights load_clip_weights(const std::filesystem::path& path, WeightNames names, const ClipGeometry& g) {
   auto file = std::make_unique<SafetensorsFile>(path);
   FileSource source(*file, describe(g));
   ClipWeights w = build_weights(source, names, g);
   source.check_nothing_left();
-  pack(w.vision.patch_embed, Epilogue::Store);
-  pack(w.vision.projection, Epilogue::Store);
-  pack_blocks(w.vision.blocks, g.vision.activation);
-  pack(w.text.projection, Epilogue::Store);
-  pack_blocks(w.text.blocks, g.text.activation);
   w.file = std::move(file);
   return w;
 }

@@ -74,8 +74,9 @@ struct TensorSpec {
 std::vector<TensorSpec> clip_tensor_specs(WeightNames names, const ClipGeometry& geometry);
 
 // Opens the safetensors file and loads it for the geometry, checking that every expected tensor is
-// present with a floating-point dtype and the expected shape, and that no unknown tensor is left;
-// then packs every layer into its matmul kernel.
+// present with a floating-point dtype and the expected shape, and that no unknown tensor is left.
+// Each layer is packed into its matmul kernel as it is read, and the file's pages are dropped
+// from resident memory once converted.
 ClipWeights load_clip_weights(const std::filesystem::path& file, WeightNames names, const ClipGeometry& geometry);
 
 }  // namespace fmloc

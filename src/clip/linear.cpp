@@ -7,6 +7,7 @@
 
 #include "clip/clip_weights.hpp"
 #include "fmloc/error.hpp"
+#include "io/huge_page_arena.hpp"
 
 namespace fmloc {
 namespace {
@@ -36,9 +37,11 @@ struct LinearKernel::Impl {
   dnnl::matmul matmul;
   memory weights, bias;
   bool has_bias;
+  std::shared_ptr<HugePageArena> packed_weights;  // holds weights' buffer
 };
 
-LinearKernel::LinearKernel(const Linear& layer, Epilogue epilogue, Activation activation)
+LinearKernel::LinearKernel(const Linear& layer, std::shared_ptr<HugePageArena> packed_weights, Epilogue epilogue,
+                           Activation activation)
     : impl_(std::make_unique<Impl>()) {
   const memory::dim in = layer.in, out = layer.out;
   // Rows are only known per call: DNNL_RUNTIME_DIM_VAL keeps one kernel for every batch size.
@@ -58,7 +61,7 @@ LinearKernel::LinearKernel(const Linear& layer, Epilogue epilogue, Activation ac
   // W is [out, in] row-major, i.e. the [in, out] matrix oneDNN multiplies by in layout "ba".
   dnnl::stream stream(cpu_engine());
   memory plain({{in, out}, dt::f32, tag::ba}, cpu_engine(), const_cast<float*>(layer.weight.data()));
-  memory packed(pd.weights_desc(), cpu_engine());
+  memory packed(pd.weights_desc(), cpu_engine(), packed_weights->allocate(pd.weights_desc().get_size()));
   dnnl::reorder(plain, packed).execute(stream, plain, packed);
   memory bias;
   if (has_bias) {
@@ -66,7 +69,7 @@ LinearKernel::LinearKernel(const Linear& layer, Epilogue epilogue, Activation ac
     std::copy(layer.bias.begin(), layer.bias.end(), static_cast<float*>(bias.get_data_handle()));
   }
   stream.wait();
-  *impl_ = {in, out, dnnl::matmul(pd), packed, bias, has_bias};
+  *impl_ = {in, out, dnnl::matmul(pd), packed, bias, has_bias, std::move(packed_weights)};
 }
 
 LinearKernel::~LinearKernel() = default;

@@ -11,6 +11,7 @@
 namespace fmloc {
 
 struct Linear;
+class HugePageArena;
 
 // What happens to x · Wᵀ + b before it is stored in y.
 enum class Epilogue {
@@ -19,10 +20,12 @@ enum class Epilogue {
   Activate,    // y = act(x · Wᵀ + b) (the first MLP layer)
 };
 
-// A matmul kernel for one layer, owning its packed weights. Rows (the batch) are given per call.
+// A matmul kernel for one layer. Its packed weights live in packed_weights, an arena the kernels of
+// one model share (and keep alive). Rows (the batch) are given per call.
 class LinearKernel {
  public:
-  LinearKernel(const Linear& layer, Epilogue epilogue, Activation activation = Activation::QuickGelu);
+  LinearKernel(const Linear& layer, std::shared_ptr<HugePageArena> packed_weights, Epilogue epilogue,
+               Activation activation = Activation::QuickGelu);
   ~LinearKernel();
   void run(const float* x, int rows, float* y) const;
 

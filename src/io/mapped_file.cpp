@@ -5,6 +5,7 @@
 #include <sys/stat.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <cerrno>
 #include <cstring>
 #include <utility>
@@ -32,6 +33,14 @@ MappedFile::MappedFile(const std::filesystem::path& path) {
     data_ = static_cast<const std::uint8_t*>(p);
   }
   ::close(fd);
+}
+
+void MappedFile::release(std::size_t offset, std::size_t length) const {
+  static const std::size_t page = static_cast<std::size_t>(::sysconf(_SC_PAGESIZE));
+  const std::size_t end = std::min(offset + length, size_);
+  const std::size_t first = (offset + page - 1) / page * page, last = end / page * page;
+  // The mapping is private and never written, so MADV_DONTNEED loses nothing.
+  if (data_ && first < last) ::madvise(const_cast<std::uint8_t*>(data_) + first, last - first, MADV_DONTNEED);
 }
 
 MappedFile::~MappedFile() {

@@ -19,6 +19,10 @@ class MappedFile {
 
   const std::uint8_t* data() const { return data_; }
   std::size_t size() const { return size_; }
+  // Drops the pages wholly inside [offset, offset + length) from the process's resident memory
+  // once they are read: touched again, they come back from the page cache. A 600 MB checkpoint
+  // converted tensor by tensor then never counts in full against the process.
+  void release(std::size_t offset, std::size_t length) const;
 
  private:
   const std::uint8_t* data_ = nullptr;

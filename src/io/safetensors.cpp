@@ -5,6 +5,10 @@
 #include <limits>
 #include <nlohmann/json.hpp>
 
+#if defined(__x86_64__)
+#include <immintrin.h>
+#endif
+
 #include "fmloc/error.hpp"
 #include "io/json.hpp"
 #include "fmloc/files.hpp"
@@ -36,6 +40,10 @@ T load_le(const std::uint8_t* p) {
   std::memcpy(&v, p, sizeof v);  // x86-64 and aarch64 are little-endian, as the format
   return v;
 }
+
+// F16 to float32 with the F16C instructions where the CPU has them (exact, as the scalar
+// conversion): loading a 300 MB F16 checkpoint converts 150 M values.
+void f16_to_f32_span(const std::uint8_t* p, float* out, std::size_t n);
 
 }  // namespace
 
@@ -69,6 +77,31 @@ float bf16_to_f32(std::uint16_t b) {
   std::memcpy(&f, &bits, sizeof f);
   return f;
 }
+
+namespace {
+
+void f16_to_f32_scalar(const std::uint8_t* p, float* out, std::size_t n) {
+  for (std::size_t i = 0; i < n; ++i) out[i] = f16_to_f32(load_le<std::uint16_t>(p + 2 * i));
+}
+
+#if defined(__x86_64__)
+__attribute__((target("avx,f16c"))) void f16_to_f32_f16c(const std::uint8_t* p, float* out, std::size_t n) {
+  std::size_t i = 0;
+  for (; i + 8 <= n; i += 8)
+    _mm256_storeu_ps(out + i, _mm256_cvtph_ps(_mm_loadu_si128(reinterpret_cast<const __m128i*>(p + 2 * i))));
+  f16_to_f32_scalar(p + 2 * i, out + i, n - i);
+}
+#endif
+
+void f16_to_f32_span(const std::uint8_t* p, float* out, std::size_t n) {
+#if defined(__x86_64__)
+  static const bool has_f16c = __builtin_cpu_supports("f16c");
+  if (has_f16c) return f16_to_f32_f16c(p, out, n);
+#endif
+  f16_to_f32_scalar(p, out, n);
+}
+
+}  // namespace
 
 std::int64_t TensorInfo::numel() const {
   std::int64_t n = 1;
@@ -190,7 +223,7 @@ std::vector<float> SafetensorsFile::to_f32(const TensorInfo& t) const {
       std::memcpy(out.data(), p, t.nbytes);
       break;
     case DType::F16:
-      for (std::size_t i = 0; i < out.size(); ++i) out[i] = f16_to_f32(load_le<std::uint16_t>(p + 2 * i));
+      f16_to_f32_span(p, out.data(), out.size());
       break;
     case DType::BF16:
       for (std::size_t i = 0; i < out.size(); ++i) out[i] = bf16_to_f32(load_le<std::uint16_t>(p + 2 * i));
@@ -203,6 +236,10 @@ std::vector<float> SafetensorsFile::to_f32(const TensorInfo& t) const {
                   ", expected a floating-point dtype (F32, F16 or BF16)");
   }
   return out;
+}
+
+void SafetensorsFile::release(const TensorInfo& t) const {
+  file_.release(static_cast<std::size_t>(t.data - file_.data()), t.nbytes);
 }
 
 std::vector<std::int64_t> SafetensorsFile::to_i64(const TensorInfo& t) const {
