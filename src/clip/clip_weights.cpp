@@ -54,7 +54,7 @@ class FileSource : public TensorSource {
 
   void pack(Linear& layer, Epilogue epilogue, Activation activation) override {
     layer.kernel = std::make_shared<LinearKernel>(layer, packed_weights_, epilogue, activation);
-    layer.weight = {};
+    std::vector<float>().swap(layer.weight);  // frees it (assigning {} would keep the capacity)
   }
 
   void check_nothing_left() const {
