@@ -24,7 +24,7 @@ PUBLIC = {  # public header -> the layer it belongs to
     "synthetic.hpp": "sim",
 }
 SIDE = "sim"
-DEVELOPER_TOOLS = {"src/cli/bench_command.cpp"}
+DEVELOPER_TOOLS = {"src/cli/bench_command.cpp", "src/cli/bench_localize.cpp"}
 INCLUDE = re.compile(r'^\s*#\s*include\s+"([^"]+)"', re.M)
 
 
