@@ -34,10 +34,10 @@ dnnl::algorithm eltwise_of(Activation activation) {
 
 struct LinearKernel::Impl {
   memory::dim in, out;
+  std::shared_ptr<HugePageArena> packed_weights;  // holds weights' buffer, so it goes after weights
   dnnl::matmul matmul;
   memory weights, bias;
   bool has_bias;
-  std::shared_ptr<HugePageArena> packed_weights;  // holds weights' buffer
 };
 
 LinearKernel::LinearKernel(const Linear& layer, std::shared_ptr<HugePageArena> packed_weights, Epilogue epilogue,
@@ -69,7 +69,7 @@ LinearKernel::LinearKernel(const Linear& layer, std::shared_ptr<HugePageArena> p
     std::copy(layer.bias.begin(), layer.bias.end(), static_cast<float*>(bias.get_data_handle()));
   }
   stream.wait();
-  *impl_ = {in, out, dnnl::matmul(pd), packed, bias, has_bias, std::move(packed_weights)};
+  *impl_ = {in, out, std::move(packed_weights), dnnl::matmul(pd), packed, bias, has_bias};
 }
 
 LinearKernel::~LinearKernel() = default;
