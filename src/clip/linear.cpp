@@ -9,6 +9,7 @@
 
 #include "clip/clip_weights.hpp"
 #include "fmloc/error.hpp"
+#include "io/huge_page_arena.hpp"
 
 namespace fmloc {
 namespace {
@@ -41,6 +42,7 @@ struct LinearKernel::Impl {
   memory::dim in, out;
   memory::desc weights_desc;
   dnnl::primitive_attr attr;
+  std::shared_ptr<HugePageArena> packed_weights;  // holds weights' buffer, so it goes before weights
   memory weights, bias;
   bool has_bias;
   mutable std::mutex mutex;
@@ -63,7 +65,8 @@ struct LinearKernel::Impl {
   }
 };
 
-LinearKernel::LinearKernel(const Linear& layer, Epilogue epilogue, Activation activation)
+LinearKernel::LinearKernel(const Linear& layer, std::shared_ptr<HugePageArena> packed_weights, Epilogue epilogue,
+                           Activation activation)
     : impl_(std::make_unique<Impl>()) {
   Impl& k = *impl_;
   k.in = layer.in;
@@ -80,7 +83,8 @@ LinearKernel::LinearKernel(const Linear& layer, Epilogue epilogue, Activation ac
   // W is [out, in] row-major, i.e. the [in, out] matrix oneDNN multiplies by in layout "ba".
   dnnl::stream stream(cpu_engine());
   memory plain({{k.in, k.out}, dt::f32, tag::ba}, cpu_engine(), const_cast<float*>(layer.weight.data()));
-  k.weights = memory(k.weights_desc, cpu_engine());
+  k.packed_weights = std::move(packed_weights);
+  k.weights = memory(k.weights_desc, cpu_engine(), k.packed_weights->allocate(k.weights_desc.get_size()));
   dnnl::reorder(plain, k.weights).execute(stream, plain, k.weights);
   if (k.has_bias) {
     k.bias = memory({{1, k.out}, dt::f32, tag::ab}, cpu_engine());
