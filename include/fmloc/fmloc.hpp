@@ -42,6 +42,7 @@
 #include "fmloc/image.hpp"
 #include "fmloc/landmark_filter.hpp"
 #include "fmloc/log.hpp"
+#include "fmloc/map_build_profile.hpp"
 #include "fmloc/pose.hpp"
 #include "fmloc/prompts.hpp"
 #include "fmloc/results.hpp"
@@ -129,6 +130,7 @@ struct MapBuildSummary {
   int encoded = 0;           // frames described by this call
   int already_described = 0;
   int featured = 0;          // frames given local features by this call
+  MapBuildProfile profile;   // where this call's time went
 };
 
 // Describes every image of the sequence folder (poses.csv, TUM rgb.txt + groundtruth.txt, images

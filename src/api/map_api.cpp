@@ -2,6 +2,7 @@
 #include <fmt/format.h>
 
 #include <algorithm>
+#include <chrono>
 #include <cmath>
 
 #include "api/internal.hpp"
@@ -100,12 +101,18 @@ MapBuildSummary build_map(const std::filesystem::path& sequence_dir, const std::
   request.local_features = options.local_features;
   if (!(options.server_deadline_s > 0)) throw Error("MapBuildOptions::server_deadline_s must be positive");
   request.server_deadline_s = options.server_deadline_s;
+  const auto start = std::chrono::steady_clock::now();
   std::unique_ptr<SceneEncoder> encoder = open_model(options.model, options.engine);
+  const double model_load_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   request.sequence = read_sequence(sequence_dir, {.require_image_files = encoder->reads_image_files()});
-  const MapBuildProgress done = build_map(request, *encoder, [&](const MapBuildProgress& p) {
+  const double read_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count() - model_load_s;
+  MapBuildProgress done = build_map(request, *encoder, [&](const MapBuildProgress& p) {
     return !options.on_progress || options.on_progress({Progress::Step::Build, p.done, p.total, p.processed, p.seconds});
   });
-  return {done.total, done.encoded, done.total - done.encoded, done.featured};
+  done.profile.model_load_s = model_load_s;
+  done.profile.setup_s += read_s;
+  done.profile.total_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  return {done.total, done.encoded, done.total - done.encoded, done.featured, done.profile};
 }
 
 void add_labels(const std::filesystem::path& map_file, std::span<const std::string> labels,

@@ -35,6 +35,9 @@ options:
   --rebuild          start the map over when it holds descriptors of other settings
   --no-local-features  skip the ORB keypoints local and joint matching verify against (they are
                      extracted by default; the same build without this flag adds them later)
+  --profile          print where the time went to stdout: model load, label encoding, decoding,
+                     preprocessing, hashing, ORB, encoding, waits and writing, and the steady-state
+                     images/s (after model load and label encoding)
 )") + engine_help(kModelOrSyntheticHelp) + descriptor_help();
 }
 
@@ -61,16 +64,39 @@ options:
 )") + engine_help(kModelOrSyntheticHelp);
 }
 
+void print_profile(const MapBuildProfile& p) {
+  const auto row = [](const char* stage, double seconds, const char* note = "") {
+    fmt::print("  {:<16}{:>8.3f}{}{}\n", stage, seconds, *note ? "  " : "", note);
+  };
+  fmt::print("map build profile (seconds of wall time)\n");
+  row("model load", p.model_load_s, "loading the model, hashing its files");
+  row("setup", p.setup_s, "reading the sequence, opening the map");
+  row("hashing", p.hashing_s, "the images' SHA-256");
+  row("label encoding", p.label_encoding_s);
+  row("decode", p.decode_s, "prefetch thread, beside the encoder");
+  row("preprocess", p.preprocess_s, "prefetch thread, beside the encoder");
+  row("local features", p.local_features_s, "prefetch thread, beside the encoder");
+  row("encode", p.encode_s);
+  row("describe", p.describe_s, "label cosines, room proposals");
+  row("waiting", p.wait_s, "the encoder waiting for the prefetch thread");
+  row("writing", p.writing_s);
+  row("total", p.total_s);
+  fmt::print("steady state    {} frames in {:.3f} s, {:.2f} images/s (after model load and label encoding)\n",
+             p.steady_frames, p.steady_s, p.steady_images_per_s());
+}
+
 int run_build(const std::vector<std::string>& argv) {
   const Args args("fmloc map build", argv,
                   with_descriptor_options(with_engine_options(
-                      {{"sequence", true}, {"out", true}, {"rebuild", false}, {"no-local-features", false}})));
+                      {{"sequence", true}, {"out", true}, {"rebuild", false}, {"no-local-features", false},
+                       {"profile", false}})));
   if (print_help_if_asked(args, build_help())) return 0;
   const std::string map_file = args.required("out");
   const MapBuildSummary done = build_map(args.required("sequence"), map_file, map_build_options(args));
   const std::string features = done.featured > 0 ? fmt::format(", local features for {}", done.featured) : "";
   std::fprintf(stderr, "map build: %s: %d frames, %d encoded now, %d already described%s\n", map_file.c_str(),
                done.frames, done.encoded, done.already_described, features.c_str());
+  if (args.flag("profile")) print_profile(done.profile);
   return 0;
 }
 

@@ -3,6 +3,7 @@
 #include <vector>
 
 #include "descriptor/label_list.hpp"
+#include "image/preprocess.hpp"
 #include "io/sha256.hpp"
 
 namespace fmloc {
@@ -20,7 +21,9 @@ std::string model_identity(const ClipModelInfo& info) {
 }  // namespace
 
 ClipSceneEncoder::ClipSceneEncoder(const std::filesystem::path& model_dir, const ClipOptions& options)
-    : model_(ClipModel::load(model_dir, options)), batch_size_(options.batch_size), identity_(model_identity(model_.info())) {}
+    : model_(ClipModel::load(model_dir, options)), batch_size_(options.batch_size),
+      max_image_pixels_(options.max_image_pixels),
+      identity_(model_identity(model_.info())) {}
 
 Matrix ClipSceneEncoder::encode_labels(std::span<const std::string> labels, std::string_view prompt_template) {
   std::vector<std::string> prompts;
@@ -31,6 +34,22 @@ Matrix ClipSceneEncoder::encode_labels(std::span<const std::string> labels, std:
 
 Matrix ClipSceneEncoder::encode_frames(std::span<const ImageInput> frames) {
   return normalize_rows(model_.encode_images(frames).embeds);
+}
+
+int ClipSceneEncoder::input_floats() const {
+  const int side = model_.geometry().image_size;
+  return 3 * side * side;
+}
+
+// What ClipModel::preprocess does after decoding.
+void ClipSceneEncoder::prepare_frame(const Image& decoded, float* input) const {
+  preprocess_image(decoded, {model_.geometry().image_size, model_.normalization()}, input);
+}
+
+Matrix ClipSceneEncoder::encode_prepared(Matrix& inputs) {
+  ImageEncoding encoded = model_.encode_pixels(std::move(inputs));
+  inputs = std::move(encoded.pixel_values);
+  return normalize_rows(encoded.embeds);
 }
 
 }  // namespace fmloc

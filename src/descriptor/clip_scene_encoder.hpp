@@ -23,12 +23,17 @@ class ClipSceneEncoder : public SceneEncoder {
   int batch_size() const override { return batch_size_; }
   Matrix encode_labels(std::span<const std::string> labels, std::string_view prompt_template) override;
   Matrix encode_frames(std::span<const ImageInput> frames) override;
+  int input_floats() const override;
+  std::uint64_t max_image_pixels() const override { return max_image_pixels_; }
+  void prepare_frame(const Image& decoded, float* input) const override;
+  Matrix encode_prepared(Matrix& inputs) override;
 
   ClipModel& model() { return model_; }
 
  private:
   ClipModel model_;
   int batch_size_;
+  std::uint64_t max_image_pixels_;
   std::string identity_;
 };
 

@@ -47,19 +47,22 @@ void Describer::add_missing_room_embeddings(const std::vector<std::vector<std::s
 }
 
 std::vector<FrameDescription> Describer::describe(std::span<const ImageInput> frames) {
-  const Matrix images = encoder_.encode_frames(frames);
+  return describe_encoded(encoder_.encode_frames(frames));
+}
+
+std::vector<FrameDescription> Describer::describe_encoded(const Matrix& images) {
   const Matrix image_label_cosines = cosines(images, label_embeddings_);
   std::vector<RoomRequest> requests;
-  requests.reserve(frames.size());
+  requests.reserve(images.rows);
   for (int f = 0; f < images.rows; ++f)
     requests.push_back(room_request({image_label_cosines.row(f), static_cast<std::size_t>(image_label_cosines.cols)}));
   const std::vector<std::vector<std::string>> candidates = proposer_.propose(requests);
-  if (candidates.size() != frames.size())
+  if (candidates.size() != requests.size())
     throw Error(fmt::format("room proposer {} answered {} of {} requests", proposer_.identity(), candidates.size(),
-                            frames.size()));
+                            requests.size()));
   add_missing_room_embeddings(candidates);
 
-  std::vector<FrameDescription> out(frames.size());
+  std::vector<FrameDescription> out(images.rows);
   for (int f = 0; f < images.rows; ++f) {
     FrameDescription& d = out[f];
     d.image_embedding.assign(images.row(f), images.row(f) + images.cols);

@@ -28,6 +28,8 @@ class Describer {
             std::map<std::string, std::vector<float>> room_embeddings, DescriberSettings settings);
 
   std::vector<FrameDescription> describe(std::span<const ImageInput> frames);
+  // The same for frames the encoder has encoded already (a row each).
+  std::vector<FrameDescription> describe_encoded(const Matrix& images);
 
   // The room prompt an image with these cosines gets, and its top-k: what the proposer is asked.
   RoomRequest room_request(std::span<const float> cosines) const;

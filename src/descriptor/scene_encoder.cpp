@@ -2,7 +2,15 @@
 
 #include <fmt/format.h>
 
+#include "fmloc/error.hpp"
+
 namespace fmloc {
+
+void SceneEncoder::prepare_frame(const Image&, float*) const {
+  throw Error(identity() + " reads no images: it has nothing to prepare");
+}
+
+Matrix SceneEncoder::encode_prepared(Matrix&) { throw Error(identity() + " reads no images: it encodes frames by name"); }
 
 Matrix cosines(const Matrix& image_embeddings, const Matrix& label_embeddings) {
   if (image_embeddings.cols != label_embeddings.cols)

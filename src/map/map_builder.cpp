@@ -3,6 +3,8 @@
 #include <fmt/format.h>
 
 #include <chrono>
+#include <climits>
+#include <exception>
 #include <map>
 #include <set>
 
@@ -11,7 +13,9 @@
 #include "fmloc/error.hpp"
 #include "features/local_features.hpp"
 #include "io/data_files.hpp"
-#include "io/parallel.hpp"
+#include "image/decode.hpp"
+#include "image/image_input.hpp"
+#include "io/prefetch.hpp"
 #include "io/sha256.hpp"
 #include "map/map_labels.hpp"
 #include "map/room_embeddings.hpp"
@@ -29,6 +33,92 @@ std::string labels_mismatch(const std::vector<std::string>& stored, const std::v
     if (stored[i] != wanted[i])
       return fmt::format("object label {} is \"{}\" in the map, \"{}\" in this build", i + 1, stored[i], wanted[i]);
   return "";
+}
+
+double seconds_since(std::chrono::steady_clock::time_point start) {
+  return std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+}
+
+// The seconds since `clock`, which moves on to now.
+double lap(std::chrono::steady_clock::time_point& clock) {
+  const auto now = std::chrono::steady_clock::now();
+  const double seconds = std::chrono::duration<double>(now - clock).count();
+  clock = now;
+  return seconds;
+}
+
+// One batch of the build: its frames (indices into the sequence) that need a description, and those
+// that need local features.
+struct BatchPlan {
+  std::vector<int> pending, pending_features;
+  int incomplete = 0;  // frames needing either
+};
+
+// A batch as the prefetch thread leaves it for the encoder. Reused batch after batch, so that the
+// buffers are allocated once.
+struct PreparedBatch {
+  Matrix inputs;  // the encoder's input of each pending frame, a row each
+  std::vector<std::pair<int, LocalFeatures>> features;  // of the pending_features frames
+  // The first image error a build without prefetching meets: describing the batch, then (after
+  // storing its descriptions) extracting its local features.
+  std::exception_ptr describe_error, features_error;
+  double decode_s = 0, preprocess_s = 0, local_features_s = 0;
+};
+
+// Decodes each image of the batch once, for both the encoder (when it takes prepared input) and
+// ORB, on the prefetch thread alone: the encoder's threads keep the cores.
+void prepare_batch(const BatchPlan& plan, const std::vector<Frame>& frames, const SceneEncoder* encoder,
+                   const LocalFeatureOptions& feature_options, PreparedBatch& out) {
+  out.describe_error = out.features_error = nullptr;
+  out.decode_s = out.preprocess_s = out.local_features_s = 0;
+  out.features.resize(plan.pending_features.size());
+  const int floats = encoder ? encoder->input_floats() : 0;
+  const std::size_t rows = encoder ? plan.pending.size() : 0;
+  out.inputs.rows = static_cast<int>(rows);
+  out.inputs.cols = floats;
+  out.inputs.data.resize(rows * floats);  // keeps the capacity of earlier batches
+  // Both lists ascend: the frames are visited in order, each once.
+  std::size_t next_input = 0, next_features = 0;
+  Image decoded;
+  while (next_input < rows || next_features < plan.pending_features.size()) {
+    const int input_frame = next_input < rows ? plan.pending[next_input] : INT_MAX;
+    const int features_frame =
+        next_features < plan.pending_features.size() ? plan.pending_features[next_features] : INT_MAX;
+    const int f = std::min(input_frame, features_frame);
+    const bool describe = input_frame == f, featured = features_frame == f;
+    auto clock = std::chrono::steady_clock::now();
+    try {
+      // The encoder's pixel limit when it reads the image, ORB's (the decoder's default) otherwise.
+      decoded = decode_input(ImageInput(frames[f].image, frames[f].name),
+                             describe ? encoder->max_image_pixels() : kDefaultMaxImagePixels);
+    } catch (...) {
+      if (describe) {
+        out.describe_error = std::current_exception();
+        return;
+      }
+      if (!out.features_error) out.features_error = std::current_exception();
+      ++next_features;
+      continue;
+    }
+    out.decode_s += lap(clock);
+    if (describe) {
+      encoder->prepare_frame(decoded, out.inputs.row(static_cast<int>(next_input++)));
+      out.preprocess_s += lap(clock);
+    }
+    if (featured) {
+      const std::uint64_t pixels = static_cast<std::uint64_t>(decoded.width) * decoded.height;
+      try {
+        // An image within the encoder's limit but not ORB's fails as it does when decoded for ORB.
+        out.features[next_features] = {f, pixels > kDefaultMaxImagePixels
+                                              ? extract_local_features(frames[f].image, feature_options)
+                                              : extract_local_features(decoded, feature_options)};
+      } catch (...) {
+        if (!out.features_error) out.features_error = std::current_exception();
+      }
+      ++next_features;
+      out.local_features_s += lap(clock);
+    }
+  }
 }
 
 }  // namespace
@@ -76,6 +166,9 @@ std::string settings_mismatch(const MapSettings& stored, const MapSettings& want
 
 MapBuildProgress build_map(const MapBuildRequest& request, SceneEncoder& encoder,
                            const std::function<bool(const MapBuildProgress&)>& on_progress) {
+  const auto setup_start = std::chrono::steady_clock::now();
+  MapBuildProgress progress;
+  MapBuildProfile& profile = progress.profile;
   MapSettings wanted = request.settings;
   wanted.encoder_identity = encoder.identity();
   wanted.logit_scale_exp = encoder.logit_scale_exp();
@@ -86,6 +179,7 @@ MapBuildProgress build_map(const MapBuildRequest& request, SceneEncoder& encoder
   std::vector<MapFrame> frames;
   for (const Frame& frame : request.sequence.frames)
     frames.push_back({frame.name, frame.image.string(), frame_content_hash(frame, encoder), frame.pose, frame.room});
+  profile.hashing_s = seconds_since(setup_start);
 
   MapStore store = MapStore::open(request.map_file, MapStore::Mode::ReadWrite);
   const std::optional<MapSettings> stored = store.settings();
@@ -98,10 +192,12 @@ MapBuildProgress build_map(const MapBuildRequest& request, SceneEncoder& encoder
     start_over = !problem.empty();
   }
   if (start_over) {
+    const auto labels_start = std::chrono::steady_clock::now();
     std::vector<MapLabel> labels = encode_map_labels(encoder, request.labels, wanted.prompt_template);
     std::vector<MapLabel> vocabulary = encode_map_labels(encoder, wanted.room_vocabulary, wanted.prompt_template);
     store.reset(wanted, labels);
     store.put_room_labels(vocabulary);
+    profile.label_encoding_s = seconds_since(labels_start);
   }
   store.sync_frames(frames);
 
@@ -122,48 +218,69 @@ MapBuildProgress build_map(const MapBuildRequest& request, SceneEncoder& encoder
   const std::string extractor = local_feature_identity(feature_options);
   std::vector<std::optional<LocalFeatures>> stored_features = store.local_features(extractor);
   const auto complete = [&](int f) { return stored_frames[f].description && (!with_features || stored_features[f]); };
-  MapBuildProgress progress;
   progress.total = static_cast<int>(stored_frames.size());
   for (int f = 0; f < progress.total; ++f) progress.done += complete(f);
-  const auto start = std::chrono::steady_clock::now();
   // Batches are fixed runs of the sequence, so that a resumed build encodes the same batches as an
   // uninterrupted one and gets the same floats.
   const int batch = std::max(1, encoder.batch_size());
+  std::vector<BatchPlan> plans;
   for (int first = 0; first < progress.total; first += batch) {
-    std::vector<int> pending, pending_features;
-    std::vector<Frame> inputs;
-    int incomplete = 0;
+    BatchPlan plan;
     for (int f = first; f < std::min(first + batch, progress.total); ++f) {
-      incomplete += !complete(f);
-      if (!stored_frames[f].description) {
-        pending.push_back(f);
-        inputs.push_back(request.sequence.frames[f]);
-      }
-      if (with_features && !stored_features[f]) pending_features.push_back(f);
+      plan.incomplete += !complete(f);
+      if (!stored_frames[f].description) plan.pending.push_back(f);
+      if (with_features && !stored_features[f]) plan.pending_features.push_back(f);
     }
-    if (incomplete == 0) continue;
-    if (!pending.empty()) {
-      std::vector<FrameDescription> descriptions = describer.describe(image_inputs(inputs));
+    if (plan.incomplete > 0) plans.push_back(std::move(plan));
+  }
+  profile.setup_s = seconds_since(setup_start) - profile.hashing_s - profile.label_encoding_s;
+
+  const auto start = std::chrono::steady_clock::now();
+  const bool prepared_input = encoder.input_floats() > 0;
+  Prefetch<PreparedBatch> prefetch(static_cast<int>(plans.size()), [&](int b, PreparedBatch& out) {
+    prepare_batch(plans[b], request.sequence.frames, prepared_input ? &encoder : nullptr, feature_options, out);
+  });
+  for (const BatchPlan& plan : plans) {
+    PreparedBatch& prepared = prefetch.next();
+    if (prepared.describe_error) std::rethrow_exception(prepared.describe_error);
+    if (!plan.pending.empty()) {
+      auto clock = std::chrono::steady_clock::now();
+      std::vector<FrameDescription> descriptions;
+      if (prepared_input) {
+        const Matrix images = encoder.encode_prepared(prepared.inputs);
+        profile.encode_s += lap(clock);
+        descriptions = describer.describe_encoded(images);
+      } else {
+        std::vector<Frame> inputs;
+        for (const int f : plan.pending) inputs.push_back(request.sequence.frames[f]);
+        descriptions = describer.describe(image_inputs(inputs));  // encodes by name
+      }
+      profile.describe_s += lap(clock);
       std::vector<MapLabel> new_rooms;
       for (const auto& [text, embedding] : describer.room_embeddings()) new_rooms.push_back({text, embedding});
       store.put_room_labels(new_rooms);
       std::vector<std::pair<int, FrameDescription>> rows;
-      for (std::size_t i = 0; i < pending.size(); ++i) rows.emplace_back(pending[i], std::move(descriptions[i]));
+      for (std::size_t i = 0; i < plan.pending.size(); ++i) rows.emplace_back(plan.pending[i], std::move(descriptions[i]));
       store.put_descriptions(rows);
+      profile.writing_s += lap(clock);
     }
-    if (!pending_features.empty()) {
-      std::vector<std::pair<int, LocalFeatures>> rows(pending_features.size());
-      parallel_for(static_cast<int>(rows.size()), [&](int i) {
-        const int f = pending_features[i];
-        rows[i] = {f, extract_local_features(request.sequence.frames[f].image, feature_options)};
-      });
-      store.put_local_features(extractor, rows);
+    if (prepared.features_error) std::rethrow_exception(prepared.features_error);
+    if (!plan.pending_features.empty()) {
+      auto clock = std::chrono::steady_clock::now();
+      store.put_local_features(extractor, prepared.features);
+      profile.writing_s += lap(clock);
     }
-    progress.done += incomplete;
-    progress.encoded += static_cast<int>(pending.size());
-    progress.featured += static_cast<int>(pending_features.size());
-    progress.processed += incomplete;
-    progress.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+    profile.decode_s += prepared.decode_s;
+    profile.preprocess_s += prepared.preprocess_s;
+    profile.local_features_s += prepared.local_features_s;
+    progress.done += plan.incomplete;
+    progress.encoded += static_cast<int>(plan.pending.size());
+    progress.featured += static_cast<int>(plan.pending_features.size());
+    progress.processed += plan.incomplete;
+    progress.seconds = seconds_since(start);
+    profile.wait_s = prefetch.waited_seconds();
+    profile.steady_frames = progress.processed;
+    profile.steady_s = progress.seconds;
     if (on_progress && !on_progress(progress) && progress.done < progress.total)
       throw Cancelled(fmt::format("{}: the build stopped after {} of {} frames; run it again to resume",
                                   request.map_file.string(), progress.done, progress.total));
@@ -178,6 +295,7 @@ MapBuildProgress build_map(const MapBuildRequest& request, SceneEncoder& encoder
       if (f.description && !f.description->room.empty() && asked.insert(f.description->room).second)
         rooms(f.description->room);
   }
+  profile.total_s = seconds_since(setup_start);
   return progress;
 }
 

@@ -13,6 +13,7 @@
 #include "descriptor/scene_encoder.hpp"
 #include "llm/http_client.hpp"
 #include "map/map_store.hpp"
+#include "fmloc/map_build_profile.hpp"
 #include "fmloc/sequence.hpp"
 
 namespace fmloc {
@@ -47,10 +48,13 @@ struct MapBuildProgress {
   int featured = 0;         // frames given local features by this run
   int processed = 0;        // frames this run described or gave local features, for the rate
   double seconds = 0;       // since this run started encoding
+  MapBuildProfile profile;  // all but model_load_s, which is the caller's
 };
 
-// Throws fmloc::Error, before writing anything, when the map holds descriptors of other settings
-// (unless rebuild) and for settings that cannot work; image errors name the image. on_progress
+// The frames are decoded, preprocessed and given local features on a prefetch thread, one batch
+// ahead of the encoder; the map is the one a build without it gives. Throws fmloc::Error, before
+// writing anything, when the map holds descriptors of other settings (unless rebuild) and for
+// settings that cannot work; image errors name the image. on_progress
 // comes after each stored batch; when it returns false the build stops there and throws
 // fmloc::Cancelled (running it again resumes). The room proposer is the one the settings name
 // (map/room_proposers.hpp); its answers are cached in the map.
