@@ -45,12 +45,15 @@ def timed(command, env):
     return seconds, done.stdout
 
 
-def run_fmloc_build(exe, sequence, model, threads=2, local_features=False, profile=False):
-    """Seconds of one `fmloc map build` into a fresh map, start to exit; with profile, also its
-    --profile report (stdout)."""
+def run_fmloc_build(exe, sequence, model, threads=2, local_features=False, profile=False, map_file=None):
+    """Seconds of one `fmloc map build` into a fresh map (map_file, else a temporary one), start to
+    exit; with profile, also its --profile report (stdout)."""
     with tempfile.TemporaryDirectory() as tmp:
-        command = [exe, "map", "build", "--model", model, "--sequence", sequence, "--out",
-                   os.path.join(tmp, "map.fmloc"), "--threads", str(threads)]
+        map_file = map_file or os.path.join(tmp, "map.fmloc")
+        if os.path.exists(map_file):
+            os.remove(map_file)
+        command = [exe, "map", "build", "--model", model, "--sequence", sequence, "--out", map_file,
+                   "--threads", str(threads)]
         command += [] if local_features else ["--no-local-features"]
         command += ["--profile"] if profile else []
         seconds, out = timed(command, bench_env())
