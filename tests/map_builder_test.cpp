@@ -22,6 +22,7 @@ TEST(MapBuilder, PrefetchedFramesGiveWhatTheEncoderAndOrbGiveOnTheirOwn) {
   test::TempDir dir;
   const std::vector<std::string> images = {"pillow_flower.jpg", "pillow_hopper.jpg", "vpr_q1.jpg", "pillow_dogs_progressive.jpg",
                                            "pillow_hopper_palette.png"};
+  fs::create_directories(dir / "ref");
   std::string poses = "image,tx,ty,tz,qx,qy,qz,qw\n";
   for (std::size_t i = 0; i < images.size(); ++i) {
     test::copy_file(test::clip_testdata() / "images" / images[i], dir / "ref" / images[i]);
