@@ -3,8 +3,8 @@ find_package(OpenCV 4 REQUIRED COMPONENTS core imgproc imgcodecs)
 include(GoogleTest)
 
 add_executable(fmloc_tests
-  align_test.cpp api_test.cpp faults_test.cpp hostile_inputs_test.cpp cli_embed_test.cpp cli_joint_test.cpp cli_llm_test.cpp cli_pipeline_test.cpp clip_model_load_test.cpp
-  clip_model_test.cpp descriptor_test.cpp evaluation_test.cpp image_decode_test.cpp image_preprocess_test.cpp
+  align_test.cpp api_test.cpp cli_precision_test.cpp faults_test.cpp hostile_inputs_test.cpp cli_embed_test.cpp cli_joint_test.cpp cli_llm_test.cpp cli_pipeline_test.cpp clip_model_load_test.cpp
+  clip_model_test.cpp precision_test.cpp descriptor_test.cpp evaluation_test.cpp image_decode_test.cpp image_preprocess_test.cpp
   joint_rule_test.cpp label_list_test.cpp landmark_study_test.cpp linear_test.cpp llm_client_test.cpp
   llm_room_proposer_test.cpp local_features_test.cpp map_store_test.cpp matcher_test.cpp model_config_test.cpp
   hub_names_test.cpp models_pull_test.cpp report_test.cpp results_file_test.cpp safetensors_test.cpp score_matrix_test.cpp

@@ -337,6 +337,28 @@ TEST(MapStoreTest, ResetStartsOver) {
   EXPECT_EQ(store.labels(), labels);
 }
 
+TEST(MapStoreTest, RecordsThePrecisionOnlyWhenNotFp32) {
+  TempDir dir;
+  SampleMap sample(dir / "map.sqlite");
+  auto precision_rows = [&] {
+    sqlite::Database db(sample.file, SQLITE_OPEN_READONLY);
+    sqlite::Statement count(db, "SELECT count(*) FROM settings WHERE key = 'precision'");
+    count.step();
+    return count.column_int(0);
+  };
+  // fp32 maps hold the settings they held before precision was recorded; a map without it is fp32.
+  EXPECT_EQ(precision_rows(), 0);
+  EXPECT_EQ(MapStore::open(sample.file, MapStore::Mode::ReadOnly).settings()->precision, Precision::Fp32);
+  MapSettings bf16 = make_settings();
+  bf16.precision = Precision::Bf16;
+  MapStore::open(sample.file, MapStore::Mode::ReadWrite).reset(bf16, sample.labels);
+  EXPECT_EQ(precision_rows(), 1);
+  EXPECT_EQ(MapStore::open(sample.file, MapStore::Mode::ReadOnly).settings(), bf16);
+  run_sql(sample.file, "UPDATE settings SET value = 'fp16' WHERE key = 'precision'");
+  expect_mentions(error_of([&] { MapStore::open(sample.file, MapStore::Mode::ReadOnly).settings(); }),
+                  "setting 'precision' is 'fp16', not fp32 or bf16");
+}
+
 TEST(MapStoreTest, RoomLabelsKeepTheirFirstEmbeddingAndAnswersAreReplaced) {
   TempDir dir;
   SampleMap sample(dir / "map.sqlite");

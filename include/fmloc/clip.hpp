@@ -10,6 +10,7 @@
 #include <cstdint>
 #include <filesystem>
 #include <memory>
+#include <optional>
 #include <span>
 #include <string>
 #include <string_view>
@@ -40,11 +41,26 @@ enum class WeightLayout {
 
 inline constexpr int kMaxClipBatch = 4096;
 
+// The number format of the dense layers (every linear layer: QKV, projections, MLP, patch embedding).
+enum class Precision {
+  Fp32,  // float32 throughout: the default, what the reference tests check
+  // Weights stored in bfloat16 and the dense layers' products in bf16 with float32 accumulation
+  // (activations rounded to bf16 at their input); attention, layer norms and the rest stay float32.
+  // Needs a CPU with avx512_bf16 or AMX; ClipModel::load refuses it elsewhere.
+  Bf16,
+};
+// "fp32" or "bf16"; precision_from_name reads them back (std::nullopt for any other name).
+std::string_view precision_name(Precision precision);
+std::optional<Precision> precision_from_name(std::string_view name);
+// Why this CPU cannot run `precision` ("bf16 needs a CPU with avx512_bf16 or AMX; ..."), "" when it can.
+std::string precision_unsupported_reason(Precision precision);
+
 struct ClipOptions {
   WeightLayout layout = WeightLayout::Auto;
   int threads = 0;                            // 0: all cores (or OMP_NUM_THREADS when set)
   std::uint64_t max_image_pixels = 89478485;  // larger images are refused (decompression bombs)
   int batch_size = 16;                        // images encoded per forward pass, at most kMaxClipBatch
+  Precision precision = Precision::Fp32;      // of the dense layers; Bf16 needs avx512_bf16 or AMX
 };
 
 // What was loaded, for logs and for recording a model's identity.
@@ -105,6 +121,7 @@ class ClipModel {
   struct Impl;
   explicit ClipModel(std::unique_ptr<Impl> impl);
   std::unique_ptr<Impl> impl_;
+  friend struct ClipModelAccess;  // loading with emulated bf16 kernels, for the accuracy test
 };
 
 // CLIP's tokenizer of a model folder alone, without its weights: the folder's vocab.json +

@@ -120,7 +120,7 @@ struct MapBuildOptions {
   double server_deadline_s = kDefaultServerDeadline;  // seconds per request to those servers
   bool rebuild = false;                  // start over a map built with another model or settings
   bool local_features = true;            // store ORB keypoints too, for local and joint matching
-  ClipOptions engine;                    // threads, batch size, weight layout, image size limit
+  ClipOptions engine;                    // threads, batch size, weight layout, image size limit, precision
   ProgressCallback on_progress;
 };
 
@@ -142,6 +142,7 @@ MapBuildSummary build_map(const std::filesystem::path& sequence_dir, const std::
 struct AddLabelsOptions {
   std::optional<std::string> model;  // where the map's model is now, if it moved (the same model)
   ClipOptions engine;
+  bool allow_precision_mismatch = false;  // encode at another engine.precision than the map's
   std::string labels_source = "the added labels";  // where the labels come from, for messages
 };
 
@@ -158,6 +159,7 @@ struct MapInfo {
   int frames = 0, described = 0, posed = 0, with_local_features = 0;
   std::string model;             // the model source the map was built with
   std::string model_identity;    // what makes its descriptors comparable ("clip sha256:...")
+  Precision precision = Precision::Fp32;  // the engine precision it was built at
   bool synthetic = false;        // the model is a simulated sensor (fmloc_sim), not a vision-language model
   int embedding_dim = 0;
   float logit_scale_exp = 0;
@@ -258,7 +260,10 @@ struct LocalizerOptions {
   // Where answers of those servers are kept between runs (after those the map stores): an SQLite
   // file, created when missing; empty: in memory, for this Localizer only.
   std::filesystem::path answer_cache;
-  ClipOptions engine;                 // threads, batch size, weight layout, image size limit
+  ClipOptions engine;                 // threads, batch size, weight layout, image size limit, precision
+  // A map records the precision it was built at; frames encoded at another one are refused unless
+  // this is set (their embeddings differ from the map's by the precision's rounding).
+  bool allow_precision_mismatch = false;
   ProgressCallback on_progress;       // for batches and trajectories
 };
 

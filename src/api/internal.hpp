@@ -24,9 +24,11 @@ namespace fmloc {
 // repository id (a folder of that name wins).
 std::unique_ptr<SceneEncoder> open_model(const std::string& model, const ClipOptions& options);
 bool is_simulated_model(const std::string& model);
-// The map's model (or `model`, where it moved), whose identity must be the map's.
+// The map's model (or `model`, where it moved), whose identity must be the map's, at the map's
+// precision unless allow_precision_mismatch (errors name Owner::engine.precision).
 std::unique_ptr<SceneEncoder> open_map_model(const LoadedMap& map, const std::optional<std::string>& model,
-                                             const ClipOptions& options);
+                                             const ClipOptions& options, bool allow_precision_mismatch,
+                                             const char* owner);
 // Throws fmloc::Error "Owner::engine.field must ..." for engine options out of range.
 void check_engine_options(const ClipOptions& options, const char* owner);
 

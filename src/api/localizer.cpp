@@ -230,7 +230,8 @@ Localizer::Localizer(const Map& map, const LocalizerOptions& options) : impl_(st
   const MatchOptions match = match_options(*loaded, options);
   l.options = options;
   l.method = method_of(options.mode);
-  l.queries = std::make_unique<MapQueries>(loaded, open_map_model(*loaded, options.model, options.engine),
+  l.queries = std::make_unique<MapQueries>(loaded, open_map_model(*loaded, options.model, options.engine,
+                                                                   options.allow_precision_mismatch, "LocalizerOptions"),
                                            open_answer_cache(options.answer_cache),
                                            MapServers{options.llm_url, options.embedding_url, options.server_deadline_s});
   l.matcher = std::make_unique<MapMatcher>(*loaded, match, l.queries->room_embedder());

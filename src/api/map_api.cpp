@@ -92,6 +92,7 @@ MapBuildSummary build_map(const std::filesystem::path& sequence_dir, const std::
   MapBuildRequest request;
   request.map_file = map_file;
   request.settings = settings_of(options);
+  request.settings.precision = options.engine.precision;
   check_engine_options(options.engine, "MapBuildOptions");
   request.labels = options.labels.empty() ? default_object_labels() : options.labels;
   if (request.labels.empty()) throw Error("MapBuildOptions::labels: the object label list is empty");
@@ -119,7 +120,7 @@ void add_labels(const std::filesystem::path& map_file, std::span<const std::stri
   extend_labels(existing, added, options.labels_source);  // a label the map has is an error
 
   LoadedMap loaded{store.file(), s, {}, {}, {}, {}};
-  std::unique_ptr<SceneEncoder> encoder = open_map_model(loaded, options.model, options.engine);
+  std::unique_ptr<SceneEncoder> encoder = open_map_model(loaded, options.model, options.engine, options.allow_precision_mismatch, "AddLabelsOptions");
   const std::vector<MapLabel> encoded = encode_map_labels(*encoder, added, s.prompt_template);
   const std::vector<StoredFrame> frames = store.frames();
   Matrix images(static_cast<int>(frames.size()), s.embedding_dim);
@@ -148,6 +149,7 @@ MapInfo map_info(const std::filesystem::path& map_file) {
   }
   info.model = s.model_source;
   info.model_identity = s.encoder_identity;
+  info.precision = s.precision;
   info.synthetic = is_simulated_model(s.model_source);
   info.embedding_dim = s.embedding_dim;
   info.logit_scale_exp = s.logit_scale_exp;

@@ -17,7 +17,13 @@ std::unique_ptr<SceneEncoder> open_model(const std::string& model, const ClipOpt
 bool is_simulated_model(const std::string& model) { return static_cast<bool>(find_scene_encoder_scheme(model)); }
 
 std::unique_ptr<SceneEncoder> open_map_model(const LoadedMap& map, const std::optional<std::string>& model,
-                                             const ClipOptions& options) {
+                                             const ClipOptions& options, bool allow_precision_mismatch,
+                                             const char* owner) {
+  if (options.precision != map.settings.precision && !allow_precision_mismatch)
+    throw Error(fmt::format("the map {} was built at {} precision, and {}::engine.precision asks for {}: its embeddings "
+                            "would differ from the map's by the rounding ({}::allow_precision_mismatch accepts that)",
+                            map.file.string(), precision_name(map.settings.precision), owner,
+                            precision_name(options.precision), owner));
   const std::string source = model.value_or(map.settings.model_source);
   std::unique_ptr<SceneEncoder> encoder = open_model(source, options);
   if (encoder->identity() != map.settings.encoder_identity)

@@ -12,6 +12,7 @@
 
 #include "cli/commands.hpp"
 #include "cli/args.hpp"
+#include "cli/command_options.hpp"
 #include "fmloc/clip.hpp"
 #include "clip/linear.hpp"
 #include "sim/random_model.hpp"
@@ -20,7 +21,7 @@
 namespace fmloc::cli {
 namespace {
 
-constexpr const char* kHelp = R"(usage: fmloc bench clip [--threads N] [--json] [--runs N] [geometry options]
+constexpr const char* kHelp = R"(usage: fmloc bench clip [--threads N] [--precision P] [--json] [--runs N] [geometry options]
 
 Writes a CLIP model with random weights (default: ViT-B/32) to a temporary folder, loads it and
 prints median timings: ms per image at batch 1, images/s at batch 8, ms to encode the 80 COCO
@@ -29,6 +30,7 @@ With --json it prints one JSON line per thread count.
 
 options:
   --threads N        measure only with N threads
+  --precision P      fp32 (default) or bf16 (needs a CPU with avx512_bf16 or AMX)
   --runs N           timed repetitions per case (default 10); the median is reported
   --json             machine-readable output
   --image-size N --patch-size N --vision-width N --vision-layers N --vision-heads N
@@ -90,7 +92,8 @@ int run_bench(const std::vector<std::string>& argv) {
   const std::vector<std::string> geometry_options = {"image-size", "patch-size", "vision-width", "vision-layers",
                                                      "vision-heads", "text-width", "text-layers", "text-heads",
                                                      "embed-dim"};
-  std::vector<OptionSpec> specs = {{"threads", true}, {"runs", true}, {"json", false}, {"gelu", false}, {"help", false}};
+  std::vector<OptionSpec> specs = {{"threads", true}, {"runs", true}, {"json", false}, {"gelu", false}, {"help", false},
+                                   {"precision", true}};
   for (const auto& name : geometry_options) specs.push_back({name, true});
   const Args args("fmloc bench", argv, specs);
   if (args.flag("help")) {
@@ -123,7 +126,8 @@ int run_bench(const std::vector<std::string>& argv) {
 
   TempModelDir dir;
   write_random_clip_model(dir.path, g, 42);
-  ClipModel model = ClipModel::load(dir.path);
+  const Precision precision = precision_option(args);
+  ClipModel model = ClipModel::load(dir.path, {.precision = precision});
   const int pixels_per_image = 3 * g.image_size * g.image_size;
   Matrix batch8(8, pixels_per_image);
   std::mt19937 rng(7);
@@ -137,9 +141,9 @@ int run_bench(const std::vector<std::string>& argv) {
 
   if (!json)
     std::printf("CLIP image %d/%d, vision width %d x %d layers, text width %d x %d layers; oneDNN kernels for %s; "
-                "median of %d runs\n",
+                "%s; median of %d runs\n",
                 g.image_size, g.patch_size, g.vision.width, g.vision.layers, g.text.width, g.text.layers,
-                kernel_isa().c_str(), runs);
+                kernel_isa().c_str(), std::string(precision_name(precision)).c_str(), runs);
   for (int threads : thread_counts) {
     model.set_threads(threads);
     model.encode_pixels(batch8);  // warm-up: buffers reach their size, threads start
@@ -153,7 +157,7 @@ int run_bench(const std::vector<std::string>& argv) {
       const nlohmann::json line = {{"threads", threads},       {"image_ms_b1", b1},         {"images_per_s_b8", images_per_s},
                                    {"text_ms_80", text},       {"gflops_b1", gflops_b1},   {"gflops_b8", gflops_b8},
                                    {"prompts", prompts.size()}, {"image_gflop", flops / 1e9}, {"kernel_isa", kernel_isa()},
-                                   {"runs", runs}};
+                                   {"runs", runs},              {"precision", precision_name(precision)}};
       std::printf("%s\n", line.dump().c_str());
     } else {
       std::printf("threads %d: image batch 1 %.2f ms (%.0f GFLOP/s), batch 8 %.1f images/s (%.0f GFLOP/s), "

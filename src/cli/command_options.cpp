@@ -39,26 +39,43 @@ const char* const kModelOrSyntheticHelp =
     "CLIP model folder (Hugging Face or OpenCLIP layout) or a pulled hub repository id, or\n"
     "                     synthetic:office-floor for the simulated sensor of the synthetic world (see fmloc demo)";
 
-std::vector<OptionSpec> with_engine_options(std::vector<OptionSpec> options) {
-  for (const char* name : {"model", "layout", "threads", "batch-size", "max-pixels"}) options.push_back({name, true});
+std::vector<OptionSpec> with_engine_options(std::vector<OptionSpec> options, bool reads_map) {
+  for (const char* name : {"model", "layout", "threads", "batch-size", "max-pixels", "precision"})
+    options.push_back({name, true});
+  if (reads_map) options.push_back({"allow-precision-mismatch", false});
   options.push_back({"help", false});
   return options;
 }
 
-std::string engine_help(const std::string& model_line) {
+std::string engine_help(const std::string& model_line, bool reads_map) {
   const ClipOptions defaults;
+  const std::string precision =
+      option_line("--precision P",
+                  "fp32 (default) or bf16: bf16 stores the dense layers' weights in bfloat16 and runs\n"
+                  "                     their products in bf16 (needs a CPU with avx512_bf16 or AMX)") +
+      (reads_map ? option_line("--allow-precision-mismatch", "\n                     encode at another --precision than the map was built at")
+                 : "");
   return option_line("--model DIR", model_line) +
          option_line("--layout NAME", "auto (default), hf or open_clip: which weight file of the folder to load") +
          option_line("--threads N", "compute threads (default: all cores)") +
          option_line("--batch-size N", fmt::format("images per forward pass (default {})", defaults.batch_size)) +
          option_line("--max-pixels N",
-                     fmt::format("refuse images with more pixels (default {}, Pillow's limit)", defaults.max_image_pixels));
+                     fmt::format("refuse images with more pixels (default {}, Pillow's limit)", defaults.max_image_pixels)) +
+         precision;
+}
+
+Precision precision_option(const Args& args) {
+  const std::string name = args.last("precision").value_or("fp32");
+  const std::optional<Precision> precision = precision_from_name(name);
+  if (!precision) throw Error("--precision must be fp32 or bf16, got '" + name + "'");
+  return *precision;
 }
 
 ClipOptions engine_options(const Args& args) {
   ClipOptions options;
   options.threads = args.non_negative_int("threads", options.threads);
   options.batch_size = args.positive_int("batch-size", options.batch_size);
+  options.precision = precision_option(args);
   if (auto limit = args.last("max-pixels")) {
     std::size_t used = 0;
     unsigned long long value = 0;
@@ -317,6 +334,7 @@ LocalizerOptions localizer_options(const Args& args, const std::string& command,
   o.server_deadline_s = args.number("server-deadline", o.server_deadline_s);
   o.answer_cache = args.last("answer-cache").value_or(user_answer_cache().string());
   o.engine = engine_options(args);
+  o.allow_precision_mismatch = args.flag("allow-precision-mismatch");
   o.on_progress = progress_lines(command);
   return o;
 }

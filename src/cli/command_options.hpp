@@ -24,10 +24,12 @@ auto parse_flag(const char* flag, const std::string& value, Parse parse) {
 // ~/.cache/fmloc/answers.sqlite; in memory when neither is set.
 std::filesystem::path user_answer_cache();
 
-// --model and how the model is run: --layout, --threads, --batch-size, --max-pixels (and --help).
-std::vector<OptionSpec> with_engine_options(std::vector<OptionSpec> options);
-std::string engine_help(const std::string& model_line);
+// --model and how the model is run: --layout, --threads, --batch-size, --max-pixels, --precision
+// (and --help); commands that encode for an existing map (reads_map) take --allow-precision-mismatch.
+std::vector<OptionSpec> with_engine_options(std::vector<OptionSpec> options, bool reads_map = false);
+std::string engine_help(const std::string& model_line, bool reads_map = false);
 ClipOptions engine_options(const Args& args);
+Precision precision_option(const Args& args);  // --precision, default fp32
 // The --model line of commands that take the synthetic world's model too.
 extern const char* const kModelOrSyntheticHelp;
 

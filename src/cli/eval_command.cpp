@@ -45,7 +45,7 @@ other methods' predictions compare with fmloc's. Writes compare.json to --out-di
 localize's matching and model options; each --filter hmm or hmm-smooth (repeatable) adds every
 mode once more, filtered along the path ("semantic+hmm", ...; the queries in time order):
 )" + ranking_help() + filter_help() +
-         server_help() + engine_help("where the map's model is now, if it moved (the same model)");
+         server_help() + engine_help("where the map's model is now, if it moved (the same model)", true);
 }
 
 // The queries of a RESULTS.csv of fmloc localize whose objects column is empty: with --landmarks,
@@ -87,7 +87,7 @@ int run_eval(const std::vector<std::string>& argv) {
   const Args args("fmloc eval", argv,
                   with_server_options(with_engine_options(with_filter_options(with_ranking_options(
                       {{"map", true}, {"results", true}, {"sequence", true}, {"out-dir", true},
-                       {"recall-distance", true}, {"recall-n", true}, {"compare", false}})))));
+                       {"recall-distance", true}, {"recall-n", true}, {"compare", false}})), true)));
   if (print_help_if_asked(args, help())) return 0;
   const Map map = Map::open(args.required("map"));
   const std::filesystem::path sequence_dir = args.required("sequence");

@@ -44,7 +44,7 @@ options:
                    "  --exclude-radius M --from-map: metres around a reference it is not matched within (default {})\n",
                    landmark_search_name(d.search), d.min_gain, d.holdout, d.exclude_radius) +
          landmark_filter_help() + match_help() + server_help() +
-         engine_help("where the map's model is now, if it moved (the same model)");
+         engine_help("where the map's model is now, if it moved (the same model)", true);
 }
 
 std::string counts(const LandmarkTest& t) {
@@ -81,7 +81,7 @@ int run_learn(const std::vector<std::string>& argv) {
   const Args args("fmloc landmarks learn", argv,
                   with_server_options(with_engine_options(with_landmark_filter_options(with_match_options(
                       {{"map", true}, {"sequence", true}, {"from-map", false}, {"out", true}, {"test", true},
-                       {"search", true}, {"min-gain", true}, {"holdout", true}, {"exclude-radius", true}})))));
+                       {"search", true}, {"min-gain", true}, {"holdout", true}, {"exclude-radius", true}})), true)));
   if (print_help_if_asked(args, help())) return 0;
   const std::string out_file = args.required("out");
   const bool from_map = args.flag("from-map");

@@ -45,7 +45,7 @@ options:
   --map MAP          the map (fmloc map build)
   --sequence DIR     the query images (poses are not needed)
   --out FILE         the results file (written atomically)
-)") + ranking_help() + filter_help(true) + server_help() + engine_help("where the map's model is now, if it moved (the same model)");
+)") + ranking_help() + filter_help(true) + server_help() + engine_help("where the map's model is now, if it moved (the same model)", true);
 }
 
 }  // namespace
@@ -53,7 +53,7 @@ options:
 int run_localize(const std::vector<std::string>& argv) {
   const Args args("fmloc localize", argv,
                   with_server_options(with_engine_options(with_filter_options(
-                      with_ranking_options({{"map", true}, {"sequence", true}, {"out", true}}), true))));
+                      with_ranking_options({{"map", true}, {"sequence", true}, {"out", true}}), true), true)));
   if (print_help_if_asked(args, help())) return 0;
   const std::string out_file = args.required("out");
   const TrajectoryOptions filtering = trajectory_options(args);

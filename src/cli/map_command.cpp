@@ -58,7 +58,7 @@ encoded; every frame's cosines come from its stored image embedding. --model rep
 recorded in the map (the model must be the same).
 
 options:
-)") + engine_help(kModelOrSyntheticHelp);
+)") + engine_help(kModelOrSyntheticHelp, true);
 }
 
 int run_build(const std::vector<std::string>& argv) {
@@ -88,6 +88,7 @@ int run_info(const std::vector<std::string>& argv) {
   fmt::print("frames         {} ({} described{}, {} with poses)\n", i.frames, i.described,
              i.described < i.frames ? ", unfinished: run map build again" : "", i.posed);
   fmt::print("model          {}\n               {}\n", i.model, i.model_identity);
+  fmt::print("precision      {}\n", precision_name(i.precision));
   fmt::print("embedding      {} dimensions, logit scale {}\n", i.embedding_dim, i.logit_scale_exp);
   fmt::print("object labels  {} (prompt \"{}\", top-k {})\n", i.labels, i.prompt, i.top_k);
   fmt::print("room proposer  {}\n", i.room_proposer);
@@ -109,12 +110,15 @@ int run_export(const std::vector<std::string>& argv) {
 }
 
 int run_add_labels(const std::vector<std::string>& argv) {
-  const Args args("fmloc map add-labels", argv, with_engine_options({}));
+  const Args args("fmloc map add-labels", argv, with_engine_options({}, true));
   if (print_help_if_asked(args, add_labels_help())) return 0;
   if (args.positionals().size() != 2) throw Error("expected MAP and FILE (see fmloc map add-labels --help)");
   const std::string map_file = args.positionals()[0], label_file = args.positionals()[1];
   const std::vector<std::string> added = read_label_file(label_file);
-  add_labels(map_file, added, {.model = args.last("model"), .engine = engine_options(args), .labels_source = label_file});
+  add_labels(map_file, added, {.model = args.last("model"),
+                                .engine = engine_options(args),
+                                .allow_precision_mismatch = args.flag("allow-precision-mismatch"),
+                                .labels_source = label_file});
   const MapInfo after = map_info(map_file);
   std::fprintf(stderr, "map add-labels: %s: %zu labels added (%d in all), %d frames rescored\n", map_file.c_str(),
                added.size(), after.labels, after.frames);

@@ -8,6 +8,7 @@ namespace {
 // Longer names first, so that a name is never replaced inside a longer one.
 constexpr std::pair<const char*, const char*> kFlags[] = {
     {"MapBuildOptions::engine.max_image_pixels", "--max-pixels"},
+    {"MapBuildOptions::engine.precision", "--precision"},
     {"MapBuildOptions::engine.batch_size", "--batch-size"},
     {"MapBuildOptions::engine.threads", "--threads"},
     {"MapBuildOptions::embeddings.model", "--embed-model"},
@@ -28,7 +29,9 @@ constexpr std::pair<const char*, const char*> kFlags[] = {
     {"MapBuildOptions::top_k", "--top-k"},
     {"MapBuildOptions::theta", "--theta"},
     {"MapBuildOptions::model", "--model"},
+    {"LocalizerOptions::allow_precision_mismatch", "--allow-precision-mismatch"},
     {"LocalizerOptions::engine.max_image_pixels", "--max-pixels"},
+    {"LocalizerOptions::engine.precision", "--precision"},
     {"LocalizerOptions::engine.batch_size", "--batch-size"},
     {"LocalizerOptions::engine.threads", "--threads"},
     {"LocalizerOptions::local_scores.are_distances", "--local-scores-are-distances"},
@@ -69,10 +72,13 @@ constexpr std::pair<const char*, const char*> kFlags[] = {
     {"TrajectoryOptions::filter", "--filter"},
     {"CompareOptions::filter_motion_m", "--filter-motion"},
     {"CompareOptions::filters", "--filter"},
+    {"AddLabelsOptions::allow_precision_mismatch", "--allow-precision-mismatch"},
+    {"AddLabelsOptions::engine.precision", "--precision"},
     {"AddLabelsOptions::engine.threads", "--threads"},
     {"AddLabelsOptions::engine.batch_size", "--batch-size"},
     {"AddLabelsOptions::model", "--model"},
     {"PullOptions::local_dir", "--dir"},
+    {"ClipOptions::precision", "--precision"},
 };
 
 }  // namespace

@@ -5,6 +5,7 @@
 #include <cstdlib>
 #include <mutex>
 
+#include "clip/clip_model_access.hpp"
 #include "clip/clip_weights.hpp"
 #include "clip/linear.hpp"
 #include "clip/model_config.hpp"
@@ -34,7 +35,27 @@ struct ClipModel::Impl {
   void encode_image_batch(const float* pixels, int count, float* pooled, float* embeds);
 };
 
+std::string_view precision_name(Precision precision) { return precision == Precision::Bf16 ? "bf16" : "fp32"; }
+
+std::optional<Precision> precision_from_name(std::string_view name) {
+  if (name == "fp32") return Precision::Fp32;
+  if (name == "bf16") return Precision::Bf16;
+  return std::nullopt;
+}
+
+std::string precision_unsupported_reason(Precision precision) {
+  return precision == Precision::Bf16 ? bf16_unsupported_reason(kernel_isa()) : "";
+}
+
 ClipModel ClipModel::load(const fs::path& dir, const ClipOptions& options) {
+  if (const std::string why = precision_unsupported_reason(options.precision); !why.empty())
+    throw Error("ClipOptions::precision: " + why);
+  return ClipModelAccess::load(dir, options,
+                               options.precision == Precision::Bf16 ? KernelPrecision::Bf16 : KernelPrecision::Fp32);
+}
+
+ClipModel ClipModelAccess::load(const fs::path& dir, const ClipOptions& options, KernelPrecision precision) {
+  using Impl = ClipModel::Impl;
   if (options.batch_size < 1 || options.batch_size > kMaxClipBatch)
     throw Error("ClipOptions::batch_size must be 1 to " + std::to_string(kMaxClipBatch) + ", not " +
                 std::to_string(options.batch_size));
@@ -65,7 +86,8 @@ ClipModel ClipModel::load(const fs::path& dir, const ClipOptions& options) {
                 " disagrees with the tokenizer (" + std::to_string(tokenizer.vocab_size()) + " tokens from " +
                 tokenizer_source + ")");
 
-  ClipWeights weights = load_clip_weights(info.weights_file, hf ? WeightNames::HuggingFace : WeightNames::OpenClip, geometry);
+  ClipWeights weights =
+      load_clip_weights(info.weights_file, hf ? WeightNames::HuggingFace : WeightNames::OpenClip, geometry, precision);
   auto impl = std::unique_ptr<Impl>(new Impl{std::move(info), options, geometry, normalization, std::move(weights),
                                              std::move(tokenizer), {}, {}});
   return ClipModel(std::move(impl));

@@ -192,30 +192,31 @@ void ClipWeights::token_embedding_row(std::int32_t id, float* out) const {
   }
 }
 
-void pack(Linear& layer, Epilogue epilogue, Activation activation = Activation::QuickGelu) {
-  layer.kernel = std::make_shared<LinearKernel>(layer, epilogue, activation);
+void pack(Linear& layer, KernelPrecision precision, Epilogue epilogue, Activation activation = Activation::QuickGelu) {
+  layer.kernel = std::make_shared<LinearKernel>(layer, epilogue, activation, precision);
   layer.weight = {};
 }
 
-void pack_blocks(std::vector<BlockWeights>& blocks, Activation activation) {
+void pack_blocks(std::vector<BlockWeights>& blocks, Activation activation, KernelPrecision precision) {
   for (BlockWeights& b : blocks) {
-    pack(b.qkv, Epilogue::Store);
-    pack(b.out_proj, Epilogue::Accumulate);
-    pack(b.fc1, Epilogue::Activate, activation);
-    pack(b.fc2, Epilogue::Accumulate);
+    pack(b.qkv, precision, Epilogue::Store);
+    pack(b.out_proj, precision, Epilogue::Accumulate);
+    pack(b.fc1, precision, Epilogue::Activate, activation);
+    pack(b.fc2, precision, Epilogue::Accumulate);
   }
 }
 
-ClipWeights load_clip_weights(const std::filesystem::path& path, WeightNames names, const ClipGeometry& g) {
+ClipWeights load_clip_weights(const std::filesystem::path& path, WeightNames names, const ClipGeometry& g,
+                              KernelPrecision precision) {
   auto file = std::make_unique<SafetensorsFile>(path);
   FileSource source(*file, describe(g));
   ClipWeights w = build_weights(source, names, g);
   source.check_nothing_left();
-  pack(w.vision.patch_embed, Epilogue::Store);
-  pack(w.vision.projection, Epilogue::Store);
-  pack_blocks(w.vision.blocks, g.vision.activation);
-  pack(w.text.projection, Epilogue::Store);
-  pack_blocks(w.text.blocks, g.text.activation);
+  pack(w.vision.patch_embed, precision, Epilogue::Store);
+  pack(w.vision.projection, precision, Epilogue::Store);
+  pack_blocks(w.vision.blocks, g.vision.activation, precision);
+  pack(w.text.projection, precision, Epilogue::Store);
+  pack_blocks(w.text.blocks, g.text.activation, precision);
   w.file = std::move(file);
   return w;
 }

@@ -75,7 +75,8 @@ std::vector<TensorSpec> clip_tensor_specs(WeightNames names, const ClipGeometry&
 
 // Opens the safetensors file and loads it for the geometry, checking that every expected tensor is
 // present with a floating-point dtype and the expected shape, and that no unknown tensor is left;
-// then packs every layer into its matmul kernel.
-ClipWeights load_clip_weights(const std::filesystem::path& file, WeightNames names, const ClipGeometry& geometry);
+// then packs every layer into its matmul kernel at `precision`.
+ClipWeights load_clip_weights(const std::filesystem::path& file, WeightNames names, const ClipGeometry& geometry,
+                              KernelPrecision precision = KernelPrecision::Fp32);
 
 }  // namespace fmloc

@@ -58,6 +58,8 @@ std::string settings_mismatch(const MapSettings& stored, const MapSettings& want
   if (stored.encoder_identity != wanted.encoder_identity)
     return fmt::format("its descriptors come from another model ({}, this build's model is {})",
                        stored.encoder_identity, wanted.encoder_identity);
+  if (stored.precision != wanted.precision)
+    return differs("MapBuildOptions::engine.precision", precision_name(stored.precision), precision_name(wanted.precision));
   if (stored.prompt_template != wanted.prompt_template)
     return differs("MapBuildOptions::prompt", '"' + stored.prompt_template + '"', '"' + wanted.prompt_template + '"');
   if (stored.room_prompt_template != wanted.room_prompt_template)

@@ -251,6 +251,11 @@ std::optional<MapSettings> read_settings(const Database& db) {
   MapSettings settings;
   settings.encoder_identity = text("encoder_identity");
   settings.model_source = text("model_source");
+  if (values.contains("precision")) {
+    const std::optional<Precision> precision = precision_from_name(text("precision"));
+    if (!precision) throw db.error(fmt::format("setting 'precision' is '{}', not fp32 or bf16", text("precision")));
+    settings.precision = *precision;
+  }
   settings.logit_scale_exp = static_cast<float>(real("logit_scale_exp"));
   settings.embedding_dim = integer("embedding_dim");
   settings.prompt_template = text("prompt_template");
@@ -281,6 +286,8 @@ void write_settings(Database& db, const MapSettings& settings) {
   auto integer = [&](const char* key, int value) { insert.bind_text(1, key).bind_int(2, value).run(); };
   text("encoder_identity", settings.encoder_identity);
   text("model_source", settings.model_source);
+  // Absent means fp32, so fp32 maps stay as they were before precision was recorded.
+  if (settings.precision != Precision::Fp32) text("precision", precision_name(settings.precision));
   real("logit_scale_exp", settings.logit_scale_exp);
   integer("embedding_dim", settings.embedding_dim);
   text("prompt_template", settings.prompt_template);

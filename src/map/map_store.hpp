@@ -16,6 +16,7 @@
 
 #include "descriptor/frame_description.hpp"
 #include "features/local_features.hpp"
+#include "fmloc/clip.hpp"
 #include "fmloc/pose.hpp"
 
 namespace fmloc {
@@ -24,6 +25,7 @@ namespace fmloc {
 struct MapSettings {
   std::string encoder_identity;       // SceneEncoder::identity()
   std::string model_source;           // the --model the map was built with: a folder or "synthetic:..."
+  Precision precision = Precision::Fp32;  // the engine's; stored only when not fp32 (older maps are fp32)
   float logit_scale_exp = 0;
   int embedding_dim = 0;
   std::string prompt_template;        // CLIP prompt for object and room labels: "a photo of a {}"
