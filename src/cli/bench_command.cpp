@@ -13,6 +13,7 @@
 #include "cli/commands.hpp"
 #include "cli/args.hpp"
 #include "cli/bench_support.hpp"
+#include "cli/command_options.hpp"
 #include "fmloc/clip.hpp"
 #include "clip/linear.hpp"
 #include "sim/random_model.hpp"
@@ -21,7 +22,8 @@
 namespace fmloc::cli {
 namespace {
 
-constexpr const char* kHelp = R"(usage: fmloc bench clip [--threads N] [--batch N] [--profile] [--json] [--runs N] [geometry options]
+constexpr const char* kHelp = R"(usage: fmloc bench clip [--threads N] [--batch N] [--profile] [--precision P] [--json] [--runs N]
+                        [geometry options]
        fmloc bench localize [options]   (per-frame latency of localize; see fmloc bench localize --help)
 
 Writes a CLIP model with random weights (default: ViT-B/32) to a temporary folder, loads it and
@@ -36,6 +38,7 @@ options:
   --profile          also time every stage (each GEMM shape, attention, layer norms, embeddings,
                      copies) over --runs passes at batch 1, at the --batch size and of the prompts,
                      with GFLOP/s or GB/s per stage
+  --precision P      fp32 (default) or bf16 (needs a CPU with avx512_bf16 or AMX)
   --runs N           timed repetitions per case (default 10); the median is reported
   --json             machine-readable output
   --image-size N --patch-size N --vision-width N --vision-layers N --vision-heads N
@@ -120,8 +123,8 @@ int run_bench(const std::vector<std::string>& argv) {
   const std::vector<std::string> geometry_options = {"image-size", "patch-size", "vision-width", "vision-layers",
                                                      "vision-heads", "text-width", "text-layers", "text-heads",
                                                      "embed-dim"};
-  std::vector<OptionSpec> specs = {{"threads", true}, {"runs", true},    {"batch", true}, {"profile", false},
-                                   {"json", false},   {"gelu", false},   {"help", false}};
+  std::vector<OptionSpec> specs = {{"threads", true}, {"runs", true},  {"batch", true},     {"profile", false},
+                                   {"json", false},   {"gelu", false}, {"precision", true}, {"help", false}};
   for (const auto& name : geometry_options) specs.push_back({name, true});
   const Args args("fmloc bench", argv, specs);
   if (args.flag("help")) {
@@ -158,6 +161,7 @@ int run_bench(const std::vector<std::string>& argv) {
   write_random_clip_model(dir.path, g, 42);
   ClipOptions options;
   options.batch_size = batch;
+  options.precision = precision_option(args);
   const auto load_start = std::chrono::steady_clock::now();
   ClipModel model = ClipModel::load(dir.path, options);
   const double load_ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - load_start).count();
@@ -174,9 +178,9 @@ int run_bench(const std::vector<std::string>& argv) {
 
   if (!json)
     std::printf("CLIP image %d/%d, vision width %d x %d layers, text width %d x %d layers; oneDNN kernels for %s; "
-                "median of %d runs; model load %.0f ms\n",
+                "%s; median of %d runs; model load %.0f ms\n",
                 g.image_size, g.patch_size, g.vision.width, g.vision.layers, g.text.width, g.text.layers,
-                kernel_isa().c_str(), runs, load_ms);
+                kernel_isa().c_str(), std::string(precision_name(options.precision)).c_str(), runs, load_ms);
   const std::string batch_key = std::to_string(batch);
   for (int threads : thread_counts) {
     model.set_threads(threads);
@@ -198,7 +202,8 @@ int run_bench(const std::vector<std::string>& argv) {
                              {"images_per_s_b" + batch_key, images_per_s},        {"text_ms_80", text},
                              {"gflops_b1", gflops_b1},   {"gflops_b" + batch_key, gflops_bn},
                              {"prompts", prompts.size()}, {"image_gflop", flops / 1e9}, {"kernel_isa", kernel_isa()},
-                             {"runs", runs},              {"load_ms", load_ms},       {"peak_rss_mb", peak_rss_mb()}};
+                             {"runs", runs},              {"load_ms", load_ms},       {"peak_rss_mb", peak_rss_mb()},
+                             {"precision", precision_name(options.precision)}};
       if (profile) line["profile"] = profiles;
       std::printf("%s\n", line.dump().c_str());
     } else {

@@ -32,7 +32,8 @@ class TensorSource {
 // used so that tensors the geometry does not explain can be reported.
 class FileSource : public TensorSource {
  public:
-  FileSource(const SafetensorsFile& file, std::string geometry_note) : file_(file), note_(std::move(geometry_note)) {}
+  FileSource(const SafetensorsFile& file, std::string geometry_note, KernelPrecision precision)
+      : file_(file), note_(std::move(geometry_note)), precision_(precision) {}
 
   const TensorInfo* take_mapped(const std::string& name, const Shape& shape) override {
     const TensorInfo* t = file_.find(name);
@@ -53,7 +54,7 @@ class FileSource : public TensorSource {
   }
 
   void pack(Linear& layer, Epilogue epilogue, Activation activation) override {
-    layer.kernel = std::make_shared<LinearKernel>(layer, packed_weights_, epilogue, activation);
+    layer.kernel = std::make_shared<LinearKernel>(layer, packed_weights_, epilogue, activation, precision_);
     std::vector<float>().swap(layer.weight);  // frees it (assigning {} would keep the capacity)
   }
 
@@ -76,6 +77,7 @@ class FileSource : public TensorSource {
   const SafetensorsFile& file_;
   std::string note_;
   std::set<std::string> used_;
+  KernelPrecision precision_;
   std::shared_ptr<HugePageArena> packed_weights_ = std::make_shared<HugePageArena>();
 };
 
@@ -213,9 +215,10 @@ void ClipWeights::token_embedding_row(std::int32_t id, float* out) const {
   }
 }
 
-ClipWeights load_clip_weights(const std::filesystem::path& path, WeightNames names, const ClipGeometry& g) {
+ClipWeights load_clip_weights(const std::filesystem::path& path, WeightNames names, const ClipGeometry& g,
+                              KernelPrecision precision) {
   auto file = std::make_unique<SafetensorsFile>(path);
-  FileSource source(*file, describe(g));
+  FileSource source(*file, describe(g), precision);
   ClipWeights w = build_weights(source, names, g);
   source.check_nothing_left();
   w.file = std::move(file);

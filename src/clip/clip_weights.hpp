@@ -75,8 +75,9 @@ std::vector<TensorSpec> clip_tensor_specs(WeightNames names, const ClipGeometry&
 
 // Opens the safetensors file and loads it for the geometry, checking that every expected tensor is
 // present with a floating-point dtype and the expected shape, and that no unknown tensor is left.
-// Each layer is packed into its matmul kernel as it is read, and the file's pages are dropped
-// from resident memory once converted.
-ClipWeights load_clip_weights(const std::filesystem::path& file, WeightNames names, const ClipGeometry& geometry);
+// Each layer is packed into its matmul kernel at `precision` as it is read, and the file's pages
+// are dropped from resident memory once converted.
+ClipWeights load_clip_weights(const std::filesystem::path& file, WeightNames names, const ClipGeometry& geometry,
+                              KernelPrecision precision = KernelPrecision::Fp32);
 
 }  // namespace fmloc
