@@ -11,6 +11,7 @@ same run. Host load moves two-thread timings by 20-30% here, so only ratios meas
 round are compared, and no absolute time is quoted in the table.
 
 Usage: bench/compare_peers.py [--rounds N] [--threads N] [--geometries b32,b16,l14] [--map-build]
+       [--sequence DIR] [--model DIR]
 Needs: python3-torch, python3-onnx, libopenblas0-openmp, gcc, and npm's onnxruntime-node in
 /tmp/peers/ort (see the peers' README); ONNX Runtime is skipped when it is not installed.
 """
@@ -23,8 +24,8 @@ import subprocess
 import sys
 import tempfile
 
-LIB = "/usr/lib/x86_64-linux-gnu"
-TUNED_MALLOC = "glibc.malloc.mmap_threshold=4294967295:glibc.malloc.trim_threshold=17179869184"
+from map_build_peer import LIB, TUNED_MALLOC, bench_env, run_fmloc_build, run_torch_build
+
 ORT_MODULES = "/tmp/peers/ort/node_modules"
 
 # fmloc bench clip's flags for the geometries the peers know (the text tower only matters for b32's
@@ -36,12 +37,6 @@ GEOMETRIES = {
             "--text-width", "768", "--text-heads", "12", "--embed-dim", "768"],
 }
 NAMES = {"b32": "ViT-B/32", "b16": "ViT-B/16", "l14": "ViT-L/14"}
-
-
-def bench_env(**extra):
-    env = {k: v for k, v in os.environ.items() if k not in ("OPENBLAS_CORETYPE", "OPENBLAS_L2_SIZE")}
-    env.update(extra)
-    return env
 
 
 def cpu_description():
@@ -104,7 +99,8 @@ def run_ort(peers, model_dir, threads, runs):
 
 def onnx_model(peers, base, geometry):
     directory = f"{base}-{geometry}"
-    if not os.path.exists(os.path.join(directory, "geometry.json")):
+    name = "clip_vit_b32_image.onnx" if geometry == "b32" else f"clip_vit_{geometry}_image.onnx"
+    if not os.path.exists(os.path.join(directory, name)):
         subprocess.run(["/usr/bin/python3", os.path.join(peers, "export_onnx.py"), directory, "--geometry", geometry],
                        check=True, capture_output=True)
     return directory
@@ -125,6 +121,8 @@ def main():
     ap.add_argument("--fmloc", default=os.path.join(here, "..", "build", "fmloc"))
     ap.add_argument("--peers", default=os.path.join(here, "..", "..", "shared", "bench", "peers"))
     ap.add_argument("--onnx-dir", default="/tmp/peers/onnx", help="exported models go to DIR-<geometry>")
+    ap.add_argument("--sequence", default="/tmp/peers/seq200", help="map build: made by make_sequence.py if missing")
+    ap.add_argument("--model", default="/tmp/peers/hfclip", help="map build: made by make_hf_clip.py if missing")
     args = ap.parse_args()
     geometries = args.geometries.split(",")
     for g in geometries:
@@ -136,11 +134,12 @@ def main():
     print(f"CPU: {model}, {isa}; fp32 FMA peak {peak:.0f} GFLOP/s at {args.threads} threads", flush=True)
     have_ort = os.path.exists(os.path.join(ORT_MODULES, "onnxruntime-node"))
     onnx_dirs = {g: onnx_model(args.peers, args.onnx_dir, g) for g in geometries} if have_ort else {}
-    map_build = None
     if args.map_build:
-        sys.path.insert(0, here)
-        import map_build_peer
-        map_build = map_build_peer.Comparison(fmloc=args.fmloc, peers=args.peers, threads=args.threads)
+        for script, path in (("make_sequence.py", args.sequence), ("make_hf_clip.py", args.model)):
+            if not os.path.exists(path):
+                subprocess.run(["/usr/bin/python3", os.path.join(args.peers, script), path], check=True,
+                               capture_output=True)
+        images = sum(1 for f in os.listdir(args.sequence) if f.endswith(".jpg"))
 
     ratios = {g: {k: [] for k in ("b1_vs_ort", "b8_vs_ort", "b1_vs_torch", "b8_vs_torch", "text_vs_torch",
                                   "b8_peak_share")} for g in geometries}
@@ -167,10 +166,11 @@ def main():
                 q["b8_vs_ort"].append(f["images_per_s_b8"] / o["images_per_s_b8"])
                 line += f" | ort {o['image_ms_b1']:.1f} ms, {o['images_per_s_b8']:.1f} img/s"
             print(line, flush=True)
-        if map_build:
-            fmloc_s, torch_s = map_build.round()
+        if args.map_build:
+            fmloc_s = run_fmloc_build(args.fmloc, args.sequence, args.model, args.threads)
+            torch_s = run_torch_build(args.peers, args.sequence, args.threads)
             map_ratios.append(fmloc_s / torch_s)
-            print(f"round {r + 1} map build of {map_build.images} images: fmloc {fmloc_s:.1f} s, "
+            print(f"round {r + 1} map build --no-local-features of {images} images: fmloc {fmloc_s:.1f} s, "
                   f"PyTorch {torch_s:.1f} s", flush=True)
 
     def cell(values, fmt="{:.2f}x"):
@@ -190,7 +190,7 @@ def main():
               f"{cell(q['text_vs_torch'])} |")
     if map_ratios:
         print()
-        print(f"map build --no-local-features of {map_build.images} images, start to exit: fmloc takes "
+        print(f"map build --no-local-features of {images} images, start to exit: fmloc takes "
               f"{median(map_ratios):.2f}x the PyTorch pipeline's time (rounds: "
               f"{', '.join(f'{v:.2f}' for v in map_ratios)})")
 

@@ -39,8 +39,14 @@ WeightLayout parse_layout(const std::string& layout) {
   throw Error(fmt::format("layout must be 'auto', 'hf' or 'open_clip', not '{}'", layout));
 }
 
-ClipOptions engine_options(int threads, int batch_size, const std::string& layout, std::uint64_t max_image_pixels) {
-  return {parse_layout(layout), threads, max_image_pixels, batch_size};
+Precision parse_precision(const std::string& precision) {
+  if (const auto p = precision_from_name(precision)) return *p;
+  throw Error(fmt::format("precision must be 'fp32' or 'bf16', not '{}'", precision));
+}
+
+ClipOptions engine_options(int threads, int batch_size, const std::string& layout, std::uint64_t max_image_pixels,
+                           const std::string& precision) {
+  return {parse_layout(layout), threads, max_image_pixels, batch_size, parse_precision(precision)};
 }
 
 const char* step_name(Progress::Step step) {
@@ -127,9 +133,11 @@ Path as_path(const py::handle& h) {
 
 class Clip {
  public:
-  Clip(const std::string& model, int threads, int batch_size, const std::string& layout, std::uint64_t max_image_pixels)
+  Clip(const std::string& model, int threads, int batch_size, const std::string& layout, std::uint64_t max_image_pixels,
+       const std::string& precision)
       : model_(without_gil([&] {
-          return ClipModel::load(resolve_model_dir(model), engine_options(threads, batch_size, layout, max_image_pixels));
+          return ClipModel::load(resolve_model_dir(model),
+                                 engine_options(threads, batch_size, layout, max_image_pixels, precision));
         })) {}
 
   py::array_t<float> encode_images(const py::handle& x, const std::string& format, bool normalize) {
@@ -319,10 +327,12 @@ PYBIND11_MODULE(_fmloc, m) {
   // ---- Clip ----
   py::class_<Clip>(m, "Clip", R"(The CLIP engine on its own: a model folder (Hugging Face or OpenCLIP layout) or a
 pulled hub repository id. Encodings are float32 arrays, one row per input.)")
-      .def(py::init<const std::string&, int, int, const std::string&, std::uint64_t>(), py::arg("model"),
-           py::arg("threads") = 0, py::kw_only(), py::arg("batch_size") = ClipOptions{}.batch_size,
+      .def(py::init<const std::string&, int, int, const std::string&, std::uint64_t, const std::string&>(),
+           py::arg("model"), py::arg("threads") = 0, py::kw_only(), py::arg("batch_size") = ClipOptions{}.batch_size,
            py::arg("layout") = "auto", py::arg("max_image_pixels") = ClipOptions{}.max_image_pixels,
-           "threads: 0 for all cores (or OMP_NUM_THREADS); layout: 'auto', 'hf' or 'open_clip'")
+           py::arg("precision") = "fp32",
+           "threads: 0 for all cores (or OMP_NUM_THREADS); layout: 'auto', 'hf' or 'open_clip'; precision: 'fp32' or "
+           "'bf16' (needs avx512_bf16 or AMX)")
       .def("encode_images", &Clip::encode_images, py::arg("images"), py::arg("format") = "RGB", py::arg("normalize") = false,
            R"(Image embeddings [N, D]. images: a path, bytes of a JPEG or PNG file, a uint8 array HxW, HxWxC or
 NxHxWxC, or a list of those; format: the arrays' channels, 'RGB', 'BGR' (cv2.imread), 'RGBA' or 'GRAY'.
@@ -379,7 +389,8 @@ normalize: divide each row by its L2 norm.)")
            double theta, const std::string& llm_url, const std::string& llm_model, const std::string& llm_api,
            int llm_samples, double llm_temperature, const std::string& embedding_url,
            const std::string& embedding_model, double server_deadline_s, bool rebuild, bool local_features, int threads,
-           int batch_size, const std::string& layout, std::uint64_t max_image_pixels, py::object progress) {
+           int batch_size, const std::string& layout, std::uint64_t max_image_pixels, const std::string& precision,
+           py::object progress) {
           MapBuildOptions o;
           o.model = model;
           if (labels) o.labels = *labels;
@@ -394,7 +405,7 @@ normalize: divide each row by its L2 norm.)")
           o.server_deadline_s = server_deadline_s;
           o.rebuild = rebuild;
           o.local_features = local_features;
-          o.engine = engine_options(threads, batch_size, layout, max_image_pixels);
+          o.engine = engine_options(threads, batch_size, layout, max_image_pixels, precision);
           const PythonProgress reporter(std::move(progress));
           o.on_progress = reporter.callback();
           const Path dir = as_path(sequence), file = as_path(out);
@@ -404,6 +415,15 @@ normalize: divide each row by its L2 norm.)")
           summary["encoded"] = s.encoded;
           summary["already_described"] = s.already_described;
           summary["featured"] = s.featured;
+          using namespace pybind11::literals;
+          const MapBuildProfile& t = s.profile;
+          summary["profile"] = py::dict(
+              "model_load_s"_a = t.model_load_s, "setup_s"_a = t.setup_s, "hashing_s"_a = t.hashing_s,
+              "label_encoding_s"_a = t.label_encoding_s, "decode_s"_a = t.decode_s, "preprocess_s"_a = t.preprocess_s,
+              "local_features_s"_a = t.local_features_s, "encode_s"_a = t.encode_s, "describe_s"_a = t.describe_s,
+              "wait_s"_a = t.wait_s, "writing_s"_a = t.writing_s, "total_s"_a = t.total_s,
+              "steady_frames"_a = t.steady_frames, "steady_s"_a = t.steady_s,
+              "steady_images_per_s"_a = t.steady_images_per_s());
           return summary;
         },
         py::arg("sequence"), py::arg("out"), py::kw_only(), py::arg("model"), py::arg("labels") = py::none(),
@@ -415,25 +435,30 @@ normalize: divide each row by its L2 norm.)")
         py::arg("server_deadline_s") = kDefaultServerDeadline, py::arg("rebuild") = false,
         py::arg("local_features") = true, py::arg("threads") = 0, py::arg("batch_size") = ClipOptions{}.batch_size,
         py::arg("layout") = "auto", py::arg("max_image_pixels") = ClipOptions{}.max_image_pixels,
-        py::arg("progress") = py::none(),
+        py::arg("precision") = "fp32", py::arg("progress") = py::none(),
         R"(Describes every image of the sequence folder into the map file (MapBuildOptions). Resumable: an
 interrupted build (Ctrl-C, a killed process, progress returning False) continues when called again with
 the same options. progress: a callable taking an fmloc.Progress, or True for a bar on stderr.
-Returns {frames, encoded, already_described, featured}.)");
+Returns {frames, encoded, already_described, featured, profile}, profile being where the time went
+(MapBuildProfile, as `fmloc map build --profile` prints it).)");
 
   m.def("add_labels",
         [](const py::handle& map_file, const std::vector<std::string>& labels, std::optional<std::string> model,
            int threads, int batch_size, const std::string& layout, std::uint64_t max_image_pixels,
-           const std::string& labels_source) {
+           const std::string& labels_source, const std::string& precision, bool allow_precision_mismatch) {
           const Path file = as_path(map_file);
           without_gil([&] {
-            add_labels(file, labels, {model, engine_options(threads, batch_size, layout, max_image_pixels), labels_source});
+            AddLabelsOptions o{model, engine_options(threads, batch_size, layout, max_image_pixels, precision)};
+            o.allow_precision_mismatch = allow_precision_mismatch;
+            o.labels_source = labels_source;
+            add_labels(file, labels, o);
             return 0;
           });
         },
         py::arg("map"), py::arg("labels"), py::kw_only(), py::arg("model") = py::none(), py::arg("threads") = 0,
         py::arg("batch_size") = ClipOptions{}.batch_size, py::arg("layout") = "auto",
         py::arg("max_image_pixels") = ClipOptions{}.max_image_pixels, py::arg("labels_source") = "the added labels",
+        py::arg("precision") = "fp32", py::arg("allow_precision_mismatch") = false,
         "Adds labels to the map's object list (one transaction), encoding only the new label texts.");
   m.def("map_info", [](const py::handle& file) { return to_dict(without_gil([&, f = as_path(file)] { return map_info(f); })); },
         py::arg("map"), "What `fmloc map info` prints, as a dict; also for an unfinished map.");
@@ -498,7 +523,8 @@ array (queries, references) in the order of local_score_queries (or of the frame
                        bool local_scores_are_distances, std::optional<std::string> model,
                        std::optional<std::string> llm_url, std::optional<std::string> embedding_url,
                        double server_deadline_s, std::optional<Path> answer_cache, int threads, int batch_size,
-                       const std::string& layout, std::uint64_t max_image_pixels, py::object progress) {
+                       const std::string& layout, std::uint64_t max_image_pixels, const std::string& precision,
+                       bool allow_precision_mismatch, py::object progress) {
              const Map opened = map_of(map);
              LocalizerOptions o;
              o.mode = parse_match_mode(mode);
@@ -516,7 +542,8 @@ array (queries, references) in the order of local_score_queries (or of the frame
              o.embedding_url = embedding_url;
              o.server_deadline_s = server_deadline_s;
              if (answer_cache) o.answer_cache = *answer_cache;
-             o.engine = engine_options(threads, batch_size, layout, max_image_pixels);
+             o.engine = engine_options(threads, batch_size, layout, max_image_pixels, precision);
+             o.allow_precision_mismatch = allow_precision_mismatch;
              auto l = std::make_unique<PythonLocalizer>(PythonLocalizer{PythonProgress(std::move(progress)), nullptr});
              o.on_progress = l->progress.callback();
              l->localizer = without_gil([&] { return std::make_unique<Localizer>(opened, o); });
@@ -530,7 +557,8 @@ array (queries, references) in the order of local_score_queries (or of the frame
            py::arg("model") = py::none(), py::arg("llm_url") = py::none(), py::arg("embedding_url") = py::none(),
            py::arg("server_deadline_s") = kDefaultServerDeadline, py::arg("answer_cache") = py::none(),
            py::arg("threads") = 0, py::arg("batch_size") = ClipOptions{}.batch_size, py::arg("layout") = "auto",
-           py::arg("max_image_pixels") = ClipOptions{}.max_image_pixels, py::arg("progress") = py::none())
+           py::arg("max_image_pixels") = ClipOptions{}.max_image_pixels, py::arg("precision") = "fp32",
+           py::arg("allow_precision_mismatch") = false, py::arg("progress") = py::none())
       .def("localize",
            [](const PythonLocalizer& l, const py::handle& frame, const std::string& format, const py::object& name) {
              const ImageBatch batch = one_image(frame, format, name);

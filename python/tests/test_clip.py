@@ -86,3 +86,20 @@ def test_arrays_in_every_format_encode_as_the_same_pixels_in_a_png(clip_data):
     gray = np.ascontiguousarray(pixels["pillow_hopper_gray.decoded_native"][:, :, 0])
     assert np.array_equal(clip.encode_images(gray), clip.encode_images(str(clip_data / "images" / "pillow_hopper_gray.jpg")))
     assert clip.preprocess(rgb).shape == (3, 64, 64)
+
+
+def test_bf16_precision_stays_close_to_fp32_or_is_refused_with_the_reason(clip_data):
+    folder = clip_data / "tiny-a"
+    images = sorted(str(p) for p in (clip_data / "images").glob("*.jpg"))[:3]
+    fp32 = fmloc.Clip(str(folder)).encode_images(images, normalize=True)
+    try:
+        bf16 = fmloc.Clip(str(folder), precision="bf16").encode_images(images, normalize=True)
+    except fmloc.Error as e:  # a CPU without avx512_bf16 or AMX
+        assert "avx512_bf16" in str(e)
+        return
+    assert np.min(np.sum(fp32 * bf16, axis=1)) > 0.999
+
+
+def test_an_unknown_precision_is_refused(clip_data):
+    with pytest.raises(fmloc.Error, match="precision must be 'fp32' or 'bf16'"):
+        fmloc.Clip(str(clip_data / "tiny-a"), precision="fp16")

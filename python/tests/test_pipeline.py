@@ -31,7 +31,9 @@ def test_the_synthetic_floor_localizes_as_the_command_does(synthetic_world, tmp_
     labels = fmloc.read_label_file(world / "labels.txt")
     built = tmp_path / "map.fmloc"
     summary = fmloc.build_map(world / "reference", built, model="synthetic:office-floor", labels=labels)
+    profile = summary.pop("profile")
     assert summary == {"frames": 200, "encoded": 200, "already_described": 0, "featured": 0}  # no image files
+    assert profile["total_s"] >= profile["encode_s"] >= 0 and profile["steady_frames"] == 200
     fmloc.export_map(built, tmp_path / "python.csv")
     run_cli("map", "export", world / "map.sqlite", "--out", tmp_path / "cli.csv")
     assert (tmp_path / "python.csv").read_bytes() == (tmp_path / "cli.csv").read_bytes()
