@@ -95,7 +95,8 @@ __attribute__((target("avx,f16c"))) void f16_to_f32_f16c(const std::uint8_t* p, 
 
 void f16_to_f32_span(const std::uint8_t* p, float* out, std::size_t n) {
 #if defined(__x86_64__)
-  static const bool has_f16c = __builtin_cpu_supports("f16c");
+  // Every CPU with AVX2 has F16C, and "avx2" is a feature name both GCC and clang's builtin know.
+  static const bool has_f16c = __builtin_cpu_supports("avx2");
   if (has_f16c) return f16_to_f32_f16c(p, out, n);
 #endif
   f16_to_f32_scalar(p, out, n);
