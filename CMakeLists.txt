@@ -60,7 +60,7 @@ set(FMLOC_SOURCES
   src/io/huge_page_arena.cpp src/io/mapped_file.cpp src/io/safetensors.cpp src/io/sha256.cpp src/io/text.cpp src/io/url.cpp
   src/image/decode.cpp src/image/image_input.cpp src/image/preprocess.cpp src/image/resize.cpp
   src/clip/clip_model.cpp src/clip/clip_weights.cpp src/clip/linear.cpp src/clip/model_config.cpp
-  src/clip/embedding_file.cpp src/clip/model_files.cpp src/clip/profile.cpp src/clip/tokenizer.cpp src/clip/transformer.cpp src/clip/unicode_tables.cpp
+  src/clip/embedding_file.cpp src/clip/model_files.cpp src/clip/precision_names.cpp src/clip/profile.cpp src/clip/tokenizer.cpp src/clip/transformer.cpp src/clip/unicode_tables.cpp
   src/sequence/sequence.cpp
   src/features/local_features.cpp
   src/descriptor/clip_scene_encoder.cpp src/descriptor/describer.cpp src/descriptor/descriptor.cpp

@@ -39,7 +39,7 @@ add_library(fmloc_parsers STATIC
   ${FMLOC_ROOT}/src/io/url.cpp
   ${FMLOC_ROOT}/src/image/decode.cpp ${FMLOC_ROOT}/src/image/image_input.cpp ${FMLOC_ROOT}/src/image/preprocess.cpp
   ${FMLOC_ROOT}/src/image/resize.cpp
-  ${FMLOC_ROOT}/src/clip/model_config.cpp ${FMLOC_ROOT}/src/clip/tokenizer.cpp ${FMLOC_ROOT}/src/clip/unicode_tables.cpp
+  ${FMLOC_ROOT}/src/clip/model_config.cpp ${FMLOC_ROOT}/src/clip/precision_names.cpp ${FMLOC_ROOT}/src/clip/tokenizer.cpp ${FMLOC_ROOT}/src/clip/unicode_tables.cpp
   ${FMLOC_ROOT}/src/sequence/sequence.cpp
   ${FMLOC_ROOT}/src/features/local_features.cpp
   ${FMLOC_ROOT}/src/match/score_matrix.cpp

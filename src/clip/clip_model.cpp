@@ -35,14 +35,6 @@ struct ClipModel::Impl {
   void encode_image_batch(const float* pixels, int count, float* pooled, float* embeds);
 };
 
-std::string_view precision_name(Precision precision) { return precision == Precision::Bf16 ? "bf16" : "fp32"; }
-
-std::optional<Precision> precision_from_name(std::string_view name) {
-  if (name == "fp32") return Precision::Fp32;
-  if (name == "bf16") return Precision::Bf16;
-  return std::nullopt;
-}
-
 std::string precision_unsupported_reason(Precision precision) {
   return precision == Precision::Bf16 ? bf16_unsupported_reason(kernel_isa()) : "";
 }
