@@ -19,9 +19,12 @@ namespace {
 // Tokens an answer may take: a few per object, and an introduction.
 int max_tokens(int per_room) { return 16 * per_room + 32; }
 
-std::string fill(std::string text, std::string_view placeholder, std::string_view value) {
-  for (std::size_t at = text.find(placeholder); at != std::string::npos; at = text.find(placeholder, at + value.size()))
+// text with every occurrence of placeholder (never empty) replaced by value; the search goes on
+// after each inserted value, so a value that contains the placeholder is not expanded again.
+std::string replace_every(std::string text, std::string_view placeholder, std::string_view value) {
+  for (std::size_t at = text.find(placeholder); at != std::string::npos; at = text.find(placeholder, at + value.size())) {
     text.replace(at, placeholder.size(), value);
+  }
   return text;
 }
 
@@ -69,7 +72,7 @@ LabelSuggestions suggest_labels(const LabelSuggestOptions& options) {
   parallel_for(static_cast<int>(rooms.size()), [&](int r) {
     SuggestedRoom& room = suggestions.rooms[r];
     room.room = rooms[r];
-    room.prompt = fill(fill(options.prompt, "{room}", rooms[r]), "{n}", std::to_string(options.per_room));
+    room.prompt = replace_every(replace_every(options.prompt, "{room}", rooms[r]), "{n}", std::to_string(options.per_room));
     const std::vector<std::string> answers = api == LlmApi::Chat
                                                  ? client.chat(options.llm.model, room.prompt, sampling)
                                                  : client.completions(options.llm.model, room.prompt, sampling);
