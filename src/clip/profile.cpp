@@ -13,8 +13,9 @@ void ClipProfile::add(std::string_view name, double seconds, double flops, doubl
   it->bytes += bytes;
 }
 
-std::string gemm_stage(const char* layer, int rows, int out, int in) {
-  return std::string(layer) + " " + std::to_string(rows) + "x" + std::to_string(out) + "x" + std::to_string(in);
+std::string Stage::text() const {
+  if (rows == 0) return name;
+  return std::string(name) + " " + std::to_string(rows) + "x" + std::to_string(out) + "x" + std::to_string(in);
 }
 
 }  // namespace fmloc

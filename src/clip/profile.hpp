@@ -14,11 +14,21 @@ struct ProfileSink {
   const char* tower = "";
 };
 
-// "qkv 50x2304x768": a dense layer's stage name with its GEMM shape, rows x outputs x inputs.
-std::string gemm_stage(const char* layer, int rows, int out, int in);
+// A stage's name, spelled out only when a profile records it (the forward pass builds no strings):
+// "layer norm", or a dense layer with its GEMM shape, "qkv 50x2304x768" (rows x outputs x inputs).
+struct Stage {
+  Stage(const char* name) : name(name) {}  // NOLINT: a literal names a stage
+  Stage(const char* layer, int rows, int out, int in) : name(layer), rows(rows), out(out), in(in) {}
+  std::string text() const;
+
+  const char* name;
+  int rows = 0, out = 0, in = 0;  // 0: not a GEMM
+};
+
+inline Stage gemm_stage(const char* layer, int rows, int out, int in) { return {layer, rows, out, in}; }
 
 template <typename F>
-void timed(const ProfileSink& sink, const std::string& stage, double flops, double bytes, F&& run) {
+void timed(const ProfileSink& sink, const Stage& stage, double flops, double bytes, F&& run) {
   if (!sink.profile) {
     run();
     return;
@@ -26,7 +36,7 @@ void timed(const ProfileSink& sink, const std::string& stage, double flops, doub
   const auto start = std::chrono::steady_clock::now();
   run();
   const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
-  sink.profile->add(std::string(sink.tower) + " " + stage, seconds, flops, bytes);
+  sink.profile->add(std::string(sink.tower) + " " + stage.text(), seconds, flops, bytes);
 }
 
 }  // namespace fmloc
