@@ -91,7 +91,6 @@ MapSettings built_settings(const MapStore& store) {
 MapBuildSummary build_map(const std::filesystem::path& sequence_dir, const std::filesystem::path& map_file,
                           const MapBuildOptions& options) {
   MapBuildRequest request;
-  request.map_file = map_file;
   request.settings = settings_of(options);
   request.settings.precision = options.engine.precision;
   check_engine_options(options.engine, "MapBuildOptions");
@@ -103,11 +102,13 @@ MapBuildSummary build_map(const std::filesystem::path& sequence_dir, const std::
   if (!(options.server_deadline_s > 0)) throw Error("MapBuildOptions::server_deadline_s must be positive");
   request.server_deadline_s = options.server_deadline_s;
   const auto start = std::chrono::steady_clock::now();
+  // Locked before the model loads, so that a second build refuses at once.
+  MapWriterLock writer(map_file);
   std::unique_ptr<SceneEncoder> encoder = open_model(options.model, options.engine);
   const double model_load_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   request.sequence = read_sequence(sequence_dir, {.require_image_files = encoder->reads_image_files()});
   const double read_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count() - model_load_s;
-  MapBuildProgress done = build_map(request, *encoder, [&](const MapBuildProgress& p) {
+  MapBuildProgress done = build_map(request, std::move(writer), *encoder, [&](const MapBuildProgress& p) {
     return !options.on_progress || options.on_progress({Progress::Step::Build, p.done, p.total, p.processed, p.seconds});
   });
   done.profile.model_load_s = model_load_s;

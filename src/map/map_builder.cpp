@@ -166,7 +166,7 @@ std::string settings_mismatch(const MapSettings& stored, const MapSettings& want
   return "";
 }
 
-MapBuildProgress build_map(const MapBuildRequest& request, SceneEncoder& encoder,
+MapBuildProgress build_map(const MapBuildRequest& request, MapWriterLock writer, SceneEncoder& encoder,
                            const std::function<bool(const MapBuildProgress&)>& on_progress) {
   const auto setup_start = std::chrono::steady_clock::now();
   MapBuildProgress progress;
@@ -183,14 +183,14 @@ MapBuildProgress build_map(const MapBuildRequest& request, SceneEncoder& encoder
     frames.push_back({frame.name, frame.image.string(), frame_content_hash(frame, encoder), frame.pose, frame.room});
   profile.hashing_s = seconds_since(setup_start);
 
-  MapStore store = MapStore::open(request.map_file, MapStore::Mode::ReadWrite);
+  MapStore store = MapStore::open(std::move(writer));
   const std::optional<MapSettings> stored = store.settings();
   bool start_over = !stored;
   if (stored) {
     std::string problem = settings_mismatch(*stored, wanted);
     if (problem.empty()) problem = labels_mismatch(label_texts(store.labels()), request.labels);
     if (!problem.empty() && !request.rebuild)
-      throw Error(fmt::format("{}: {} (MapBuildOptions::rebuild starts the map over)", request.map_file.string(), problem));
+      throw Error(fmt::format("{}: {} (MapBuildOptions::rebuild starts the map over)", store.file().string(), problem));
     start_over = !problem.empty();
   }
   if (start_over) {
@@ -285,7 +285,7 @@ MapBuildProgress build_map(const MapBuildRequest& request, SceneEncoder& encoder
     profile.steady_s = progress.seconds;
     if (on_progress && !on_progress(progress) && progress.done < progress.total)
       throw Cancelled(fmt::format("{}: the build stopped after {} of {} frames; run it again to resume",
-                                  request.map_file.string(), progress.done, progress.total));
+                                  store.file().string(), progress.done, progress.total));
   }
   // With room embeddings from a server, those of the references' rooms are stored in the map
   // too, so that localizing needs the server only for rooms no reference has (and a map shared

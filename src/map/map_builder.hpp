@@ -29,7 +29,6 @@ std::vector<std::string> default_object_labels();
 std::vector<std::string> default_room_labels();
 
 struct MapBuildRequest {
-  std::filesystem::path map_file;
   Sequence sequence;
   // The settings to build with; encoder_identity, logit_scale_exp and embedding_dim are the
   // encoder's, filled in by build_map.
@@ -57,8 +56,8 @@ struct MapBuildProgress {
 // settings that cannot work; image errors name the image. on_progress
 // comes after each stored batch; when it returns false the build stops there and throws
 // fmloc::Cancelled (running it again resumes). The room proposer is the one the settings name
-// (map/room_proposers.hpp); its answers are cached in the map.
-MapBuildProgress build_map(const MapBuildRequest& request, SceneEncoder& encoder,
+// (map/room_proposers.hpp); its answers are cached in the map. The map is the one `writer` locks.
+MapBuildProgress build_map(const MapBuildRequest& request, MapWriterLock writer, SceneEncoder& encoder,
                            const std::function<bool(const MapBuildProgress&)>& on_progress);
 
 // The content hash a map records for a frame: of its image file, or for an encoder that reads no

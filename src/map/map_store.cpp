@@ -351,57 +351,50 @@ void bind_frame(Statement& statement, int position, const MapFrame& frame) {
 
 }  // namespace
 
-// The one writer of a map: an exclusive lock on MAP.lock for as long as the store is open for
-// writing, with the holder's process id in it for the message another writer gets. The kernel
-// drops the lock with the process, so a killed build leaves no stale lock.
 // The lock file exists only while a writer holds it: the holder removes it before it lets go,
 // and a newcomer that locked a file already removed (it opened the file just before) tries again.
-class WriterLock {
- public:
-  explicit WriterLock(const std::filesystem::path& map) : path_(map.string() + ".lock") {
-    for (int attempt = 0; fd_ < 0; ++attempt) {
-      const int fd = ::open(path_.c_str(), O_RDWR | O_CREAT | O_CLOEXEC | O_NOFOLLOW, 0644);
-      if (fd < 0)
-        throw Error(fmt::format("{}: cannot open the map's lock file {}: {}", map.string(), path_.string(),
-                                std::strerror(errno)));
-      if (::flock(fd, LOCK_EX | LOCK_NB) != 0) {
-        char holder[32] = {};
-        const ssize_t n = ::pread(fd, holder, sizeof holder - 1, 0);
-        ::close(fd);
-        std::string pid(holder, n > 0 ? static_cast<std::size_t>(n) : 0);
-        while (!pid.empty() && (pid.back() == '\n' || pid.back() == ' ')) pid.pop_back();
-        throw Error(fmt::format("{}: another fmloc is writing this map (process {}, lock {}); wait for it to finish",
-                                map.string(), pid.empty() ? "unknown" : pid, path_.string()));
-      }
-      struct stat locked {}, named {};
-      if (::fstat(fd, &locked) == 0 && ::stat(path_.c_str(), &named) == 0 && locked.st_dev == named.st_dev &&
-          locked.st_ino == named.st_ino) {
-        fd_ = fd;
-      } else {
-        ::close(fd);
-        if (attempt == 8)
-          throw Error(fmt::format("{}: the map's lock file {} keeps being replaced", map.string(), path_.string()));
-      }
+MapWriterLock::MapWriterLock(const std::filesystem::path& map) : map_(map), path_(map.string() + ".lock") {
+  for (int attempt = 0; fd_ < 0; ++attempt) {
+    const int fd = ::open(path_.c_str(), O_RDWR | O_CREAT | O_CLOEXEC | O_NOFOLLOW, 0644);
+    if (fd < 0)
+      throw Error(fmt::format("{}: cannot open the map's lock file {}: {}", map.string(), path_.string(),
+                              std::strerror(errno)));
+    if (::flock(fd, LOCK_EX | LOCK_NB) != 0) {
+      char holder[32] = {};
+      const ssize_t n = ::pread(fd, holder, sizeof holder - 1, 0);
+      ::close(fd);
+      std::string pid(holder, n > 0 ? static_cast<std::size_t>(n) : 0);
+      while (!pid.empty() && (pid.back() == '\n' || pid.back() == ' ')) pid.pop_back();
+      throw Error(fmt::format("{}: another fmloc is writing this map (process {}, lock {}); wait for it to finish",
+                              map.string(), pid.empty() ? "unknown" : pid, path_.string()));
     }
-    const std::string pid = std::to_string(::getpid()) + "\n";
-    if (::ftruncate(fd_, 0) != 0 || ::pwrite(fd_, pid.data(), pid.size(), 0) != static_cast<ssize_t>(pid.size())) {
-      // The lock holds without the note; only another writer's message loses the process id.
+    struct stat locked {}, named {};
+    if (::fstat(fd, &locked) == 0 && ::stat(path_.c_str(), &named) == 0 && locked.st_dev == named.st_dev &&
+        locked.st_ino == named.st_ino) {
+      fd_ = fd;
+    } else {
+      ::close(fd);
+      if (attempt == 8)
+        throw Error(fmt::format("{}: the map's lock file {} keeps being replaced", map.string(), path_.string()));
     }
   }
-  ~WriterLock() {
-    ::unlink(path_.c_str());
-    ::close(fd_);
+  const std::string pid = std::to_string(::getpid()) + "\n";
+  if (::ftruncate(fd_, 0) != 0 || ::pwrite(fd_, pid.data(), pid.size(), 0) != static_cast<ssize_t>(pid.size())) {
+    // The lock holds without the note; only another writer's message loses the process id.
   }
-  WriterLock(const WriterLock&) = delete;
-  WriterLock& operator=(const WriterLock&) = delete;
+}
 
- private:
-  std::filesystem::path path_;
-  int fd_ = -1;
-};
+MapWriterLock::MapWriterLock(MapWriterLock&& other) noexcept
+    : map_(std::move(other.map_)), path_(std::move(other.path_)), fd_(std::exchange(other.fd_, -1)) {}
+
+MapWriterLock::~MapWriterLock() {
+  if (fd_ < 0) return;
+  ::unlink(path_.c_str());
+  ::close(fd_);
+}
 
 struct MapStore::Impl {
-  Impl(Database db, Mode mode, std::unique_ptr<WriterLock> writer)
+  Impl(Database db, Mode mode, std::optional<MapWriterLock> writer)
       : db(std::move(db)), mode(mode), writer(std::move(writer)) {}
 
   // Serializes the calls, so that a read of several statements sees one state and a store can be
@@ -440,7 +433,7 @@ struct MapStore::Impl {
 
   Database db;
   Mode mode;
-  std::unique_ptr<WriterLock> writer;
+  std::optional<MapWriterLock> writer;  // held by a ReadWrite store
   mutable std::mutex mutex;
   mutable std::vector<std::pair<std::string, std::string>> seen;  // by position: name, sha256
   mutable bool seen_any = false;
@@ -452,17 +445,20 @@ MapStore::MapStore(MapStore&&) noexcept = default;
 MapStore& MapStore::operator=(MapStore&&) noexcept = default;
 
 MapStore MapStore::open(const std::filesystem::path& file, Mode mode) {
-  const bool writable = mode == Mode::ReadWrite;
+  if (mode == Mode::ReadWrite) return open(MapWriterLock(file));
   std::error_code ec;
-  if (!writable && !std::filesystem::exists(file, ec)) throw Error(fmt::format("{}: no such map file", file.string()));
+  if (!std::filesystem::exists(file, ec)) throw Error(fmt::format("{}: no such map file", file.string()));
   // The store's own mutex already serializes calls; FULLMUTEX keeps the connection safe regardless.
-  const int flags =
-      SQLITE_OPEN_FULLMUTEX | (writable ? SQLITE_OPEN_READWRITE | SQLITE_OPEN_CREATE : SQLITE_OPEN_READONLY);
-  std::unique_ptr<WriterLock> writer = writable ? std::make_unique<WriterLock>(file) : nullptr;
-  Database db(file, flags);
-  if (writable) db.exec("PRAGMA synchronous = FULL");  // a commit is on disk before it returns
-  check_or_create_schema(db, writable);
-  return MapStore(std::make_unique<Impl>(std::move(db), mode, std::move(writer)));
+  Database db(file, SQLITE_OPEN_FULLMUTEX | SQLITE_OPEN_READONLY);
+  check_or_create_schema(db, false);
+  return MapStore(std::make_unique<Impl>(std::move(db), mode, std::nullopt));
+}
+
+MapStore MapStore::open(MapWriterLock writer) {
+  Database db(writer.map(), SQLITE_OPEN_FULLMUTEX | SQLITE_OPEN_READWRITE | SQLITE_OPEN_CREATE);
+  db.exec("PRAGMA synchronous = FULL");  // a commit is on disk before it returns
+  check_or_create_schema(db, true);
+  return MapStore(std::make_unique<Impl>(std::move(db), Mode::ReadWrite, std::move(writer)));
 }
 
 const std::filesystem::path& MapStore::file() const { return impl_->db.file(); }

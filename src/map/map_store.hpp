@@ -63,6 +63,27 @@ struct StoredFrame {
   std::optional<FrameDescription> description;  // absent until computed
 };
 
+// The one writer of a map: an exclusive lock on MAP.lock, held from construction to destruction,
+// with the holder's process id in it for the message another writer gets. Throws fmloc::Error
+// naming the map and the holder when another writer has it. The kernel drops the lock with the
+// process, so a killed build leaves no stale lock. Taken before slow work (loading a model), so
+// that a second writer refuses at once rather than after that work.
+class MapWriterLock {
+ public:
+  explicit MapWriterLock(const std::filesystem::path& map);
+  ~MapWriterLock();
+  MapWriterLock(MapWriterLock&& other) noexcept;
+  MapWriterLock& operator=(MapWriterLock&&) = delete;
+  MapWriterLock(const MapWriterLock&) = delete;
+  MapWriterLock& operator=(const MapWriterLock&) = delete;
+
+  const std::filesystem::path& map() const { return map_; }
+
+ private:
+  std::filesystem::path map_, path_;
+  int fd_ = -1;
+};
+
 // Calls are serialized, so one store may be shared by several threads. After a clean close the map
 // is the one file; a writer killed mid-transaction leaves a "-journal" beside it, which the next
 // ReadWrite open rolls back (a ReadOnly open refuses the map until then).
@@ -76,6 +97,8 @@ class MapStore {
   // Throws fmloc::Error naming the file when it cannot be opened, is not an SQLite file, or is a
   // database that is not an fmloc map (or of a newer format version).
   static MapStore open(const std::filesystem::path& file, Mode mode);
+  // ReadWrite, under a lock already held for the file.
+  static MapStore open(MapWriterLock writer);
   ~MapStore();
   MapStore(MapStore&&) noexcept;
   MapStore& operator=(MapStore&&) noexcept;
