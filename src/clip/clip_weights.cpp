@@ -1,8 +1,10 @@
 #include "clip/clip_weights.hpp"
 
+#include <algorithm>
 #include <cstring>
 #include <set>
 #include <string>
+#include <utility>
 
 #include "fmloc/error.hpp"
 #include "io/huge_page_arena.hpp"
@@ -23,9 +25,40 @@ class TensorSource {
   virtual std::vector<float> take(const std::string& name, const Shape& shape) = 0;
   // A tensor left in the mapped file (the large token embedding); nullptr from the recorder.
   virtual const TensorInfo* take_mapped(const std::string& name, const Shape& shape) = 0;
-  // Packs a layer into its kernel as soon as it is loaded and frees the float32 weights, so that
-  // only one layer's converted copy exists next to the packed ones; the recorder packs nothing.
+  // Packs a layer into its kernel as soon as it is loaded and takes back its float32 weights, so
+  // that only one layer's converted copy exists next to the packed ones; the recorder packs nothing.
   virtual void pack(Linear& layer, Epilogue epilogue, Activation activation) = 0;
+  // n floats for weights on their way to packing, in memory a packed layer gave back when one fits.
+  virtual std::vector<float> buffer(std::size_t n) = 0;
+  // Takes back a buffer that take() or buffer() returned, for a later one to reuse.
+  virtual void recycle(std::vector<float> buffer) = 0;
+};
+
+// Float32 buffers for the weights on their way to packing. Each layer's buffer is reused for the
+// next one: fresh memory costs ~10 µs per 4 KiB page on some machines, far more than converting
+// into memory already touched, and a model's weights are hundreds of megabytes.
+class WeightBuffers {
+ public:
+  // A buffer of n values, the smallest kept one that is large enough, or a new one. Tensors too
+  // small to be packed (biases, norms) get their own, so that no large buffer stays with them.
+  std::vector<float> get(std::size_t n) {
+    auto fits = kept_.end();
+    if (n >= kSmallest)
+      for (auto it = kept_.begin(); it != kept_.end(); ++it)
+        if (it->capacity() >= n && (fits == kept_.end() || it->capacity() < fits->capacity())) fits = it;
+    if (fits == kept_.end()) return std::vector<float>(n);
+    std::vector<float> buffer = std::move(*fits);
+    kept_.erase(fits);
+    buffer.resize(n);
+    return buffer;
+  }
+  void put(std::vector<float> buffer) {
+    if (buffer.capacity() >= kSmallest) kept_.push_back(std::move(buffer));
+  }
+
+ private:
+  static constexpr std::size_t kSmallest = 1 << 16;
+  std::vector<std::vector<float>> kept_;
 };
 
 // Hands out the tensors of one file by name, checking dtype and shape, and remembers which were
@@ -48,15 +81,19 @@ class FileSource : public TensorSource {
 
   std::vector<float> take(const std::string& name, const Shape& shape) override {
     const TensorInfo& tensor = *take_mapped(name, shape);
-    std::vector<float> values = file_.to_f32(tensor);
+    std::vector<float> values = buffer(static_cast<std::size_t>(tensor.numel()));
+    file_.to_f32(tensor, values);
     file_.release(tensor);
     return values;
   }
 
   void pack(Linear& layer, Epilogue epilogue, Activation activation) override {
     layer.kernel = std::make_shared<LinearKernel>(layer, packed_weights_, epilogue, activation, precision_);
-    std::vector<float>().swap(layer.weight);  // frees it (assigning {} would keep the capacity)
+    recycle(std::exchange(layer.weight, {}));
   }
+
+  std::vector<float> buffer(std::size_t n) override { return buffers_.get(n); }
+  void recycle(std::vector<float> buffer) override { buffers_.put(std::move(buffer)); }
 
   void check_nothing_left() const {
     std::string unknown;
@@ -78,6 +115,7 @@ class FileSource : public TensorSource {
   std::string note_;
   std::set<std::string> used_;
   KernelPrecision precision_;
+  WeightBuffers buffers_;
   std::shared_ptr<HugePageArena> packed_weights_ = std::make_shared<HugePageArena>();
 };
 
@@ -92,6 +130,8 @@ class SpecRecorder : public TensorSource {
     return nullptr;
   }
   void pack(Linear&, Epilogue, Activation) override {}
+  std::vector<float> buffer(std::size_t n) override { return std::vector<float>(n); }
+  void recycle(std::vector<float>) override {}
   std::vector<TensorSpec> specs;
 };
 
@@ -122,12 +162,13 @@ std::string describe(const ClipGeometry& g) {
          std::to_string(g.embed_dim) + ")";
 }
 
-Linear concat_qkv(Linear q, const Linear& k, const Linear& v) {
-  Linear qkv{q.in, 3 * q.out, std::move(q.weight), std::move(q.bias)};
-  qkv.weight.insert(qkv.weight.end(), k.weight.begin(), k.weight.end());
-  qkv.weight.insert(qkv.weight.end(), v.weight.begin(), v.weight.end());
+Linear concat_qkv(TensorSource& source, Linear q, Linear k, Linear v) {
+  Linear qkv{q.in, 3 * q.out, source.buffer(q.weight.size() + k.weight.size() + v.weight.size()), {}};
+  std::ranges::copy(v.weight, std::ranges::copy(k.weight, std::ranges::copy(q.weight, qkv.weight.begin()).out).out);
+  qkv.bias = std::move(q.bias);
   qkv.bias.insert(qkv.bias.end(), k.bias.begin(), k.bias.end());
   qkv.bias.insert(qkv.bias.end(), v.bias.begin(), v.bias.end());
+  for (Linear* l : {&q, &k, &v}) source.recycle(std::move(l->weight));
   return qkv;
 }
 
@@ -140,7 +181,7 @@ std::vector<BlockWeights> load_blocks(TensorSource& source, WeightNames names, c
     BlockWeights b;
     if (names == WeightNames::HuggingFace) {
       b.ln_1 = layer_norm(source, p + "layer_norm1", w);
-      b.qkv = concat_qkv(linear(source, p + "self_attn.q_proj", w, w), linear(source, p + "self_attn.k_proj", w, w),
+      b.qkv = concat_qkv(source, linear(source, p + "self_attn.q_proj", w, w), linear(source, p + "self_attn.k_proj", w, w),
                          linear(source, p + "self_attn.v_proj", w, w));
       b.out_proj = linear(source, p + "self_attn.out_proj", w, w);
       b.ln_2 = layer_norm(source, p + "layer_norm2", w);

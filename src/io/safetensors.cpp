@@ -218,6 +218,14 @@ const TensorInfo& SafetensorsFile::at(std::string_view name) const {
 
 std::vector<float> SafetensorsFile::to_f32(const TensorInfo& t) const {
   std::vector<float> out(static_cast<std::size_t>(t.numel()));
+  to_f32(t, out);
+  return out;
+}
+
+void SafetensorsFile::to_f32(const TensorInfo& t, std::span<float> out) const {
+  if (out.size() != static_cast<std::size_t>(t.numel()))
+    throw Error(path_.string() + ": tensor '" + t.name + "' has " + std::to_string(t.numel()) + " values, not " +
+                std::to_string(out.size()));
   const std::uint8_t* p = t.data;
   switch (t.dtype) {
     case DType::F32:
@@ -236,7 +244,6 @@ std::vector<float> SafetensorsFile::to_f32(const TensorInfo& t) const {
       throw Error(path_.string() + ": tensor '" + t.name + "' is " + std::string(dtype_name(t.dtype)) +
                   ", expected a floating-point dtype (F32, F16 or BF16)");
   }
-  return out;
 }
 
 void SafetensorsFile::release(const TensorInfo& t) const {

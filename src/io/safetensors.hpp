@@ -44,6 +44,8 @@ class SafetensorsFile {
 
   // Copies a floating-point tensor (F32, F16, BF16, F64) to float32; throws for other dtypes.
   std::vector<float> to_f32(const TensorInfo& tensor) const;
+  // The same into out, which must hold numel() values.
+  void to_f32(const TensorInfo& tensor, std::span<float> out) const;
   // Drops the tensor's pages from resident memory once it is converted (see MappedFile::release).
   void release(const TensorInfo& tensor) const;
   // Copies an integer tensor (I64, I32, I16, I8, U8) to int64; throws for other dtypes.
