@@ -11,6 +11,7 @@ same run. Host load moves two-thread timings by 20-30% here, so only ratios meas
 round are compared, and no absolute time is quoted in the table.
 
 Usage: bench/compare_peers.py [--rounds N] [--threads N] [--geometries b32,b16,l14] [--map-build]
+       (--geometries "" --map-build: the map-build comparison only)
        [--sequence DIR] [--model DIR]
 Needs: python3-torch, python3-onnx, libopenblas0-openmp, gcc, and npm's onnxruntime-node in
 /tmp/peers/ort (see the peers' README); ONNX Runtime is skipped when it is not installed.
@@ -124,7 +125,7 @@ def main():
     ap.add_argument("--sequence", default="/tmp/peers/seq200", help="map build: made by make_sequence.py if missing")
     ap.add_argument("--model", default="/tmp/peers/hfclip", help="map build: made by make_hf_clip.py if missing")
     args = ap.parse_args()
-    geometries = args.geometries.split(",")
+    geometries = [g for g in args.geometries.split(",") if g]  # --geometries "": the map build only
     for g in geometries:
         if g not in GEOMETRIES:
             sys.exit(f"compare_peers.py: unknown geometry '{g}' (b32, b16 or l14)")
@@ -179,10 +180,11 @@ def main():
     print()
     print(f"Medians of per-round ratios over {args.rounds} rounds; {model}, {isa}, {args.threads} threads, fp32, "
           f"oneDNN kernels {kernels}, FMA peak {peak:.0f} GFLOP/s. >1 means fmloc is faster.")
-    print()
-    print("| geometry | batch 1 vs ONNX Runtime | batch 8 vs ONNX Runtime | batch 1 vs PyTorch | batch 8 vs PyTorch "
-          "| batch 8, share of FMA peak | 80 prompts vs PyTorch |")
-    print("| --- | --- | --- | --- | --- | --- | --- |")
+    if geometries:
+        print()
+        print("| geometry | batch 1 vs ONNX Runtime | batch 8 vs ONNX Runtime | batch 1 vs PyTorch | batch 8 vs PyTorch "
+              "| batch 8, share of FMA peak | 80 prompts vs PyTorch |")
+        print("| --- | --- | --- | --- | --- | --- | --- |")
     for g in geometries:
         q = ratios[g]
         print(f"| {NAMES[g]} | {cell(q['b1_vs_ort'])} | {cell(q['b8_vs_ort'])} | {cell(q['b1_vs_torch'])} | "

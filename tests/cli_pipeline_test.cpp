@@ -299,7 +299,9 @@ TEST(CliPipeline, LandmarkRulesGreedySearchHoldoutAndFromMap) {
   const auto evaluated = run_cli({"eval", "--map", map, "--results", (dir / "r.csv").string(), "--sequence", query});
   ASSERT_EQ(evaluated.exit_code, 0) << evaluated.err;
   EXPECT_EQ(evaluated.out.find("had no object left by the landmarks") != std::string::npos, emptied > 0) << evaluated.out;
-  if (emptied > 0) EXPECT_NE(evaluated.out.find(std::to_string(emptied) + " of 3 queries had no object"), std::string::npos);
+  if (emptied > 0) {
+    EXPECT_NE(evaluated.out.find(std::to_string(emptied) + " of 3 queries had no object"), std::string::npos);
+  }
   failure(run_cli({"localize", "--map", map, "--sequence", query, "--out", (dir / "r.csv").string(), "--landmarks",
                    (dir / "old.txt").string(), "--landmark-rule", "restrict"}),
           "differs from the rule");

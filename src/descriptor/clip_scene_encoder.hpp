@@ -3,6 +3,7 @@
 // products are CLIP's cosines.
 #include <filesystem>
 #include <string>
+#include <utility>
 
 #include "descriptor/scene_encoder.hpp"
 #include "fmloc/clip.hpp"
@@ -31,6 +32,8 @@ class ClipSceneEncoder : public SceneEncoder {
   ClipModel& model() { return model_; }
 
  private:
+  ClipSceneEncoder(std::pair<ClipModel, std::string> loaded, const ClipOptions& options);
+
   ClipModel model_;
   int batch_size_;
   std::uint64_t max_image_pixels_;

@@ -50,12 +50,14 @@ class Digest {
 // The digest of the file's bytes (after git's blob header when asked), read through a mapping in
 // slices whose pages are dropped once hashed: hashing a 600 MB model does not add 600 MB to the
 // resident memory.
-std::string file_digest_hex(const std::filesystem::path& file, const EVP_MD* md, bool git_blob = false) {
+std::string file_digest_hex(const std::filesystem::path& file, const EVP_MD* md, bool git_blob = false,
+                            const std::stop_token& stop = {}) {
   const MappedFile mapped(file);
   Digest digest(md);
   if (git_blob) digest.add(blob_header(mapped.size()));
   constexpr std::size_t kSlice = 8u << 20;
   for (std::size_t offset = 0; offset < mapped.size(); offset += kSlice) {
+    if (stop.stop_requested()) throw Cancelled(file.string() + ": hashing stopped");
     const std::size_t length = std::min(kSlice, mapped.size() - offset);
     digest.add(mapped.data() + offset, length);
     mapped.release(offset, length);
@@ -71,7 +73,9 @@ std::string sha256_hex(std::string_view bytes) {
   return digest.hex();
 }
 
-std::string sha256_file_hex(const std::filesystem::path& file) { return file_digest_hex(file, EVP_sha256()); }
+std::string sha256_file_hex(const std::filesystem::path& file, std::stop_token stop) {
+  return file_digest_hex(file, EVP_sha256(), false, stop);
+}
 
 std::string git_blob_sha1_hex(std::string_view bytes) {
   // The header and the bytes are hashed one after the other, so the file is never copied.
