@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <cmath>
 
+#include "clip/attention_kernel.hpp"
 #include "clip/linear.hpp"
 #include "clip/vector_math.hpp"
 
@@ -28,14 +29,17 @@ void softmax_row(float* row, int valid, int length) {
 }
 
 // attention[rows, W] = concat over heads of softmax(q kᵀ / sqrt(hd) + mask) v, per segment. OpenMP
-// splits the (segment, head) pairs across threads; each runs its two small products single-threaded.
+// splits the (segment, head) pairs across threads; each runs its head single-threaded, with the
+// register-blocked kernel where it fits the CPU and head width, else with two oneDNN products.
 void attention(const float* qkv, std::span<const Segment> segments, int width, int heads, bool causal,
                float* out, TransformerWorkspace& workspace) {
   const int hd = width / heads, ld = 3 * width;
   int max_len = 0;
   for (const auto& s : segments) max_len = std::max(max_len, s.length);
-  const std::size_t score_size = static_cast<std::size_t>(max_len) * max_len;
-  float* scores = workspace.scores(score_size * omp_get_max_threads());
+  const bool kernel = attention_kernel_fits(hd);
+  const std::size_t scratch_size =
+      kernel ? attention_scratch_floats(max_len, hd) : static_cast<std::size_t>(max_len) * max_len;
+  float* scratch = workspace.scores(scratch_size * omp_get_max_threads());
   const int tasks = static_cast<int>(segments.size()) * heads;
   const float scale = 1.0f / std::sqrt(static_cast<float>(hd));
 #pragma omp parallel for schedule(dynamic)
@@ -43,10 +47,15 @@ void attention(const float* qkv, std::span<const Segment> segments, int width, i
     const Segment& s = segments[task / heads];
     const int h = task % heads, len = s.length;
     const float* q = qkv + static_cast<std::size_t>(s.offset) * ld + h * hd;
-    float* p = scores + score_size * omp_get_thread_num();
+    float* o = out + static_cast<std::size_t>(s.offset) * width + h * hd;
+    float* p = scratch + scratch_size * omp_get_thread_num();
+    if (kernel) {
+      attend_head(q, q + width, q + 2 * width, ld, len, hd, causal, scale, o, width, p);
+      continue;
+    }
     gemm_nt(len, len, hd, scale, q, ld, q + width, ld, p, len);
     for (int i = 0; i < len; ++i) softmax_row(p + static_cast<std::size_t>(i) * len, causal ? i + 1 : len, len);
-    gemm_nn(len, hd, len, p, len, q + 2 * width, ld, out + static_cast<std::size_t>(s.offset) * width + h * hd, width);
+    gemm_nn(len, hd, len, p, len, q + 2 * width, ld, o, width);
   }
 }
 
