@@ -9,7 +9,7 @@
 namespace fmloc {
 namespace {
 
-#if defined(__GNUC__) && !defined(__clang__)
+#if defined(__GNUC__)  // and clang
 #pragma GCC diagnostic ignored "-Wpsabi"  // the wide vectors only live inside the target functions below
 #endif
 

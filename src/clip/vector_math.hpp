@@ -7,7 +7,7 @@
 
 namespace fmloc::vmath {
 
-#if defined(__GNUC__) && !defined(__clang__)
+#if defined(__GNUC__)  // and clang
 #pragma GCC diagnostic push
 #pragma GCC diagnostic ignored "-Wpsabi"  // vectors wider than the baseline's: only inlined into target code
 #endif
@@ -43,7 +43,7 @@ template <typename F>
   return p * std::bit_cast<F>((truncate(n) + 127) << 23);
 }
 
-#if defined(__GNUC__) && !defined(__clang__)
+#if defined(__GNUC__)  // and clang
 #pragma GCC diagnostic pop
 #endif
 

@@ -102,14 +102,22 @@ std::uint8_t clip8(std::int32_t sum) {
   return static_cast<std::uint8_t>(std::clamp(sum >> kPrecisionBits, 0, 255));
 }
 
+// Copies of a hot loop for AVX-512 and AVX2 beside the baseline one, picked at load time.
+#if defined(__x86_64__)
+#define FMLOC_VECTOR_CLONES __attribute__((target_clones("avx512f", "avx2", "default")))
+#else
+#define FMLOC_VECTOR_CLONES
+#endif
+
 constexpr std::int32_t kHalf = 1 << (kPrecisionBits - 1);  // rounds the fixed-point sum
 
 // The horizontal pass over one row of C-channel pixels. The row is first split into one int32 plane
 // per channel, so that every output sample is a dot product of its weights with a contiguous run of
-// samples: a loop that vectorises, with the C channels as independent sums.
+// samples: a loop that vectorises, with the C channels as independent sums. Integer sums, so the
+// AVX2 and AVX-512 copies (SSE2 has no 32-bit multiply) give the same bytes as the baseline one.
 template <int C>
-void resample_row(const std::uint8_t* row, int in_width, const Pass& pass, std::int32_t* planes,
-                  std::uint8_t* out) {
+[[gnu::always_inline]] inline void resample_row(const std::uint8_t* row, int in_width, const Pass& pass,
+                                               std::int32_t* planes, std::uint8_t* out) {
   for (int c = 0; c < C; ++c)
     for (int i = 0; i < in_width; ++i) planes[std::size_t(c) * in_width + i] = row[i * C + c];
   const int taps = pass.taps;
@@ -124,14 +132,37 @@ void resample_row(const std::uint8_t* row, int in_width, const Pass& pass, std::
   }
 }
 
+// The vertical pass's step: sum[e] += weight · src[e]. Cloned for AVX2 and AVX-512 like resample_row.
+FMLOC_VECTOR_CLONES void accumulate_row(const std::uint8_t* src, std::int32_t weight, std::int32_t* sum, std::size_t n) {
+  for (std::size_t e = 0; e < n; ++e) sum[e] += weight * src[e];
+}
+
 using RowResampler = void (*)(const std::uint8_t*, int, const Pass&, std::int32_t*, std::uint8_t*);
+
+// One cloned function per channel count (clang clones no templates).
+FMLOC_VECTOR_CLONES void resample_gray(const std::uint8_t* row, int in_width, const Pass& pass, std::int32_t* planes,
+                                       std::uint8_t* out) {
+  resample_row<1>(row, in_width, pass, planes, out);
+}
+FMLOC_VECTOR_CLONES void resample_gray_alpha(const std::uint8_t* row, int in_width, const Pass& pass,
+                                             std::int32_t* planes, std::uint8_t* out) {
+  resample_row<2>(row, in_width, pass, planes, out);
+}
+FMLOC_VECTOR_CLONES void resample_rgb(const std::uint8_t* row, int in_width, const Pass& pass, std::int32_t* planes,
+                                      std::uint8_t* out) {
+  resample_row<3>(row, in_width, pass, planes, out);
+}
+FMLOC_VECTOR_CLONES void resample_rgba(const std::uint8_t* row, int in_width, const Pass& pass, std::int32_t* planes,
+                                       std::uint8_t* out) {
+  resample_row<4>(row, in_width, pass, planes, out);
+}
 
 RowResampler row_resampler(int channels) {
   switch (channels) {
-    case 1: return resample_row<1>;
-    case 2: return resample_row<2>;
-    case 3: return resample_row<3>;
-    case 4: return resample_row<4>;
+    case 1: return resample_gray;
+    case 2: return resample_gray_alpha;
+    case 3: return resample_rgb;
+    case 4: return resample_rgba;
   }
   throw std::invalid_argument("resize: unsupported channel count " + std::to_string(channels));
 }
@@ -180,11 +211,8 @@ Image resize_bicubic(const Image& in, int width, int height, const Region& r) {
       next_row = first + rows.taps;
     }
     std::fill(sum.begin(), sum.end(), kHalf);
-    for (int j = 0; j < rows.taps; ++j) {
-      const std::uint8_t* src = input_row(first + j);
-      const std::int32_t w = rows.weights[std::size_t(k) * rows.taps + j];
-      for (std::size_t e = 0; e < row_bytes; ++e) sum[e] += w * src[e];
-    }
+    for (int j = 0; j < rows.taps; ++j)
+      accumulate_row(input_row(first + j), rows.weights[std::size_t(k) * rows.taps + j], sum.data(), row_bytes);
     std::uint8_t* dst = &out.pixels[k * row_bytes];
     for (std::size_t e = 0; e < row_bytes; ++e) dst[e] = clip8(sum[e]);
   }
