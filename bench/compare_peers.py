@@ -178,8 +178,9 @@ def main():
         return fmt.format(median(values)) if values else "-"
 
     print()
+    kernel_note = f"oneDNN kernels {kernels}, " if geometries else ""
     print(f"Medians of per-round ratios over {args.rounds} rounds; {model}, {isa}, {args.threads} threads, fp32, "
-          f"oneDNN kernels {kernels}, FMA peak {peak:.0f} GFLOP/s. >1 means fmloc is faster.")
+          f"{kernel_note}FMA peak {peak:.0f} GFLOP/s. >1 means fmloc is faster.")
     if geometries:
         print()
         print("| geometry | batch 1 vs ONNX Runtime | batch 8 vs ONNX Runtime | batch 1 vs PyTorch | batch 8 vs PyTorch "
