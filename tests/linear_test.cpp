@@ -50,7 +50,9 @@ TEST(LinearKernel, EveryEpilogueMatchesItsDefinition) {
   const auto arena = std::make_shared<HugePageArena>();
   for (const auto& c : cases)
     for (int rows : {1, 7, 50}) {
-      const Linear layer = random_layer(48, 80, rows != 7, rng);
+      // 1024 outputs: rows of 4 KiB, which without brgemm (ONEDNN_MAX_CPU_ISA=avx2) are packed
+      // transposed.
+      const Linear layer = random_layer(48, rows == 50 ? 1024 : 80, rows != 7, rng);
       std::vector<float> x(static_cast<std::size_t>(rows) * layer.in), y(static_cast<std::size_t>(rows) * layer.out);
       for (auto& v : x) v = normal(rng);
       for (auto& v : y) v = normal(rng);

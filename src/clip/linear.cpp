@@ -114,7 +114,13 @@ LinearKernel::LinearKernel(const Linear& layer, std::shared_ptr<HugePageArena> p
   if (epilogue == Epilogue::Accumulate) post.append_sum(1.0f);
   if (epilogue == Epilogue::Activate) post.append_eltwise(1.0f, eltwise_of(activation), activation == Activation::QuickGelu ? 1.702f : 0.0f, 0.0f);
   k.attr.set_post_ops(post);
-  const memory::desc packed_md = k.describe(kPackingRows, memory::desc({k.in, k.out}, k.math(), tag::any)).weights_desc();
+  memory::desc packed_md = k.describe(kPackingRows, memory::desc({k.in, k.out}, k.math(), tag::any)).weights_desc();
+  // Without brgemm (AVX2 CPUs) oneDNN's gemm keeps the weights plain, [in, out] row-major. Rows of
+  // a multiple of 4 KiB make its loads alias in the cache (fc1 of ViT-B/16, 768x3072, ran at 55 %
+  // of the other shapes' speed with ONEDNN_MAX_CPU_ISA=avx2), and the transposed layout does not.
+  const memory::desc plain_md({k.in, k.out}, k.math(), tag::ab);
+  if (packed_md == plain_md && k.out * memory::data_type_size(k.math()) % 4096 == 0)
+    packed_md = memory::desc({k.in, k.out}, k.math(), tag::ba);
 
   // W is [out, in] row-major, i.e. the [in, out] matrix oneDNN multiplies by in layout "ba". The
   // reorder into a bf16 layout rounds to nearest even, as round_through_bf16 does for emulation.
