@@ -5,6 +5,7 @@
 #include <limits>
 
 #include "clip/vector_math.hpp"
+#include "io/cpu_features.hpp"
 
 namespace fmloc {
 namespace {
@@ -163,21 +164,11 @@ __attribute__((target("avx2,fma"))) void attend_avx2(const float* q, const float
   attend<Floats8>(q, k, v, ld, length, head_dim, causal, scale, out, ldo, scratch);
 }
 
-bool has_avx512() {
-  static const bool yes = __builtin_cpu_supports("avx512f");
-  return yes;
-}
-bool has_avx2() {
-  static const bool yes = __builtin_cpu_supports("avx2") && __builtin_cpu_supports("fma");
-  return yes;
-}
 #endif
 
 int lanes_for(int head_dim) {
-#if defined(__x86_64__)
-  if (has_avx512() && head_dim % 16 == 0) return 16;
-  if (has_avx2() && head_dim % 8 == 0) return 8;
-#endif
+  if (vector_isa() == VectorIsa::Avx512 && head_dim % 16 == 0) return 16;
+  if (vector_isa() != VectorIsa::Baseline && head_dim % 8 == 0) return 8;
   return 0;
 }
 

@@ -10,6 +10,7 @@
 #include <vector>
 
 #include "fmloc/error.hpp"
+#include "io/cpu_features.hpp"
 
 // Pillow's x86-64 build rounds every product before adding it; a fused multiply-add (GCC's default
 // for C++ where the CPU has FMA) would change the last bit of a filter weight, and with it, rarely,
@@ -102,13 +103,6 @@ std::uint8_t clip8(std::int32_t sum) {
   return static_cast<std::uint8_t>(std::clamp(sum >> kPrecisionBits, 0, 255));
 }
 
-// Copies of a hot loop for AVX-512 and AVX2 beside the baseline one, picked at load time.
-#if defined(__x86_64__)
-#define FMLOC_VECTOR_CLONES __attribute__((target_clones("avx512f", "avx2", "default")))
-#else
-#define FMLOC_VECTOR_CLONES
-#endif
-
 constexpr std::int32_t kHalf = 1 << (kPrecisionBits - 1);  // rounds the fixed-point sum
 
 // The horizontal pass over one row of C-channel pixels. The row is first split into one int32 plane
@@ -132,39 +126,70 @@ template <int C>
   }
 }
 
-// The vertical pass's step: sum[e] += weight · src[e]. Cloned for AVX2 and AVX-512 like resample_row.
-FMLOC_VECTOR_CLONES void accumulate_row(const std::uint8_t* src, std::int32_t weight, std::int32_t* sum, std::size_t n) {
+// The vertical pass's step: sum[e] += weight · src[e].
+[[gnu::always_inline]] inline void accumulate_row(const std::uint8_t* src, std::int32_t weight, std::int32_t* sum,
+                                                 std::size_t n) {
   for (std::size_t e = 0; e < n; ++e) sum[e] += weight * src[e];
 }
 
 using RowResampler = void (*)(const std::uint8_t*, int, const Pass&, std::int32_t*, std::uint8_t*);
+using RowAccumulator = void (*)(const std::uint8_t*, std::int32_t, std::int32_t*, std::size_t);
 
-// One cloned function per channel count (clang clones no templates).
-FMLOC_VECTOR_CLONES void resample_gray(const std::uint8_t* row, int in_width, const Pass& pass, std::int32_t* planes,
-                                       std::uint8_t* out) {
-  resample_row<1>(row, in_width, pass, planes, out);
+// Both passes compiled for the baseline, AVX2 and AVX-512, and chosen by the CPU (io/cpu_features.hpp).
+template <int C>
+void resample_row_baseline(const std::uint8_t* row, int in_width, const Pass& pass, std::int32_t* planes,
+                           std::uint8_t* out) {
+  resample_row<C>(row, in_width, pass, planes, out);
 }
-FMLOC_VECTOR_CLONES void resample_gray_alpha(const std::uint8_t* row, int in_width, const Pass& pass,
-                                             std::int32_t* planes, std::uint8_t* out) {
-  resample_row<2>(row, in_width, pass, planes, out);
+void accumulate_row_baseline(const std::uint8_t* src, std::int32_t weight, std::int32_t* sum, std::size_t n) {
+  accumulate_row(src, weight, sum, n);
 }
-FMLOC_VECTOR_CLONES void resample_rgb(const std::uint8_t* row, int in_width, const Pass& pass, std::int32_t* planes,
-                                      std::uint8_t* out) {
-  resample_row<3>(row, in_width, pass, planes, out);
+#if defined(__x86_64__)
+template <int C>
+__attribute__((target("avx2"))) void resample_row_avx2(const std::uint8_t* row, int in_width, const Pass& pass,
+                                                       std::int32_t* planes, std::uint8_t* out) {
+  resample_row<C>(row, in_width, pass, planes, out);
 }
-FMLOC_VECTOR_CLONES void resample_rgba(const std::uint8_t* row, int in_width, const Pass& pass, std::int32_t* planes,
-                                       std::uint8_t* out) {
-  resample_row<4>(row, in_width, pass, planes, out);
+template <int C>
+__attribute__((target("avx512f"))) void resample_row_avx512(const std::uint8_t* row, int in_width, const Pass& pass,
+                                                           std::int32_t* planes, std::uint8_t* out) {
+  resample_row<C>(row, in_width, pass, planes, out);
+}
+__attribute__((target("avx2"))) void accumulate_row_avx2(const std::uint8_t* src, std::int32_t weight,
+                                                         std::int32_t* sum, std::size_t n) {
+  accumulate_row(src, weight, sum, n);
+}
+__attribute__((target("avx512f"))) void accumulate_row_avx512(const std::uint8_t* src, std::int32_t weight,
+                                                             std::int32_t* sum, std::size_t n) {
+  accumulate_row(src, weight, sum, n);
+}
+#endif
+
+template <int C>
+RowResampler resampler_for_cpu() {
+#if defined(__x86_64__)
+  if (vector_isa() == VectorIsa::Avx512) return resample_row_avx512<C>;
+  if (vector_isa() == VectorIsa::Avx2) return resample_row_avx2<C>;
+#endif
+  return resample_row_baseline<C>;
 }
 
 RowResampler row_resampler(int channels) {
   switch (channels) {
-    case 1: return resample_gray;
-    case 2: return resample_gray_alpha;
-    case 3: return resample_rgb;
-    case 4: return resample_rgba;
+    case 1: return resampler_for_cpu<1>();
+    case 2: return resampler_for_cpu<2>();
+    case 3: return resampler_for_cpu<3>();
+    case 4: return resampler_for_cpu<4>();
   }
   throw std::invalid_argument("resize: unsupported channel count " + std::to_string(channels));
+}
+
+RowAccumulator row_accumulator() {
+#if defined(__x86_64__)
+  if (vector_isa() == VectorIsa::Avx512) return accumulate_row_avx512;
+  if (vector_isa() == VectorIsa::Avx2) return accumulate_row_avx2;
+#endif
+  return accumulate_row_baseline;
 }
 
 // Pillow's ImagingResampleInner: the horizontal pass first, each pass only if that size changes,
@@ -202,6 +227,7 @@ Image resize_bicubic(const Image& in, int width, int height, const Region& r) {
     return horizontal ? ring_row(y) : source_row(y) + r.left * channels;
   };
   std::vector<std::int32_t> sum(row_bytes);
+  const RowAccumulator accumulate = row_accumulator();
   int next_row = 0;  // the first row not resampled into the ring yet
   for (int k = 0; k < r.height; ++k) {
     const int first = rows.start[k];
@@ -212,7 +238,7 @@ Image resize_bicubic(const Image& in, int width, int height, const Region& r) {
     }
     std::fill(sum.begin(), sum.end(), kHalf);
     for (int j = 0; j < rows.taps; ++j)
-      accumulate_row(input_row(first + j), rows.weights[std::size_t(k) * rows.taps + j], sum.data(), row_bytes);
+      accumulate(input_row(first + j), rows.weights[std::size_t(k) * rows.taps + j], sum.data(), row_bytes);
     std::uint8_t* dst = &out.pixels[k * row_bytes];
     for (std::size_t e = 0; e < row_bytes; ++e) dst[e] = clip8(sum[e]);
   }
