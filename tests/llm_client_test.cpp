@@ -433,6 +433,9 @@ TEST_F(LlmClient, ParallelForRethrowsTheFirstFailure) {
   EXPECT_EQ(error_of([&] {
               parallel_for(20, [&](int i) {
                 if (i == 2 || i == 5) throw Error("task " + std::to_string(i));
+                // Longer than a throw takes to be recorded, so that the threads cannot finish the
+                // remaining tasks before the failure is seen (they did, now and then, under load).
+                std::this_thread::sleep_for(std::chrono::milliseconds(20));
                 done[i] = 1;
               }, 3);
             }),

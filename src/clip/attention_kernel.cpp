@@ -47,41 +47,23 @@ template <typename V>
 
 constexpr int kTileRows = 6;
 
-// The q kᵀ rows the scores need: s[r][c·N..] = scale · Σ_d q[r][d] kt[d][c·N..], for R rows and C
-// vectors of columns; kt is k transposed (ldk floats a row).
+// c[r][k·N..] = scale · Σ_j a[r][j] b[j][k·N..] over j < depth, for R rows of a and C vectors of
+// columns of b: the scores q kᵀ (b is k transposed) and the output p v (scale 1, which is exact).
 template <typename V, int R, int C>
-[[gnu::always_inline]] inline void score_tile(const float* q, int ldq, const float* kt, int ldk, int head_dim,
-                                              float scale, float* s, int lds) {
+[[gnu::always_inline]] inline void product_tile(const float* a, int lda, const float* b, int ldb, int depth, float scale,
+                                                float* c, int ldc) {
   constexpr int N = kLanes<V>;
   V acc[R][C] = {};
-  for (int d = 0; d < head_dim; ++d) {
-    V kd[C];
-    for (int c = 0; c < C; ++c) kd[c] = load<V>(kt + static_cast<std::size_t>(d) * ldk + c * N);
+  for (int j = 0; j < depth; ++j) {
+    V bj[C];
+    for (int k = 0; k < C; ++k) bj[k] = load<V>(b + static_cast<std::size_t>(j) * ldb + k * N);
     for (int r = 0; r < R; ++r) {
-      const float a = q[static_cast<std::size_t>(r) * ldq + d];
-      for (int c = 0; c < C; ++c) acc[r][c] += a * kd[c];
+      const float x = a[static_cast<std::size_t>(r) * lda + j];
+      for (int k = 0; k < C; ++k) acc[r][k] += x * bj[k];
     }
   }
   for (int r = 0; r < R; ++r)
-    for (int c = 0; c < C; ++c) store<V>(s + static_cast<std::size_t>(r) * lds + c * N, acc[r][c] * scale);
-}
-
-// out[r][c·N..] = Σ_j p[r][j] v[j][c·N..] over j < length, for R rows and C vectors of columns.
-template <typename V, int R, int C>
-[[gnu::always_inline]] inline void value_tile(const float* p, int ldp, const float* v, int ldv, int length, float* out,
-                                              int ldo) {
-  constexpr int N = kLanes<V>;
-  V acc[R][C] = {};
-  for (int j = 0; j < length; ++j) {
-    V vj[C];
-    for (int c = 0; c < C; ++c) vj[c] = load<V>(v + static_cast<std::size_t>(j) * ldv + c * N);
-    for (int r = 0; r < R; ++r) {
-      const float a = p[static_cast<std::size_t>(r) * ldp + j];
-      for (int c = 0; c < C; ++c) acc[r][c] += a * vj[c];
-    }
-  }
-  for (int r = 0; r < R; ++r)
-    for (int c = 0; c < C; ++c) store<V>(out + static_cast<std::size_t>(r) * ldo + c * N, acc[r][c]);
+    for (int k = 0; k < C; ++k) store<V>(c + static_cast<std::size_t>(r) * ldc + k * N, acc[r][k] * scale);
 }
 
 // Softmax of row[0, valid) in place over whole vectors; row[valid, padded) becomes 0.
@@ -120,10 +102,10 @@ template <typename V>
   for (int j = 0; j < padded; j += 2 * N) {
     int i = 0;
     for (; i + kTileRows <= length; i += kTileRows)
-      score_tile<V, kTileRows, 2>(q + static_cast<std::size_t>(i) * ld, ld, kt + j, padded, head_dim, scale,
+      product_tile<V, kTileRows, 2>(q + static_cast<std::size_t>(i) * ld, ld, kt + j, padded, head_dim, scale,
                                   scores + static_cast<std::size_t>(i) * padded + j, padded);
     for (; i < length; ++i)
-      score_tile<V, 1, 2>(q + static_cast<std::size_t>(i) * ld, ld, kt + j, padded, head_dim, scale,
+      product_tile<V, 1, 2>(q + static_cast<std::size_t>(i) * ld, ld, kt + j, padded, head_dim, scale,
                           scores + static_cast<std::size_t>(i) * padded + j, padded);
   }
   for (int i = 0; i < length; ++i) softmax_row<V>(scores + static_cast<std::size_t>(i) * padded, causal ? i + 1 : length, padded);
@@ -134,11 +116,11 @@ template <typename V>
     auto rows = [&]<int C>() {
       int i = 0;
       for (; i + kTileRows <= length; i += kTileRows)
-        value_tile<V, kTileRows, C>(scores + static_cast<std::size_t>(i) * padded, padded, v + c, ld, length,
-                                    out + static_cast<std::size_t>(i) * ldo + c, ldo);
+        product_tile<V, kTileRows, C>(scores + static_cast<std::size_t>(i) * padded, padded, v + c, ld, length, 1.0f,
+                                      out + static_cast<std::size_t>(i) * ldo + c, ldo);
       for (; i < length; ++i)
-        value_tile<V, 1, C>(scores + static_cast<std::size_t>(i) * padded, padded, v + c, ld, length,
-                            out + static_cast<std::size_t>(i) * ldo + c, ldo);
+        product_tile<V, 1, C>(scores + static_cast<std::size_t>(i) * padded, padded, v + c, ld, length, 1.0f,
+                              out + static_cast<std::size_t>(i) * ldo + c, ldo);
     };
     if (columns >= 4) {
       if constexpr (kMaxColumns >= 4) rows.template operator()<4>();
