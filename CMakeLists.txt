@@ -80,7 +80,7 @@ set(FMLOC_SOURCES
   src/eval/evaluation.cpp src/eval/evaluation_text.cpp src/eval/results_evaluation.cpp
   src/report/html_report.cpp src/report/thumbnail.cpp
   src/api/eval_api.cpp src/api/label_suggestions_api.cpp src/api/landmarks_api.cpp src/api/localizer.cpp src/api/map_api.cpp
-  src/api/models.cpp src/api/report_api.cpp src/api/version.cpp)
+  src/api/models.cpp src/api/option_tables.cpp src/api/report_api.cpp src/api/version.cpp)
 if(FMLOC_SHARED)
   add_library(fmloc SHARED ${FMLOC_SOURCES})
 else()
@@ -112,7 +112,7 @@ target_include_directories(fmloc_sim PRIVATE ${CMAKE_SOURCE_DIR}/src)
 target_link_libraries(fmloc_sim PUBLIC fmloc PRIVATE nlohmann_json::nlohmann_json fmt::fmt)
 
 add_executable(fmloc_cli
-  src/cli/main.cpp src/cli/args.cpp src/cli/option_names.cpp src/cli/progress.cpp src/cli/command_options.cpp
+  src/cli/main.cpp src/cli/args.cpp src/cli/commands.cpp src/cli/progress.cpp src/cli/command_options.cpp
   src/cli/align_command.cpp src/cli/bench_command.cpp src/cli/bench_localize.cpp src/cli/demo_command.cpp src/cli/embed_command.cpp
   src/cli/eval_command.cpp src/cli/labels_command.cpp src/cli/landmarks_command.cpp src/cli/localize_command.cpp
   src/cli/map_command.cpp src/cli/models_command.cpp

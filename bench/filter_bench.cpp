@@ -71,7 +71,7 @@ void BM_FilterFrame(benchmark::State& state) {
   const BenchMap& map = bench_map();
   const ReferenceIndex index(map.references, map.rooms);
   const TransitionGraph graph = TransitionGraph::of_places(map.places, 1.0);
-  ForwardFilter filter(graph, {.temperature = emission_temperature(Method::Semantic)});
+  ForwardFilter filter(graph, {.temperature = emission_temperature(MatchMode::Semantic)});
   int q = 0;
   std::vector<RankedReference> candidates;
   std::size_t listed = 0;

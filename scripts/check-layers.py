@@ -20,7 +20,7 @@ PUBLIC = {  # public header -> the layer it belongs to
     "prompts.hpp": "descriptor", "landmark_filter.hpp": "descriptor", "map_build_profile.hpp": "map",
     "results.hpp": "localize", "hub.hpp": "hub",
     "evaluation.hpp": "eval", "report.hpp": "report",
-    "fmloc.hpp": "api", "eval.hpp": "api", "landmarks.hpp": "api",
+    "fmloc.hpp": "api", "eval.hpp": "api", "landmarks.hpp": "api", "options.hpp": "api",
     "align.hpp": "align",
     "synthetic.hpp": "sim",
 }

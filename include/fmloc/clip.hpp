@@ -38,6 +38,9 @@ enum class WeightLayout {
   HuggingFace,  // config.json + model.safetensors (+ preprocessor_config.json, vocab.json, merges.txt)
   OpenClip,     // open_clip_config.json + open_clip_model.safetensors
 };
+// "auto", "hf", "open_clip"; parse_weight_layout throws fmloc::Error for any other name.
+std::string_view weight_layout_name(WeightLayout layout);
+WeightLayout parse_weight_layout(std::string_view name);
 
 inline constexpr int kMaxClipBatch = 4096;
 
@@ -52,6 +55,8 @@ enum class Precision {
 // "fp32" or "bf16"; precision_from_name reads them back (std::nullopt for any other name).
 std::string_view precision_name(Precision precision);
 std::optional<Precision> precision_from_name(std::string_view name);
+// As precision_from_name, but throws fmloc::Error for any other name, as every enum's parse does.
+Precision parse_precision(std::string_view name);
 // Why this CPU cannot run `precision` ("bf16 needs a CPU with avx512_bf16 or AMX; ..."), "" when it can.
 std::string precision_unsupported_reason(Precision precision);
 
@@ -61,6 +66,8 @@ struct ClipOptions {
   std::uint64_t max_image_pixels = 89478485;  // larger images are refused (decompression bombs)
   int batch_size = 16;                        // images encoded per forward pass, at most kMaxClipBatch
   Precision precision = Precision::Fp32;      // of the dense layers; Bf16 needs avx512_bf16 or AMX
+  // Throws fmloc::Error naming the first option out of range as Struct::field (options.hpp's table).
+  void check() const;
 };
 
 // What was loaded, for logs and for recording a model's identity.

@@ -38,6 +38,8 @@ struct CompareOptions {
   // the queries are then localized in time order (time_order).
   std::vector<SequenceFilter> filters;
   double filter_motion_m = TrajectoryOptions{}.filter_motion_m;
+  // Throws fmloc::Error naming the first option out of range as Struct::field (options.hpp's table).
+  void check() const;
 };
 
 // Localizes the queries once and evaluates every mode of MatchMode on them, in that order (named

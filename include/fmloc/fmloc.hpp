@@ -109,13 +109,13 @@ struct MapBuildOptions {
   std::string model;                // a CLIP model folder or a pulled hub repository id
   std::vector<std::string> labels;  // the object list; empty: default_object_labels()
   std::string prompt = std::string(kDefaultPrompt);  // CLIP prompt of object and room labels; {} is the label
-  int top_k = 5;                    // objects per descriptor
+  int top_k = kDefaultTopK;         // objects per descriptor
   // What the room proposer is asked: {l1}..{l9} are the image's best objects, {objects} all of its
   // top-k joined by ", ".
   std::string room_prompt = std::string(kDefaultRoomPrompt);
   std::vector<std::string> room_labels;  // the built-in proposer's vocabulary; empty: default_room_labels()
   int room_candidates = 5;               // room labels the built-in proposer offers CLIP per image
-  double theta = 0.75;                   // the room threshold θ of eq. 4 (1 turns the room term off)
+  double theta = kDefaultRoomThreshold;  // the room threshold θ of eq. 4 (1 turns the room term off)
   LlmOptions llm;                        // rooms from a language model instead of the built-in proposer
   EmbeddingServerOptions embeddings;     // room embeddings from a server instead of CLIP
   double server_deadline_s = kDefaultServerDeadline;  // seconds per request to those servers
@@ -123,6 +123,8 @@ struct MapBuildOptions {
   bool local_features = true;            // store ORB keypoints too, for local and joint matching
   ClipOptions engine;                    // threads, batch size, weight layout, image size limit, precision
   ProgressCallback on_progress;
+  // Throws fmloc::Error naming the first option out of range as Struct::field (options.hpp's table).
+  void check() const;
 };
 
 struct MapBuildSummary {
@@ -146,6 +148,8 @@ struct AddLabelsOptions {
   ClipOptions engine;
   bool allow_precision_mismatch = false;  // encode at another engine.precision than the map's
   std::string labels_source = "the added labels";  // where the labels come from, for messages
+  // Throws fmloc::Error naming the first option out of range as Struct::field (options.hpp's table).
+  void check() const;
 };
 
 // Adds labels to the map's object list, encoding only the new label texts; every frame's cosines
@@ -209,20 +213,6 @@ class Map {
 
 // ---- Localizing --------------------------------------------------------------------------------
 
-// How a query is matched (fmloc localize --mode):
-enum class MatchMode {
-  Semantic,    // S_sem = S_obj + S_room, the paper's eq. 2
-  Local,       // S_pat: ORB keypoints verified with RANSAC (inliers) over a candidate set
-  Joint,       // the paper's rule of the two (section IV-D), S_pat normalized by the largest
-               // best-match S_pat: of the frames so far (Localizer: the frame itself; Trajectory:
-               // its frames up to this one; Trajectory::whole: all of them)
-  ClipGlobal,  // the cosine of the CLIP image embeddings
-};
-// "semantic", "local", "joint", "clip-global".
-std::string_view match_mode_name(MatchMode mode);
-// Throws fmloc::Error for any other name.
-MatchMode parse_match_mode(std::string_view name);
-
 // S_pat from another program (Patch-NetVLAD, NetVLAD) instead of ORB features: every reference is
 // then a candidate of local and joint matching.
 struct LocalScoresOptions {
@@ -267,6 +257,8 @@ struct LocalizerOptions {
   // this is set (their embeddings differ from the map's by the precision's rounding).
   bool allow_precision_mismatch = false;
   ProgressCallback on_progress;       // for batches and trajectories
+  // Throws fmloc::Error naming the first option out of range as Struct::field (options.hpp's table).
+  void check() const;
 };
 
 struct DetectedObject {
@@ -353,6 +345,8 @@ struct TrajectoryOptions {
   // τ of the emissions, in the units of the mode's score; default: the mode's above. The cosines
   // of a real CLIP model spread differently from the synthetic sensor's: calibrate it there.
   std::optional<double> filter_temperature;
+  // Throws fmloc::Error naming the first option out of range as Struct::field (options.hpp's table).
+  void check() const;
 };
 
 // The frames of one camera path, localized in order (time order: see time_order). What depends on

@@ -46,6 +46,8 @@ struct PullOptions {
   // resume). A stall limit, not a deadline for the whole download: a 1.7 GB checkpoint on a slow
   // line takes its time. Tests make it short.
   double stall_timeout_s = 60;
+  // Throws fmloc::Error naming the first option out of range as Struct::field (options.hpp's table).
+  void check() const;
 };
 
 enum class PulledFileState {

@@ -43,6 +43,8 @@ struct LandmarkOptions {
   // learn_landmarks_from_map: a reference is not matched to the references within this many
   // metres of it (itself and its neighbours).
   double exclude_radius = 2;
+  // Throws fmloc::Error naming the first option out of range as Struct::field (options.hpp's table).
+  void check() const;
 };
 
 // How one set of landmarks does on a set of queries, against every label.
@@ -123,6 +125,8 @@ struct LabelSuggestOptions {
   // is the localization answer cache); empty: in memory.
   std::filesystem::path answer_cache;
   double server_deadline_s = kDefaultServerDeadline;
+  // Throws fmloc::Error naming the first option out of range as Struct::field (options.hpp's table).
+  void check() const;
 };
 
 struct SuggestedRoom {

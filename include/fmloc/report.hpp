@@ -21,6 +21,9 @@ inline constexpr int kThumbnailHeight = 160;  // pixels
 
 // The plane the poses are projected onto, named by its axes: the first points right, the second up.
 enum class PlotPlane { XY, XZ, YZ };
+// "xy", "xz", "yz"; parse_plot_plane throws fmloc::Error for any other name.
+std::string_view plot_plane_name(PlotPlane plane);
+PlotPlane parse_plot_plane(std::string_view name);
 
 struct ReportOptions {
   PlotPlane plane = PlotPlane::XY;

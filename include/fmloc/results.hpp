@@ -22,6 +22,20 @@ namespace fmloc {
 
 inline constexpr std::string_view kUnknownReference = "unknown";
 
+// How a query is matched (fmloc localize --mode):
+enum class MatchMode {
+  Semantic,    // S_sem = S_obj + S_room, the paper's eq. 2
+  Local,       // S_pat: ORB keypoints verified with RANSAC (inliers) over a candidate set
+  Joint,       // the paper's rule of the two (section IV-D), S_pat normalized by the largest
+               // best-match S_pat: of the frames so far (Localizer: the frame itself; Trajectory:
+               // its frames up to this one; Trajectory::whole: all of them)
+  ClipGlobal,  // the cosine of the CLIP image embeddings
+};
+// "semantic", "local", "joint", "clip-global".
+std::string_view match_mode_name(MatchMode mode);
+// Throws fmloc::Error for any other name.
+MatchMode parse_match_mode(std::string_view name);
+
 struct ResultRow {
   std::string query;
   int rank = 1;

@@ -33,7 +33,7 @@ std::vector<MethodResult> compare_modes(const Localizer& localizer, const Sequen
                                         const CompareOptions& options) {
   const Localizer::Impl& l = LocalizerAccess::impl(localizer);
   const bool filtered = std::ranges::any_of(options.filters, [](SequenceFilter f) { return f != SequenceFilter::None; });
-  if (filtered) check_filter_motion(options.filter_motion_m, "CompareOptions");
+  options.check();
   // Filtering runs along the path: the queries in time order.
   std::vector<std::size_t> order(queries.frames.size());
   for (std::size_t i = 0; i < order.size(); ++i) order[i] = i;
@@ -63,18 +63,18 @@ std::vector<MethodResult> compare_modes(const Localizer& localizer, const Sequen
     }
     methods.emplace_back(name, evaluate_results(references, rows, queries, name, options.eval));
   };
-  for (const Method method : kMethods) add(std::string(method_name(method)), l.rank(method, evidence, ranking, normalization, 0));
+  for (const MatchMode method : kMethods) add(std::string(match_mode_name(method)), l.rank(method, evidence, ranking, normalization, 0));
   for (const SequenceFilter filter : options.filters) {
     if (filter == SequenceFilter::None) continue;
     const std::shared_ptr<const TransitionGraph> graph = l.transitions(options.filter_motion_m);
-    for (const Method method : kMethods) {
+    for (const MatchMode method : kMethods) {
       const std::vector<Belief> posteriors =
           l.posteriors(filter, {.temperature = emission_temperature(method)}, *graph,
                         l.filter_candidates(method, evidence, normalization, 0));
       std::vector<Ranking> rankings;
       for (std::size_t q = 0; q < posteriors.size(); ++q)
         rankings.push_back(l.posterior_ranking(evidence.descriptions[q], evidence.rooms[q], posteriors[q], ranking.top_n));
-      add(fmt::format("{}+{}", method_name(method), sequence_filter_name(filter)), rankings);
+      add(fmt::format("{}+{}", match_mode_name(method), sequence_filter_name(filter)), rankings);
     }
   }
   return methods;

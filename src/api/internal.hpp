@@ -29,8 +29,6 @@ bool is_simulated_model(const std::string& model);
 std::unique_ptr<SceneEncoder> open_map_model(const LoadedMap& map, const std::optional<std::string>& model,
                                              const ClipOptions& options, bool allow_precision_mismatch,
                                              const char* owner);
-// Throws fmloc::Error "Owner::engine.field must ..." for engine options out of range.
-void check_engine_options(const ClipOptions& options, const char* owner);
 
 struct Map::Impl {
   std::shared_ptr<const LoadedMap> loaded;
@@ -65,7 +63,7 @@ struct Localizer::Impl {
 
   Map map;
   LocalizerOptions options;
-  Method method;
+  MatchMode method;
   std::unique_ptr<MapQueries> queries;
   std::unique_ptr<MapMatcher> matcher;
   RankingOptions ranking;
@@ -75,7 +73,7 @@ struct Localizer::Impl {
   // computes their local scores and candidates; reports progress through options.on_progress.
   Evidence gather(std::span<const ImageInput> frames, int first, bool candidates) const;
   // The rankings of the frames under a method; joint normalized as asked.
-  std::vector<Ranking> rank(Method method, const Evidence& evidence, const RankingOptions& ranking,
+  std::vector<Ranking> rank(MatchMode method, const Evidence& evidence, const RankingOptions& ranking,
                             LocalNormalization normalization, double prior_local_max) const;
   Localization localization(const FrameDescription& description, const Ranking& ranking) const;
   const LocalScoreSource& local_scores() const;  // made on first use
@@ -84,7 +82,7 @@ struct Localizer::Impl {
   // or more per frame, no minimum score); the map's transitions for a motion scale, made on first
   // use and shared; the posteriors of frames from their candidates; a frame's localization from
   // its posterior (min_score applies to it).
-  std::vector<Ranking> filter_candidates(Method method, const Evidence& evidence, LocalNormalization normalization,
+  std::vector<Ranking> filter_candidates(MatchMode method, const Evidence& evidence, LocalNormalization normalization,
                                          double prior_local_max) const;
   std::shared_ptr<const TransitionGraph> transitions(double motion_m) const;
   std::vector<Belief> posteriors(SequenceFilter filter, const FilterParameters& parameters, const TransitionGraph& graph,
@@ -102,8 +100,5 @@ struct LocalizerAccess {
   static const Localizer::Impl& impl(const Localizer& localizer) { return *localizer.impl_; }
 };
 
-Method method_of(MatchMode mode);
-// Throws fmloc::Error "Owner::filter_motion_m must ..." for a motion scale out of range.
-void check_filter_motion(double motion_m, const char* owner);
 
 }  // namespace fmloc

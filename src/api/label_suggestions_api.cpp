@@ -29,20 +29,12 @@ std::string replace_every(std::string text, std::string_view placeholder, std::s
 }
 
 void check_options(const LabelSuggestOptions& o) {
-  const auto fail = [](const std::string& why) { return Error("LabelSuggestOptions::" + why); };
-  if (o.llm.url.empty()) throw fail("llm.url is required (the language model's server)");
-  if (o.llm.model.empty()) throw fail("llm.model is required with LabelSuggestOptions::llm.url (the server's model)");
-  if (o.llm.samples < 1) throw fail(fmt::format("llm.samples must be at least 1, not {}", o.llm.samples));
-  if (!(o.llm.temperature >= 0) || !std::isfinite(o.llm.temperature))
-    throw fail(fmt::format("llm.temperature must be 0 or more, not {}", o.llm.temperature));
+  o.check();
   try {
     parse_llm_api(o.llm.api);
   } catch (const Error& e) {
-    throw fail(std::string("llm.api: ") + e.what());
+    throw Error(std::string("LabelSuggestOptions::llm.api: ") + e.what());
   }
-  if (o.per_room < 1) throw fail(fmt::format("per_room must be at least 1, not {}", o.per_room));
-  if (o.prompt.find("{room}") == std::string::npos) throw fail("prompt has no {room} for the room type");
-  if (!(o.server_deadline_s > 0)) throw fail("server_deadline_s must be positive");
 }
 
 }  // namespace

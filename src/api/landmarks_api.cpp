@@ -37,16 +37,6 @@ void require_reference_poses(const LoadedMap& map) {
     if (!f.frame.pose) throw Error(fmt::format("map frame \"{}\" has no pose; the study needs them", f.frame.name));
 }
 
-void check_options(const LandmarkOptions& o) {
-  const auto fail = [](const std::string& why) { return Error("LandmarkOptions::" + why); };
-  if (!std::isfinite(o.min_gain)) throw fail("min_gain must be a finite number of metres");
-  if (o.search == LandmarkSearch::Greedy && o.min_gain < 0)
-    throw fail(fmt::format("min_gain must not be negative for the greedy search, not {}", o.min_gain));
-  if (!(o.holdout >= 0 && o.holdout < 1)) throw fail(fmt::format("holdout must be at least 0 and below 1, not {}", o.holdout));
-  if (!(std::isfinite(o.exclude_radius) && o.exclude_radius >= 0))
-    throw fail(fmt::format("exclude_radius must be 0 or more metres, not {}", o.exclude_radius));
-}
-
 // What the study runs on: the references, the queries (the learning ones first, then those held
 // out) and the rooms of both.
 struct StudyInput {
@@ -71,7 +61,11 @@ StudyInput study_input(const Localizer::Impl& l, std::span<const FrameDescriptio
   for (const StoredFrame& f : map.frames) input.references.push_back(study_frame(*f.description, *f.frame.pose));
   for (std::size_t q = 0; q < queries.size(); ++q) input.queries.push_back(study_frame(queries[q], poses[q]));
   const MatchOptions& match = l.matcher->options();
-  input.settings = {map.settings.logit_scale_exp, match.top_k, match.theta, match.landmark_rule, match.landmark_empty};
+  input.settings = {.logit_scale_exp = map.settings.logit_scale_exp,
+                    .k = match.top_k,
+                    .theta = match.theta,
+                    .rule = match.landmark_rule,
+                    .empty = match.landmark_empty};
   return input;
 }
 
@@ -83,7 +77,7 @@ LandmarkTest landmark_test(const StudyError& all, const StudyError& landmarks, i
 
 // The search on the learning queries, and the landmarks tested on them and on those held out.
 LandmarkStudyResult run_study(const Localizer::Impl& l, const StudyInput& input, const LandmarkOptions& options) {
-  check_options(options);
+  options.check();
   const int count = static_cast<int>(input.queries.size());
   int learning = count;
   if (options.holdout > 0) {
@@ -160,7 +154,7 @@ LandmarkSearch parse_landmark_search(std::string_view name) {
 }
 
 LandmarkStudyResult learn_landmarks(const Localizer& localizer, const Sequence& queries, const LandmarkOptions& options) {
-  check_options(options);
+  options.check();
   const Localizer::Impl& l = LocalizerAccess::impl(localizer);
   require_reference_poses(l.queries->map());
   const std::vector<Pose> poses = query_poses(queries);
@@ -168,7 +162,7 @@ LandmarkStudyResult learn_landmarks(const Localizer& localizer, const Sequence& 
 }
 
 LandmarkStudyResult learn_landmarks_from_map(const Localizer& localizer, const LandmarkOptions& options) {
-  check_options(options);
+  options.check();
   const Localizer::Impl& l = LocalizerAccess::impl(localizer);
   const LoadedMap& map = l.queries->map();
   require_reference_poses(map);

@@ -31,18 +31,7 @@ class StepProgress {
 };
 
 MatchOptions match_options(const LoadedMap& map, const LocalizerOptions& o) {
-  const auto fail = [](const std::string& why) { return Error("LocalizerOptions::" + why); };
-  if (o.top_n < 1) throw fail(fmt::format("top_n must be at least 1, not {}", o.top_n));
-  if (o.top_k && *o.top_k < 1) throw fail(fmt::format("top_k must be at least 1, not {}", *o.top_k));
-  if (o.theta && !std::isfinite(*o.theta)) throw fail("theta must be a finite number");
-  if (o.min_score && std::isnan(*o.min_score)) throw fail("min_score must be a number");
-  if (o.local_candidates < 1) throw fail(fmt::format("local_candidates must be at least 1, not {}", o.local_candidates));
-  if (o.local_scores.are_distances && !o.local_scores.given())
-    throw fail("local_scores.are_distances needs LocalizerOptions::local_scores");
-  if (!o.local_scores.file.empty() && !o.local_scores.matrix.empty())
-    throw fail("local_scores takes a file or a matrix, not both");
-  check_engine_options(o.engine, "LocalizerOptions");
-  if (!(o.server_deadline_s > 0)) throw fail("server_deadline_s must be positive");
+  o.check();
   MatchOptions m;
   m.top_n = o.top_n;
   m.top_k = o.top_k.value_or(map.settings.top_k);
@@ -55,24 +44,6 @@ MatchOptions match_options(const LoadedMap& map, const LocalizerOptions& o) {
 }
 
 }  // namespace
-
-std::string_view match_mode_name(MatchMode mode) { return method_name(method_of(mode)); }
-
-MatchMode parse_match_mode(std::string_view name) {
-  for (const MatchMode mode : {MatchMode::Semantic, MatchMode::Local, MatchMode::Joint, MatchMode::ClipGlobal})
-    if (name == match_mode_name(mode)) return mode;
-  throw Error(fmt::format("'{}' is not a match mode (semantic, local, joint or clip-global)", name));
-}
-
-Method method_of(MatchMode mode) {
-  switch (mode) {
-    case MatchMode::Semantic: return Method::Semantic;
-    case MatchMode::Local: return Method::Local;
-    case MatchMode::Joint: return Method::Joint;
-    case MatchMode::ClipGlobal: return Method::ClipGlobal;
-  }
-  throw Error("LocalizerOptions::mode: not a MatchMode");
-}
 
 std::string_view sequence_filter_name(SequenceFilter filter) {
   switch (filter) {
@@ -87,11 +58,6 @@ SequenceFilter parse_sequence_filter(std::string_view name) {
   for (const SequenceFilter filter : {SequenceFilter::None, SequenceFilter::Hmm, SequenceFilter::HmmSmooth})
     if (name == sequence_filter_name(filter)) return filter;
   throw Error(fmt::format("'{}' is not a sequence filter (none, hmm or hmm-smooth)", name));
-}
-
-void check_filter_motion(double motion_m, const char* owner) {
-  if (!(motion_m > 0 && std::isfinite(motion_m)))
-    throw Error(fmt::format("{}::filter_motion_m must be a positive number of metres per frame, not {}", owner, motion_m));
 }
 
 std::vector<ResultRow> result_rows(std::string_view query, const Localization& localization) {
@@ -162,7 +128,7 @@ Evidence Localizer::Impl::gather(std::span<const ImageInput> frames, int first, 
   return e;
 }
 
-std::vector<Ranking> Localizer::Impl::rank(Method m, const Evidence& evidence, const RankingOptions& r,
+std::vector<Ranking> Localizer::Impl::rank(MatchMode m, const Evidence& evidence, const RankingOptions& r,
                                            LocalNormalization normalization, double prior_local_max) const {
   std::vector<Ranking> rankings = rank_queries(m, *matcher, evidence.descriptions, evidence.rooms, evidence.candidates,
                                                r, normalization, prior_local_max);
@@ -184,7 +150,7 @@ Localization Localizer::Impl::localization(const FrameDescription& description, 
   return out;
 }
 
-std::vector<Ranking> Localizer::Impl::filter_candidates(Method m, const Evidence& evidence,
+std::vector<Ranking> Localizer::Impl::filter_candidates(MatchMode m, const Evidence& evidence,
                                                         LocalNormalization normalization, double prior_local_max) const {
   // Every verified candidate of local and joint matching counts; a score matrix's best ones.
   const RankingOptions candidates{.top_n = std::max({ranking.top_n, kFilterCandidates, 2 * ranking.local_candidates}),
@@ -229,7 +195,7 @@ Localizer::Localizer(const Map& map, const LocalizerOptions& options) : impl_(st
   const std::shared_ptr<const LoadedMap>& loaded = MapAccess::impl(map).loaded;
   const MatchOptions match = match_options(*loaded, options);
   l.options = options;
-  l.method = method_of(options.mode);
+  l.method = options.mode;
   l.queries = std::make_unique<MapQueries>(loaded, open_map_model(*loaded, options.model, options.engine,
                                                                    options.allow_precision_mismatch, "LocalizerOptions"),
                                            open_answer_cache(options.answer_cache),
@@ -293,11 +259,7 @@ struct Trajectory::Impl {
 Trajectory::Trajectory(const Localizer& localizer, const TrajectoryOptions& options)
     : impl_(std::make_unique<Impl>(Impl{LocalizerAccess::impl(localizer), options, {}, 0, nullptr, {}, nullptr})) {
   const Localizer::Impl& l = impl_->localizer;
-  if (sequence_filter_name(options.filter) == "?") throw Error("TrajectoryOptions::filter: not a SequenceFilter");
-  check_filter_motion(options.filter_motion_m, "TrajectoryOptions");
-  if (options.filter_temperature && !(*options.filter_temperature > 0 && std::isfinite(*options.filter_temperature)))
-    throw Error(fmt::format("TrajectoryOptions::filter_temperature must be a positive number, not {}",
-                            *options.filter_temperature));
+  options.check();
   if (options.filter == SequenceFilter::None) return;
   impl_->transitions = l.transitions(options.filter_motion_m);
   impl_->parameters.temperature = options.filter_temperature.value_or(emission_temperature(l.method));

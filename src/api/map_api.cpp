@@ -24,10 +24,8 @@ namespace {
 // The map settings the options ask for (the encoder's fields are filled in by the build), each
 // option checked; errors name the option.
 MapSettings settings_of(const MapBuildOptions& o) {
+  o.check();
   const auto fail = [](const std::string& why) { return Error("MapBuildOptions::" + why); };
-  if (o.top_k < 1) throw fail(fmt::format("top_k must be at least 1, not {}", o.top_k));
-  if (o.room_candidates < 1) throw fail(fmt::format("room_candidates must be at least 1, not {}", o.room_candidates));
-  if (!std::isfinite(o.theta)) throw fail("theta must be a finite number");
   MapSettings s;
   s.model_source = o.model;
   s.prompt_template = o.prompt;
@@ -49,10 +47,6 @@ MapSettings settings_of(const MapBuildOptions& o) {
   extend_labels({}, rooms, "MapBuildOptions::room_labels");  // no duplicates
   set_vocabulary_proposer(s, std::move(rooms), o.room_candidates);
   if (!o.llm.url.empty()) {
-    if (o.llm.model.empty()) throw fail("llm.model is required with MapBuildOptions::llm.url (the server's model)");
-    if (o.llm.samples < 1) throw fail(fmt::format("llm.samples must be at least 1, not {}", o.llm.samples));
-    if (!(o.llm.temperature >= 0) || !std::isfinite(o.llm.temperature))
-      throw fail(fmt::format("llm.temperature must be 0 or more, not {}", o.llm.temperature));
     LlmRoomProposerOptions llm;
     llm.base_url = o.llm.url;
     llm.model = o.llm.model;
@@ -93,13 +87,11 @@ MapBuildSummary build_map(const std::filesystem::path& sequence_dir, const std::
   MapBuildRequest request;
   request.settings = settings_of(options);
   request.settings.precision = options.engine.precision;
-  check_engine_options(options.engine, "MapBuildOptions");
   request.labels = options.labels.empty() ? default_object_labels() : options.labels;
   if (request.labels.empty()) throw Error("MapBuildOptions::labels: the object label list is empty");
   extend_labels({}, request.labels, "MapBuildOptions::labels");  // no duplicates
   request.rebuild = options.rebuild;
   request.local_features = options.local_features;
-  if (!(options.server_deadline_s > 0)) throw Error("MapBuildOptions::server_deadline_s must be positive");
   request.server_deadline_s = options.server_deadline_s;
   const auto start = std::chrono::steady_clock::now();
   // Locked before the model loads, so that a second build refuses at once.
@@ -119,7 +111,7 @@ MapBuildSummary build_map(const std::filesystem::path& sequence_dir, const std::
 
 void add_labels(const std::filesystem::path& map_file, std::span<const std::string> labels,
                 const AddLabelsOptions& options) {
-  check_engine_options(options.engine, "AddLabelsOptions");
+  options.check();
   if (!std::filesystem::exists(map_file)) throw Error(map_file.string() + ": no such map");
   MapStore store = MapStore::open(map_file, MapStore::Mode::ReadWrite);
   const MapSettings s = built_settings(store);

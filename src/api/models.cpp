@@ -32,12 +32,5 @@ std::unique_ptr<SceneEncoder> open_map_model(const LoadedMap& map, const std::op
   return encoder;
 }
 
-void check_engine_options(const ClipOptions& options, const char* owner) {
-  if (options.threads < 0)
-    throw Error(fmt::format("{}::engine.threads must be 0 (all cores) or more, not {}", owner, options.threads));
-  if (options.batch_size < 1 || options.batch_size > kMaxClipBatch)
-    throw Error(fmt::format("{}::engine.batch_size must be 1 to {}, not {}", owner, kMaxClipBatch, options.batch_size));
-  if (options.max_image_pixels < 1) throw Error(fmt::format("{}::engine.max_image_pixels must be at least 1", owner));
-}
 
 }  // namespace fmloc

@@ -16,7 +16,7 @@ namespace fmloc {
 struct DescriberSettings {
   std::string prompt_template = std::string(kDefaultPrompt);        // CLIP prompt of object and room labels
   std::string room_prompt_template = std::string(kDefaultRoomPrompt);  // what the proposer is asked
-  int top_k = 5;
+  int top_k = kDefaultTopK;
 };
 
 class Describer {

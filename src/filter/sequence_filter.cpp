@@ -58,12 +58,12 @@ void check(const FilterParameters& p) {
 
 }  // namespace
 
-double emission_temperature(Method method) {
+double emission_temperature(MatchMode method) {
   switch (method) {
-    case Method::Semantic: return 0.5;
-    case Method::Local: return 4;
-    case Method::Joint: return 0.5;
-    case Method::ClipGlobal: return 0.002;
+    case MatchMode::Semantic: return 0.5;
+    case MatchMode::Local: return 4;
+    case MatchMode::Joint: return 0.5;
+    case MatchMode::ClipGlobal: return 0.002;
   }
   throw Error("emission_temperature: not a method");
 }

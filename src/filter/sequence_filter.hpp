@@ -35,7 +35,7 @@ inline constexpr int kFilterCandidates = 64;
 
 // τ of each mode, in the units of its score: S_sem for semantic, inliers for local, S_sem + Ŝ_pat
 // for joint, the cosine for clip-global.
-double emission_temperature(Method method);
+double emission_temperature(MatchMode method);
 
 struct FilterParameters {
   double temperature = 1;               // τ

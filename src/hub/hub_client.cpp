@@ -581,7 +581,7 @@ PullResult pull(const std::string& repo_id, const PullOptions& options) {
         "'{}' is not a Hugging Face repository id (expected ORG/NAME, e.g. openai/clip-vit-base-patch32)", repo_id));
   if (!is_safe_relative_path(options.revision))
     throw Error(fmt::format("'{}' is not a valid revision (a branch, tag or commit)", options.revision));
-  if (!(options.stall_timeout_s > 0)) throw Error("PullOptions::stall_timeout_s must be positive");
+  options.check();
   const std::string endpoint = hub_endpoint();
   Puller puller(repo_id, options, endpoint, hub_token());
 

@@ -26,7 +26,7 @@ struct StudyFrame {
 
 struct StudySettings {
   float logit_scale_exp = 0;  // exp(logit_scale) of the encoder; required
-  int k = 5;                  // the top-k labels of a descriptor
+  int k = kDefaultTopK;       // the top-k labels of a descriptor
   double theta = kDefaultRoomThreshold;
   LandmarkRule rule = LandmarkRule::Intersect;     // how a label set filters each descriptor
   LandmarkEmpty empty = LandmarkEmpty::Fallback;   // what a descriptor the set leaves empty becomes

@@ -31,9 +31,10 @@ struct LoadedMap {
 };
 
 struct MatchOptions {
-  int top_k = 5;
+  // From LocalizerOptions and the map's settings (localizer.cpp's match_options).
+  int top_k = kDefaultTopK;
   double theta = kDefaultRoomThreshold;
-  int top_n = 5;
+  int top_n = 1;
   double min_score = kNoMinScore;
   // Landmark labels (ids into the map's labels, increasing): when set, every image's objects are
   // those the rule leaves (landmark_objects), and `landmark_empty` decides about a descriptor the

@@ -20,17 +20,23 @@ Ranking finish(Ranking ranking, const RankingOptions& options) {
 
 }  // namespace
 
-std::string_view method_name(Method method) {
+std::string_view match_mode_name(MatchMode method) {
   switch (method) {
-    case Method::Semantic: return "semantic";
-    case Method::Local: return "local";
-    case Method::Joint: return "joint";
-    case Method::ClipGlobal: return "clip-global";
+    case MatchMode::Semantic: return "semantic";
+    case MatchMode::Local: return "local";
+    case MatchMode::Joint: return "joint";
+    case MatchMode::ClipGlobal: return "clip-global";
   }
   return "?";
 }
 
-bool needs_local_scores(Method method) { return method == Method::Local || method == Method::Joint; }
+MatchMode parse_match_mode(std::string_view name) {
+  for (const MatchMode mode : kMethods)
+    if (name == match_mode_name(mode)) return mode;
+  throw Error(fmt::format("'{}' is not a match mode (semantic, local, joint or clip-global)", name));
+}
+
+bool needs_local_scores(MatchMode method) { return method == MatchMode::Local || method == MatchMode::Joint; }
 
 std::vector<std::vector<JointCandidate>> joint_candidates(const MapMatcher& matcher,
                                                           std::span<const FrameDescription> queries,
@@ -62,16 +68,16 @@ std::vector<std::vector<JointCandidate>> joint_candidates(const MapMatcher& matc
   return all;
 }
 
-std::vector<Ranking> rank_queries(Method method, const MapMatcher& matcher, std::span<const FrameDescription> queries,
+std::vector<Ranking> rank_queries(MatchMode method, const MapMatcher& matcher, std::span<const FrameDescription> queries,
                                   std::span<const std::vector<float>> query_rooms,
                                   std::span<const std::vector<JointCandidate>> candidates, const RankingOptions& options,
                                   LocalNormalization normalization, double prior_local_max) {
   if (needs_local_scores(method) && candidates.size() != queries.size())
     throw Error(fmt::format("{} matching needs local scores: local features in the map or LocalizerOptions::local_scores",
-                            method_name(method)));
+                            match_mode_name(method)));
   std::vector<Ranking> rankings(queries.size());
   if (needs_local_scores(method)) {
-    const auto ranked = method == Method::Local ? local_rankings(candidates)
+    const auto ranked = method == MatchMode::Local ? local_rankings(candidates)
                                                 : joint_rankings(candidates, normalization, prior_local_max);
     for (std::size_t i = 0; i < ranked.size(); ++i) {
       Ranking ranking;
@@ -86,7 +92,7 @@ std::vector<Ranking> rank_queries(Method method, const MapMatcher& matcher, std:
   }
   for (std::size_t i = 0; i < queries.size(); ++i) {
     Ranking ranking;
-    if (method == Method::Semantic) {
+    if (method == MatchMode::Semantic) {
       for (const Match& m : matcher.top(queries[i], query_rooms[i], options.top_n))
         ranking.push_back({m.reference, m.score.total, m.score});
     } else {

@@ -15,18 +15,15 @@
 
 #include "descriptor/frame_description.hpp"
 #include "features/local_scores.hpp"
+#include "fmloc/results.hpp"
 #include "localize/map_matcher.hpp"
 #include "match/joint_rule.hpp"
 
 namespace fmloc {
 
-enum class Method { Semantic, Local, Joint, ClipGlobal };
+inline constexpr MatchMode kMethods[] = {MatchMode::Semantic, MatchMode::Local, MatchMode::Joint, MatchMode::ClipGlobal};
 
-inline constexpr Method kMethods[] = {Method::Semantic, Method::Local, Method::Joint, Method::ClipGlobal};
-
-// "semantic", "local", "joint", "clip-global".
-std::string_view method_name(Method method);
-bool needs_local_scores(Method method);
+bool needs_local_scores(MatchMode method);
 
 struct RankedReference {
   int reference;        // index into the map's frames
@@ -35,10 +32,11 @@ struct RankedReference {
 };
 using Ranking = std::vector<RankedReference>;  // best first; empty: the query is unknown
 
+// From LocalizerOptions (localizer.cpp), which has the defaults.
 struct RankingOptions {
-  int top_n = 5;
+  int top_n = 1;
   double min_score = kNoMinScore;  // a query whose best score is below this is unknown
-  int local_candidates = 20;
+  int local_candidates = 1;
 };
 
 // The candidates of each query with S_sem and S_pat (scores' query i is queries[i]);
@@ -53,7 +51,7 @@ std::vector<std::vector<JointCandidate>> joint_candidates(const MapMatcher& matc
 // empty for none) are query i's; candidates[i] its joint_candidates (only local and joint need
 // them). Joint: Ŝ_pat normalized as `normalization` says, after the queries before these whose
 // best-match S_pat maximum is prior_local_max.
-std::vector<Ranking> rank_queries(Method method, const MapMatcher& matcher, std::span<const FrameDescription> queries,
+std::vector<Ranking> rank_queries(MatchMode method, const MapMatcher& matcher, std::span<const FrameDescription> queries,
                                   std::span<const std::vector<float>> query_rooms,
                                   std::span<const std::vector<JointCandidate>> candidates, const RankingOptions& options,
                                   LocalNormalization normalization = LocalNormalization::Trajectory,

@@ -15,6 +15,7 @@
 #include <vector>
 
 #include "descriptor/frame_description.hpp"
+#include "fmloc/prompts.hpp"
 #include "features/local_features.hpp"
 #include "fmloc/clip.hpp"
 #include "fmloc/pose.hpp"
@@ -35,9 +36,10 @@ struct MapSettings {
   std::vector<std::string> room_vocabulary;  // the built-in proposer's room labels, in file order
   std::string room_embedding_source;  // where e(room) of eq. 4 comes from
   std::string room_embedding_options; // JSON of an embedding server ({"url", "model"}), "" for CLIP's text encoder
-  int top_k = 5;
-  int room_candidates = 5;
-  double theta = 0.75;                // the default θ of localize
+  // What the build was asked for (MapBuildOptions), or what the map file records.
+  int top_k = kDefaultTopK;
+  int room_candidates = 0;
+  double theta = kDefaultRoomThreshold;  // the default θ of localize
   bool operator==(const MapSettings&) const = default;
 };
 

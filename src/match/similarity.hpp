@@ -4,11 +4,9 @@
 #include <vector>
 
 #include "descriptor/descriptor.hpp"
+#include "fmloc/prompts.hpp"  // kDefaultRoomThreshold
 
 namespace fmloc {
-
-// The default room threshold θ of eq. 4.
-inline constexpr double kDefaultRoomThreshold = 0.75;
 
 struct Similarity {
   double total, object, room;  // total = object + room
