@@ -40,7 +40,7 @@ TEST(CliPrecision, RefusesAnUnknownPrecision) {
   test::write_photo_sequences(dir.path());
   const auto r = build(dir.path(), (dir / "map.sqlite").string(), {"--precision", "fp16"});
   EXPECT_EQ(r.exit_code, 1);
-  EXPECT_NE(r.err.find("--precision must be fp32 or bf16, got 'fp16'"), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find("--precision: 'fp16' is not a precision (fp32 or bf16)"), std::string::npos) << r.err;
   EXPECT_FALSE(fs::exists(dir / "map.sqlite"));
 }
 

@@ -365,7 +365,7 @@ TEST(ReportCli, BadInputFailsWithOneLineNamingTheProblem) {
                  "stranger.csv: reference \"no_such_frame.png\" is not a frame of the map");
   auto plane = report_args(map, results, queries, dir / "page");
   plane.insert(plane.end(), {"--plane", "top"});
-  expect_failure(plane, "--plane must be xy, xz or yz, got 'top'");
+  expect_failure(plane, "--plane: 'top' is not a plane (xy, xz or yz)");
 }
 
 }  // namespace

@@ -20,38 +20,14 @@ namespace {
 
 namespace fs = std::filesystem;
 
-std::string help() {
-  const AlignOptions d;
-  return fmt::format(R"(usage: fmloc align --reference DIR --query DIR [--pairs FILE] [--intrinsics fx,fy,cx,cy]
-                   [--similarity] --out DIR [options]
-
-Moves the query recording's poses into the reference recording's coordinate frame, as the paper
-aligns its runs before measuring errors. Each pair of images showing the same place constrains
-the transform x_ref = s R x_query + t: a pair with the query camera's pose in the reference
-camera's frame puts the query camera at T_ref * T_rel; a pair without one gets the rotation and
-the direction of the query camera from the images (ORB matches, the essential matrix with RANSAC;
-needs --intrinsics) and puts the query camera on that ray. RANSAC over the pairs keeps those that
-agree with the best hypothesis, and the transform is refined on them (chordal-mean rotation, least-
-squares translation and, with --similarity, scale). Without --pairs, each query image is paired
-with the reference image with the most local-feature inliers (every query against every
-reference). Writes DIR/poses.csv (the query frames, poses in the reference frame, a sequence for
-fmloc eval; DIR/<image> links to the original query image), DIR/alignment.csv (each pair's
-residual and whether it was kept) and prints the transform, the scale and the rejected pairs.
-
-options:
-  --reference DIR    the reference sequence (with poses)
-  --query DIR        the query sequence (with poses in its own frame)
-  --pairs FILE       CSV: query,reference[,tx,ty,tz,qx,qy,qz,qw] (the relative pose, camera-to-camera)
-  --intrinsics fx,fy,cx,cy  the camera in pixels of the stored images (pairs without a relative pose)
-  --similarity       estimate a scale too (monocular SLAM trajectories)
-  --min-inliers N    an image pair counts with N essential-matrix inliers, an automatic pair with
-                     N local-feature inliers (default {})
-  --query-stride N   automatic pairs: every N-th query image only (default {})
-  --out DIR          where poses.csv and alignment.csv go (created; not the query folder)
-  --inlier-distance M  a pair agrees within M metres (default {})
-  --inlier-angle D   and D degrees (default {})
-)",
-                     d.min_inliers, d.query_stride, d.inlier_distance_m, d.inlier_angle_deg);
+Flags flags() {
+  Flags flags;
+  return flags.own("reference", "DIR", "the reference sequence (with poses)")
+      .own("query", "DIR", "the query sequence (with poses in its own frame)")
+      .own("pairs", "FILE", "CSV: query,reference[,tx,ty,tz,qx,qy,qz,qw] (the relative pose, camera-to-camera)")
+      .own("intrinsics", "fx,fy,cx,cy", "the camera in pixels of the stored images (pairs without a relative pose)")
+      .own("out", "DIR", "where poses.csv and alignment.csv go (created; not the query folder)")
+      .rows<AlignOptions>();
 }
 
 CameraIntrinsics parse_intrinsics(const std::string& text) {
@@ -81,20 +57,34 @@ void link_image(const fs::path& out, const Frame& frame) {
 
 }  // namespace
 
+std::string align_help() {
+  return R"(usage: fmloc align --reference DIR --query DIR [--pairs FILE] [--intrinsics fx,fy,cx,cy]
+                   [--similarity] --out DIR [options]
+
+Moves the query recording's poses into the reference recording's coordinate frame, as the paper
+aligns its runs before measuring errors. Each pair of images showing the same place constrains
+the transform x_ref = s R x_query + t: a pair with the query camera's pose in the reference
+camera's frame puts the query camera at T_ref * T_rel; a pair without one gets the rotation and
+the direction of the query camera from the images (ORB matches, the essential matrix with RANSAC;
+needs --intrinsics) and puts the query camera on that ray. RANSAC over the pairs keeps those that
+agree with the best hypothesis, and the transform is refined on them (chordal-mean rotation, least-
+squares translation and, with --similarity, scale). Without --pairs, each query image is paired
+with the reference image with the most local-feature inliers (every query against every
+reference). Writes DIR/poses.csv (the query frames, poses in the reference frame, a sequence for
+fmloc eval; DIR/<image> links to the original query image), DIR/alignment.csv (each pair's
+residual and whether it was kept) and prints the transform, the scale and the rejected pairs.
+
+options:
+)" + flags().help();
+}
+
 int run_align(const std::vector<std::string>& argv) {
-  const Args args("fmloc align", argv,
-                  {{"reference", true}, {"query", true}, {"pairs", true}, {"out", true}, {"intrinsics", true},
-                   {"similarity", false}, {"min-inliers", true}, {"query-stride", true}, {"inlier-distance", true},
-                   {"inlier-angle", true}, {"help", false}});
-  if (print_help_if_asked(args, help())) return 0;
+  const Args args("fmloc align", argv, flags().specs());
+  if (print_help_if_asked(args, align_help())) return 0;
   const fs::path out = args.required("out");
   const auto pairs_file = args.last("pairs");
   AlignOptions options;
-  options.inlier_distance_m = args.number("inlier-distance", options.inlier_distance_m);
-  options.inlier_angle_deg = args.number("inlier-angle", options.inlier_angle_deg);
-  options.similarity = args.flag("similarity");
-  options.min_inliers = args.positive_int("min-inliers", options.min_inliers);
-  options.query_stride = args.positive_int("query-stride", options.query_stride);
+  apply(args, options);
   if (const auto k = args.last("intrinsics")) options.intrinsics = parse_intrinsics(*k);
   // Image pairs (automatic ones always) read the images; given relative poses need none.
   const bool needs_images = !pairs_file || options.intrinsics;

@@ -24,7 +24,6 @@ namespace {
 
 constexpr const char* kHelp = R"(usage: fmloc bench clip [--threads N] [--batch N] [--profile] [--precision P] [--json] [--runs N]
                         [geometry options]
-       fmloc bench localize [options]   (per-frame latency of localize; see fmloc bench localize --help)
 
 Writes a CLIP model with random weights (default: ViT-B/32) to a temporary folder, loads it and
 prints median timings: ms per image at batch 1, images/s at batch 8 (or --batch N), ms to encode
@@ -118,21 +117,18 @@ std::vector<std::string> coco_prompts() {
 
 }  // namespace
 
-int run_bench(const std::vector<std::string>& argv) {
-  if (!argv.empty() && argv[0] == "localize") return run_bench_localize({argv.begin() + 1, argv.end()});
+std::string bench_clip_help() { return kHelp; }
+
+int run_bench_clip(const std::vector<std::string>& argv) {
   const std::vector<std::string> geometry_options = {"image-size", "patch-size", "vision-width", "vision-layers",
                                                      "vision-heads", "text-width", "text-layers", "text-heads",
                                                      "embed-dim"};
   std::vector<OptionSpec> specs = {{"threads", true}, {"runs", true},  {"batch", true},     {"profile", false},
                                    {"json", false},   {"gelu", false}, {"precision", true}, {"help", false}};
   for (const auto& name : geometry_options) specs.push_back({name, true});
-  const Args args("fmloc bench", argv, specs);
-  if (args.flag("help")) {
-    std::fputs(kHelp, stdout);
-    return 0;
-  }
-  if (args.positionals().size() != 1 || args.positionals()[0] != "clip")
-    throw Error("usage: fmloc bench clip [options] (see fmloc bench --help)");
+  const Args args("fmloc bench clip", argv, specs);
+  if (print_help_if_asked(args, kHelp)) return 0;
+  if (!args.positionals().empty()) throw Error("usage: fmloc bench clip [options] (see fmloc bench clip --help)");
 
   ClipGeometry g = vit_b32_geometry();
   g.image_size = args.positive_int("image-size", g.image_size);
@@ -160,8 +156,8 @@ int run_bench(const std::vector<std::string>& argv) {
   TempModelDir dir;
   write_random_clip_model(dir.path, g, 42);
   ClipOptions options;
+  apply(args, options, {"precision"});
   options.batch_size = batch;
-  options.precision = precision_option(args);
   const auto load_start = std::chrono::steady_clock::now();
   ClipModel model = ClipModel::load(dir.path, options);
   const double load_ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - load_start).count();

@@ -12,6 +12,7 @@
 
 #include "cli/args.hpp"
 #include "cli/bench_support.hpp"
+#include "cli/command_options.hpp"
 #include "clip/linear.hpp"
 #include "fmloc/fmloc.hpp"
 #include "fmloc/files.hpp"
@@ -101,13 +102,12 @@ double median(std::vector<double> values) {
 
 }  // namespace
 
+std::string bench_localize_help() { return kHelp; }
+
 int run_bench_localize(const std::vector<std::string>& argv) {
   const Args args("fmloc bench localize", argv,
                   {{"model", true}, {"references", true}, {"threads", true}, {"runs", true}, {"json", false}, {"help", false}});
-  if (args.flag("help")) {
-    std::fputs(kHelp, stdout);
-    return 0;
-  }
+  if (print_help_if_asked(args, kHelp)) return 0;
   if (!args.positionals().empty()) throw Error("usage: fmloc bench localize [options] (see fmloc bench localize --help)");
   const int references = args.positive_int("references", 10000);
   const int threads = args.last("threads") ? args.positive_int("threads", 1)

@@ -12,9 +12,6 @@
 
 namespace fmloc::cli {
 
-// fmloc bench localize (bench_localize.cpp), reached through fmloc bench.
-int run_bench_localize(const std::vector<std::string>& args);
-
 // A temporary folder that is removed when the benchmark ends.
 struct TempModelDir {
   std::filesystem::path path;

@@ -1,85 +1,119 @@
 #pragma once
-// The options the fmloc commands share, parsed into the API's option structs, and their help text,
-// whose defaults are those structs' default values.
+// The flags of the fmloc commands. Most are rows of the API's option tables (fmloc/options.hpp):
+// their names, help and defaults come from there, and apply() sets the struct's fields from the
+// command line. The others are the command's own (its files and folders), declared with own().
 #include <filesystem>
 #include <string>
 #include <vector>
 
 #include "cli/args.hpp"
 #include "fmloc/fmloc.hpp"
+#include "fmloc/options.hpp"
 
 namespace fmloc::cli {
 
-// A flag's value parsed by `parse`, its error prefixed with the flag ("--mode: ...").
-template <typename Parse>
-auto parse_flag(const char* flag, const std::string& value, Parse parse) {
-  try {
-    return parse(value);
-  } catch (const Error& e) {
-    throw Error(std::string(flag) + ": " + e.what());
+// Which rows of a table a command takes: fields by name, or every field under a prefix ending in
+// '.' ("engine."); empty: every row with a flag.
+using Fields = std::vector<std::string>;
+bool selects(const Fields& fields, const std::string& field);
+
+// One flag in --help and in docs/cli.md.
+struct FlagHelp {
+  std::string flag, value, help;
+  std::string default_text;  // " 5", or words: ": the map's"; "" for none
+};
+
+// The flags of one command, in the order of its --help.
+class Flags {
+ public:
+  // The rows of Options' table in `fields` that have a flag, their defaults from `defaults`.
+  template <class Options>
+  Flags& rows(const Fields& fields = {}, const Options& defaults = {}) {
+    for (const auto& row : option_table<Options>().rows)
+      if (!row.flag.empty() && selects(fields, row.field))
+        add({row.flag, row.type != OptionType::Flag},
+            {row.flag, row.type == OptionType::Flag ? "" : row.value, row.help, default_text(row, defaults)});
+    return *this;
+  }
+  // A flag of the command's own; value "" for a flag without one, default_words "" for no default.
+  Flags& own(std::string flag, std::string value, std::string help, std::string default_words = "");
+  // Replaces the help of a flag already added (the command's own wording of a shared row).
+  Flags& help_of(const std::string& flag, std::string help);
+
+  // What Args parses: these flags and --help.
+  std::vector<OptionSpec> specs() const;
+  // The "options:" lines of --help.
+  std::string help() const;
+
+ private:
+  template <class Options>
+  static std::string default_text(const OptionRow<Options>& row, const Options& defaults) {
+    if (!row.default_help.empty()) return ": " + row.default_help;
+    if (row.type == OptionType::Flag) return "";
+    const std::string text = show_option(row.get(defaults));
+    if (text.empty()) return "";
+    return row.value == "TEXT" ? " \"" + text + "\"" : " " + text;
+  }
+  void add(OptionSpec spec, FlagHelp help);
+
+  std::vector<OptionSpec> specs_;
+  std::vector<FlagHelp> help_;
+};
+
+// The value of a row as the command line gives it, "--flag expects ..." when it does not parse.
+OptionValue flag_value(const Args& args, const std::string& flag, OptionType type, bool negated, char separator);
+
+// Sets every field of `fields` whose flag the command line gives; "--flag: why" for a value the
+// field refuses.
+template <class Options>
+void apply(const Args& args, Options& options, const Fields& fields = {}) {
+  for (const auto& row : option_table<Options>().rows) {
+    if (row.flag.empty() || !selects(fields, row.field)) continue;
+    if (row.type == OptionType::Flag ? !args.flag(row.flag) : args.all(row.flag).empty()) continue;
+    const OptionValue value = flag_value(args, row.flag, row.type, row.negated, row.separator);
+    try {
+      row.set(options, value);
+    } catch (const Error& e) {
+      const std::string why = e.what();
+      throw Error("--" + row.flag + (why.starts_with("must ") ? " " : ": ") + why);
+    }
   }
 }
+
+// The message with every API option name (LocalizerOptions::top_k) replaced by its flag (--top-k).
+std::string with_flag_names(std::string message);
 
 // The per-user answer cache of the command line: $XDG_CACHE_HOME/fmloc/answers.sqlite, else
 // ~/.cache/fmloc/answers.sqlite; in memory when neither is set.
 std::filesystem::path user_answer_cache();
 
-// --model and how the model is run: --layout, --threads, --batch-size, --max-pixels, --precision
-// (and --help); commands that encode for an existing map (reads_map) take --allow-precision-mismatch.
-std::vector<OptionSpec> with_engine_options(std::vector<OptionSpec> options, bool reads_map = false);
-std::string engine_help(const std::string& model_line, bool reads_map = false);
-ClipOptions engine_options(const Args& args);
-Precision precision_option(const Args& args);  // --precision, default fp32
-// The --model line of commands that take the synthetic world's model too.
+// The flag groups the commands share.
+// --model (with the command's own help) and how the model runs; reads_map: --allow-precision-mismatch.
+Flags& engine_flags(Flags& flags, const std::string& model_help, bool reads_map = false);
 extern const char* const kModelOrSyntheticHelp;
+extern const char* const kMapsModelHelp;
+// What map build records: labels, prompts, the room proposer, θ, the servers and --config.
+Flags& descriptor_flags(Flags& flags);
+// How queries are ranked: --top-n, --min-score, --top-k, --theta, --landmarks, the landmark rule,
+// --mode, --online, the local candidates and scores.
+Flags& ranking_flags(Flags& flags);
+// The servers a map names, the answer cache and --config.
+Flags& server_flags(Flags& flags);
 
-// What map build records: labels, prompts, the room proposer, θ, the servers (--llm-*, --embed-*,
-// --config).
-std::vector<OptionSpec> with_descriptor_options(std::vector<OptionSpec> options);
-std::string descriptor_help();
+ClipOptions engine_options(const Args& args);
 MapBuildOptions map_build_options(const Args& args);
-
-// --top-k and --theta: how descriptors are compared.
-std::vector<OptionSpec> with_match_options(std::vector<OptionSpec> options);
-std::string match_help();
-// --landmark-rule and --landmark-empty: how landmarks filter descriptors.
-std::vector<OptionSpec> with_landmark_filter_options(std::vector<OptionSpec> options);
-std::string landmark_filter_help();
-// Those and --top-n, --min-score, --landmarks, --mode, --online, --local-candidates, --local-scores and
-// --local-scores-are-distances: how queries are ranked.
-std::vector<OptionSpec> with_ranking_options(std::vector<OptionSpec> options);
-std::string ranking_help();
-// --filter and --filter-motion: sequence filtering along the query path; with_temperature:
-// --filter-temperature too (one trajectory in one mode).
-std::vector<OptionSpec> with_filter_options(std::vector<OptionSpec> options, bool with_temperature = false);
-std::string filter_help(bool with_temperature = false);
-// The last --filter, --filter-motion and --filter-temperature; "--filter: ..." for a name that is
-// not a filter.
-TrajectoryOptions trajectory_options(const Args& args);
-// Every --filter, in order.
-std::vector<SequenceFilter> sequence_filters(const Args& args);
-// The frames' order for filtering (time_order), naming --filter in the error for a sequence
-// without one.
-std::vector<std::size_t> filter_order(const Sequence& sequence);
-
-// --llm-url, --embed-url (where a map's servers are now), --answer-cache and --config.
-std::vector<OptionSpec> with_server_options(std::vector<OptionSpec> options);
-std::string server_help();
-
 // The localizer options of whichever of those groups the command has. queries: the sequence to be
 // localized, whose names are the rows of a --local-scores .npy file.
 LocalizerOptions localizer_options(const Args& args, const std::string& command, const Sequence* queries = nullptr);
+// The frames' order for filtering (time_order), naming --filter in the error for a sequence
+// without one.
+std::vector<std::size_t> filter_order(const Sequence& sequence);
 
 // The sequence of a map's queries: image files required where the map's model reads them.
 Sequence read_queries(const Map& map, const std::string& dir, bool require_poses);
 
 // The map file named by the first positional argument.
 std::string positional_map(const Args& args, const std::string& usage);
-
-// A command with one subcommand (landmarks learn, labels suggest): runs `run` on the arguments after
-// its name, prints `help` for --help or -h alone, and throws for anything else.
-int run_subcommand(const std::vector<std::string>& args, const std::string& command, const std::string& subcommand,
-                   const std::string& help, int (*run)(const std::vector<std::string>&));
 
 // Prints help and returns true when --help was given.
 bool print_help_if_asked(const Args& args, const std::string& help);

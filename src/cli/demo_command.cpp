@@ -77,6 +77,8 @@ void print_held_out_landmarks(const Map& map, const Sequence& queries) {
 
 }  // namespace
 
+std::string demo_help() { return kHelp; }
+
 int run_demo(const std::vector<std::string>& argv) {
   const Args args("fmloc demo", argv, {{"out-dir", true}, {"help", false}});
   if (print_help_if_asked(args, kHelp)) return 0;
@@ -97,13 +99,13 @@ int run_demo(const std::vector<std::string>& argv) {
              read_sequence(world.reference, {.require_image_files = false}).frames.size(),
              read_sequence(world.query, {.require_image_files = false}).frames.size(), dir.string());
   std::fflush(stdout);
-  run_map({"build", "--model", model, "--sequence", reference, "--labels", (dir / "labels.txt").string(), "--out", map,
+  run_map_build({"--model", model, "--sequence", reference, "--labels", (dir / "labels.txt").string(), "--out", map,
            "--rebuild"});
   run_localize({"--map", map, "--sequence", query, "--out", results});
   heading("Localization with every label (synthetic)");
   run_eval({"--map", map, "--results", results, "--sequence", query});
   heading("Landmark learning (synthetic): the default study, learned on the first half of the queries");
-  run_landmarks({"learn", "--map", map, "--sequence", query, "--holdout", "0.5", "--out", landmarks});
+  run_landmarks_learn({"--map", map, "--sequence", query, "--holdout", "0.5", "--out", landmarks});
   run_localize({"--map", map, "--sequence", query, "--landmarks", landmarks, "--out", landmark_results});
   heading("Landmarks on held-out queries (synthetic): learned on the first 50 queries, tested on the last 50");
   print_held_out_landmarks(Map::open(map), read_sequence(query, {.require_image_files = false}));

@@ -10,7 +10,17 @@
 namespace fmloc::cli {
 namespace {
 
-std::string help() {
+Flags flags() {
+  Flags flags;
+  flags.own("image", "PATH", "an image file (JPEG or PNG); repeatable")
+      .own("text", "STRING", "a text; repeatable")
+      .own("out", "FILE", "the output .safetensors file (written atomically)");
+  return engine_flags(flags, "CLIP model folder (Hugging Face or OpenCLIP layout)");
+}
+
+}  // namespace
+
+std::string embed_help() {
   return std::string(R"(usage: fmloc embed --model DIR [--image PATH]... [--text STRING]... --out FILE.safetensors
 
 Encodes every --image and --text, in the order given, and writes float32 tensors:
@@ -20,17 +30,12 @@ Encodes every --image and --text, in the order given, and writes float32 tensors
 --text=VALUE takes VALUE literally (also empty or starting with '-').
 
 options:
-  --image PATH       an image file (JPEG or PNG); repeatable
-  --text STRING      a text; repeatable
-  --out FILE         the output .safetensors file (written atomically)
-)") + engine_help("CLIP model folder (Hugging Face or OpenCLIP layout)");
+)") + flags().help();
 }
 
-}  // namespace
-
 int run_embed(const std::vector<std::string>& argv) {
-  const Args args("fmloc embed", argv, with_engine_options({{"image", true}, {"text", true}, {"out", true}}));
-  if (print_help_if_asked(args, help())) return 0;
+  const Args args("fmloc embed", argv, flags().specs());
+  if (print_help_if_asked(args, embed_help())) return 0;
   if (!args.positionals().empty()) throw Error("unexpected argument '" + args.positionals()[0] + "' (texts go after --text)");
   const std::vector<std::string>& texts = args.all("text");
   const std::vector<ImageInput> images(args.all("image").begin(), args.all("image").end());

@@ -15,37 +15,18 @@
 namespace fmloc::cli {
 namespace {
 
-std::string help() {
-  return std::string(R"(usage: fmloc eval --map MAP --results RESULTS.csv --sequence DIR [options]
-       fmloc eval --compare --map MAP --sequence DIR [--results [NAME=]FILE ...] [options]
-
-Prints, per ground-truth room of the queries and in total, the mean (and median) translation error
-between each query and its rank-1 reference, the room detection rate (the matched reference's
-ground-truth room is the query's), and Recall@N (a reference within the distance among the first
-N), as Markdown; writes the same as eval.csv and eval.json. For a RESULTS.csv of localize
---landmarks it also says how many queries the landmarks left without an object.
-
-options:
-  --map MAP             the map the results were computed against (reference poses and rooms)
-  --results FILE        RESULTS.csv of fmloc localize, or any method's predictions: a CSV with
-                        query and reference columns (rank optional; other columns ignored)
-  --sequence DIR        the query sequence with ground-truth poses (images are not read)
-  --out-dir DIR         where eval.csv and eval.json go (default: the results file's folder)
-)") + fmt::format(R"(  --recall-distance M   Recall@N distance threshold in metres (default {}, for indoor maps)
-  --recall-n N,N,...    the N of Recall@N (default {})
-)",
-                    EvalOptions{}.recall_distance_m, fmt::join(EvalOptions{}.recall_ns, ",")) +
-         R"(  For a sequence in the VPR-datasets layout (@utm_east@utm_north@ image names) the defaults are
-  Recall@1,5,10,20 at 25 m, the standard of outdoor place recognition.
-
---compare localizes the query images itself with every method of fmloc localize --mode (semantic,
-local, joint, clip-global; see fmloc localize --help) and prints one table per room and one of
-Recall@N with them side by side, plus a line for each --results file (NAME=FILE names it), so
-other methods' predictions compare with fmloc's. Writes compare.json to --out-dir. It takes
-localize's matching and model options; each --filter hmm or hmm-smooth (repeatable) adds every
-mode once more, filtered along the path ("semantic+hmm", ...; the queries in time order):
-)" + ranking_help() + filter_help() +
-         server_help() + engine_help("where the map's model is now, if it moved (the same model)", true);
+Flags flags() {
+  Flags flags;
+  flags.own("map", "MAP", "the map the results were computed against (reference poses and rooms)")
+      .own("results", "FILE",
+           "RESULTS.csv of fmloc localize, or any method's predictions: a CSV with\n"
+           "query and reference columns (rank optional; other columns ignored)")
+      .own("sequence", "DIR", "the query sequence with ground-truth poses (images are not read)")
+      .own("out-dir", "DIR", "where eval.csv and eval.json go", "the results file's folder")
+      .rows<EvalOptions>()
+      .own("compare", "", "localize the queries with every mode and compare them (below)");
+  ranking_flags(flags).rows<CompareOptions>({"filters", "filter_motion_m"});
+  return engine_flags(server_flags(flags), kMapsModelHelp, true);
 }
 
 // The queries of a RESULTS.csv of fmloc localize whose objects column is empty: with --landmarks,
@@ -63,43 +44,45 @@ std::pair<std::string, std::filesystem::path> named_results(const std::string& v
   return {value.substr(0, eq), value.substr(eq + 1)};
 }
 
-std::vector<int> parse_ns(const std::string& text) {
-  std::vector<int> ns;
-  for (std::size_t start = 0; start <= text.size();) {
-    const std::size_t end = std::min(text.find(',', start), text.size());
-    const std::string item = text.substr(start, end - start);
-    std::size_t used = 0;
-    int n = 0;
-    try {
-      n = std::stoi(item, &used);
-    } catch (const std::exception&) {
-    }
-    if (n < 1 || used != item.size()) throw Error("--recall-n expects positive integers separated by commas, got '" + text + "'");
-    ns.push_back(n);
-    start = end + 1;
-  }
-  return ns;
-}
-
 }  // namespace
 
+std::string eval_help() {
+  return R"(usage: fmloc eval --map MAP --results RESULTS.csv --sequence DIR [options]
+       fmloc eval --compare --map MAP --sequence DIR [--results [NAME=]FILE ...] [options]
+
+Prints, per ground-truth room of the queries and in total, the mean (and median) translation error
+between each query and its rank-1 reference, the room detection rate (the matched reference's
+ground-truth room is the query's), and Recall@N (a reference within the distance among the first
+N), as Markdown; writes the same as eval.csv and eval.json. For a RESULTS.csv of localize
+--landmarks it also says how many queries the landmarks left without an object. For a sequence in
+the VPR-datasets layout (@utm_east@utm_north@ image names) the Recall@N defaults are
+Recall@1,5,10,20 at 25 m, the standard of outdoor place recognition.
+
+--compare localizes the query images itself with every method of fmloc localize --mode (semantic,
+local, joint, clip-global; see fmloc localize --help) and prints one table per room and one of
+Recall@N with them side by side, plus a line for each --results file (NAME=FILE names it), so
+other methods' predictions compare with fmloc's. Writes compare.json to --out-dir. It takes
+localize's matching and model options; each --filter hmm or hmm-smooth (repeatable) adds every
+mode once more, filtered along the path ("semantic+hmm", ...; the queries in time order).
+
+options:
+)" + flags().help();
+}
+
 int run_eval(const std::vector<std::string>& argv) {
-  const Args args("fmloc eval", argv,
-                  with_server_options(with_engine_options(with_filter_options(with_ranking_options(
-                      {{"map", true}, {"results", true}, {"sequence", true}, {"out-dir", true},
-                       {"recall-distance", true}, {"recall-n", true}, {"compare", false}})), true)));
-  if (print_help_if_asked(args, help())) return 0;
+  const Args args("fmloc eval", argv, flags().specs());
+  if (print_help_if_asked(args, eval_help())) return 0;
   const Map map = Map::open(args.required("map"));
   const std::filesystem::path sequence_dir = args.required("sequence");
   EvalOptions options = default_eval_options(read_sequence(sequence_dir, {.require_image_files = false}));
-  options.recall_distance_m = args.number("recall-distance", options.recall_distance_m);
-  if (const auto ns = args.last("recall-n")) options.recall_ns = parse_ns(*ns);
+  apply(args, options);
+  check_options(options);
 
   if (args.flag("compare")) {
     const Sequence queries = read_queries(map, sequence_dir.string(), true);
     const Localizer localizer(map, localizer_options(args, "eval", &queries));
-    CompareOptions compare{.eval = options, .online = args.flag("online"), .filters = sequence_filters(args)};
-    compare.filter_motion_m = args.number("filter-motion", compare.filter_motion_m);
+    CompareOptions compare{.eval = options};
+    apply(args, compare, {"online", "filters", "filter_motion_m"});
     if (args.last("top-n")) compare.top_n = localizer.options().top_n;
     std::vector<MethodResult> methods = compare_modes(localizer, queries, compare);
     for (const std::string& value : args.all("results")) {

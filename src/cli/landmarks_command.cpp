@@ -11,40 +11,16 @@
 namespace fmloc::cli {
 namespace {
 
-std::string help() {
-  const LandmarkOptions d;
-  return std::string(R"(usage: fmloc landmarks learn --map MAP (--sequence DIR | --from-map) --out FILE [options]
-
-Localizes posed queries against the map with sets of object labels, each set filtering every
-descriptor as fmloc localize --landmarks filters it (--landmark-rule, --landmark-empty), and
-writes the labels that matter to FILE, one per line after a "# landmark-rule: R" line, for
-fmloc localize --landmarks. Room labels stay those chosen over the full label list.
-
---search leave-one-out (the paper's): localizes once with every label and once without each,
-prints the change of the mean translation error per label, and keeps the labels whose removal
-raises it by at least --min-gain. --search greedy: backward elimination; starting from every
-label it removes, step by step, the label whose removal lowers the mean error most, until no
-removal lowers it by at least --min-gain; the labels left are the landmarks.
-
-A landmark set is judged on queries it was not learned from: --holdout F learns on the first
-part of the queries and tests on the last F of them (a contiguous split, so that neighbouring
-frames do not leak); --test DIR tests on another sequence. --from-map learns from the map's
-references alone, for a place without a posed query run: each reference is a query against the
-references farther than --exclude-radius from it.
-
-options:
-  --map MAP          the map
-  --sequence DIR     the query sequence to learn on (poses required)
-  --from-map         learn on the map's references instead of a query sequence
-  --out FILE         the landmark list to write
-  --test DIR         a second query sequence (poses required) to test the landmarks on
-)") + fmt::format("  --search S         leave-one-out or greedy (default {})\n"
-                   "  --min-gain M       metres: the error change that makes a landmark or a step (default {})\n"
-                   "  --holdout F        the share of the queries, the last ones, held out of learning (default {})\n"
-                   "  --exclude-radius M --from-map: metres around a reference it is not matched within (default {})\n",
-                   landmark_search_name(d.search), d.min_gain, d.holdout, d.exclude_radius) +
-         landmark_filter_help() + match_help() + server_help() +
-         engine_help("where the map's model is now, if it moved (the same model)", true);
+Flags flags() {
+  Flags flags;
+  flags.own("map", "MAP", "the map")
+      .own("sequence", "DIR", "the query sequence to learn on (poses required)")
+      .own("from-map", "", "learn on the map's references instead of a query sequence")
+      .own("out", "FILE", "the landmark list to write")
+      .own("test", "DIR", "a second query sequence (poses required) to test the landmarks on")
+      .rows<LandmarkOptions>()
+      .rows<LocalizerOptions>({"landmark_rule", "landmark_empty", "top_k", "theta"});
+  return engine_flags(server_flags(flags), kMapsModelHelp, true);
 }
 
 std::string counts(const LandmarkTest& t) {
@@ -77,21 +53,41 @@ void print_greedy(const LandmarkStudyResult& study) {
     fmt::print("| {} | {} | {:.3f} |\n", s + 1, study.steps[s].removed, study.steps[s].error_m);
 }
 
-int run_learn(const std::vector<std::string>& argv) {
-  const Args args("fmloc landmarks learn", argv,
-                  with_server_options(with_engine_options(with_landmark_filter_options(with_match_options(
-                      {{"map", true}, {"sequence", true}, {"from-map", false}, {"out", true}, {"test", true},
-                       {"search", true}, {"min-gain", true}, {"holdout", true}, {"exclude-radius", true}})), true)));
-  if (print_help_if_asked(args, help())) return 0;
+}  // namespace
+
+std::string landmarks_learn_help() {
+  return R"(usage: fmloc landmarks learn --map MAP (--sequence DIR | --from-map) --out FILE [options]
+
+Localizes posed queries against the map with sets of object labels, each set filtering every
+descriptor as fmloc localize --landmarks filters it (--landmark-rule, --landmark-empty), and
+writes the labels that matter to FILE, one per line after a "# landmark-rule: R" line, for
+fmloc localize --landmarks. Room labels stay those chosen over the full label list.
+
+--search leave-one-out (the paper's): localizes once with every label and once without each,
+prints the change of the mean translation error per label, and keeps the labels whose removal
+raises it by at least --min-gain. --search greedy: backward elimination; starting from every
+label it removes, step by step, the label whose removal lowers the mean error most, until no
+removal lowers it by at least --min-gain; the labels left are the landmarks.
+
+A landmark set is judged on queries it was not learned from: --holdout F learns on the first
+part of the queries and tests on the last F of them (a contiguous split, so that neighbouring
+frames do not leak); --test DIR tests on another sequence. --from-map learns from the map's
+references alone, for a place without a posed query run: each reference is a query against the
+references farther than --exclude-radius from it.
+
+options:
+)" + flags().help();
+}
+
+int run_landmarks_learn(const std::vector<std::string>& argv) {
+  const Args args("fmloc landmarks learn", argv, flags().specs());
+  if (print_help_if_asked(args, landmarks_learn_help())) return 0;
   const std::string out_file = args.required("out");
   const bool from_map = args.flag("from-map");
   if (from_map == args.last("sequence").has_value())
     throw Error("give either --sequence DIR (a posed query run) or --from-map (the map's references)");
   LandmarkOptions options;
-  if (const auto search = args.last("search")) options.search = parse_flag("--search", *search, parse_landmark_search);
-  options.min_gain = args.number("min-gain", options.min_gain);
-  options.holdout = args.number("holdout", options.holdout);
-  options.exclude_radius = args.number("exclude-radius", options.exclude_radius);
+  apply(args, options);
 
   const Map map = Map::open(args.required("map"));
   const std::optional<Sequence> learn =
@@ -128,8 +124,5 @@ int run_learn(const std::vector<std::string>& argv) {
   return 0;
 }
 
-}  // namespace
-
-int run_landmarks(const std::vector<std::string>& args) { return run_subcommand(args, "landmarks", "learn", help(), run_learn); }
 
 }  // namespace fmloc::cli

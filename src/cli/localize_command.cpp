@@ -9,8 +9,19 @@
 namespace fmloc::cli {
 namespace {
 
-std::string help() {
-  return std::string(R"(usage: fmloc localize --map MAP --sequence DIR --out RESULTS.csv [options]
+Flags flags() {
+  Flags flags;
+  flags.own("map", "MAP", "the map (fmloc map build)")
+      .own("sequence", "DIR", "the query images (poses are not needed)")
+      .own("out", "FILE", "the results file (written atomically)");
+  ranking_flags(flags).rows<TrajectoryOptions>();
+  return engine_flags(server_flags(flags), kMapsModelHelp, true);
+}
+
+}  // namespace
+
+std::string localize_help() {
+  return R"(usage: fmloc localize --map MAP --sequence DIR --out RESULTS.csv [options]
 
 Describes every image of the query sequence with the model, labels and prompts recorded in the
 map and writes, per query, its best references with their scores:
@@ -42,21 +53,15 @@ its posterior, --min-score applies to it. Frames go in time order (TUM by timest
 row, image folders by name); rows are written in the sequence's order.
 
 options:
-  --map MAP          the map (fmloc map build)
-  --sequence DIR     the query images (poses are not needed)
-  --out FILE         the results file (written atomically)
-)") + ranking_help() + filter_help(true) + server_help() + engine_help("where the map's model is now, if it moved (the same model)", true);
+)" + flags().help();
 }
 
-}  // namespace
-
 int run_localize(const std::vector<std::string>& argv) {
-  const Args args("fmloc localize", argv,
-                  with_server_options(with_engine_options(with_filter_options(
-                      with_ranking_options({{"map", true}, {"sequence", true}, {"out", true}}), true), true)));
-  if (print_help_if_asked(args, help())) return 0;
+  const Args args("fmloc localize", argv, flags().specs());
+  if (print_help_if_asked(args, localize_help())) return 0;
   const std::string out_file = args.required("out");
-  const TrajectoryOptions filtering = trajectory_options(args);
+  TrajectoryOptions filtering;
+  apply(args, filtering);
   const bool filtered = filtering.filter != SequenceFilter::None;
   if (args.flag("online") && filtering.filter == SequenceFilter::HmmSmooth)
     throw Error("--online and --filter hmm-smooth: smoothing decides every frame over the whole sequence; "

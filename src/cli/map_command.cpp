@@ -10,35 +10,21 @@
 namespace fmloc::cli {
 namespace {
 
-constexpr const char* kUsage = R"(usage: fmloc map <build|info|export|add-labels> ...
+Flags build_flags() {
+  Flags flags;
+  flags.own("sequence", "DIR", "the reference sequence")
+      .own("out", "MAP", "the map file (created, or resumed)")
+      .rows<MapBuildOptions>({"rebuild", "local_features"})
+      .own("profile", "",
+           "print where the time went to stdout: model load, label encoding, decoding,\n"
+           "preprocessing, hashing, ORB, encoding, waits and writing, and the steady-state\n"
+           "images/s (after model load and label encoding)");
+  return descriptor_flags(engine_flags(flags, kModelOrSyntheticHelp));
+}
 
-  build       describe a reference sequence into a map file (resumable)
-  info        summarize a map
-  export      write every descriptor as sorted CSV
-  add-labels  add object labels to a map, encoding only the new label texts
-
-Run fmloc map <subcommand> --help for its options.
-)";
-
-std::string build_help() {
-  return std::string(R"(usage: fmloc map build --model DIR --sequence DIR --out MAP [options]
-
-Describes every image of the reference sequence (poses.csv, TUM rgb.txt + groundtruth.txt, or a
-folder of images) and stores the descriptors, poses, ground-truth rooms, image paths and hashes,
-the model's identity and the label list in the SQLite file MAP. Progress goes to stderr. An
-interrupted build (killed, or stopped with Ctrl-C) resumes when the same command runs again; a map
-built with another model or other settings is refused unless --rebuild is given.
-
-options:
-  --sequence DIR     the reference sequence
-  --out MAP          the map file (created, or resumed)
-  --rebuild          start the map over when it holds descriptors of other settings
-  --no-local-features  skip the ORB keypoints local and joint matching verify against (they are
-                     extracted by default; the same build without this flag adds them later)
-  --profile          print where the time went to stdout: model load, label encoding, decoding,
-                     preprocessing, hashing, ORB, encoding, waits and writing, and the steady-state
-                     images/s (after model load and label encoding)
-)") + engine_help(kModelOrSyntheticHelp) + descriptor_help();
+Flags add_labels_flags() {
+  Flags flags;
+  return engine_flags(flags, kModelOrSyntheticHelp, true);
 }
 
 constexpr const char* kInfoHelp = R"(usage: fmloc map info MAP
@@ -52,17 +38,6 @@ Writes one line per frame, sorted by image name: its hash, pose, ground-truth an
 the room candidates, the top-k objects with their scores, and SHA-256 digests of the stored image
 embedding and cosines, so two maps with equal exports hold the same numbers.
 )";
-
-std::string add_labels_help() {
-  return std::string(R"(usage: fmloc map add-labels MAP FILE [--model DIR]
-
-Adds the labels of FILE (one per line) to the map's object list. Only the new label texts are
-encoded; every frame's cosines come from its stored image embedding. --model replaces the folder
-recorded in the map (the model must be the same).
-
-options:
-)") + engine_help(kModelOrSyntheticHelp, true);
-}
 
 void print_profile(const MapBuildProfile& p) {
   const auto row = [](const char* stage, double seconds, const char* note = "") {
@@ -85,12 +60,38 @@ void print_profile(const MapBuildProfile& p) {
              p.steady_frames, p.steady_s, p.steady_images_per_s());
 }
 
-int run_build(const std::vector<std::string>& argv) {
-  const Args args("fmloc map build", argv,
-                  with_descriptor_options(with_engine_options(
-                      {{"sequence", true}, {"out", true}, {"rebuild", false}, {"no-local-features", false},
-                       {"profile", false}})));
-  if (print_help_if_asked(args, build_help())) return 0;
+}  // namespace
+
+std::string map_build_help() {
+  return R"(usage: fmloc map build --model DIR --sequence DIR --out MAP [options]
+
+Describes every image of the reference sequence (poses.csv, TUM rgb.txt + groundtruth.txt, or a
+folder of images) and stores the descriptors, poses, ground-truth rooms, image paths and hashes,
+the model's identity and the label list in the SQLite file MAP. Progress goes to stderr. An
+interrupted build (killed, or stopped with Ctrl-C) resumes when the same command runs again; a map
+built with another model or other settings is refused unless --rebuild is given.
+
+options:
+)" + build_flags().help();
+}
+
+std::string map_info_help() { return kInfoHelp; }
+std::string map_export_help() { return kExportHelp; }
+
+std::string map_add_labels_help() {
+  return R"(usage: fmloc map add-labels MAP FILE [--model DIR]
+
+Adds the labels of FILE (one per line) to the map's object list. Only the new label texts are
+encoded; every frame's cosines come from its stored image embedding. --model replaces the folder
+recorded in the map (the model must be the same).
+
+options:
+)" + add_labels_flags().help();
+}
+
+int run_map_build(const std::vector<std::string>& argv) {
+  const Args args("fmloc map build", argv, build_flags().specs());
+  if (print_help_if_asked(args, map_build_help())) return 0;
   const std::string map_file = args.required("out");
   const MapBuildSummary done = build_map(args.required("sequence"), map_file, map_build_options(args));
   const std::string features = done.featured > 0 ? fmt::format(", local features for {}", done.featured) : "";
@@ -100,13 +101,17 @@ int run_build(const std::vector<std::string>& argv) {
   return 0;
 }
 
+namespace {
+
 std::string counts(const std::map<std::string, int>& by_room) {
   std::string out;
   for (const auto& [room, n] : by_room) out += fmt::format("{}{} {}", out.empty() ? "" : ", ", room, n);
   return out.empty() ? std::string("-") : out;
 }
 
-int run_info(const std::vector<std::string>& argv) {
+}  // namespace
+
+int run_map_info(const std::vector<std::string>& argv) {
   const Args args("fmloc map info", argv, {{"help", false}});
   if (print_help_if_asked(args, kInfoHelp)) return 0;
   const MapInfo i = map_info(positional_map(args, kInfoHelp));
@@ -127,7 +132,7 @@ int run_info(const std::vector<std::string>& argv) {
   return 0;
 }
 
-int run_export(const std::vector<std::string>& argv) {
+int run_map_export(const std::vector<std::string>& argv) {
   const Args args("fmloc map export", argv, {{"out", true}, {"help", false}});
   if (print_help_if_asked(args, kExportHelp)) return 0;
   const std::string map_file = positional_map(args, kExportHelp);
@@ -135,35 +140,19 @@ int run_export(const std::vector<std::string>& argv) {
   return 0;
 }
 
-int run_add_labels(const std::vector<std::string>& argv) {
-  const Args args("fmloc map add-labels", argv, with_engine_options({}, true));
-  if (print_help_if_asked(args, add_labels_help())) return 0;
+int run_map_add_labels(const std::vector<std::string>& argv) {
+  const Args args("fmloc map add-labels", argv, add_labels_flags().specs());
+  if (print_help_if_asked(args, map_add_labels_help())) return 0;
   if (args.positionals().size() != 2) throw Error("expected MAP and FILE (see fmloc map add-labels --help)");
   const std::string map_file = args.positionals()[0], label_file = args.positionals()[1];
   const std::vector<std::string> added = read_label_file(label_file);
-  add_labels(map_file, added, {.model = args.last("model"),
-                                .engine = engine_options(args),
-                                .allow_precision_mismatch = args.flag("allow-precision-mismatch"),
-                                .labels_source = label_file});
+  AddLabelsOptions options{.labels_source = label_file};
+  apply(args, options);
+  add_labels(map_file, added, options);
   const MapInfo after = map_info(map_file);
   std::fprintf(stderr, "map add-labels: %s: %zu labels added (%d in all), %d frames rescored\n", map_file.c_str(),
                added.size(), after.labels, after.frames);
   return 0;
-}
-
-}  // namespace
-
-int run_map(const std::vector<std::string>& args) {
-  if (args.empty() || args[0] == "--help" || args[0] == "-h") {
-    std::fputs(kUsage, args.empty() ? stderr : stdout);
-    return args.empty() ? 2 : 0;
-  }
-  const std::vector<std::string> rest(args.begin() + 1, args.end());
-  if (args[0] == "build") return run_build(rest);
-  if (args[0] == "info") return run_info(rest);
-  if (args[0] == "export") return run_export(rest);
-  if (args[0] == "add-labels") return run_add_labels(rest);
-  throw Error(fmt::format("unknown subcommand '{}' (build, info, export or add-labels)", args[0]));
 }
 
 }  // namespace fmloc::cli

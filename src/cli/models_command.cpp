@@ -7,6 +7,7 @@
 #include <vector>
 
 #include "cli/args.hpp"
+#include "cli/command_options.hpp"
 #include "cli/commands.hpp"
 #include "cli/progress.hpp"
 #include "fmloc/error.hpp"
@@ -15,27 +16,11 @@
 namespace fmloc::cli {
 namespace {
 
-constexpr const char* kHelp = R"(usage: fmloc models pull REPO_ID [--revision REV] [--dir DIR]
+Flags flags() {
+  Flags flags;
+  return flags.rows<PullOptions>();
+}
 
-Downloads a CLIP model from a Hugging Face model repository (e.g. openai/clip-vit-base-patch32)
-and prints the model folder on stdout, for --model. Fetches config.json, model.safetensors,
-preprocessor_config.json, vocab.json, merges.txt, tokenizer_config.json, special_tokens_map.json,
-open_clip_config.json and open_clip_model.safetensors, skipping those the repository lacks.
-Files go to the Hugging Face cache (shared with huggingface_hub and transformers) unless --dir is
-given. An interrupted download resumes on the next run (only from the same ETag and commit), and
-one that receives no byte for 60 s stops so that the next run resumes it. Every file is checked
-against the size and checksum the hub announces (the sha256 of a large file, the git blob SHA-1
-of a small one) before it is put in place; complete files are not fetched again.
-
-options:
-  --revision REV   branch, tag or commit (default main)
-  --dir DIR        put the files straight into DIR instead of the cache
-
-environment:
-  HF_ENDPOINT      the hub (default https://huggingface.co)
-  HF_TOKEN         access token for private and gated repositories (sent only to the hub)
-  HF_HUB_CACHE     the cache (default $HF_HOME/hub, else ~/.cache/huggingface/hub)
-)";
 
 // 532 B, 1.1 kB, 6.9 MB, 1.7 GB.
 std::string human_size(double bytes) {
@@ -73,18 +58,38 @@ class ProgressBar {
   ProgressLine line_;
 };
 
-int run_pull(const std::vector<std::string>& argv) {
-  const Args args("fmloc models pull", argv, {{"revision", true}, {"dir", true}, {"help", false}});
-  if (args.flag("help")) {
-    std::fputs(kHelp, stdout);
-    return 0;
-  }
+}  // namespace
+
+std::string models_pull_help() {
+  return R"(usage: fmloc models pull REPO_ID [--revision REV] [--dir DIR]
+
+Downloads a CLIP model from a Hugging Face model repository (e.g. openai/clip-vit-base-patch32)
+and prints the model folder on stdout, for --model. Fetches config.json, model.safetensors,
+preprocessor_config.json, vocab.json, merges.txt, tokenizer_config.json, special_tokens_map.json,
+open_clip_config.json and open_clip_model.safetensors, skipping those the repository lacks.
+Files go to the Hugging Face cache (shared with huggingface_hub and transformers) unless --dir is
+given. An interrupted download resumes on the next run (only from the same ETag and commit), and
+one that receives no byte for 60 s stops so that the next run resumes it. Every file is checked
+against the size and checksum the hub announces (the sha256 of a large file, the git blob SHA-1
+of a small one) before it is put in place; complete files are not fetched again.
+
+options:
+)" + flags().help() + R"(
+environment:
+  HF_ENDPOINT      the hub (default https://huggingface.co)
+  HF_TOKEN         access token for private and gated repositories (sent only to the hub)
+  HF_HUB_CACHE     the cache (default $HF_HOME/hub, else ~/.cache/huggingface/hub)
+)";
+}
+
+int run_models_pull(const std::vector<std::string>& argv) {
+  const Args args("fmloc models pull", argv, flags().specs());
+  if (print_help_if_asked(args, models_pull_help())) return 0;
   if (args.positionals().size() != 1)
     throw Error(args.positionals().empty() ? "give the repository id, e.g. openai/clip-vit-base-patch32"
                                            : "unexpected argument '" + args.positionals()[1] + "' (one REPO_ID)");
   PullOptions options;
-  options.revision = args.last("revision").value_or("main");
-  options.local_dir = args.last("dir").value_or("");
+  apply(args, options);
   if (args.last("dir") && options.local_dir.empty()) throw Error("--dir needs a folder");
   ProgressBar bar;
   options.progress = [&bar](const DownloadProgress& p) { return bar(p); };
@@ -97,17 +102,6 @@ int run_pull(const std::vector<std::string>& argv) {
   }
   std::printf("%s\n", result.model_dir.c_str());
   return std::fflush(stdout) == 0 ? 0 : 1;
-}
-
-}  // namespace
-
-int run_models(const std::vector<std::string>& argv) {
-  if (argv.empty() || argv[0] == "--help" || argv[0] == "-h") {
-    std::fputs(kHelp, argv.empty() ? stderr : stdout);
-    return argv.empty() ? 2 : 0;
-  }
-  if (argv[0] == "pull") return run_pull({argv.begin() + 1, argv.end()});
-  throw Error("unknown subcommand '" + argv[0] + "' (see fmloc models --help)");
 }
 
 }  // namespace fmloc::cli

@@ -12,7 +12,23 @@
 namespace fmloc::cli {
 namespace {
 
-constexpr const char* kHelp = R"(usage: fmloc report --map MAP --results RESULTS.csv --sequence DIR --out DIR [--reference DIR] [options]
+Flags flags() {
+  Flags flags;
+  return flags.own("map", "MAP", "the map the results were computed against")
+      .own("results", "FILE", "RESULTS.csv of fmloc localize, or any method's in that form")
+      .own("sequence", "DIR", "the query sequence with ground-truth poses")
+      .own("reference", "DIR", "the reference sequence, whose images the matched references show")
+      .own("out", "DIR", "where index.html goes (written atomically)")
+      .rows<ReportOptions>();
+}
+
+// Thumbnail progress is shown from this many images on.
+constexpr int kProgressFrom = 50;
+
+}  // namespace
+
+std::string report_help() {
+  return R"(usage: fmloc report --map MAP --results RESULTS.csv --sequence DIR --out DIR [--reference DIR] [options]
 
 Writes DIR/index.html, one page that needs no other file and no network: the per-room table of
 fmloc eval (mean and median error, room detection, Recall@N); a plot of the reference (red) and
@@ -25,36 +41,15 @@ someone else may point anywhere). Any other image, and one that is not on disk (
 world has poses only), is shown as a box with its name.
 
 options:
-  --map MAP          the map the results were computed against
-  --results FILE     RESULTS.csv of fmloc localize, or any method's in that form
-  --sequence DIR     the query sequence with ground-truth poses
-  --reference DIR    the reference sequence, whose images the matched references show
-  --out DIR          where index.html goes (written atomically)
-  --plane NAME       xy (default), xz or yz: the plane the poses are drawn in, its first axis
-                     pointing right, its second up
-  --gallery N        show only the N worst queries in the gallery (default: all)
-)";
-
-// Thumbnail progress is shown from this many images on.
-constexpr int kProgressFrom = 50;
-
-PlotPlane parse_plane(const std::string& text) {
-  if (text == "xy") return PlotPlane::XY;
-  if (text == "xz") return PlotPlane::XZ;
-  if (text == "yz") return PlotPlane::YZ;
-  throw Error("--plane must be xy, xz or yz, got '" + text + "'");
+)" + flags().help();
 }
 
-}  // namespace
-
 int run_report(const std::vector<std::string>& argv) {
-  const Args args("fmloc report", argv,
-                  {{"map", true}, {"results", true}, {"sequence", true}, {"out", true}, {"plane", true},
-                   {"gallery", true}, {"reference", true}, {"help", false}});
-  if (print_help_if_asked(args, kHelp)) return 0;
+  const Args args("fmloc report", argv, flags().specs());
+  if (print_help_if_asked(args, report_help())) return 0;
   ReportOptions options;
-  options.plane = parse_plane(args.last("plane").value_or("xy"));
-  if (args.last("gallery")) options.gallery_size = args.positive_int("gallery", 0);
+  apply(args, options);
+  check_options(options);
   if (const auto reference = args.last("reference")) options.image_folders.push_back(*reference);
   ProgressLine line;
   options.on_thumbnail = [&](int done, int total, double seconds) {

@@ -7,8 +7,9 @@
 
 namespace fmloc::cli {
 
-int run_tokenize(const std::vector<std::string>& argv) {
-  static const char* kHelp = R"(usage: fmloc tokenize --model DIR [--] TEXT...
+namespace {
+
+constexpr const char* kHelp = R"(usage: fmloc tokenize --model DIR [--] TEXT...
 
 Prints one JSON array of token ids per TEXT, with the start and end tokens, without padding or
 truncation. Every argument after -- is a TEXT, even one that starts with '-'.
@@ -16,6 +17,12 @@ truncation. Every argument after -- is a TEXT, even one that starts with '-'.
 options:
   --model DIR   model folder: its vocab.json + merges.txt, else CLIP's BPE file shipped with fmloc
 )";
+
+}  // namespace
+
+std::string tokenize_help() { return kHelp; }
+
+int run_tokenize(const std::vector<std::string>& argv) {
   const Args args("fmloc tokenize", argv, {{"model", true}, {"help", false}});
   if (print_help_if_asked(args, kHelp)) return 0;
   const ClipTokenizer tokenizer = ClipTokenizer::load(resolve_model_dir(args.required("model")));
