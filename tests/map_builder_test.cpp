@@ -60,7 +60,7 @@ TEST(MapBuilder, PrefetchedFramesGiveWhatTheEncoderAndOrbGiveOnTheirOwn) {
   for (const double stage : {p.model_load_s, p.hashing_s, p.label_encoding_s, p.decode_s, p.preprocess_s,
                              p.local_features_s, p.encode_s, p.writing_s, p.steady_s})
     EXPECT_GT(stage, 0);
-  EXPECT_GE(p.wait_s, 0);
+  EXPECT_LE(p.wait_s, p.steady_s);  // the encoder waits within the steady state
   EXPECT_LE(p.model_load_s + p.label_encoding_s + p.steady_s, p.total_s);
   EXPECT_GT(p.steady_images_per_s(), 0);
 

@@ -4,7 +4,9 @@
 #include <gtest/gtest.h>
 
 #include <atomic>
+#include <chrono>
 #include <stdexcept>
+#include <thread>
 #include <vector>
 
 namespace fmloc {
@@ -31,7 +33,24 @@ TEST(Prefetch, HandsOverEveryItemInOrderInTwoReusedSlots) {
     buffers.push_back(slot.buffer.data());
   }
   for (int i = 2; i < 7; ++i) EXPECT_EQ(buffers[i], buffers[i - 2]) << "item " << i << " got fresh memory";
-  EXPECT_GE(prefetch.waited_seconds(), 0);
+}
+
+TEST(Prefetch, CountsTheTimeTheConsumerWaits) {
+  // Each item takes 20 ms to prepare and none to use: the consumer waits for nearly all of it.
+  Prefetch<Slot> slow(6, [](int item, Slot& slot) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+    slot.item = item;
+  });
+  for (int i = 0; i < 6; ++i) EXPECT_EQ(slow.next().item, i);
+  EXPECT_GE(slow.waited_seconds(), 0.1);
+  // Items ready at once, used slowly: the consumer hardly waits at all, and never longer than it ran.
+  Prefetch<Slot> fast(3, [](int item, Slot& slot) { slot.item = item; });
+  const auto start = std::chrono::steady_clock::now();
+  for (int i = 0; i < 3; ++i) {
+    EXPECT_EQ(fast.next().item, i);
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  }
+  EXPECT_LT(fast.waited_seconds(), std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count());
 }
 
 TEST(Prefetch, RethrowsAnErrorForItsItemAndPreparesNoMore) {
