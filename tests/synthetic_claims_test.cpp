@@ -99,6 +99,9 @@ TEST(SyntheticClaims, LocalizationIsFarBetterThanARandomMatch) {
               "right %d\n",
               error, random, same_room, p.query_count(), room_right);
   EXPECT_LT(error, random / 2);
+  // The README's "86 of 100 in the query's room, the room label right for 88": at least 80 % each.
+  EXPECT_GE(5 * same_room, 4 * p.query_count());
+  EXPECT_GE(5 * room_right, 4 * p.query_count());
 }
 
 TEST(SyntheticClaims, MatchedReferencesShareTheQuerysViewpoint) {
@@ -194,7 +197,8 @@ TEST(SyntheticClaims, TheStudysErrorWithoutALabelIsTheFiltersError) {
 // The default landmark pipeline (leave-one-out, 0.1 m, intersect, fallback), learned on the first
 // half of the queries and judged on the second, on sensor seeds other than the demo's (11): the
 // paper's claim is that it lowers the error with a non-trivial landmark set (at least 5 labels, at
-// most 10% of the descriptors left empty). This prints what it does; see the README for why.
+// most 10% of the descriptors left empty). As the README says (and why), the default pipeline never
+// meets that bar here, and greedy elimination with restrict meets it on 3 of the 5 seeds.
 constexpr std::string_view kScheme = "test-sensor-seed:";  // + the sensor seed
 
 TEST(SyntheticClaims, HeldOutLandmarksAcrossSensorSeeds) {
@@ -204,7 +208,7 @@ TEST(SyntheticClaims, HeldOutLandmarksAcrossSensorSeeds) {
   test::TempDir dir;
   const SyntheticSequences sequences = write_synthetic_world(dir.path());
   const Sequence queries = read_sequence(sequences.query, {.require_image_files = false});
-  int holds = 0;
+  int holds = 0, restrict_greedy_holds = 0;
   for (const int seed : {1, 2, 3, 4, 5}) {
     const std::filesystem::path file = dir / fmt::format("map{}.sqlite", seed);
     build_map(sequences.reference, file, {.model = fmt::format("{}{}", kScheme, seed), .labels = sequences.labels});
@@ -221,13 +225,17 @@ TEST(SyntheticClaims, HeldOutLandmarksAcrossSensorSeeds) {
                     seed, std::string(landmark_rule_name(rule)).c_str(), std::string(landmark_search_name(search)).c_str(),
                     study.landmarks.size(), empty, t.error_all_labels_m, t.error_landmarks_m, met ? "met" : "not met");
         if (rule == LandmarkRule::Intersect && search == LandmarkSearch::LeaveOneOut) holds += met;
+        if (rule == LandmarkRule::Restrict && search == LandmarkSearch::Greedy) restrict_greedy_holds += met;
         // Each greedy step lowers the learning error, so its landmarks never do worse there.
         if (search == LandmarkSearch::Greedy)
           EXPECT_LE(study.learning.error_landmarks_m, study.learning.error_all_labels_m);
         EXPECT_EQ(t.queries, 50);
       }
   }
-  std::printf("[held-out] the default pipeline meets the bar on %d of 5 seeds\n", holds);
+  std::printf("[held-out] the default pipeline meets the bar on %d of 5 seeds, restrict + greedy on %d\n", holds,
+              restrict_greedy_holds);
+  EXPECT_EQ(holds, 0);
+  EXPECT_EQ(restrict_greedy_holds, 3);
 }
 
 }  // namespace

@@ -45,7 +45,7 @@ const std::map<std::uint64_t, SeedResults>& results() {
   return all;
 }
 
-TEST(SyntheticFilter, ReportsEveryModeWithAndWithoutTheFilter) {
+TEST(SyntheticFilter, NoFilterLowersTheRoomDetectionOnAnySeed) {
   std::printf("[filter] mean / median error [m], room detection [%%] per sensor seed\n");
   for (const auto& [seed, r] : results()) {
     std::printf("  seed %llu:", static_cast<unsigned long long>(seed));
@@ -53,10 +53,12 @@ TEST(SyntheticFilter, ReportsEveryModeWithAndWithoutTheFilter) {
       std::printf(" %s %.2f/%.2f/%.0f", name.c_str(), row.mean_error_m, row.median_error_m, row.room_detection_pct);
     std::printf("\n");
   }
+  // What the table shows: the filters never lower a mode's room detection, on any seed.
   for (const auto& [seed, r] : results())
     for (const char* mode : {"semantic", "local", "joint", "clip-global"})
-      for (const char* filter : {"", "+hmm", "+hmm-smooth"})
-        EXPECT_TRUE(r.totals.contains(std::string(mode) + filter)) << seed << " " << mode << filter;
+      for (const char* filter : {"+hmm", "+hmm-smooth"})
+        EXPECT_GE(r.totals.at(std::string(mode) + filter).room_detection_pct, r.totals.at(mode).room_detection_pct)
+            << "seed " << seed << " " << mode << filter;
 }
 
 // The target: the online filter lowers the semantic mean error by at least 30 %, smoothing

@@ -334,7 +334,8 @@ TEST_F(SyntheticWorldSensor, TheMostSimilarReferenceIsUsuallyNearby) {
     }
     within_3m += distance(q, world.reference_run()[best]) <= 3;
   }
-  EXPECT_GT(within_3m, 50);
+  // More than half of the queries.
+  EXPECT_GT(2 * within_3m, static_cast<int>(world.query_run().size())) << within_3m << " of " << world.query_run().size();
 }
 
 TEST(SyntheticWorldSensorOptions, OutOfRangeOptionsAreErrors) {
