@@ -1,19 +1,40 @@
 #!/usr/bin/env python3
 """Fails on an #include that goes against fmloc's layers or forms a cycle (README, "Architecture").
 
-The folders under src/ form one order, lowest first; a file may include headers of its own folder
-and of lower ones. Public headers (include/fmloc/) belong to the layer that implements them and
-include only public headers of their layer or lower. sim/ (library fmloc_sim) stands to the side:
-it may include any layer below api, and only the command line includes it. The command line
-includes public headers and its own (cli/) only; `fmloc bench`, a developer tool, may include
-anything. Usage: scripts/check-layers.py [ROOT]
+Each folder under src/ is a layer, and USES names the layers each one may use: a file may include
+headers of its own folder and of the layers its layer names, no others (the graph has no cycles).
+Public headers (include/fmloc/) belong to the layer that implements them and include only public
+headers of their layer or of those it uses. sim/ (library fmloc_sim) stands to the side: only the
+command line and the tests include it. The command line includes public headers and its own (cli/)
+only; `fmloc bench`, a developer tool, may include anything. Usage: scripts/check-layers.py [ROOT]
 """
 import pathlib
 import re
 import sys
 
-LAYERS = ["io", "image", "clip", "sequence", "features", "descriptor", "match", "llm", "map", "hub",
-          "localize", "filter", "align", "landmarks", "eval", "report", "api", "cli"]
+USES = {
+    "io": [],
+    "image": ["io"],
+    "clip": ["io", "image"],
+    "sequence": ["io", "image"],
+    "features": ["io", "image"],
+    "descriptor": ["io", "image", "clip", "sequence", "features"],
+    "match": ["io", "features", "descriptor"],
+    "llm": ["io", "descriptor"],
+    "map": ["io", "image", "clip", "sequence", "features", "descriptor", "llm"],
+    "hub": ["io"],
+    "localize": ["io", "image", "features", "descriptor", "match", "map"],
+    "filter": ["io", "localize"],
+    "align": ["io", "image", "sequence", "features"],
+    "landmarks": ["io", "descriptor", "match"],
+    "eval": ["io", "sequence", "map", "localize"],
+    "report": ["io", "image", "sequence", "localize", "eval"],
+    "api": ["io", "image", "clip", "sequence", "features", "descriptor", "match", "llm", "map", "hub", "localize",
+            "filter", "align", "landmarks", "eval", "report"],
+    "cli": [],  # public headers and cli/ only (below)
+    "sim": ["io", "image", "clip", "sequence", "features", "descriptor"],
+}
+LAYERS = list(USES)
 PUBLIC = {  # public header -> the layer it belongs to
     "error.hpp": "io", "pose.hpp": "io", "log.hpp": "io", "files.hpp": "io", "version.hpp": "io",
     "image.hpp": "image", "clip_geometry.hpp": "clip", "clip.hpp": "clip", "sequence.hpp": "sequence",
@@ -29,10 +50,6 @@ DEVELOPER_TOOLS = {"src/cli/bench_command.cpp", "src/cli/bench_localize.cpp"}
 INCLUDE = re.compile(r'^\s*#\s*include\s+"([^"]+)"', re.M)
 
 
-def rank(layer):
-    return LAYERS.index(layer)
-
-
 def layer_of_header(name):
     """The layer of an included header named as in the sources ("map/map_store.hpp", "fmloc/clip.hpp")."""
     folder, _, file = name.partition("/")
@@ -45,11 +62,7 @@ def layer_of_header(name):
 
 def allowed(source_layer, target_layer):
     """Whether a file of source_layer (not the command line's) may include a header of target_layer."""
-    if target_layer == SIDE:
-        return source_layer == SIDE
-    if source_layer == SIDE:
-        return rank(target_layer) < rank("api")
-    return rank(target_layer) <= rank(source_layer)
+    return target_layer == source_layer or target_layer in USES[source_layer]
 
 
 def main():
@@ -69,7 +82,7 @@ def main():
         else:
             name = path.relative_to(root / "src").as_posix()
             source_layer = name.partition("/")[0]
-            if source_layer not in LAYERS and source_layer != SIDE:
+            if source_layer not in LAYERS:
                 problems.append(f"{rel}: folder src/{source_layer} is in no layer of scripts/check-layers.py")
                 continue
         graph[name] = []
@@ -79,7 +92,7 @@ def main():
             except KeyError as e:
                 problems.append(f"{rel}: {e.args[0]}")
                 continue
-            if target_layer not in LAYERS and target_layer != SIDE:
+            if target_layer not in LAYERS:
                 continue  # a test or third-party header
             graph[name].append(target)
             if rel.startswith("include/") and not target.startswith("fmloc/"):
@@ -88,7 +101,8 @@ def main():
                     target.startswith("fmloc/") or target.startswith("cli/")):
                 problems.append(f"{rel}: the command line includes the internal header {target}; use the public API")
             elif source_layer != "cli" and not allowed(source_layer, target_layer):
-                problems.append(f"{rel}: layer {source_layer} includes {target} of the higher layer {target_layer}")
+                problems.append(f"{rel}: layer {source_layer} includes {target} of layer {target_layer}, which it does not "
+                                f"use (scripts/check-layers.py USES)")
 
     # Cycles among files: an include of a header that (indirectly) includes the file again.
     state = {}
