@@ -53,5 +53,8 @@ void write_results_csv(const std::filesystem::path& file, std::span<const Result
 // s_obj and s_room are 0). Throws fmloc::Error naming the file and line for a wrong header, field
 // count, rank or number.
 std::vector<ResultRow> read_results_csv(const std::filesystem::path& file);
+// Whether the file has RESULTS.csv's header (fmloc localize's own rows, with each query's room and
+// objects), not another method's predictions.
+bool is_results_csv(const std::filesystem::path& file);
 
 }  // namespace fmloc

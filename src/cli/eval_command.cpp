@@ -33,7 +33,7 @@ Flags flags() {
 // those the landmarks left without an object (without, every query has its top-k). A predictions
 // file has no objects column, so it has none.
 int queries_without_objects(const std::filesystem::path& file, std::span<const ResultRow> rows) {
-  if (!read_file(file).starts_with("query,rank,reference,score,s_obj,s_room,room,objects,")) return 0;
+  if (!is_results_csv(file)) return 0;
   return static_cast<int>(std::ranges::count_if(rows, [](const ResultRow& r) { return r.rank == 1 && r.objects.empty(); }));
 }
 

@@ -99,6 +99,11 @@ void write_results_csv(const std::filesystem::path& file, std::span<const Result
   write_file_atomic(file, out);
 }
 
+bool is_results_csv(const std::filesystem::path& file) {
+  const std::string text = read_file(file);
+  return text.substr(0, text.find_first_of("\r\n")) == kHeader;
+}
+
 std::vector<ResultRow> read_results_csv(const std::filesystem::path& file) {
   const std::vector<Record> records = parse_csv(read_file(file), file);
   if (records.empty())
