@@ -3,10 +3,13 @@
 #include <fmt/format.h>
 #include <gtest/gtest.h>
 #include <jpeglib.h>
+#include <fcntl.h>
+#include <sys/stat.h>
 #include <unistd.h>
 
 #include <chrono>
 #include <cstdio>
+#include <future>
 #include <string>
 
 #include "clip/model_config.hpp"
@@ -241,6 +244,68 @@ TEST(HostileFiles, AtomicWritesDoNotFollowPlantedSymlinks) {
   EXPECT_EQ(read_file(dir / "victim"), "precious");
   // Nothing but the files is left in the folder (no temporary).
   EXPECT_EQ(std::distance(fs::directory_iterator(dir.path()), fs::directory_iterator()), 4);
+}
+
+// A FIFO named as a file fmloc reads must not block the open (nobody ever writes it), and a
+// folder, a device or a symlink to one is no empty file: each is refused naming the file.
+TEST(HostileFiles, FifosFoldersAndDevicesAreRefusedNamingTheFile) {
+  test::TempDir dir;
+  fs::create_directories(dir / "sequence");
+  ASSERT_EQ(::mkfifo((dir / "sequence" / "poses.csv").c_str(), 0644), 0);
+  auto reading = std::async(std::launch::async, [&] {
+    return test::error_of([&] { read_sequence(dir / "sequence", {.require_image_files = false}); });
+  });
+  if (reading.wait_for(std::chrono::seconds(20)) != std::future_status::ready) {
+    ADD_FAILURE() << "reading a FIFO poses.csv blocked";
+    const int fd = ::open((dir / "sequence" / "poses.csv").c_str(), O_WRONLY);  // lets the reader go
+    if (fd >= 0) ::close(fd);
+  }
+  const std::string fifo = reading.get();
+  EXPECT_NE(fifo.find((dir / "sequence" / "poses.csv").string() + ": a FIFO, not a regular file"), std::string::npos)
+      << fifo;
+
+  fs::create_symlink("/dev/null", dir / "config.json");
+  const std::string device = test::error_of([&] { read_file(dir / "config.json"); });
+  EXPECT_NE(device.find((dir / "config.json").string() +
+                        ": a character device (a symbolic link to /dev/null), not a regular file"),
+            std::string::npos)
+      << device;
+  fs::create_directories(dir / "folder.toml");
+  const std::string folder = test::error_of([&] { read_file(dir / "folder.toml"); });
+  EXPECT_NE(folder.find((dir / "folder.toml").string() + ": a folder, not a regular file"), std::string::npos)
+      << folder;
+  // A model file that is mapped, not read, is opened the same way.
+  ASSERT_EQ(::mkfifo((dir / "model.safetensors").c_str(), 0644), 0);
+  auto mapping = std::async(std::launch::async, [&] {
+    return test::error_of([&] { SafetensorsFile file(dir / "model.safetensors"); });
+  });
+  if (mapping.wait_for(std::chrono::seconds(20)) != std::future_status::ready) {
+    ADD_FAILURE() << "mapping a FIFO model.safetensors blocked";
+    const int fd = ::open((dir / "model.safetensors").c_str(), O_WRONLY);
+    if (fd >= 0) ::close(fd);
+  }
+  const std::string mapped = mapping.get();
+  EXPECT_NE(mapped.find("model.safetensors: a FIFO, not a regular file"), std::string::npos) << mapped;
+}
+
+// Each kind of file is read up to its cap (README "Security"), past it one error names the file and
+// the cap; a file whose size says 0 (/proc) is read to its end all the same.
+TEST(HostileFiles, ReadsStopAtTheCapOfTheirKind) {
+  test::TempDir dir;
+  test::write_bytes(dir / "big.csv", std::string((2u << 20) + 1, 'x'));
+  const std::string big = test::error_of([&] { read_file(dir / "big.csv", 2u << 20); });
+  EXPECT_NE(big.find((dir / "big.csv").string() + ": 2097153 bytes, more than the 2 MiB fmloc reads for this kind of file"),
+            std::string::npos)
+      << big;
+  EXPECT_EQ(read_file(dir / "big.csv").size(), (2u << 20) + 1);
+  EXPECT_NE(read_file("/proc/self/status").find("Name:"), std::string::npos);
+  // A 17 MiB vocab.json or label list is no CLIP vocabulary: refused before it is parsed.
+  test::write_bytes(dir / "vocab.json", "{" + std::string(17u << 20, ' ') + "}");
+  const std::string vocab = test::error_of([&] { Tokenizer::from_hf_files(dir / "vocab.json", dir / "merges.txt"); });
+  EXPECT_NE(vocab.find("vocab.json: 17825794 bytes, more than the 16 MiB"), std::string::npos) << vocab;
+  test::write_bytes(dir / "labels.txt", std::string(17u << 20, 'a'));
+  const std::string labels = test::error_of([&] { read_label_file(dir / "labels.txt"); });
+  EXPECT_NE(labels.find("labels.txt: 17825792 bytes, more than the 16 MiB"), std::string::npos) << labels;
 }
 
 // ---- Tokenizer ---------------------------------------------------------------------------------

@@ -100,7 +100,7 @@ class ConfigObject {
 };
 
 json parse_json_file(const std::filesystem::path& path) {
-  json j = parse_json(read_file(path), path.string());
+  json j = parse_json(read_file(path, kMaxSmallFileBytes), path.string());
   if (!j.is_object()) throw Error(path.string() + ": not a JSON object");
   return j;
 }

@@ -2,6 +2,7 @@
 
 #define PCRE2_CODE_UNIT_WIDTH 8
 #include <pcre2.h>
+#include <unistd.h>
 #include <zlib.h>
 
 #include <algorithm>
@@ -15,6 +16,8 @@
 #include "fmloc/error.hpp"
 #include "io/json.hpp"
 #include "fmloc/files.hpp"
+#include "io/regular_file.hpp"
+#include "io/text.hpp"
 
 namespace fmloc {
 namespace {
@@ -306,8 +309,13 @@ void check_gzip(gzFile file, const std::filesystem::path& path) {
 // The start of a gzip file, enough to hold its first line_count lines: CLIP only uses the first
 // 48895 of its 262146 lines, so the rest is never decompressed.
 std::string read_gzip_head(const std::filesystem::path& path, std::size_t line_count) {
-  std::unique_ptr<gzFile_s, decltype(&gzclose)> file(gzopen(path.c_str(), "rb"), &gzclose);
-  if (!file) throw Error(path.string() + ": cannot open: " + std::strerror(errno));
+  std::uint64_t size = 0;
+  const int fd = open_regular_file(path, size);  // gzopen would block on a FIFO
+  std::unique_ptr<gzFile_s, decltype(&gzclose)> file(gzdopen(fd, "rb"), &gzclose);
+  if (!file) {
+    ::close(fd);
+    throw Error(path.string() + ": cannot open: " + std::strerror(errno));
+  }
   const bool plain = gzdirect(file.get());  // reads the header
   check_gzip(file.get(), path);
   if (plain) throw Error(path.string() + ": not a gzip file");
@@ -320,6 +328,9 @@ std::string read_gzip_head(const std::filesystem::path& path, std::size_t line_c
     if (n <= 0) break;
     lines += static_cast<std::size_t>(std::count(buffer.begin(), buffer.begin() + n, '\n'));
     text.append(buffer.data(), static_cast<std::size_t>(n));
+    if (text.size() > kMaxSmallFileBytes)  // a gzip bomb without line ends
+      throw Error(path.string() + ": more than " + byte_count_text(kMaxSmallFileBytes) +
+                  " decompressed before line " + std::to_string(line_count));
   }
   return text;
 }
@@ -422,7 +433,7 @@ Tokenizer Tokenizer::from_bpe_file(const std::filesystem::path& gz) {
 
 Tokenizer Tokenizer::from_hf_files(const std::filesystem::path& vocab_json,
                                    const std::filesystem::path& merges_txt) {
-  const nlohmann::json json = parse_json(read_file(vocab_json), vocab_json.string());
+  const nlohmann::json json = parse_json(read_file(vocab_json, kMaxSmallFileBytes), vocab_json.string());
   if (!json.is_object()) throw Error(vocab_json.string() + ": not a JSON object of token ids");
   std::unordered_map<std::string_view, std::int32_t> vocab;  // keys point into json
   vocab.reserve(json.size());
@@ -440,7 +451,7 @@ Tokenizer Tokenizer::from_hf_files(const std::filesystem::path& vocab_json,
   }
 
   // CLIPTokenizer: merges.read().strip().split("\n")[1:48895]
-  const std::string text = read_file(merges_txt);
+  const std::string text = read_file(merges_txt, kMaxSmallFileBytes);
   const auto lines = split_lines(strip_ascii_space(text), 1 + kMergeCount);
   return Tokenizer(vocab, json.size(), parse_merges(lines, merges_txt), vocab_json, merges_txt);
 }

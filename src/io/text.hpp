@@ -1,6 +1,7 @@
 #pragma once
 // Text from files and servers on its way out: into CSV and JSON, which must be valid UTF-8, and to
 // a terminal, where control characters (escape sequences) must not act.
+#include <cstdint>
 #include <string>
 #include <string_view>
 
@@ -12,5 +13,12 @@ std::string valid_utf8(std::string_view text);
 // The text with control characters (C0, DEL, C1, and so the ESC of terminal escape sequences)
 // written as \xNN, and invalid UTF-8 replaced: safe to print.
 std::string printable(std::string_view text);
+
+// A command the user may copy from a message: the printable text, single-quoted for a POSIX
+// shell unless it is made of characters that need no quotes (paths of letters, digits, /._-).
+std::string shell_word(std::string_view text);
+
+// "16 MiB" for a multiple of a MiB, else "N bytes": caps as messages name them.
+std::string byte_count_text(std::uint64_t bytes);
 
 }  // namespace fmloc
