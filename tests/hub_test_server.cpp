@@ -104,6 +104,8 @@ struct HubTestServer::Impl {
   bool relative_redirects = false;
   bool corrupt_small = false;
   std::string linked_size;
+  std::optional<std::uint64_t> unsized_extra;
+  std::atomic<std::uint64_t> hub_unsized_sent{0};
   std::vector<std::string> cdn_ranges, hub_paths, hub_authorizations, cdn_authorizations;
   bool stopping = false;  // the servers are going: a stalled answer ends
   std::condition_variable stopping_changed;
@@ -149,6 +151,27 @@ struct HubTestServer::Impl {
       res.set_header("X-Linked-Etag", "\"" + f.sha256 + "\"");
       res.set_header("X-Linked-Size", linked_size.empty() ? std::to_string(f.bytes.size()) : linked_size);
       res.set_header("ETag", '"' + git_blob_sha1_hex(lfs_pointer(f)) + '"');
+      return;
+    }
+    if (unsized_extra) {
+      // A server that says nothing of the size: no length, an ETag that is no checksum.
+      res.set_header("ETag", "\"unsized-" + f.git_sha1.substr(0, 12) + "\"");
+      res.status = 200;
+      const std::uint64_t extra = *unsized_extra;
+      res.set_chunked_content_provider("application/octet-stream", [this, &f, extra](std::size_t offset,
+                                                                                     httplib::DataSink& sink) {
+        static const std::string zeros(1 << 16, '\0');
+        const std::size_t end = f.bytes.size() + extra;
+        if (offset >= end) {
+          sink.done();
+          return true;
+        }
+        const std::string_view piece = offset < f.bytes.size() ? f.bytes.substr(offset, zeros.size())
+                                                               : std::string_view(zeros).substr(0, end - offset);
+        if (!sink.write(piece.data(), piece.size())) return false;
+        hub_unsized_sent += piece.size();
+        return true;
+      });
       return;
     }
     // The hub's ETag of a small file is its git blob sha1.
@@ -307,6 +330,13 @@ void HubTestServer::set_linked_size(const std::string& value) {
   std::lock_guard lock(impl_->mutex);
   impl_->linked_size = value;
 }
+
+void HubTestServer::send_small_files_unsized(std::optional<std::uint64_t> extra_zeros) {
+  std::lock_guard lock(impl_->mutex);
+  impl_->unsized_extra = extra_zeros;
+}
+
+std::uint64_t HubTestServer::hub_unsized_bytes_sent() const { return impl_->hub_unsized_sent; }
 
 std::vector<std::string> HubTestServer::cdn_ranges() const {
   std::lock_guard lock(impl_->mutex);

@@ -8,6 +8,7 @@
 #include <filesystem>
 #include <map>
 #include <memory>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -46,12 +47,16 @@ class HubTestServer {
   void corrupt_small_files(bool corrupt);
   // The X-Linked-Size header of LFS files says this instead of their size ("": the true size).
   void set_linked_size(const std::string& value);
+  // Small files come chunked (no Content-Length), with an ETag that is no checksum, followed by
+  // `extra_zeros` zero bytes; nullopt: as the hub sends them.
+  void send_small_files_unsized(std::optional<std::uint64_t> extra_zeros);
 
   // What the servers saw, in order.
   std::vector<std::string> cdn_ranges() const;              // the Range header of each CDN download, "" when none
   std::vector<std::string> hub_paths() const;               // every hub request's path
   std::vector<std::string> authorizations(bool cdn) const;  // non-empty Authorization headers
   std::uint64_t cdn_bytes_sent() const;                     // body bytes the CDN wrote under SendsMore
+  std::uint64_t hub_unsized_bytes_sent() const;             // body bytes the hub wrote of unsized small files
 
  private:
   struct Impl;

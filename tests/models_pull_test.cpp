@@ -4,6 +4,7 @@
 
 #include <unistd.h>
 
+#include <algorithm>
 #include <chrono>
 #include <cstdlib>
 #include <memory>
@@ -272,6 +273,32 @@ TEST_F(ModelsPull, ServerSendingMoreThanItAnnouncedIsStoppedAtTheSize) {
   EXPECT_FALSE(fs::exists(repo_dir() / "blobs" / sha));
   EXPECT_FALSE(fs::exists(repo_dir() / "blobs" / (sha + ".incomplete")));
   EXPECT_FALSE(fs::exists(snapshot()));
+}
+
+// Without Content-Length, X-Linked-Size or a checksum ETag nothing bounds a download but the cap
+// on such files (kMaxSmallFileBytes): the small files of a model folder fit, 200 MB of
+// "config.json" does not, and is neither kept nor read to its end.
+TEST_F(ModelsPull, DownloadWithoutAnnouncedSizeIsCappedNamingTheFileAndTheCap) {
+  const auto hub = serve(kHfFiles);
+  hub->send_small_files_unsized(std::uint64_t{200} << 20);
+  auto r = pull();
+  EXPECT_EQ(r.exit_code, 1);
+  EXPECT_TRUE(contains(r.err, "/config.json: config.json has no announced size and the server sends more than 16 "
+                              "MiB, the most fmloc downloads of a file without one; stopped and removed the download"))
+      << r.err;
+  EXPECT_EQ(std::count(r.err.begin(), r.err.end(), '\n'), 1) << r.err;
+  EXPECT_LT(hub->hub_unsized_bytes_sent(), (std::uint64_t{16} << 20) + (32u << 20));
+  EXPECT_FALSE(fs::exists(snapshot()));
+  if (fs::exists(repo_dir() / "blobs"))
+    for (const auto& entry : fs::directory_iterator(repo_dir() / "blobs"))
+      EXPECT_LT(fs::file_size(entry.path()), std::uint64_t{16} << 20) << entry.path();
+
+  // The real small files, unsized, fit under the cap.
+  hub->send_small_files_unsized(std::uint64_t{0});
+  r = pull();
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  for (const std::string& file : kHfFiles)
+    EXPECT_EQ(sha256_file_hex(snapshot() / file), sha256_file_hex(tiny_a() / file)) << file;
 }
 
 TEST_F(ModelsPull, SizeHeaderThatIsNotANumberFailsNamingTheUrl) {

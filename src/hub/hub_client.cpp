@@ -399,9 +399,11 @@ void Puller::download(const RemoteFile& f, PartialFile& out, std::uint64_t offse
     bool accepted = false;  // a 200 or a 206 for the range asked for: the body is the file's
     std::uint64_t done = offset, resumed_from = offset;
     // The file's announced size (the hub's, else this answer's Content-Length): reading stops at
-    // the first byte past it, so a server streaming on cannot fill the disk.
+    // the first byte past it, so a server streaming on cannot fill the disk. Without one, at the
+    // first byte past kMaxSmallFileBytes: what the hub sends without a size (no LFS file) are the
+    // small files of a model folder, and fmloc reads none bigger.
     std::optional<std::uint64_t> total = f.size;
-    bool too_long = false;
+    bool too_long = false, unannounced_too_long = false;
     std::exception_ptr failure;
     bool stopped = false;
     const HttpResult r = http_.send(
@@ -433,6 +435,10 @@ void Puller::download(const RemoteFile& f, PartialFile& out, std::uint64_t offse
             too_long = true;
             return false;
           }
+          if (!total && n > kMaxSmallFileBytes - std::min(done, kMaxSmallFileBytes)) {
+            unannounced_too_long = true;
+            return false;
+          }
           try {
             out.append(data, n);
           } catch (...) {
@@ -448,6 +454,12 @@ void Puller::download(const RemoteFile& f, PartialFile& out, std::uint64_t offse
       throw Error(fmt::format("{}: the server sends more than the {} bytes announced for the file; stopped and "
                               "removed the download",
                               where, *total));
+    }
+    if (unannounced_too_long) {
+      out.remove();
+      throw Error(fmt::format("{}: {} has no announced size and the server sends more than {} MiB, the most fmloc "
+                              "downloads of a file without one; stopped and removed the download",
+                              where, f.name, kMaxSmallFileBytes >> 20));
     }
     out.flush();  // what arrived stays for the next run to resume
     if (failure) std::rethrow_exception(failure);
@@ -691,7 +703,7 @@ std::optional<fs::path> find_pulled_model(const std::string& repo_id, const std:
   const fs::path ref = repo_dir / "refs" / revision;
   std::error_code ec;
   if (fs::is_regular_file(ref, ec)) {
-    commit = read_file(ref);
+    commit = read_file(ref, kMaxSmallFileBytes);
     while (!commit.empty() && std::isspace(static_cast<unsigned char>(commit.back()))) commit.pop_back();
     if (!is_safe_name(commit)) return std::nullopt;
   }
