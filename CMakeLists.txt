@@ -64,7 +64,7 @@ set(FMLOC_SOURCES
   src/sequence/sequence.cpp
   src/features/local_features.cpp
   src/descriptor/clip_scene_encoder.cpp src/descriptor/describer.cpp src/descriptor/descriptor.cpp
-  src/descriptor/label_list.cpp src/descriptor/room_proposer.cpp src/descriptor/scene_encoder.cpp
+  src/descriptor/label_list.cpp src/descriptor/landmark_file.cpp src/descriptor/room_proposer.cpp src/descriptor/scene_encoder.cpp
   src/descriptor/scene_encoders.cpp
   src/match/joint_rule.cpp src/match/matcher.cpp src/match/score_matrix.cpp src/match/similarity.cpp
   src/llm/http_client.cpp src/llm/llm_room_proposer.cpp src/llm/object_answers.cpp src/llm/openai_answers.cpp

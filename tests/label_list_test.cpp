@@ -4,6 +4,8 @@
 
 #include <algorithm>
 
+#include "fmloc/files.hpp"
+#include "fmloc/landmarks.hpp"
 #include "test_support.hpp"
 
 namespace fmloc {
@@ -42,6 +44,32 @@ TEST(LabelList, DuplicatesAndEmptyListsAreErrors) {
   EXPECT_EQ(error_of([&] { extend_labels({"chair"}, {"cup", "chair"}, "extra.txt"); }),
             "extra.txt: label 'chair' is already in the label list");
   EXPECT_EQ(error_of([&] { extend_labels({"chair"}, {" "}, "--labels"); }), "--labels: empty label");
+}
+
+// Map labels are anyone's text: every one must come back from a landmark file as it went in, and
+// none may pass for a comment or the rule line.
+TEST(LandmarkFileTest, AnyLabelRoundTripsAndOldFilesReadAsBefore) {
+  test::TempDir dir;
+  const std::vector<std::string> hostile = {"#chair", "# landmark-rule: restrict", "lamp ", " rug", "two\nlines",
+                                            "back\\slash", "", "tab\tinside", "\\x41", "\\e", "plain"};
+  for (const LandmarkRule rule : {LandmarkRule::Intersect, LandmarkRule::Restrict}) {
+    write_landmark_file(dir / "landmarks.txt", {hostile, rule}, {"a comment"});
+    const LandmarkFile read = read_landmark_file(dir / "landmarks.txt");
+    EXPECT_EQ(read.landmarks, hostile) << read_file(dir / "landmarks.txt");
+    EXPECT_EQ(read.rule, rule);
+  }
+  // Labels that read back as they are are written as they are: the files earlier fmloc wrote.
+  write_landmark_file(dir / "plain.txt", {{"chair", "desk lamp", "tv"}, LandmarkRule::Restrict}, {"learned"});
+  EXPECT_EQ(read_file(dir / "plain.txt"), "# learned\n# landmark-rule: restrict\nchair\ndesk lamp\ntv\n");
+  // A file without the escape line reads as before: trimmed, comments skipped, backslashes kept.
+  test::write_bytes(dir / "old.txt", "# landmark-rule: intersect\n# a comment\n  chair  \nback\\x41slash\n\\e\n");
+  EXPECT_EQ(read_landmark_file(dir / "old.txt").landmarks,
+            (std::vector<std::string>{"chair", "back\\x41slash", "\\e"}));
+  // A backslash that is no escape, after the escape line, names the file and line.
+  test::write_bytes(dir / "bad.txt",
+                    "# labels escaped: \\\\ is a backslash, \\xHH the byte HH, \\e alone an empty label\nok\nbad\\q\n");
+  const std::string error = error_of([&] { read_landmark_file(dir / "bad.txt"); });
+  EXPECT_NE(error.find((dir / "bad.txt").string() + ":3: 'bad\\q' has a backslash"), std::string::npos) << error;
 }
 
 TEST(LabelList, PromptTemplate) {

@@ -2,7 +2,10 @@
 // How a landmark list filters the object labels of descriptors (fmloc localize --landmark-rule and
 // --landmark-empty). The landmark study removes labels by the same rule, so that what it measures
 // for a label is what filtering without that label does.
+#include <filesystem>
+#include <string>
 #include <string_view>
+#include <vector>
 
 namespace fmloc {
 
@@ -30,5 +33,24 @@ LandmarkRule parse_landmark_rule(std::string_view name);
 std::string_view landmark_empty_name(LandmarkEmpty empty);
 // Throws fmloc::Error for any other name.
 LandmarkEmpty parse_landmark_empty(std::string_view name);
+
+// ---- Landmark files ----------------------------------------------------------------------------
+
+// A label file (one label per line, # comments) whose header line "# landmark-rule: intersect"
+// (or restrict) records the rule the landmarks were learned with; a file without one (written by
+// an earlier fmloc) means intersect. Any label reads back as written: when one would not as it is
+// (empty, whitespace at an end, a line break, a leading '#'), the file has the line
+// "# labels escaped: \\ is a backslash, \xHH the byte HH, \e alone an empty label" before the
+// labels, and every label after it is escaped so; a reader that predates it took that line for a
+// comment. Files without that line read as they always did.
+struct LandmarkFile {
+  std::vector<std::string> landmarks;
+  LandmarkRule rule = LandmarkRule::Intersect;
+};
+// Throws fmloc::Error naming the file and line for a bad label list or rule line.
+LandmarkFile read_landmark_file(const std::filesystem::path& file);
+// Writes (atomically) the comment lines (each prefixed "# "), the rule line and the landmarks.
+void write_landmark_file(const std::filesystem::path& file, const LandmarkFile& landmarks,
+                         const std::vector<std::string>& comments = {});
 
 }  // namespace fmloc

@@ -91,18 +91,7 @@ LandmarkTest test_landmarks(const Localizer& localizer, const Sequence& queries,
 
 // ---- Landmark files ----------------------------------------------------------------------------
 
-// A label file (one label per line, # comments) whose header line "# landmark-rule: intersect"
-// (or restrict) records the rule the landmarks were learned with; a file without one (written by
-// an earlier fmloc) means intersect.
-struct LandmarkFile {
-  std::vector<std::string> landmarks;
-  LandmarkRule rule = LandmarkRule::Intersect;
-};
-// Throws fmloc::Error naming the file and line for a bad label list or rule line.
-LandmarkFile read_landmark_file(const std::filesystem::path& file);
-// Writes (atomically) the comment lines (each prefixed "# "), the rule line and the landmarks.
-void write_landmark_file(const std::filesystem::path& file, const LandmarkFile& landmarks,
-                         const std::vector<std::string>& comments = {});
+// LandmarkFile, read_landmark_file and write_landmark_file: fmloc/landmark_filter.hpp.
 
 // ---- Candidate labels from a language model ----------------------------------------------------
 

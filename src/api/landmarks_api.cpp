@@ -17,8 +17,6 @@
 namespace fmloc {
 namespace {
 
-constexpr std::string_view kRuleLine = "# landmark-rule:";
-
 std::vector<Pose> query_poses(const Sequence& queries) {
   std::vector<Pose> poses;
   for (const Frame& f : queries.frames) {
@@ -141,12 +139,6 @@ LandmarkStudyResult run_study(const Localizer::Impl& l, const StudyInput& input,
   return result;
 }
 
-std::string_view trim(std::string_view s) {
-  const auto first = s.find_first_not_of(" \t\r\f\v");
-  if (first == std::string_view::npos) return {};
-  return s.substr(first, s.find_last_not_of(" \t\r\f\v") - first + 1);
-}
-
 }  // namespace
 
 std::string_view landmark_search_name(LandmarkSearch search) {
@@ -221,36 +213,6 @@ LandmarkTest test_landmarks(const Localizer& localizer, const Sequence& queries,
     test.unknown += filtered.refuses(d);
   }
   return test;
-}
-
-LandmarkFile read_landmark_file(const std::filesystem::path& file) {
-  LandmarkFile landmarks{read_label_file(file), LandmarkRule::Intersect};
-  const std::string text = read_file(file);
-  int line_number = 0, rule_line = 0;
-  for (std::size_t start = 0; start < text.size();) {
-    const std::size_t end = std::min(text.find('\n', start), text.size());
-    const std::string_view line = trim(std::string_view(text).substr(start, end - start));
-    start = end + 1;
-    ++line_number;
-    if (!line.starts_with(kRuleLine)) continue;
-    if (rule_line) throw Error(fmt::format("{}:{}: a second landmark-rule line (the first is line {})", file.string(), line_number, rule_line));
-    rule_line = line_number;
-    try {
-      landmarks.rule = parse_landmark_rule(trim(line.substr(kRuleLine.size())));
-    } catch (const Error& e) {
-      throw Error(fmt::format("{}:{}: {}", file.string(), line_number, e.what()));
-    }
-  }
-  return landmarks;
-}
-
-void write_landmark_file(const std::filesystem::path& file, const LandmarkFile& landmarks,
-                         const std::vector<std::string>& comments) {
-  std::string text;
-  for (const std::string& comment : comments) text += "# " + printable(comment) + '\n';
-  text += fmt::format("{} {}\n", kRuleLine, landmark_rule_name(landmarks.rule));
-  for (const std::string& landmark : landmarks.landmarks) text += landmark + '\n';
-  write_file_atomic(file, text);
 }
 
 }  // namespace fmloc
