@@ -18,6 +18,7 @@
 #include "image/decode.hpp"
 #include "fmloc/files.hpp"
 #include "localize/results_file.hpp"
+#include "map/map_store.hpp"
 #include "report/html_report.hpp"
 #include "report/thumbnail.hpp"
 #include "sim/simulated_scene_encoder.hpp"
@@ -343,6 +344,36 @@ TEST(ReportCli, SyntheticWorldShowsPlaceholdersAndAnyPlane) {
   const auto yz_heights = captures(yz_html, "<svg class=\"trajectories\" width=\"[0-9]+\" height=\"([0-9]+)\"");
   ASSERT_EQ(yz_heights.size(), 1u);
   EXPECT_LT(std::stoi(yz_heights[0]), 300);
+}
+
+// The page embeds only images inside the folders passed to it. An empty --reference (or a folder
+// that is not there) is no folder: it lets in nothing, where its canonical form "" let in every
+// path on disk.
+TEST(ReportCli, EmptyOrMissingReferenceFolderEmbedsNothing) {
+  const test::TempDir dir;
+  write_synthetic_world(dir.path());
+  // Real images where the map says its reference images are.
+  const fs::path photo = test::clip_testdata() / "images" / "derived_crop_235x224.png";
+  const std::vector<StoredFrame> frames = MapStore::open(dir / "map.sqlite", MapStore::Mode::ReadOnly).frames();
+  for (const StoredFrame& f : frames) {
+    fs::create_directories(fs::path(f.frame.path).parent_path());
+    fs::copy_file(photo, f.frame.path, fs::copy_options::overwrite_existing);
+  }
+  const auto thumbnails_with = [&](const std::vector<std::string>& extra) {
+    auto args = report_args(dir / "map.sqlite", dir / "results.csv", dir / "query", dir / "page");
+    args.insert(args.end(), {"--gallery", "3"});
+    args.insert(args.end(), extra.begin(), extra.end());
+    const auto r = run_cli(args);
+    EXPECT_EQ(r.exit_code, 0) << r.err;
+    return r.err;
+  };
+  EXPECT_NE(thumbnails_with({}).find(", 0 thumbnails"), std::string::npos);
+  EXPECT_NE(thumbnails_with({"--reference", ""}).find(", 0 thumbnails"), std::string::npos);
+  EXPECT_NE(thumbnails_with({"--reference", (dir / "no-such-folder" / "..").string()}).find(", 0 thumbnails"),
+            std::string::npos);
+  EXPECT_EQ(thumbnails_with({"--reference", fs::path(frames.front().frame.path).parent_path().string()})
+                .find(", 0 thumbnails"),
+            std::string::npos);
 }
 
 TEST(ReportCli, BadInputFailsWithOneLineNamingTheProblem) {

@@ -307,14 +307,17 @@ std::string objects_text(std::span<const ObjectScore> objects, std::span<const M
   return text;
 }
 
-// Whether the file, its symlinks resolved, lies inside one of the folders.
+// Whether the file, its symlinks resolved, lies inside one of the folders. A folder that is empty
+// (""), missing or not a folder holds nothing: its canonical form would be "" or a parent, which
+// every path starts with.
 bool inside(const std::filesystem::path& file, std::span<const std::filesystem::path> folders) {
   std::error_code ec;
   const std::filesystem::path real = std::filesystem::weakly_canonical(file, ec);
   if (ec) return false;
   for (const std::filesystem::path& folder : folders) {
-    const std::filesystem::path root = std::filesystem::weakly_canonical(folder, ec);
-    if (ec) continue;
+    if (folder.empty() || !std::filesystem::is_directory(folder, ec)) continue;
+    const std::filesystem::path root = std::filesystem::canonical(folder, ec);
+    if (ec || root.empty()) continue;
     if (std::ranges::mismatch(root, real).in1 == root.end()) return true;
   }
   return false;
