@@ -3,6 +3,9 @@
 #include <gtest/gtest.h>
 #include <signal.h>
 #include <sqlite3.h>
+#include <fcntl.h>
+#include <sys/file.h>
+#include <sys/stat.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
@@ -18,6 +21,7 @@
 
 #include "fmloc/error.hpp"
 #include "fmloc/files.hpp"
+#include "map/answer_cache.hpp"
 #include "map/sqlite.hpp"
 #include "test_support.hpp"
 
@@ -643,8 +647,11 @@ TEST(MapStoreTest, InterruptedWriteIsRolledBack) {
   ASSERT_TRUE(fs::exists(journal));
   ASSERT_NE(read_file(sample.file), bytes) << "the transaction did not reach the file";
 
-  expect_mentions(error_of([&] { MapStore::open(sample.file, MapStore::Mode::ReadOnly); }),
-                  sample.file.string() + ": an interrupted write left a journal to roll back");
+  const std::string refused = error_of([&] { MapStore::open(sample.file, MapStore::Mode::ReadOnly); });
+  expect_mentions(refused, sample.file.string() + ": an interrupted write left a journal to roll back");
+  // The message names a command that recovers the map: sqlite3 FILE 'PRAGMA quick_check' opens it
+  // for writing and reads it, which rolls the journal back (as the writable open below does).
+  expect_mentions(refused, "roll it back with: sqlite3 " + sample.file.string() + " 'PRAGMA quick_check'");
   {
     MapStore store = MapStore::open(sample.file, MapStore::Mode::ReadWrite);
     const std::vector<StoredFrame> frames = store.frames();
@@ -655,6 +662,120 @@ TEST(MapStoreTest, InterruptedWriteIsRolledBack) {
   }
   EXPECT_FALSE(fs::exists(journal));
   EXPECT_EQ(MapStore::open(sample.file, MapStore::Mode::ReadOnly).frames().size(), 3u);
+}
+
+// A map in WAL mode makes every reader write MAP-wal and MAP-shm beside it (and fail where it may
+// not write): it is refused before SQLite opens it, with the command that converts it; so is a
+// map with writes left in a -wal file.
+TEST(MapStoreTest, WalModeMapIsRefusedWithTheCommandThatConvertsIt) {
+  TempDir dir;
+  SampleMap sample(dir / "map.sqlite");
+  {
+    sqlite::Database db(sample.file, SQLITE_OPEN_READWRITE);
+    db.exec("PRAGMA journal_mode=WAL");
+  }
+  ASSERT_FALSE(fs::exists(sample.file.string() + "-wal"));  // a clean close checkpoints and removes it
+  const std::string convert = "convert it with: sqlite3 " + sample.file.string() + " 'PRAGMA journal_mode=DELETE'";
+  for (const auto mode : {MapStore::Mode::ReadOnly, MapStore::Mode::ReadWrite}) {
+    const std::string error = error_of([&] { MapStore::open(sample.file, mode); });
+    expect_mentions(error, sample.file.string() + ": the map is in WAL mode, which fmloc does not open");
+    expect_mentions(error, convert);
+  }
+  EXPECT_FALSE(fs::exists(sample.file.string() + "-wal"));
+  EXPECT_FALSE(fs::exists(sample.file.string() + "-shm"));
+  {
+    sqlite::Database db(sample.file, SQLITE_OPEN_READWRITE);  // what the named command does
+    db.exec("PRAGMA journal_mode=DELETE");
+  }
+  EXPECT_EQ(MapStore::open(sample.file, MapStore::Mode::ReadOnly).frames().size(), 3u);
+
+  // Writes left beside a map in a -wal file (a WAL writer that died, or a copied folder).
+  test::write_bytes(sample.file.string() + "-wal", std::string(4096, '\x01'));
+  const std::string wal = error_of([&] { MapStore::open(sample.file, MapStore::Mode::ReadOnly); });
+  expect_mentions(wal, sample.file.string() + ": " + sample.file.string() + "-wal beside it holds writes");
+  expect_mentions(wal, convert);
+  fs::remove(sample.file.string() + "-wal");
+  test::write_bytes(sample.file.string() + "-wal", "");  // an empty one holds nothing
+  EXPECT_EQ(MapStore::open(sample.file, MapStore::Mode::ReadOnly).frames().size(), 3u);
+}
+
+// The lock file is created 0666 for the umask to decide, as the map beside it is.
+TEST(MapStoreTest, LockFileIsCreatedForTheUmaskToDecide) {
+  TempDir dir;
+  const mode_t old = ::umask(0002);
+  {
+    const MapWriterLock lock(dir / "map.sqlite");
+    struct stat st {};
+    ASSERT_EQ(::stat((dir / "map.sqlite.lock").c_str(), &st), 0);
+    EXPECT_EQ(st.st_mode & 0777, 0664u);
+  }
+  ::umask(old);
+}
+
+// A lock file this user cannot open for writing (another user's, 0644) says whose it is and
+// whether a process holds it. As root the check runs as nobody in a child process.
+TEST(MapStoreTest, LockThatCannotBeOpenedSaysWhoseItIsAndWhetherItIsHeld) {
+  TempDir dir;
+  ASSERT_EQ(::chmod(dir.path().c_str(), 0777), 0);
+  const fs::path map = dir / "map.sqlite", lock = dir / "map.sqlite.lock";
+  test::write_bytes(lock, "4242\n");
+  ASSERT_EQ(::chmod(lock.c_str(), 0444), 0);
+  const auto error_as_other_user = [&] {
+    int out[2];
+    if (::pipe(out) != 0) return std::string("pipe failed");
+    const pid_t pid = ::fork();
+    if (pid == 0) {
+      ::close(out[0]);
+      if (::geteuid() == 0 && ::setuid(65534) != 0) ::_exit(2);
+      const std::string message = error_of([&] { MapWriterLock writer(map); });
+      if (::write(out[1], message.data(), message.size()) < 0) ::_exit(3);
+      ::_exit(0);
+    }
+    ::close(out[1]);
+    std::string message;
+    char buffer[4096];
+    for (ssize_t n; (n = ::read(out[0], buffer, sizeof buffer)) > 0;) message.append(buffer, static_cast<std::size_t>(n));
+    ::close(out[0]);
+    int status = 0;
+    ::waitpid(pid, &status, 0);
+    return message;
+  };
+  struct stat st {};
+  ASSERT_EQ(::stat(lock.c_str(), &st), 0);
+  const std::string owner = "the lock file belongs to uid " + std::to_string(st.st_uid);
+  std::string stale = error_as_other_user();
+  expect_mentions(stale, map.string() + ": cannot open the map's lock file " + lock.string() + ": Permission denied");
+  expect_mentions(stale, owner);
+  expect_mentions(stale, "no process holds it: it is stale");
+  {
+    const int fd = ::open(lock.c_str(), O_RDONLY);
+    ASSERT_GE(fd, 0);
+    ASSERT_EQ(::flock(fd, LOCK_EX), 0);
+    const std::string held = error_as_other_user();
+    expect_mentions(held, owner);
+    expect_mentions(held, "process 4242 holds it");
+    ::close(fd);
+  }
+}
+
+// An answer cache keeps no entry larger than a server's answer can be (64 MiB): 200 MB of cached
+// answers once took 2.5 GB to read. A cache file from elsewhere with one is refused naming it.
+TEST(AnswerCacheTest, EntriesPastTheServerAnswerCapAreNotKept) {
+  TempDir dir;
+  const fs::path file = dir / "answers.sqlite";
+  const std::string fits(1000, 'a'), past((std::size_t{64} << 20) + 1, 'b');
+  {
+    SqliteAnswerCache cache(file);
+    cache.put("small", fits);
+    cache.put("huge", past);
+    EXPECT_EQ(cache.get("small"), fits);
+    EXPECT_EQ(cache.get("huge"), std::nullopt);
+  }
+  EXPECT_LT(fs::file_size(file), std::uintmax_t{1} << 20);
+  test::run_sql(file, "INSERT INTO answers (key, answer) VALUES ('planted', CAST(zeroblob(67108865) AS TEXT))");
+  SqliteAnswerCache cache(file);
+  expect_mentions(error_of([&] { cache.get("planted"); }), file.string() + ": a cached answer of 67108865 bytes");
+  EXPECT_EQ(cache.get("small"), fits);
 }
 
 TEST(MapStoreTest, ReadOnlyStoreIsSharedByThreads) {

@@ -3,6 +3,7 @@
 #include <fcntl.h>
 #include <fmt/format.h>
 #include <sqlite3.h>
+#include <pwd.h>
 #include <sys/file.h>
 #include <sys/stat.h>
 #include <unistd.h>
@@ -24,6 +25,7 @@
 #include "fmloc/error.hpp"
 #include "io/json.hpp"
 #include "io/text.hpp"
+#include "io/regular_file.hpp"
 #include "map/sqlite.hpp"
 
 namespace fmloc {
@@ -351,22 +353,61 @@ void bind_frame(Statement& statement, int position, const MapFrame& frame) {
 
 }  // namespace
 
+namespace {
+
+// The process id a writer noted in its lock file, "unknown" when there is none.
+std::string lock_holder(int fd) {
+  char holder[32] = {};
+  const ssize_t n = ::pread(fd, holder, sizeof holder - 1, 0);
+  std::string pid(holder, n > 0 ? static_cast<std::size_t>(n) : 0);
+  while (!pid.empty() && (pid.back() == '\n' || pid.back() == ' ')) pid.pop_back();
+  return pid.empty() ? "unknown" : pid;
+}
+
+// Why a lock file this process cannot open for writing is in the way: whose it is and whether a
+// process holds it (a read-only descriptor can still ask flock), so that the user knows whom to ask
+// or that it is stale and may go.
+std::string lock_owner_text(const std::filesystem::path& lock) {
+  struct stat st {};
+  if (::lstat(lock.c_str(), &st) != 0) return "";
+  std::string owner = fmt::format("uid {}", st.st_uid);
+  std::vector<char> buffer(16384);
+  struct passwd entry {};
+  struct passwd* found = nullptr;
+  if (::getpwuid_r(st.st_uid, &entry, buffer.data(), buffer.size(), &found) == 0 && found)
+    owner += fmt::format(" ({})", printable(found->pw_name));
+  std::string held = "whether a process holds it is unknown (it cannot be read either)";
+  const int fd = ::open(lock.c_str(), O_RDONLY | O_NOFOLLOW | O_NONBLOCK | O_CLOEXEC);
+  if (fd >= 0) {
+    if (::flock(fd, LOCK_EX | LOCK_NB) != 0 && errno == EWOULDBLOCK) {
+      held = fmt::format("process {} holds it: another fmloc is writing this map; wait for it to finish",
+                         printable(lock_holder(fd)));
+    } else {
+      held = "no process holds it: it is stale, left by a writer that ended; its owner may remove it";
+    }
+    ::close(fd);  // drops the lock this test may have taken
+  }
+  return fmt::format("; the lock file belongs to {} and {}", owner, held);
+}
+
+}  // namespace
+
 // The lock file exists only while a writer holds it: the holder removes it before it lets go,
 // and a newcomer that locked a file already removed (it opened the file just before) tries again.
 MapWriterLock::MapWriterLock(const std::filesystem::path& map) : map_(map), path_(map.string() + ".lock") {
   for (int attempt = 0; fd_ < 0; ++attempt) {
-    const int fd = ::open(path_.c_str(), O_RDWR | O_CREAT | O_CLOEXEC | O_NOFOLLOW, 0644);
-    if (fd < 0)
-      throw Error(fmt::format("{}: cannot open the map's lock file {}: {}", map.string(), path_.string(),
-                              std::strerror(errno)));
+    // 0666: the umask decides who else may take the lock, as for the map beside it.
+    const int fd = ::open(path_.c_str(), O_RDWR | O_CREAT | O_CLOEXEC | O_NOFOLLOW | O_NONBLOCK, 0666);
+    if (fd < 0) {
+      const int err = errno;
+      throw Error(fmt::format("{}: cannot open the map's lock file {}: {}{}", map.string(), path_.string(),
+                              std::strerror(err), lock_owner_text(path_)));
+    }
     if (::flock(fd, LOCK_EX | LOCK_NB) != 0) {
-      char holder[32] = {};
-      const ssize_t n = ::pread(fd, holder, sizeof holder - 1, 0);
+      const std::string pid = lock_holder(fd);
       ::close(fd);
-      std::string pid(holder, n > 0 ? static_cast<std::size_t>(n) : 0);
-      while (!pid.empty() && (pid.back() == '\n' || pid.back() == ' ')) pid.pop_back();
       throw Error(fmt::format("{}: another fmloc is writing this map (process {}, lock {}); wait for it to finish",
-                              map.string(), pid.empty() ? "unknown" : pid, path_.string()));
+                              map.string(), pid, path_.string()));
     }
     struct stat locked {}, named {};
     if (::fstat(fd, &locked) == 0 && ::stat(path_.c_str(), &named) == 0 && locked.st_dev == named.st_dev &&
@@ -444,10 +485,39 @@ MapStore::~MapStore() = default;
 MapStore::MapStore(MapStore&&) noexcept = default;
 MapStore& MapStore::operator=(MapStore&&) noexcept = default;
 
+namespace {
+
+// Refuses a map in WAL mode, or with a non-empty -wal file beside it, before SQLite opens it: a
+// reader of such a map creates MAP-wal and MAP-shm beside it (opening would write), and fails in
+// a folder it may not write. Also a FIFO or a device named as the map is refused here, not waited on.
+void refuse_wal(const std::filesystem::path& file) {
+  std::uint64_t size = 0;
+  const int fd = open_regular_file(file, size);
+  unsigned char header[100] = {};
+  const ssize_t n = ::pread(fd, header, sizeof header, 0);
+  ::close(fd);
+  const std::string convert =
+      fmt::format("convert it with: sqlite3 {} 'PRAGMA journal_mode=DELETE'", shell_word(file.string()));
+  // Bytes 18 and 19 of an SQLite file: its write and read format versions, 2 for WAL.
+  if (n == static_cast<ssize_t>(sizeof header) && std::memcmp(header, "SQLite format 3", 16) == 0 &&
+      (header[18] == 2 || header[19] == 2))
+    throw Error(fmt::format("{}: the map is in WAL mode, which fmloc does not open (a reader would write files "
+                            "beside it); {}",
+                            file.string(), convert));
+  std::error_code ec;
+  const std::filesystem::path wal = file.string() + "-wal";
+  if (const std::uintmax_t wal_size = std::filesystem::file_size(wal, ec); !ec && wal_size > 0)
+    throw Error(fmt::format("{}: {} beside it holds writes of a WAL-mode database, which fmloc does not open; {}",
+                            file.string(), wal.string(), convert));
+}
+
+}  // namespace
+
 MapStore MapStore::open(const std::filesystem::path& file, Mode mode) {
   if (mode == Mode::ReadWrite) return open(MapWriterLock(file));
   std::error_code ec;
   if (!std::filesystem::exists(file, ec)) throw Error(fmt::format("{}: no such map file", file.string()));
+  refuse_wal(file);
   // The store's own mutex already serializes calls; FULLMUTEX keeps the connection safe regardless.
   Database db(file, SQLITE_OPEN_FULLMUTEX | SQLITE_OPEN_READONLY);
   check_or_create_schema(db, false);
@@ -455,6 +525,8 @@ MapStore MapStore::open(const std::filesystem::path& file, Mode mode) {
 }
 
 MapStore MapStore::open(MapWriterLock writer) {
+  std::error_code ec;
+  if (std::filesystem::exists(writer.map(), ec)) refuse_wal(writer.map());
   Database db(writer.map(), SQLITE_OPEN_FULLMUTEX | SQLITE_OPEN_READWRITE | SQLITE_OPEN_CREATE);
   db.exec("PRAGMA synchronous = FULL");  // a commit is on disk before it returns
   check_or_create_schema(db, true);

@@ -6,6 +6,8 @@
 #include <cstring>
 #include <utility>
 
+#include "io/text.hpp"
+
 namespace fmloc::sqlite {
 
 namespace {
@@ -54,7 +56,9 @@ void Database::throw_last_error() const {
   // A read-only connection cannot roll back the journal an interrupted writer left; SQLite's own
   // message for that ("attempt to write a readonly database") would mislead.
   if (sqlite3_extended_errcode(db_) == SQLITE_READONLY_ROLLBACK) {
-    throw error("an interrupted write left a journal to roll back; open the file for writing once to recover it");
+    throw error(fmt::format("an interrupted write left a journal to roll back; roll it back with: sqlite3 {} "
+                            "'PRAGMA quick_check' (or any fmloc command that writes the map)",
+                            shell_word(file_.string())));
   }
   // A full disk, a file-size limit: SQLite says "disk I/O error"; the system may say which.
   const int code = sqlite3_errcode(db_) & 0xff;  // the primary code of an extended one
