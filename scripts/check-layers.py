@@ -15,7 +15,7 @@ import sys
 LAYERS = ["io", "image", "clip", "sequence", "features", "descriptor", "match", "llm", "map", "hub",
           "localize", "filter", "align", "landmarks", "eval", "report", "api", "cli"]
 PUBLIC = {  # public header -> the layer it belongs to
-    "error.hpp": "io", "pose.hpp": "io", "log.hpp": "io", "files.hpp": "io", "version.hpp": "io",
+    "error.hpp": "io", "pose.hpp": "io", "log.hpp": "io", "files.hpp": "io", "version.hpp": "io", "progress.hpp": "io",
     "image.hpp": "image", "clip_geometry.hpp": "clip", "clip.hpp": "clip", "sequence.hpp": "sequence",
     "prompts.hpp": "descriptor", "landmark_filter.hpp": "descriptor", "map_build_profile.hpp": "map",
     "results.hpp": "localize", "hub.hpp": "hub",

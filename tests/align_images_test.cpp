@@ -6,7 +6,9 @@
 // the corner of a room. Then automatic pairs and the whole alignment, through the API and fmloc align.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
+#include <iterator>
 #include <numbers>
 #include <random>
 
@@ -16,6 +18,7 @@
 #include <opencv2/imgproc.hpp>
 
 #include "fmloc/align.hpp"
+#include "fmloc/error.hpp"
 #include "fmloc/files.hpp"
 #include "fmloc/sequence.hpp"
 #include "test_support.hpp"
@@ -183,6 +186,41 @@ struct Places {
     return {d, angle};
   }
 };
+
+// The pair search reports its two steps through AlignOptions::on_progress, as the rest of the
+// library does, and a false from it (Ctrl-C in the command line) stops the search with Cancelled.
+TEST(AlignImages, PairSearchReportsProgressAndStopsWhenAsked) {
+  const Places places(0.4);
+  const int images = int(places.reference.frames.size() + places.query.frames.size());
+  const int queries = int(places.query.frames.size());
+  std::vector<Progress> seen;
+  AlignOptions options{.intrinsics = kCamera, .similarity = true};
+  options.on_progress = [&](const Progress& p) {
+    seen.push_back(p);
+    return true;
+  };
+  const std::vector<AlignPair> with_progress = find_align_pairs(places.reference, places.query, options);
+  ASSERT_FALSE(seen.empty());
+  EXPECT_EQ(seen.front().step, Progress::Step::LocalFeatures);
+  EXPECT_EQ(seen.back().step, Progress::Step::Verify);
+  EXPECT_EQ(seen.back().done, queries);
+  EXPECT_EQ(seen.back().total, queries);
+  const auto features_done = std::ranges::find_if(seen, [](const Progress& p) { return p.step == Progress::Step::Verify; });
+  ASSERT_NE(features_done, seen.begin());
+  EXPECT_EQ(std::prev(features_done)->done, images);
+  EXPECT_EQ(std::prev(features_done)->total, images);
+  const std::vector<AlignPair> without = find_align_pairs(places.reference, places.query, {.intrinsics = kCamera});
+  ASSERT_EQ(with_progress.size(), without.size());
+  for (std::size_t i = 0; i < without.size(); ++i) {
+    EXPECT_EQ(with_progress[i].query, without[i].query);
+    EXPECT_EQ(with_progress[i].reference, without[i].reference);
+  }
+
+  int calls = 0;
+  options.on_progress = [&](const Progress&) { return ++calls < 1; };  // stop at the first report
+  EXPECT_THROW(find_align_pairs(places.reference, places.query, options), Cancelled);
+  EXPECT_EQ(calls, 1);
+}
 
 TEST(AlignImages, FindsPairsAndAlignsFromTheImagesAlone) {
   const Places places(0.4);

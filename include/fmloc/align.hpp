@@ -26,6 +26,7 @@
 
 #include "fmloc/image.hpp"
 #include "fmloc/pose.hpp"
+#include "fmloc/progress.hpp"
 #include "fmloc/sequence.hpp"
 
 namespace fmloc {
@@ -59,6 +60,10 @@ struct AlignOptions {
   // it has this many local-feature inliers.
   int min_inliers = 30;
   int query_stride = 1;  // find_align_pairs: only every query_stride-th query frame (1: all)
+  // find_align_pairs reports its feature extraction (Progress::Step::LocalFeatures, every image of
+  // both recordings) and its search (Step::Verify, the query images) here; false stops it with
+  // fmloc::Cancelled.
+  ProgressCallback on_progress;
 };
 
 // The relative pose of the query camera in the reference camera's frame from two images (the

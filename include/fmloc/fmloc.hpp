@@ -41,6 +41,7 @@
 #include "fmloc/error.hpp"
 #include "fmloc/image.hpp"
 #include "fmloc/landmark_filter.hpp"
+#include "fmloc/progress.hpp"
 #include "fmloc/log.hpp"
 #include "fmloc/map_build_profile.hpp"
 #include "fmloc/pose.hpp"
@@ -66,21 +67,7 @@ std::vector<std::string> default_room_labels();
 
 // ---- Progress ----------------------------------------------------------------------------------
 
-// What long work reports as it goes.
-struct Progress {
-  enum class Step {
-    Build,          // map build: frames described (and given local features)
-    Describe,       // query frames encoded and described
-    LocalFeatures,  // query frames' local features extracted
-    Verify,         // query frames' candidates verified with local features
-  };
-  Step step;
-  int done = 0, total = 0;  // frames
-  int processed = 0;        // frames this call worked on (a resumed build skips some), for a rate
-  double seconds = 0;       // since the step began
-};
-// Returns false to stop the work: the call then throws fmloc::Cancelled.
-using ProgressCallback = std::function<bool(const Progress&)>;
+// Progress and ProgressCallback: fmloc/progress.hpp (align.hpp reports through them too).
 
 // ---- Building a map ----------------------------------------------------------------------------
 

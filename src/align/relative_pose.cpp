@@ -3,8 +3,10 @@
 #include <fmt/format.h>
 
 #include <algorithm>
+#include <chrono>
 #include <cmath>
 #include <opencv2/calib3d.hpp>
+#include <span>
 #include <vector>
 
 #include "align/rotations.hpp"
@@ -22,6 +24,25 @@ namespace {
 constexpr double kEssentialThresholdFeaturePx = 1.0;
 constexpr double kEssentialConfidence = 0.999;
 constexpr int kEssentialIterations = 2000;
+
+// task(0) ... task(count - 1) on the threads, a few per thread at a time with a report to
+// options.on_progress after each few (all at once without a callback); the callback's false stops
+// the work with fmloc::Cancelled, unless it came with the last report of the last step.
+template <typename Task>
+void parallel_with_progress(int count, Progress::Step step, const char* what, bool last_step,
+                            const AlignOptions& options, const Task& task) {
+  const auto start = std::chrono::steady_clock::now();
+  const int piece = options.on_progress ? std::max(1, omp_get_max_threads()) : std::max(1, count);
+  for (int first = 0; first < count; first += piece) {
+    const int n = std::min(piece, count - first);
+    parallel_for(n, [&](int i) { task(first + i); });
+    if (!options.on_progress) continue;
+    const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+    const int done = first + n;
+    if (!options.on_progress(Progress{step, done, count, done, seconds}) && (done < count || !last_step))
+      throw Cancelled(fmt::format("align: the pair search stopped after {} of {} {}", done, count, what));
+  }
+}
 
 }  // namespace
 
@@ -84,19 +105,21 @@ std::vector<AlignPair> find_align_pairs(const Sequence& reference, const Sequenc
     throw Error(fmt::format("AlignOptions::min_inliers must be at least 1, not {}", options.min_inliers));
   std::vector<const Frame*> queries;
   for (std::size_t i = 0; i < query.frames.size(); i += std::size_t(options.query_stride)) queries.push_back(&query.frames[i]);
-  const auto features_of = [](const std::vector<const Frame*>& frames) {
-    std::vector<LocalFeatures> features(frames.size());
-    parallel_for(int(frames.size()), [&](int i) {
-      features[i] = extract_local_features(decode_image_file(frames[i]->image), LocalFeatureOptions{});
-    });
-    return features;
-  };
   std::vector<const Frame*> references;
   for (const Frame& f : reference.frames) references.push_back(&f);
-  const std::vector<LocalFeatures> reference_features = features_of(references), query_features = features_of(queries);
+  // The references' features, then the queries'.
+  std::vector<const Frame*> images = references;
+  images.insert(images.end(), queries.begin(), queries.end());
+  std::vector<LocalFeatures> features(images.size());
+  parallel_with_progress(int(images.size()), Progress::Step::LocalFeatures, "images (their features)", false, options, [&](int i) {
+    features[i] = extract_local_features(decode_image_file(images[i]->image), LocalFeatureOptions{});
+  });
+  const std::span<const LocalFeatures> reference_features(features.data(), references.size()),
+      query_features(features.data() + references.size(), queries.size());
   // Each query's best reference: the most inliers, the first of equals.
   std::vector<int> best(queries.size(), -1), best_inliers(queries.size(), 0);
-  parallel_for(int(queries.size()), [&](int i) {
+  parallel_with_progress(int(queries.size()), Progress::Step::Verify, "query images (each against every reference)", true,
+                         options, [&](int i) {
     for (std::size_t j = 0; j < references.size(); ++j) {
       const int inliers = local_feature_score(query_features[i], reference_features[j], LocalFeatureOptions{});
       if (inliers > best_inliers[i]) {

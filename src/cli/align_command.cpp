@@ -10,6 +10,7 @@
 #include "cli/args.hpp"
 #include "cli/command_options.hpp"
 #include "cli/commands.hpp"
+#include "cli/progress.hpp"
 #include "fmloc/align.hpp"
 #include "fmloc/error.hpp"
 #include "fmloc/files.hpp"
@@ -96,6 +97,7 @@ int run_align(const std::vector<std::string>& argv) {
   options.min_inliers = args.positive_int("min-inliers", options.min_inliers);
   options.query_stride = args.positive_int("query-stride", options.query_stride);
   if (const auto k = args.last("intrinsics")) options.intrinsics = parse_intrinsics(*k);
+  options.on_progress = progress_lines("align");
   // Image pairs (automatic ones always) read the images; given relative poses need none.
   const bool needs_images = !pairs_file || options.intrinsics;
   const Sequence reference =
