@@ -12,11 +12,15 @@
 
 namespace fmloc {
 
+// The most a server's answer may be (after decompression), and so the most an answer cache keeps
+// per entry (map/answer_cache.hpp): 64 MiB.
+inline constexpr std::uint64_t kMaxServerAnswerBytes = std::uint64_t{64} << 20;
+
 struct HttpOptions {
   double connect_timeout_s = 10;
   double read_timeout_s = 120;     // no byte of the answer for this long fails it (not retried: it would be as slow again)
   double deadline_s = 300;         // the whole request, answer included (0: none)
-  std::uint64_t max_answer_bytes = 64 << 20;  // an answer larger than this (after decompression) fails
+  std::uint64_t max_answer_bytes = kMaxServerAnswerBytes;  // an answer larger than this (after decompression) fails
   int max_retries = 5;             // retries after 429, 5xx and lost connections
   double initial_backoff_s = 0.5;  // the first wait, doubled for each retry
   double max_backoff_s = 30;       // cap on every wait, a server's Retry-After included

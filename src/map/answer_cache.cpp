@@ -1,5 +1,6 @@
 #include "map/answer_cache.hpp"
 
+#include <fmt/format.h>
 #include <sqlite3.h>
 
 #include <system_error>
@@ -54,10 +55,17 @@ std::optional<std::string> SqliteAnswerCache::get(const std::string& key) {
   sqlite::Statement select(db_, "SELECT answer FROM answers WHERE key = ?1");
   select.bind_text(1, key);
   if (!select.step()) return std::nullopt;
+  // A cache file from anyone: an entry past the servers' cap is not copied and parsed.
+  if (const std::size_t bytes = select.column_blob(0).size(); bytes > kMaxServerAnswerBytes)
+    throw db_.error(fmt::format("a cached answer of {} bytes, more than the {} MiB of a server's answer; remove the "
+                                "file (it is only a cache)",
+                                bytes, kMaxServerAnswerBytes >> 20));
   return select.column_text(0);
 }
 
 void SqliteAnswerCache::put(const std::string& key, const std::string& value) {
+  // Never kept: what no server answer can be would only grow the file (the run uses it all the same).
+  if (key.size() + value.size() > kMaxServerAnswerBytes) return;
   const std::lock_guard lock(mutex_);
   sqlite::Statement insert(db_, "INSERT OR REPLACE INTO answers (key, answer) VALUES (?1, ?2)");
   insert.bind_text(1, key).bind_text(2, value);

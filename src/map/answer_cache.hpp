@@ -25,7 +25,9 @@ class MemoryAnswerCache : public AnswerCache {
   std::map<std::string, std::string> answers_;
 };
 
-// An SQLite file with one table of answers, created (with its folder) when missing.
+// An SQLite file with one table of answers, created (with its folder) when missing. An entry is
+// at most kMaxServerAnswerBytes (key and answer): put skips a bigger one, get refuses one with an
+// error naming the file.
 class SqliteAnswerCache : public AnswerCache {
  public:
   // Throws fmloc::Error naming the file when it cannot be opened or created, or is not such a cache.
