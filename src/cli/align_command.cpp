@@ -10,6 +10,7 @@
 #include "cli/args.hpp"
 #include "cli/command_options.hpp"
 #include "cli/commands.hpp"
+#include "cli/progress.hpp"
 #include "fmloc/align.hpp"
 #include "fmloc/error.hpp"
 #include "fmloc/files.hpp"
@@ -86,6 +87,7 @@ int run_align(const std::vector<std::string>& argv) {
   AlignOptions options;
   apply(args, options);
   if (const auto k = args.last("intrinsics")) options.intrinsics = parse_intrinsics(*k);
+  options.on_progress = progress_lines("align");
   // Image pairs (automatic ones always) read the images; given relative poses need none.
   const bool needs_images = !pairs_file || options.intrinsics;
   const Sequence reference =
