@@ -36,6 +36,9 @@ class CMakeBuild(build_ext):
         configure = [
             "cmake", "-S", str(ROOT), "-B", str(build), "-G", "Ninja", "-DCMAKE_BUILD_TYPE=Release",
             "-DFMLOC_SHARED=OFF", "-DFMLOC_BUILD_TESTS=OFF", "-DFMLOC_BUILD_BENCH=OFF", "-DFMLOC_PYTHON=ON",
+            # The package ships the checked-in stubs (the tests check them against the module), and an
+            # isolated build environment may have no numpy to import the module with.
+            "-DFMLOC_PYTHON_STUBS=OFF",
             f"-DPython_EXECUTABLE={sys.executable}",
         ] + shlex.split(os.environ.get("CMAKE_ARGS", ""))
         subprocess.run(configure, check=True)

@@ -13,9 +13,13 @@ Errors are fmloc.Error (a RuntimeError) with the engine's one-line message. Ever
 releases the GIL, so Python threads localize in parallel.
 """
 
+import ast
+import functools
+import inspect
 import sys
 import time
 
+from . import _fmloc
 from ._fmloc import (
     Cancelled,
     Clip,
@@ -81,4 +85,61 @@ class ProgressBar:
         return None
 
 
-__all__ = [name for name in dir() if not name.startswith("_") and name not in ("sys", "time")]
+def _explicit_parameters(callable_):
+    """The parameters pybind11 declares for a bound callable (the first line of its docstring,
+    "name(a: T, *, b: T = 1, **kwargs) -> R"), without self and **kwargs."""
+    line = (callable_.__doc__ or "").lstrip().splitlines()[0]
+    header = line[line.index("("):].rsplit(" -> ", 1)[0]
+    args = ast.parse(f"def f{header}: pass").body[0].args
+
+    def parameter(arg, kind, default):
+        value = inspect.Parameter.empty if default is None else ast.literal_eval(default)
+        return inspect.Parameter(arg.arg, kind, default=value)
+
+    positional = args.posonlyargs + args.args
+    defaults = [None] * (len(positional) - len(args.defaults)) + list(args.defaults)
+    out = [parameter(a, inspect.Parameter.POSITIONAL_OR_KEYWORD, d) for a, d in zip(positional, defaults)]
+    out += [parameter(a, inspect.Parameter.KEYWORD_ONLY, d) for a, d in zip(args.kwonlyargs, args.kw_defaults)]
+    return [p for p in out if p.name != "self"]
+
+
+def _signature(name):
+    """The inspect.Signature of a bound callable that takes an options table's keywords: its own
+    parameters, then (keyword-only) the table's rows with their defaults, then its own keyword-only
+    parameters with defaults (progress=)."""
+    table, skipped = _fmloc._keywords[name]
+    obj = getattr(_fmloc, name)
+    explicit = _explicit_parameters(obj.__init__ if isinstance(obj, type) else obj)
+    taken = {p.name for p in explicit} | set(skipped)
+    options = [inspect.Parameter(row[0], inspect.Parameter.KEYWORD_ONLY, default=row[1])
+               for row in _fmloc._options(table) if row[0] not in taken]
+    keyword_only = inspect.Parameter.KEYWORD_ONLY
+    first = [p for p in explicit if p.kind != keyword_only or p.default is inspect.Parameter.empty]
+    last = [p for p in explicit if p.kind == keyword_only and p.default is not inspect.Parameter.empty]
+    return inspect.Signature(first + options + last)
+
+
+def _with_signature(name):
+    """The bound callable `name` with its signature: a class gets __signature__ itself, a function
+    a wrapper that has it (pybind11's functions take no attributes)."""
+    obj = getattr(_fmloc, name)
+    signature = _signature(name)
+    if isinstance(obj, type):
+        obj.__signature__ = signature
+        return obj
+
+    @functools.wraps(obj)
+    def call(*args, **kwargs):
+        return obj(*args, **kwargs)
+
+    call.__signature__ = signature
+    call.__module__ = __name__
+    return call
+
+
+for _name in _fmloc._keywords:
+    globals()[_name] = _with_signature(_name)
+del _name
+
+__all__ = [name for name in dir()
+           if not name.startswith("_") and name not in ("ast", "functools", "inspect", "sys", "time")]

@@ -1,5 +1,7 @@
 # Type stubs of the fmloc package, for editors and type checkers. The docstrings are in the
-# module itself (help(fmloc.Localizer)).
+# module itself (help(fmloc.Localizer)). The parameters between "# <options NAME>" and
+# "# </options>" are the options tables' keywords, written by python/stubgen.py from the module
+# (PYTHONPATH=build/python python3 python/stubgen.py python/fmloc/__init__.pyi); the rest is by hand.
 import os
 from typing import Callable, Dict, List, Literal, Optional, Sequence as Seq, Tuple, Union
 
@@ -47,8 +49,12 @@ class Frames:
     def __len__(self) -> int: ...
 
 class Clip:
-    def __init__(self, model: str, threads: int = 0, *, batch_size: int = 16, layout: Layout = "auto",
-                 max_image_pixels: int = 89478485, precision: Precision = "fp32") -> None: ...
+    def __init__(self, model: str, threads: int = 0, *,
+                 # <options Clip>
+                 layout: Literal["auto", "hf", "open_clip"] = "auto", batch_size: int = 16,
+                 max_image_pixels: int = 89478485, precision: Literal["fp32", "bf16"] = "fp32",
+                 # </options>
+                 ) -> None: ...
     def encode_images(self, images: Union[Image, Images], format: Format = "RGB",
                       normalize: bool = False) -> npt.NDArray[np.float32]: ...
     def encode_texts(self, texts: Union[str, Seq[str]], normalize: bool = False) -> npt.NDArray[np.float32]: ...
@@ -76,25 +82,36 @@ class Sequence:
     def has_rooms(self) -> bool: ...
     def __len__(self) -> int: ...
 
-def read_sequence(dir: PathLike, *, require_poses: bool = False, require_image_files: bool = True,
-                  skip_unmatched_tum_frames: bool = False) -> Sequence: ...
+def read_sequence(dir: PathLike, *,
+                  # <options read_sequence>
+                  require_poses: bool = False, skip_unmatched_tum_frames: bool = False,
+                  require_image_files: bool = True,
+                  # </options>
+                  ) -> Sequence: ...
 def default_object_labels() -> List[str]: ...
 def default_room_labels() -> List[str]: ...
 def read_label_file(file: PathLike) -> List[str]: ...
 
-def build_map(sequence: PathLike, out: PathLike, *, model: str, labels: Optional[List[str]] = None,
-              prompt: str = "a photo of a {}", top_k: int = 5,
+def build_map(sequence: PathLike, out: PathLike, *, model: str,
+              # <options build_map>
+              labels: List[str] = [], prompt: str = "a photo of a {}", top_k: int = 5,
               room_prompt: str = "I think I see a {l1}, {l2}, {l3}, {l4}, {l5} here. Therefore, this place is most probably a ",
-              room_labels: Optional[List[str]] = None, room_candidates: int = 5, theta: float = 0.75,
-              llm_url: str = "", llm_model: str = "", llm_api: Literal["completions", "chat"] = "completions",
-              llm_samples: int = 5, llm_temperature: float = 0.7, embedding_url: str = "", embedding_model: str = "",
-              server_deadline_s: float = 300.0, rebuild: bool = False, local_features: bool = True, threads: int = 0,
-              batch_size: int = 16, layout: Layout = "auto", max_image_pixels: int = 89478485,
-              precision: Precision = "fp32", progress: ProgressArg = None) -> Dict[str, object]: ...
-def add_labels(map: PathLike, labels: List[str], *, model: Optional[str] = None, threads: int = 0,
-               batch_size: int = 16, layout: Layout = "auto", max_image_pixels: int = 89478485,
-               labels_source: str = "the added labels", precision: Precision = "fp32",
-               allow_precision_mismatch: bool = False) -> None: ...
+              room_labels: List[str] = [], room_candidates: int = 5, theta: float = 0.75, llm_url: str = "",
+              llm_model: str = "", llm_api: str = "completions", llm_samples: int = 5, llm_temperature: float = 0.7,
+              embedding_url: str = "", embedding_model: str = "", server_deadline_s: float = 300.0,
+              rebuild: bool = False, local_features: bool = True, layout: Literal["auto", "hf", "open_clip"] = "auto",
+              threads: int = 0, batch_size: int = 16, max_image_pixels: int = 89478485,
+              precision: Literal["fp32", "bf16"] = "fp32",
+              # </options>
+              progress: ProgressArg = None) -> Dict[str, object]: ...
+def add_labels(map: PathLike, labels: List[str], *,
+               # <options add_labels>
+               model: Optional[PathLike] = None, allow_precision_mismatch: bool = False,
+               labels_source: str = "the added labels", layout: Literal["auto", "hf", "open_clip"] = "auto",
+               threads: int = 0, batch_size: int = 16, max_image_pixels: int = 89478485,
+               precision: Literal["fp32", "bf16"] = "fp32",
+               # </options>
+               ) -> None: ...
 def map_info(map: PathLike) -> Dict[str, object]: ...
 def export_map(map: PathLike, out: PathLike) -> None: ...
 
@@ -129,17 +146,21 @@ class Localization:
     known: bool
 
 class Localizer:
-    def __init__(self, map: Union[Map, PathLike], *, mode: Mode = "semantic", top_n: int = 5,
-                 min_score: Optional[float] = None, theta: Optional[float] = None, top_k: Optional[int] = None,
-                 landmarks: Optional[List[str]] = None, landmark_rule: LandmarkRule = "intersect",
-                 landmark_empty: LandmarkEmpty = "fallback", local_candidates: int = 20,
+    def __init__(self, map: Union[Map, PathLike], *,
+                 # <options Localizer>
+                 top_n: int = 5, min_score: Optional[float] = None, top_k: Optional[int] = None,
+                 theta: Optional[float] = None, landmarks: List[str] = [],
+                 landmark_rule: Literal["intersect", "restrict"] = "intersect",
+                 landmark_empty: Literal["fallback", "room", "unknown"] = "fallback",
+                 mode: Literal["semantic", "local", "joint", "clip-global"] = "semantic", local_candidates: int = 20,
+                 local_scores_are_distances: bool = False, model: Optional[PathLike] = None,
+                 llm_url: Optional[str] = None, embedding_url: Optional[str] = None, server_deadline_s: float = 300.0,
+                 answer_cache: PathLike = "", allow_precision_mismatch: bool = False,
+                 layout: Literal["auto", "hf", "open_clip"] = "auto", threads: int = 0, batch_size: int = 16,
+                 max_image_pixels: int = 89478485, precision: Literal["fp32", "bf16"] = "fp32",
+                 # </options>
                  local_scores: Union[None, PathLike, npt.NDArray[np.float32]] = None,
-                 local_score_queries: Optional[List[str]] = None, local_scores_are_distances: bool = False,
-                 model: Optional[str] = None, llm_url: Optional[str] = None, embedding_url: Optional[str] = None,
-                 server_deadline_s: float = 300.0, answer_cache: Optional[PathLike] = None, threads: int = 0,
-                 batch_size: int = 16, layout: Layout = "auto", max_image_pixels: int = 89478485,
-                 precision: Precision = "fp32", allow_precision_mismatch: bool = False,
-                 progress: ProgressArg = None) -> None: ...
+                 local_score_queries: Optional[List[str]] = None, progress: ProgressArg = None) -> None: ...
     def localize(self, frame: Image, format: Format = "RGB", name: Optional[str] = None) -> Localization: ...
     def localize_batch(self, frames: Images, format: Format = "RGB",
                        names: Optional[List[str]] = None) -> List[Localization]: ...
@@ -149,8 +170,12 @@ class Localizer:
     def map(self) -> Map: ...
 
 class Trajectory:
-    def __init__(self, localizer: Localizer, *, filter: SequenceFilter = "none", filter_motion_m: float = 1.0,
-                 filter_temperature: Optional[float] = None) -> None: ...
+    def __init__(self, localizer: Localizer, *,
+                 # <options Trajectory>
+                 filter: Literal["none", "hmm", "hmm-smooth"] = "none", filter_motion_m: float = 1.0,
+                 filter_temperature: Optional[float] = None,
+                 # </options>
+                 ) -> None: ...
     @property
     def filter(self) -> SequenceFilter: ...
     def localize(self, frame: Image, format: Format = "RGB", name: Optional[str] = None) -> Localization: ...
@@ -164,28 +189,45 @@ Evaluation = Dict[str, object]
 
 def evaluate(map: Union[Map, PathLike], results: Results, sequence: Union[Sequence, PathLike], *,
              recall_distance: Optional[float] = None, recall_ns: Optional[List[int]] = None) -> Evaluation: ...
-def compare_modes(localizer: Localizer, sequence: Union[Sequence, PathLike], *, online: bool = False,
-                  top_n: Optional[int] = None, recall_distance: Optional[float] = None,
-                  recall_ns: Optional[List[int]] = None, filters: List[SequenceFilter] = [],
-                  filter_motion_m: float = 1.0) -> Dict[str, Evaluation]: ...
+def compare_modes(localizer: Localizer, sequence: Union[Sequence, PathLike], *,
+                  # <options compare_modes>
+                  online: bool = False, top_n: Optional[int] = None,
+                  filters: List[Literal["none", "hmm", "hmm-smooth"]] = [], filter_motion_m: float = 1.0,
+                  # </options>
+                  recall_distance: Optional[float] = None,
+                  recall_ns: Optional[List[int]] = None) -> Dict[str, Evaluation]: ...
 def time_order(sequence: Union[Sequence, PathLike]) -> List[int]: ...
 def align_trajectories(reference: Union[Sequence, PathLike], query: Union[Sequence, PathLike],
                        pairs: Union[PathLike, List[Union[Tuple[str, str], Tuple[str, str, npt.NDArray[np.float64]]]],
                                     None] = None, *,
-                       inlier_distance_m: float = 0.3, inlier_angle_deg: float = 5.0,
-                       intrinsics: Optional[Tuple[float, float, float, float]] = None, similarity: bool = False,
-                       min_inliers: int = 30, query_stride: int = 1) -> Dict[str, object]: ...
+                       # <options align_trajectories>
+                       inlier_distance_m: float = 0.3, inlier_angle_deg: float = 5.0, similarity: bool = False,
+                       min_inliers: int = 30, query_stride: int = 1,
+                       # </options>
+                       intrinsics: Optional[Tuple[float, float, float, float]] = None) -> Dict[str, object]: ...
 def to_markdown(result: Evaluation, title: str = "") -> str: ...
 def comparison_markdown(methods: Dict[str, Evaluation]) -> str: ...
 def recall_comparison_markdown(methods: Dict[str, Evaluation]) -> str: ...
 def write_results_csv(file: PathLike, results: Dict[str, Localization]) -> None: ...
-def learn_landmarks(localizer: Localizer, sequence: Union[Sequence, PathLike], *, search: LandmarkSearch = "leave-one-out",
-                    min_gain: float = 0.1, holdout: float = 0.0) -> Dict[str, object]: ...
-def learn_landmarks_from_map(localizer: Localizer, *, search: LandmarkSearch = "leave-one-out", min_gain: float = 0.1,
-                             holdout: float = 0.0, exclude_radius: float = 2.0) -> Dict[str, object]: ...
+def learn_landmarks(localizer: Localizer, sequence: Union[Sequence, PathLike], *,
+                    # <options learn_landmarks>
+                    search: Literal["leave-one-out", "greedy"] = "leave-one-out", min_gain: float = 0.1,
+                    holdout: float = 0.0,
+                    # </options>
+                    ) -> Dict[str, object]: ...
+def learn_landmarks_from_map(localizer: Localizer, *,
+                             # <options learn_landmarks_from_map>
+                             search: Literal["leave-one-out", "greedy"] = "leave-one-out", min_gain: float = 0.1,
+                             holdout: float = 0.0, exclude_radius: float = 2.0,
+                             # </options>
+                             ) -> Dict[str, object]: ...
 def test_landmarks(localizer: Localizer, sequence: Union[Sequence, PathLike], landmarks: List[str]) -> Dict[str, object]: ...
 def read_landmark_file(file: PathLike) -> Tuple[List[str], LandmarkRule]: ...
-def suggest_labels(*, llm_url: str, llm_model: str, llm_api: Literal["completions", "chat"] = "completions",
-                   llm_samples: int = 5, llm_temperature: float = 0.7, rooms: List[str] = [], per_room: int = 10,
-                   prompt: str = ..., known_labels: List[str] = [], answer_cache: Optional[PathLike] = None,
-                   server_deadline_s: float = 300.0) -> Dict[str, object]: ...
+def suggest_labels(*, llm_url: str, llm_model: str,
+                   # <options suggest_labels>
+                   llm_api: str = "completions", llm_samples: int = 5, llm_temperature: float = 0.7,
+                   rooms: List[str] = [], per_room: int = 10,
+                   prompt: str = "List {n} static, distinctive objects that are typically found in a {room} and identify it: fixed furniture, appliances, fixtures and signs, not people and not small items that are carried around. Answer with the object names only, separated by commas.",
+                   known_labels: List[str] = [], answer_cache: PathLike = "", server_deadline_s: float = 300.0,
+                   # </options>
+                   ) -> Dict[str, object]: ...

@@ -2,8 +2,10 @@
 
 #include <fmt/format.h>
 
+#include <climits>
 #include <filesystem>
 
+#include "common.hpp"
 #include "fmloc/error.hpp"
 
 namespace fmloc::python {
@@ -25,10 +27,6 @@ std::string shape_text(const py::array& a) {
 
 bool is_path(const py::handle& h) { return py::isinstance<py::str>(h) || py::hasattr(h, "__fspath__"); }
 
-std::filesystem::path as_path(const py::handle& h) {
-  return std::filesystem::path(py::str(py::module_::import("os").attr("fspath")(h)).cast<std::string>());
-}
-
 // The pixels of an HxW or HxWxC uint8 array whose rows are axis `axis` (1 for an image of a batch,
 // `offset` bytes into the array).
 ImageView view_of(const py::array& a, PixelFormat format, py::ssize_t offset, int axis) {
@@ -44,6 +42,12 @@ ImageView view_of(const py::array& a, PixelFormat format, py::ssize_t offset, in
                                                            : "GRAY"));
   const py::ssize_t height = a.shape(axis), width = a.shape(axis + 1);
   if (height < 1 || width < 1) throw Error(fmt::format("an image array of shape {} has no pixels", shape_text(a)));
+  // ImageView's sides are ints: a larger side (a sparse memmap) would wrap around.
+  if (height > INT_MAX || width > INT_MAX)
+    throw Error(fmt::format("an image array of shape {} has {} pixels, more than max_image_pixels allows (and "
+                            "sides of at most {} pixels)",
+                            shape_text(a), static_cast<unsigned long long>(height) * static_cast<unsigned long long>(width),
+                            INT_MAX));
   const py::ssize_t pixel_stride = a.strides(axis + 1);
   const bool channels_packed = a.ndim() - axis == 2 || a.strides(axis + 2) == 1;
   if (pixel_stride != channels || !channels_packed || a.strides(axis) < width * channels)
@@ -59,11 +63,21 @@ ImageView view_of(const py::array& a, PixelFormat format, py::ssize_t offset, in
   return view;
 }
 
+// What makes a dtype other than plain uint8, in words: its name, or what it adds to uint8.
+std::string dtype_text(const py::dtype& dtype) {
+  const auto name = dtype.attr("__str__")().cast<std::string>();
+  if (name != "uint8") return name;
+  const py::object metadata = dtype.attr("metadata");
+  if (!metadata.is_none())
+    return fmt::format("uint8 with metadata {} (pass image.view(numpy.uint8))", py::repr(py::dict(metadata)).cast<std::string>());
+  return py::repr(dtype).cast<std::string>();
+}
+
 py::array uint8_array(const py::handle& h) {
   const py::array a = py::reinterpret_borrow<py::array>(h);
   if (!a.dtype().is(py::dtype::of<std::uint8_t>()))
-    throw Error(fmt::format("an image array must have dtype uint8, not {} (shape {})",
-                            py::str(a.dtype()).cast<std::string>(), shape_text(a)));
+    throw Error(fmt::format("an image array must have dtype uint8, not {} (shape {})", dtype_text(a.dtype()),
+                            shape_text(a)));
   return a;
 }
 
@@ -72,7 +86,9 @@ void append(ImageBatch& batch, const py::handle& image, PixelFormat format, std:
     const std::filesystem::path file = as_path(image);
     batch.inputs.emplace_back(file, name.empty() ? file.filename().string() : std::move(name));
   } else if (py::isinstance<py::bytes>(image) || py::isinstance<py::bytearray>(image)) {
-    const py::bytes bytes(py::reinterpret_borrow<py::object>(image));  // a bytearray is copied once
+    // A bytearray is copied once, into bytes.
+    const auto bytes = py::reinterpret_steal<py::bytes>(PyBytes_FromObject(image.ptr()));
+    if (!bytes) throw py::error_already_set();
     const std::string_view data(PyBytes_AS_STRING(bytes.ptr()), static_cast<std::size_t>(PyBytes_GET_SIZE(bytes.ptr())));
     batch.inputs.push_back(ImageInput::encoded({reinterpret_cast<const std::uint8_t*>(data.data()), data.size()},
                                                name.empty() ? "frame" : std::move(name)));

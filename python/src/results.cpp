@@ -3,44 +3,182 @@
 #include <pybind11/stl.h>
 
 #include <cmath>
+#include <functional>
 #include <limits>
 
 namespace fmloc::python {
 namespace {
 
-py::object number_or_none(double value) { return std::isnan(value) ? py::none() : py::object(py::float_(value)); }
-double number_of(const py::handle& value) {
-  return value.is_none() ? std::numeric_limits<double>::quiet_NaN() : value.cast<double>();
+// ---- One table of keys per result struct -------------------------------------------------------
+
+// A key of a result's dict: its name, its value, and (for dicts Python hands back, evaluate()'s)
+// how the field is read from it.
+template <class T>
+struct Key {
+  const char* name;
+  std::function<py::object(const T&)> get;
+  std::function<void(T&, const py::handle&)> set = nullptr;
+};
+
+// A field as pybind11 converts it, both ways.
+template <class T, class V>
+Key<T> key(const char* name, V T::*member) {
+  return {name, [member](const T& t) { return py::cast(t.*member); },
+          [member](T& t, const py::handle& h) { t.*member = h.cast<V>(); }};
+}
+// NaN (not measured) is None.
+template <class T>
+Key<T> number(const char* name, double T::*member) {
+  return {name, [member](const T& t) { return std::isnan(t.*member) ? py::none() : py::object(py::float_(t.*member)); },
+          [member](T& t, const py::handle& h) {
+            t.*member = h.is_none() ? std::numeric_limits<double>::quiet_NaN() : h.cast<double>();
+          }};
+}
+// Anything else: a value computed from the struct.
+template <class T, class F>
+Key<T> computed(const char* name, F f) {
+  return {name, [f](const T& t) {
+            auto value = f(t);
+            if constexpr (std::is_base_of_v<py::handle, decltype(value)>) return py::object(std::move(value));
+            else return py::cast(std::move(value));
+          }};
+}
+template <class T, class E, class Name>
+Key<T> named(const char* name, E T::*member, Name name_of) {
+  return computed<T>(name, [member, name_of](const T& t) { return std::string(name_of(t.*member)); });
 }
 
-py::dict row_dict(const RoomRow& row, const EvalOptions& options) {
+template <class T>
+py::dict dict_of(const T& value, const std::vector<Key<T>>& keys) {
   py::dict d;
-  d["room"] = row.room;
-  d["queries"] = row.queries;
-  d["localized"] = row.localized;
-  d["unlabelled"] = row.unlabelled;
-  d["mean_error_m"] = number_or_none(row.mean_error_m);
-  d["median_error_m"] = number_or_none(row.median_error_m);
-  d["room_detection_pct"] = number_or_none(row.room_detection_pct);
+  for (const Key<T>& k : keys) d[k.name] = k.get(value);
+  return d;
+}
+template <class T>
+T from_dict(const py::dict& d, const std::vector<Key<T>>& keys) {
+  T value;
+  for (const Key<T>& k : keys)
+    if (k.set) k.set(value, d[k.name]);
+  return value;
+}
+template <class T>
+py::list list_of(const std::vector<T>& values, const std::vector<Key<T>>& keys) {
+  py::list list;
+  for (const T& v : values) list.append(dict_of(v, keys));
+  return list;
+}
+
+const std::vector<Key<MapBuildProfile>> kProfileKeys{
+    key("model_load_s", &MapBuildProfile::model_load_s), key("setup_s", &MapBuildProfile::setup_s),
+    key("hashing_s", &MapBuildProfile::hashing_s), key("label_encoding_s", &MapBuildProfile::label_encoding_s),
+    key("decode_s", &MapBuildProfile::decode_s), key("preprocess_s", &MapBuildProfile::preprocess_s),
+    key("local_features_s", &MapBuildProfile::local_features_s), key("encode_s", &MapBuildProfile::encode_s),
+    key("describe_s", &MapBuildProfile::describe_s), key("wait_s", &MapBuildProfile::wait_s),
+    key("writing_s", &MapBuildProfile::writing_s), key("total_s", &MapBuildProfile::total_s),
+    key("steady_frames", &MapBuildProfile::steady_frames), key("steady_s", &MapBuildProfile::steady_s),
+    computed<MapBuildProfile>("steady_images_per_s", [](const MapBuildProfile& t) { return t.steady_images_per_s(); }),
+};
+
+const std::vector<Key<MapBuildSummary>> kSummaryKeys{
+    key("frames", &MapBuildSummary::frames), key("encoded", &MapBuildSummary::encoded),
+    key("already_described", &MapBuildSummary::already_described), key("featured", &MapBuildSummary::featured),
+    computed<MapBuildSummary>("profile", [](const MapBuildSummary& s) { return dict_of(s.profile, kProfileKeys); }),
+};
+
+// recall_pct is {N: %} by the evaluation's recall_ns: not a key of the row alone.
+const std::vector<Key<RoomRow>> kRoomRowKeys{
+    key("room", &RoomRow::room), key("queries", &RoomRow::queries), key("localized", &RoomRow::localized),
+    key("unlabelled", &RoomRow::unlabelled), number("mean_error_m", &RoomRow::mean_error_m),
+    number("median_error_m", &RoomRow::median_error_m), number("room_detection_pct", &RoomRow::room_detection_pct),
+};
+
+const std::vector<Key<MapInfo>> kMapInfoKeys{
+    computed<MapInfo>("file", [](const MapInfo& i) { return i.file.string(); }),
+    key("frames", &MapInfo::frames), key("described", &MapInfo::described), key("posed", &MapInfo::posed),
+    key("with_local_features", &MapInfo::with_local_features), key("model", &MapInfo::model),
+    key("model_identity", &MapInfo::model_identity), key("synthetic", &MapInfo::synthetic),
+    key("embedding_dim", &MapInfo::embedding_dim), key("logit_scale_exp", &MapInfo::logit_scale_exp),
+    key("labels", &MapInfo::labels), key("prompt", &MapInfo::prompt), key("room_prompt", &MapInfo::room_prompt),
+    key("top_k", &MapInfo::top_k), key("room_proposer", &MapInfo::room_proposer),
+    key("room_embeddings", &MapInfo::room_embeddings), key("theta", &MapInfo::theta),
+    key("local_feature_extractor", &MapInfo::local_feature_extractor), key("true_rooms", &MapInfo::true_rooms),
+    key("rooms_found", &MapInfo::rooms_found),
+};
+
+const std::vector<Key<LandmarkTest>> kLandmarkTestKeys{
+    key("error_all_labels_m", &LandmarkTest::error_all_labels_m),
+    key("error_landmarks_m", &LandmarkTest::error_landmarks_m), key("queries", &LandmarkTest::queries),
+    key("references", &LandmarkTest::references), key("unknown", &LandmarkTest::unknown),
+    key("emptied_queries", &LandmarkTest::emptied_queries), key("emptied_references", &LandmarkTest::emptied_references),
+};
+
+const std::vector<Key<LandmarkStudyResult>> kStudyKeys{
+    key("labels", &LandmarkStudyResult::labels),
+    named("rule", &LandmarkStudyResult::rule, landmark_rule_name),
+    named("empty", &LandmarkStudyResult::empty, landmark_empty_name),
+    named("search", &LandmarkStudyResult::search, landmark_search_name),
+    key("min_gain", &LandmarkStudyResult::min_gain), key("baseline_error_m", &LandmarkStudyResult::baseline_error_m),
+    key("error_without_m", &LandmarkStudyResult::error_without_m),
+    computed<LandmarkStudyResult>("steps",
+                                  [](const LandmarkStudyResult& s) {
+                                    py::list steps;
+                                    for (const LandmarkStep& step : s.steps) steps.append(py::make_tuple(step.removed, step.error_m));
+                                    return steps;
+                                  }),
+    key("landmarks", &LandmarkStudyResult::landmarks),
+    computed<LandmarkStudyResult>("learning", [](const LandmarkStudyResult& s) { return to_dict(s.learning); }),
+    computed<LandmarkStudyResult>("held_out",
+                                  [](const LandmarkStudyResult& s) {
+                                    return s.held_out ? py::object(to_dict(*s.held_out)) : py::none();
+                                  }),
+    key("queries", &LandmarkStudyResult::queries), key("references", &LandmarkStudyResult::references),
+};
+
+const std::vector<Key<PairResidual>> kPairKeys{
+    key("query", &PairResidual::query), key("reference", &PairResidual::reference),
+    key("distance_m", &PairResidual::distance_m), key("angle_deg", &PairResidual::angle_deg),
+    key("inlier", &PairResidual::inlier),
+    computed<PairResidual>("matches", [](const PairResidual& r) {
+      return r.matches < 0 ? py::object(py::none()) : py::object(py::int_(r.matches));
+    }),
+};
+
+const std::vector<Key<Alignment>> kAlignmentKeys{
+    computed<Alignment>("transform", [](const Alignment& a) { return pose_array(a.transform); }),
+    key("scale", &Alignment::scale),
+    computed<Alignment>("pairs", [](const Alignment& a) { return list_of(a.pairs, kPairKeys); }),
+    key("inliers", &Alignment::inliers),
+};
+
+const std::vector<Key<SuggestedRoom>> kSuggestedRoomKeys{
+    key("room", &SuggestedRoom::room), key("prompt", &SuggestedRoom::prompt), key("labels", &SuggestedRoom::labels),
+    key("known", &SuggestedRoom::known),
+};
+
+const std::vector<Key<LabelSuggestions>> kSuggestionKeys{
+    computed<LabelSuggestions>("rooms", [](const LabelSuggestions& s) { return list_of(s.rooms, kSuggestedRoomKeys); }),
+    key("labels", &LabelSuggestions::labels), key("server", &LabelSuggestions::server),
+    computed<LabelSuggestions>("text", [](const LabelSuggestions& s) { return label_suggestions_text(s); }),
+};
+
+
+py::dict row_dict(const RoomRow& row, const EvalOptions& options) {
+  py::dict d = dict_of(row, kRoomRowKeys);
   py::dict recall;
   for (std::size_t i = 0; i < row.recall_pct.size() && i < options.recall_ns.size(); ++i)
-    recall[py::int_(options.recall_ns[i])] = number_or_none(row.recall_pct[i]);
+    recall[py::int_(options.recall_ns[i])] = std::isnan(row.recall_pct[i]) ? py::none() : py::object(py::float_(row.recall_pct[i]));
   d["recall_pct"] = recall;
   return d;
 }
 
 RoomRow row_of(const py::handle& h, const EvalOptions& options) {
   const py::dict d = py::reinterpret_borrow<py::dict>(h);
-  RoomRow row;
-  row.room = d["room"].cast<std::string>();
-  row.queries = d["queries"].cast<int>();
-  row.localized = d["localized"].cast<int>();
-  row.unlabelled = d["unlabelled"].cast<int>();
-  row.mean_error_m = number_of(d["mean_error_m"]);
-  row.median_error_m = number_of(d["median_error_m"]);
-  row.room_detection_pct = number_of(d["room_detection_pct"]);
+  RoomRow row = from_dict(d, kRoomRowKeys);
   const py::dict recall = d["recall_pct"];
-  for (const int n : options.recall_ns) row.recall_pct.push_back(number_of(recall[py::int_(n)]));
+  for (const int n : options.recall_ns) {
+    const py::object pct = recall[py::int_(n)];
+    row.recall_pct.push_back(pct.is_none() ? std::numeric_limits<double>::quiet_NaN() : pct.cast<double>());
+  }
   return row;
 }
 
@@ -77,6 +215,8 @@ py::object pose_array(const std::optional<Pose>& pose) {
   return a;
 }
 
+py::dict to_dict(const MapBuildSummary& summary) { return dict_of(summary, kSummaryKeys); }
+
 py::dict to_dict(const EvalResult& result) {
   py::dict d;
   py::list rooms;
@@ -98,61 +238,10 @@ EvalResult eval_result_of(const py::handle& h) {
   return result;
 }
 
-py::dict to_dict(const MapInfo& info) {
-  py::dict d;
-  d["file"] = info.file.string();
-  d["frames"] = info.frames;
-  d["described"] = info.described;
-  d["posed"] = info.posed;
-  d["with_local_features"] = info.with_local_features;
-  d["model"] = info.model;
-  d["model_identity"] = info.model_identity;
-  d["synthetic"] = info.synthetic;
-  d["embedding_dim"] = info.embedding_dim;
-  d["logit_scale_exp"] = info.logit_scale_exp;
-  d["labels"] = info.labels;
-  d["prompt"] = info.prompt;
-  d["room_prompt"] = info.room_prompt;
-  d["top_k"] = info.top_k;
-  d["room_proposer"] = info.room_proposer;
-  d["room_embeddings"] = info.room_embeddings;
-  d["theta"] = info.theta;
-  d["local_feature_extractor"] = info.local_feature_extractor;
-  d["true_rooms"] = info.true_rooms;
-  d["rooms_found"] = info.rooms_found;
-  return d;
-}
-
-py::dict to_dict(const LandmarkTest& test) {
-  py::dict d;
-  d["error_all_labels_m"] = test.error_all_labels_m;
-  d["error_landmarks_m"] = test.error_landmarks_m;
-  d["queries"] = test.queries;
-  d["references"] = test.references;
-  d["unknown"] = test.unknown;
-  d["emptied_queries"] = test.emptied_queries;
-  d["emptied_references"] = test.emptied_references;
-  return d;
-}
-
-py::dict to_dict(const LandmarkStudyResult& study) {
-  py::dict d;
-  d["labels"] = study.labels;
-  d["rule"] = std::string(landmark_rule_name(study.rule));
-  d["empty"] = std::string(landmark_empty_name(study.empty));
-  d["search"] = std::string(landmark_search_name(study.search));
-  d["min_gain"] = study.min_gain;
-  d["baseline_error_m"] = study.baseline_error_m;
-  d["error_without_m"] = study.error_without_m;
-  py::list steps;
-  for (const LandmarkStep& step : study.steps) steps.append(py::make_tuple(step.removed, step.error_m));
-  d["steps"] = steps;
-  d["landmarks"] = study.landmarks;
-  d["learning"] = to_dict(study.learning);
-  d["held_out"] = study.held_out ? py::object(to_dict(*study.held_out)) : py::none();
-  d["queries"] = study.queries;
-  d["references"] = study.references;
-  return d;
-}
+py::dict to_dict(const MapInfo& info) { return dict_of(info, kMapInfoKeys); }
+py::dict to_dict(const LandmarkTest& test) { return dict_of(test, kLandmarkTestKeys); }
+py::dict to_dict(const LandmarkStudyResult& study) { return dict_of(study, kStudyKeys); }
+py::dict to_dict(const Alignment& alignment) { return dict_of(alignment, kAlignmentKeys); }
+py::dict to_dict(const LabelSuggestions& suggestions) { return dict_of(suggestions, kSuggestionKeys); }
 
 }  // namespace fmloc::python

@@ -8,6 +8,7 @@
 #include <string>
 #include <vector>
 
+#include "fmloc/align.hpp"
 #include "fmloc/clip.hpp"
 #include "fmloc/eval.hpp"
 #include "fmloc/fmloc.hpp"
@@ -30,10 +31,14 @@ FrameTable frame_table(std::span<const Frame> frames);
 py::array_t<float> to_array(const Matrix& m);
 py::object pose_array(const std::optional<Pose>& pose);  // [7] or None
 
+// Each result struct's dict is made from one table of its keys (results.cpp).
+py::dict to_dict(const MapBuildSummary& summary);
 py::dict to_dict(const EvalResult& result);
 EvalResult eval_result_of(const py::handle& dict);  // back from to_dict's form
 py::dict to_dict(const MapInfo& info);
 py::dict to_dict(const LandmarkTest& test);
 py::dict to_dict(const LandmarkStudyResult& study);
+py::dict to_dict(const Alignment& alignment);
+py::dict to_dict(const LabelSuggestions& suggestions);
 
 }  // namespace fmloc::python

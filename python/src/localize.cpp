@@ -1,0 +1,167 @@
+// Localizing: fmloc.Match, fmloc.Localization, fmloc.Localizer (LocalizerOptions) and
+// fmloc.Trajectory (TrajectoryOptions).
+#include <pybind11/numpy.h>
+#include <pybind11/stl.h>
+#include <pybind11/stl/filesystem.h>
+
+#include <fmt/format.h>
+
+#include "common.hpp"
+#include "images.hpp"
+#include "options.hpp"
+#include "results.hpp"
+
+namespace fmloc::python {
+namespace {
+
+// A C++ Trajectory is for one thread at a time: its calls take turns on `mutex`.
+struct PythonTrajectory {
+  const PythonLocalizer& localizer;
+  Trajectory trajectory;
+  mutable std::mutex mutex;
+};
+
+std::string shape_of(const py::array& a) {
+  std::string text = "(";
+  for (py::ssize_t d = 0; d < a.ndim(); ++d) text += (d ? ", " : "") + std::to_string(a.shape(d));
+  return text + (a.ndim() == 1 ? ",)" : ")");
+}
+
+// local_scores= (None, a CSV or .npy file, or a float array (queries, references)) and its query
+// names into the options; an array must have a column per reference of the map and, when the
+// queries are named, a row per query.
+void set_local_scores(LocalScoresOptions& o, const py::object& scores,
+                      const std::optional<std::vector<std::string>>& queries, std::size_t references) {
+  if (queries) o.query_names = *queries;
+  if (scores.is_none()) return;
+  if (!py::isinstance<py::array>(scores)) {
+    o.file = as_path(scores);
+    return;
+  }
+  const auto matrix = py::array_t<float, py::array::c_style | py::array::forcecast>::ensure(scores);
+  const std::string rows = queries ? std::to_string(queries->size()) : "queries";
+  if (!matrix || matrix.ndim() != 2 || static_cast<std::size_t>(matrix.shape(1)) != references ||
+      (queries && static_cast<std::size_t>(matrix.shape(0)) != queries->size()))
+    throw Error(fmt::format("local_scores: a score array must have the shape (queries, references) = ({}, {}), not {}",
+                            rows, references, matrix ? shape_of(matrix) : "that of a non-numeric array"));
+  o.matrix.assign(matrix.data(), matrix.data() + matrix.size());
+}
+
+void register_results(py::module_& m) {
+  py::class_<ReferenceMatch>(m, "Match", "A matched reference frame.")
+      .def_readonly("reference", &ReferenceMatch::reference, "the reference image's name")
+      .def_property_readonly("pose", [](const ReferenceMatch& r) { return pose_array(r.pose); },
+                             "float64 [7] (tx, ty, tz, qx, qy, qz, qw): the frame's position estimate, or None")
+      .def_readonly("score", &ReferenceMatch::score, "what the mode ranks by")
+      .def_readonly("s_obj", &ReferenceMatch::object_score, "S_obj of the pair")
+      .def_readonly("s_room", &ReferenceMatch::room_score, "S_room of the pair (S_sem = s_obj + s_room)")
+      .def("__repr__", [](const ReferenceMatch& r) { return fmt::format("Match('{}', score={:.4f})", r.reference, r.score); });
+  py::class_<Localization>(m, "Localization", "Where one frame is: its room, objects and best references.")
+      .def_readonly("room", &Localization::room, "the frame's room label")
+      .def_property_readonly("objects",
+                             [](const Localization& l) {
+                               py::list objects;
+                               for (const DetectedObject& o : l.objects) objects.append(py::make_tuple(o.label, o.score));
+                               return objects;
+                             },
+                             "its top-k objects as (label, score), best first")
+      .def_readonly("landmarks_left_none", &Localization::landmarks_left_none,
+                    "landmarks are given and left the descriptor no object (landmark_empty chose what matched)")
+      .def_readonly("matches", &Localization::matches, "best first; empty when below min_score")
+      .def_property_readonly("known", &Localization::known)
+      .def("__repr__", [](const Localization& l) {
+        return l.known() ? fmt::format("Localization(room='{}', best='{}')", l.room, l.matches[0].reference)
+                         : fmt::format("Localization(room='{}', unknown)", l.room);
+      });
+}
+
+void register_localizer(py::module_& m) {
+  const Keywords<LocalizerOptions> keywords("Localizer");
+  keywords.record(m);
+  py::class_<PythonLocalizer>(m, "Localizer", keywords.doc(R"(Localizes frames against a map (LocalizerOptions). mode: 'semantic',
+'local', 'joint' or 'clip-global'. local_scores: S_pat from another program, a CSV or .npy file or a float
+array (queries, references) in the order of local_score_queries (or of the frames localized). One
+Localizer may be used from several threads at once.)").c_str())
+      .def(py::init([keywords](const py::handle& map, const py::object& local_scores,
+                               const std::optional<std::vector<std::string>>& local_score_queries, py::object progress,
+                               const py::kwargs& kwargs) {
+             const Map opened = map_of(map);
+             LocalizerOptions o = keywords.from(kwargs);
+             set_local_scores(o.local_scores, local_scores, local_score_queries, opened.size());
+             auto l = std::make_unique<PythonLocalizer>(PythonLocalizer{PythonProgress(std::move(progress)), nullptr});
+             o.on_progress = l->progress.callback();
+             l->localizer = without_gil([&] { return std::make_unique<Localizer>(opened, o); });
+             return l;
+           }),
+           py::arg("map"), py::kw_only(), py::arg("local_scores") = py::none(),
+           py::arg("local_score_queries") = py::none(), py::arg("progress") = py::none())
+      .def("localize",
+           [](const PythonLocalizer& l, const py::handle& frame, const std::string& format, const py::object& name) {
+             const ImageBatch batch = one_image(frame, format, name);
+             return l.progress.run([&] { return l.localizer->localize(batch.inputs.front()); });
+           },
+           py::arg("frame"), py::arg("format") = "RGB", py::arg("name") = py::none(),
+           "One frame on its own (a path, bytes or a uint8 array) -> Localization.")
+      .def("localize_batch",
+           [](const PythonLocalizer& l, const py::handle& frames, const std::string& format, const py::object& names) {
+             const ImageBatch batch = image_batch(frames, format, names);
+             return l.progress.run([&] { return l.localizer->localize(batch.inputs); });
+           },
+           py::arg("frames"), py::arg("format") = "RGB", py::arg("names") = py::none(),
+           "Several frames (a list, an NxHxWxC array or an fmloc.Sequence), each on its own -> [Localization].")
+      .def("scores",
+           [](const PythonLocalizer& l, const py::handle& frames, const std::string& format, const py::object& names) {
+             bool single = false;
+             const ImageBatch batch = images(frames, format, names, single);
+             py::array_t<float> all = to_array(l.progress.run([&] { return l.localizer->scores(batch.inputs); }));
+             return single ? py::array_t<float>(all[py::int_(0)]) : all;
+           },
+           py::arg("frames"), py::arg("format") = "RGB", py::arg("names") = py::none(),
+           R"(The mode's score of every reference, in map order: float32 [N] for one frame, [F, N] for several.
+Local and joint verify only each frame's candidates; the other references are NaN.)")
+      .def_property_readonly("map", [](const PythonLocalizer& l) { return l.localizer->map(); });
+}
+
+void register_trajectory(py::module_& m) {
+  const Keywords<TrajectoryOptions> keywords("Trajectory");
+  keywords.record(m);
+  py::class_<PythonTrajectory>(m, "Trajectory", keywords.doc(R"(The frames of one camera path, localized in order: frame t uses
+only frames up to t (the joint rule's running normalizer, the filter's belief). Several may share a
+Localizer; calls on one Trajectory from several threads take turns.
+filter: 'none', 'hmm' (the forward filter over the map's reference frames: localize gives each frame's
+posterior given the frames so far) or 'hmm-smooth' (whole() gives it given every frame), as `localize --filter`;
+feed the frames in time order (fmloc.time_order). filter_motion_m: how far the camera moves per frame;
+filter_temperature: the emissions' tau, default the mode's.)").c_str())
+      .def(py::init([keywords](const PythonLocalizer& l, const py::kwargs& kwargs) {
+             return std::make_unique<PythonTrajectory>(l, Trajectory(*l.localizer, keywords.from(kwargs)));
+           }),
+           py::arg("localizer"), py::keep_alive<1, 2>())
+      .def_property_readonly("filter", [](const PythonTrajectory& t) {
+        return std::string(sequence_filter_name(t.trajectory.options().filter));
+      })
+      .def("localize",
+           [](PythonTrajectory& t, const py::handle& frame, const std::string& format, const py::object& name) {
+             const ImageBatch batch = one_image(frame, format, name);
+             return t.localizer.progress.run([&] { return t.trajectory.localize(batch.inputs.front()); }, &t.mutex);
+           },
+           py::arg("frame"), py::arg("format") = "RGB", py::arg("name") = py::none())
+      .def("localize_batch",
+           [](PythonTrajectory& t, const py::handle& frames, const std::string& format, const py::object& names) {
+             const ImageBatch batch = image_batch(frames, format, names);
+             return t.localizer.progress.run([&] { return t.trajectory.localize(batch.inputs); }, &t.mutex);
+           },
+           py::arg("frames"), py::arg("format") = "RGB", py::arg("names") = py::none())
+      .def("whole", [](const PythonTrajectory& t) { return locked_without_gil(t.mutex, [&] { return t.trajectory.whole(); }); },
+           "Every frame so far, decided over the whole trajectory (joint: normalized by the maximum of all).")
+      .def("__len__", [](const PythonTrajectory& t) { return locked_without_gil(t.mutex, [&] { return t.trajectory.size(); }); });
+}
+
+}  // namespace
+
+void register_localizing(py::module_& m) {
+  register_results(m);
+  register_localizer(m);
+  register_trajectory(m);
+}
+
+}  // namespace fmloc::python
