@@ -95,6 +95,17 @@ TEST(CliOptions, EveryFlagOfTheTablesIsAConfigKey) {
   EXPECT_NE(other.err.find("unknown key 'top_n'"), std::string::npos) << other.err;
 }
 
+TEST(CliOptions, AConfigThatIsNotAFileIsOneClearError) {
+  test::TempDir dir;
+  for (const std::string config : {dir.path().string(), std::string("/dev/zero")}) {
+    const test::CommandResult r = run_cli({"localize", "--config", config, "--help"});
+    EXPECT_EQ(r.exit_code, 1) << config;  // was read as an empty config
+    EXPECT_NE(r.err.find(config), std::string::npos) << r.err;
+    EXPECT_NE(r.err.find("not a regular file"), std::string::npos) << r.err;
+    EXPECT_EQ(std::count(r.err.begin(), r.err.end(), '\n'), 1) << r.err;
+  }
+}
+
 TEST(CliOptions, ErrorsNameTheFlag) {
   test::TempDir dir;
   const auto error_of = [](const std::vector<std::string>& args) {

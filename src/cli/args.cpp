@@ -9,6 +9,7 @@
 #include <toml++/toml.h>
 
 #include "fmloc/error.hpp"
+#include "fmloc/files.hpp"
 
 namespace fmloc::cli {
 
@@ -87,7 +88,8 @@ int Args::positive_int(const std::string& name, int fallback) const {
 void Args::merge_config(const std::string& file, const std::vector<OptionSpec>& options) {
   toml::table table;
   try {
-    table = toml::parse_file(file);
+    // Read once, a regular file only, capped: a folder, FIFO or /dev/zero is one clear error.
+    table = toml::parse(read_file(file, kMaxSmallFileBytes), file);
   } catch (const toml::parse_error& e) {
     throw Error(fmt::format("{}:{}: {}", file, e.source().begin.line, e.description()));
   }
