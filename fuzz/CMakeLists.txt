@@ -1,4 +1,4 @@
-# The libFuzzer targets of fmloc's parsers (README, "Security"), a build of its own beside the main
+# The libFuzzer targets of fmloc's parsers (docs/security.md), a build of its own beside the main
 # one: the parsing sources compiled with clang, libFuzzer's coverage, AddressSanitizer and
 # UndefinedBehaviorSanitizer. scripts/fuzz.sh configures, builds and runs them:
 #   cmake -S fuzz -B build-fuzz -G Ninja -DCMAKE_CXX_COMPILER=clang++-14

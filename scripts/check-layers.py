@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""Fails on an #include that goes against fmloc's layers or forms a cycle (README, "Architecture").
+"""Fails on an #include that goes against fmloc's layers or forms a cycle (docs/architecture.md).
 
 Each folder under src/ is a layer, and USES names the layers each one may use: a file may include
 headers of its own folder and of the layers its layer names, no others (the graph has no cycles).

@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# Fuzzes fmloc's parsers with libFuzzer (fuzz/, README "Security"), one target after another.
+# Fuzzes fmloc's parsers with libFuzzer (fuzz/, docs/security.md), one target after another.
 #   scripts/fuzz.sh [-t SECONDS] [TARGET...]
 # Builds build-fuzz (clang, AddressSanitizer + UndefinedBehaviorSanitizer), then runs each TARGET
 # (all of them when none is named) for SECONDS (default 60), starting from its committed seeds

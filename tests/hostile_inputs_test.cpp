@@ -288,7 +288,7 @@ TEST(HostileFiles, FifosFoldersAndDevicesAreRefusedNamingTheFile) {
   EXPECT_NE(mapped.find("model.safetensors: a FIFO, not a regular file"), std::string::npos) << mapped;
 }
 
-// Each kind of file is read up to its cap (README "Security"), past it one error names the file and
+// Each kind of file is read up to its cap (docs/security.md), past it one error names the file and
 // the cap; a file whose size says 0 (/proc) is read to its end all the same.
 TEST(HostileFiles, ReadsStopAtTheCapOfTheirKind) {
   test::TempDir dir;

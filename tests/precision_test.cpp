@@ -120,7 +120,7 @@ Encoded encode(ClipModel& model, const std::vector<fs::path>& images, const std:
 }
 
 // Tolerances of bf16 (8-bit significand: relative rounding 2^-9) against fp32 on these random-weight
-// models; the measured values (printed) are in README's Performance section.
+// models; the measured values (printed) are in docs/performance.md.
 constexpr double kMinCosine = 0.999;
 constexpr double kMinTop5Agreement = 0.90;
 // The emulation against oneDNN's bf16 kernels: the same roundings, other accumulation order.

@@ -99,7 +99,7 @@ TEST(SyntheticClaims, LocalizationIsFarBetterThanARandomMatch) {
               "right %d\n",
               error, random, same_room, p.query_count(), room_right);
   EXPECT_LT(error, random / 2);
-  // The README's "86 of 100 in the query's room, the room label right for 88": at least 80 % each.
+  // docs/guide.md's room detection of 86 % (the room label is right for 88): at least 80 % each.
   EXPECT_GE(5 * same_room, 4 * p.query_count());
   EXPECT_GE(5 * room_right, 4 * p.query_count());
 }
@@ -197,7 +197,7 @@ TEST(SyntheticClaims, TheStudysErrorWithoutALabelIsTheFiltersError) {
 // The default landmark pipeline (leave-one-out, 0.1 m, intersect, fallback), learned on the first
 // half of the queries and judged on the second, on sensor seeds other than the demo's (11): the
 // paper's claim is that it lowers the error with a non-trivial landmark set (at least 5 labels, at
-// most 10% of the descriptors left empty). As the README says (and why), the default pipeline never
+// most 10% of the descriptors left empty). As docs/guide.md says (and why), the default pipeline never
 // meets that bar here, and greedy elimination with restrict meets it on 3 of the 5 seeds.
 constexpr std::string_view kScheme = "test-sensor-seed:";  // + the sensor seed
 

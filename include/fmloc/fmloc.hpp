@@ -305,7 +305,7 @@ class Localizer {
 // How a Trajectory combines the evidence of its frames (fmloc localize --filter): a hidden Markov
 // model whose states are the map's reference frames. Each frame's scores under the mode become
 // likelihoods exp(score / τ), one temperature τ per mode (S_sem: 0.5, inliers: 4, S_sem + Ŝ_pat:
-// 0.5, cosine: 0.002; chosen on the synthetic floor, see README) over the mode's candidates
+// 0.5, cosine: 0.002; chosen on the synthetic floor, see docs/guide.md) over the mode's candidates
 // (semantic, clip-global: the best 64; local, joint: the verified ones), every other reference
 // taking the lowest candidate's. Transitions
 // follow the map's geometry: a Gaussian in the distance of the reference poses with the motion
