@@ -16,12 +16,12 @@
 #include <limits>
 #include <map>
 #include <memory>
-#include <random>
 #include <string_view>
 
 #include "fmloc/error.hpp"
 #include "fmloc/files.hpp"
 #include "hub/hub_names.hpp"
+#include "io/atomic_files.hpp"
 #include "io/http.hpp"
 #include "io/sha256.hpp"
 
@@ -52,69 +52,6 @@ std::optional<std::uint64_t> size_header(const HttpResponse& res, const char* na
   const std::string text = res.header(name);
   if (const auto size = parse_u64(text)) return size;
   throw Error(fmt::format("{}: the server sent an invalid {} '{}'", url, name, printable(text)));
-}
-
-std::uint64_t random_u64() {
-  std::random_device device;  // the kernel's random source
-  return (static_cast<std::uint64_t>(device()) << 32) ^ device();
-}
-
-// Creates something new beside `path` under a name nobody can guess (PATH.tmp-RANDOM), with
-// `create(name)`, which must fail with EEXIST rather than reuse or follow what is there: a file or
-// symlink planted at a predictable name cannot redirect the write. Returns the name.
-template <typename Create>
-fs::path create_beside(const fs::path& path, Create create) {
-  for (int attempt = 0; attempt < 16; ++attempt) {
-    fs::path tmp = path;
-    tmp += fmt::format(".tmp-{:016x}", random_u64());
-    if (create(tmp.c_str())) return tmp;
-    if (errno != EEXIST) throw Error(fmt::format("{}: cannot create: {}", tmp.string(), std::strerror(errno)));
-  }
-  throw Error(fmt::format("{}: cannot create a temporary file beside it", path.string()));
-}
-
-// Makes the renames into `dir` durable: without it a crash can lose a new name whose bytes were
-// synced. EINVAL: a file system that cannot sync folders.
-void sync_dir(const fs::path& dir) {
-  const int fd = ::open(dir.c_str(), O_RDONLY | O_DIRECTORY | O_CLOEXEC);
-  if (fd < 0) throw Error(fmt::format("{}: cannot open the folder: {}", dir.string(), std::strerror(errno)));
-  const int rc = ::fsync(fd);
-  const int err = errno;
-  ::close(fd);
-  if (rc != 0 && err != EINVAL) throw Error(fmt::format("{}: cannot sync the folder: {}", dir.string(), std::strerror(err)));
-}
-
-void write_all(int fd, std::string_view bytes, const fs::path& path) {
-  while (!bytes.empty()) {
-    const ssize_t n = ::write(fd, bytes.data(), bytes.size());
-    if (n < 0 && errno == EINTR) continue;
-    if (n <= 0) throw Error(fmt::format("{}: write failed: {}", path.string(), std::strerror(errno)));
-    bytes.remove_prefix(static_cast<std::size_t>(n));
-  }
-}
-
-// Replaces `path` by a file of `bytes` in one step: an exclusively created temporary beside it,
-// synced, renamed over it (replacing a symlink there instead of writing through it).
-void write_small_file_atomic(const fs::path& path, std::string_view bytes) {
-  int fd = -1;
-  const fs::path tmp = create_beside(path, [&](const char* name) {
-    fd = ::open(name, O_WRONLY | O_CREAT | O_EXCL | O_NOFOLLOW | O_CLOEXEC, 0644);
-    return fd >= 0;
-  });
-  try {
-    write_all(fd, bytes, tmp);
-    if (::fsync(fd) != 0) throw Error(fmt::format("{}: write failed: {}", tmp.string(), std::strerror(errno)));
-    const int rc = ::close(fd);
-    fd = -1;
-    if (rc != 0) throw Error(fmt::format("{}: write failed: {}", tmp.string(), std::strerror(errno)));
-    if (::rename(tmp.c_str(), path.c_str()) != 0)
-      throw Error(fmt::format("{}: cannot rename into place: {}", path.string(), std::strerror(errno)));
-  } catch (...) {
-    if (fd >= 0) ::close(fd);
-    ::unlink(tmp.c_str());
-    throw;
-  }
-  sync_dir(path.parent_path());
 }
 
 // Up to 4 kB of a small file, "" when it cannot be read; never through a symlink.
@@ -196,7 +133,7 @@ class PartialFile {
           if (key->empty())
             fs::remove(meta_);
           else
-            write_small_file_atomic(meta_, *key);
+            write_file_atomic(meta_, *key);
         }
       } catch (...) {
         ::close(fd_);
@@ -261,7 +198,7 @@ class PartialFile {
     if (!meta_.empty()) ::unlink(meta_.c_str());
     ::close(fd_);
     fd_ = -1;
-    sync_dir(target.parent_path());
+    sync_folder(target.parent_path());
   }
 
  private:
@@ -661,11 +598,11 @@ PullResult pull(const std::string& repo_id, const PullOptions& options) {
     fs::create_directories(dir);
     for (std::size_t i = 0; i < remote.size(); ++i)
       if (remote[i].exists) replace_symlink(places[i].lexically_relative(dir), dir / remote[i].name);
-    sync_dir(dir);
+    sync_folder(dir);
     if (result.commit != options.revision) {
       const fs::path ref = repo_dir / "refs" / options.revision;
       fs::create_directories(ref.parent_path());
-      write_small_file_atomic(ref, result.commit);
+      write_file_atomic(ref, result.commit);
     }
   }
   result.model_dir = dir;

@@ -9,9 +9,9 @@
 #include <cstdio>
 #include <cstring>
 #include <new>
-#include <random>
 
 #include "fmloc/error.hpp"
+#include "io/atomic_files.hpp"
 #include "io/regular_file.hpp"
 #include "io/text.hpp"
 
@@ -98,66 +98,47 @@ void write_file_atomic(const std::filesystem::path& path, std::string_view bytes
   write_file_atomic(path, {bytes});
 }
 
-namespace {
-
-// A temporary beside the target under a name nobody can guess, created exclusively and without
-// following a symlink: a file or link planted there beforehand cannot redirect the write.
-int create_temporary(const std::filesystem::path& path, std::filesystem::path& tmp) {
-  std::random_device random;
-  for (int attempt = 0; attempt < 16; ++attempt) {
-    tmp = path;
-    tmp += fmt::format(".tmp-{:08x}{:08x}", random(), random());
-    const int fd = ::open(tmp.c_str(), O_WRONLY | O_CREAT | O_EXCL | O_NOFOLLOW | O_CLOEXEC, 0666);
-    if (fd >= 0 || errno != EEXIST) return fd;
+void write_all(int fd, std::string_view bytes, const std::filesystem::path& path) {
+  while (!bytes.empty()) {
+    const ssize_t n = ::write(fd, bytes.data(), bytes.size());
+    if (n < 0 && errno == EINTR) continue;
+    if (n <= 0) throw Error(path.string() + ": write failed: " + std::strerror(n < 0 ? errno : ENOSPC));
+    bytes.remove_prefix(static_cast<std::size_t>(n));
   }
-  errno = EEXIST;
-  return -1;
 }
 
-// After a rename the new name is durable only once its folder is on disk too.
-void sync_folder(const std::filesystem::path& path) {
-  const std::filesystem::path folder = path.has_parent_path() ? path.parent_path() : ".";
-  const int fd = ::open(folder.c_str(), O_RDONLY | O_DIRECTORY | O_CLOEXEC);
-  if (fd < 0) return;  // a folder we may not open for reading: the rename itself stands
-  ::fsync(fd);         // some file systems refuse fsync on folders (EINVAL); nothing more to do then
+void sync_folder(const std::filesystem::path& folder) {
+  const int fd = ::open(folder.empty() ? "." : folder.c_str(), O_RDONLY | O_DIRECTORY | O_CLOEXEC);
+  if (fd < 0) return;
+  const int rc = ::fsync(fd);
+  const int err = errno;
   ::close(fd);
+  if (rc != 0 && err != EINVAL) throw Error(fmt::format("{}: cannot sync the folder: {}", folder.string(), std::strerror(err)));
 }
 
-}  // namespace
-
+// An exclusively created temporary beside `path`, every piece written, synced and renamed over
+// `path` (replacing a symlink there instead of writing through it).
 void write_file_atomic(const std::filesystem::path& path, std::initializer_list<std::string_view> pieces) {
-  std::filesystem::path tmp;
-  const int fd = create_temporary(path, tmp);
-  if (fd < 0) throw Error(path.string() + ": cannot create: " + std::strerror(errno));
+  int fd = -1;
+  const std::filesystem::path tmp = create_beside(path, [&](const char* name) {
+    fd = ::open(name, O_WRONLY | O_CREAT | O_EXCL | O_NOFOLLOW | O_CLOEXEC, 0666);
+    return fd >= 0;
+  });
   // Every failure closes the descriptor and removes the temporary before it throws.
-  const auto fail = [&](const char* what, int err) {
-    ::close(fd);
+  try {
+    for (std::string_view bytes : pieces) write_all(fd, bytes, path);
+    if (::fsync(fd) != 0) throw Error(path.string() + ": write failed: " + std::strerror(errno));
+    const int rc = ::close(fd);
+    fd = -1;
+    if (rc != 0) throw Error(path.string() + ": write failed: " + std::strerror(errno));
+    if (std::rename(tmp.c_str(), path.c_str()) != 0)
+      throw Error(path.string() + ": cannot rename into place: " + std::strerror(errno));
+  } catch (...) {
+    if (fd >= 0) ::close(fd);
     ::unlink(tmp.c_str());
-    return Error(path.string() + ": " + what + ": " + std::strerror(err));
-  };
-  for (std::string_view bytes : pieces) {
-    const char* p = bytes.data();
-    std::size_t left = bytes.size();
-    while (left > 0) {
-      const ssize_t n = ::write(fd, p, left);
-      if (n < 0 && errno == EINTR) continue;
-      if (n <= 0) throw fail("write failed", n < 0 ? errno : ENOSPC);
-      p += n;
-      left -= static_cast<std::size_t>(n);
-    }
+    throw;
   }
-  if (::fsync(fd) != 0) throw fail("write failed", errno);
-  if (::close(fd) != 0) {
-    const int err = errno;
-    ::unlink(tmp.c_str());
-    throw Error(path.string() + ": write failed: " + std::strerror(err));
-  }
-  if (std::rename(tmp.c_str(), path.c_str()) != 0) {
-    const int err = errno;
-    ::unlink(tmp.c_str());
-    throw Error(path.string() + ": cannot rename into place: " + std::strerror(err));
-  }
-  sync_folder(path);
+  sync_folder(path.parent_path());
 }
 
 }  // namespace fmloc
