@@ -114,7 +114,9 @@ std::vector<ObjectScore> top_k_active(std::span<const float> cosines, std::span<
     if (!std::isfinite(cosines[label]))
       throw Error(fmt::format("top-k labels: the cosine of label {} is not finite", label));
   }
-  const auto active_cosines = active_labels | std::views::transform([&](int label) { return cosines[label]; });
+  // A copy rather than a transform view, which clang 14's ranges (the fuzz build) cannot compile.
+  std::vector<float> active_cosines(active_labels.size());
+  std::ranges::transform(active_labels, active_cosines.begin(), [&](int label) { return cosines[label]; });
   const Softmax softmax(active_cosines, logit_scale_exp);
   BestK best(k, active_labels.size());
   for (const int label : active_labels) best.offer({label, softmax(cosines[label])});
