@@ -187,6 +187,24 @@ TEST_F(Api, OneLocalizerServesSeveralThreadsEachWithItsTrajectory) {
     }
 }
 
+TEST_F(Api, SeveralThreadsFeedingOneTrajectoryTakeTurns) {
+  // Four threads feed one filtered joint-mode path (the state most calls change: the belief, the
+  // running S_pat maximum, the evidence): every frame is taken once, and the path stays whole.
+  const Map map = Map::open(map_file());
+  const Localizer localizer(map, {.mode = MatchMode::Joint});
+  Trajectory shared(localizer, {.filter = SequenceFilter::Hmm});
+  const std::vector<ImageInput> frames = {query(), photo("pillow_flower.jpg"), photo("vpr_q3_portrait.jpg")};
+  std::vector<std::thread> threads;
+  for (int t = 0; t < 4; ++t)
+    threads.emplace_back([&] {
+      for (const ImageInput& frame : frames) EXPECT_FALSE(shared.localize(frame).matches.empty());
+      EXPECT_GE(shared.whole().size(), frames.size());
+    });
+  for (std::thread& t : threads) t.join();
+  EXPECT_EQ(shared.size(), 4 * frames.size());
+  EXPECT_EQ(shared.whole().size(), 4 * frames.size());
+}
+
 TEST_F(Api, JointModeFollowsThePapersRule) {
   const Map map = Map::open(map_file());
   const Localizer semantic(map, {.top_n = 3});

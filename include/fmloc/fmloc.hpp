@@ -20,9 +20,10 @@
 //                                                               fmloc::PixelFormat::BGR8});
 //   }
 //
-// Threads: a Map and a Localizer may be used from several threads at once, a Trajectory from one
-// thread at a time. Concurrent calls take turns on the vision-language model (each encoding uses
-// every thread the options allow) and match in parallel.
+// Threads: a Map and a Localizer may be used from several threads at once. Concurrent calls take
+// turns on the vision-language model (each encoding uses every thread the options allow) and match
+// in parallel. A Trajectory's calls from several threads take turns: it is one path, in the order
+// the calls come.
 //
 // Errors are fmloc::Error with a one-line message naming the file, or the option as
 // Struct::field; fmloc::Cancelled when a progress callback asked to stop.
@@ -337,9 +338,9 @@ struct TrajectoryOptions {
 };
 
 // The frames of one camera path, localized in order (time order: see time_order). What depends on
-// earlier frames lives here: the joint rule's normalizer and the sequence filter's belief. One
-// Trajectory per thread; several may share a Localizer, and the map's transitions, computed on a
-// Localizer's first filtered Trajectory, are shared too.
+// earlier frames lives here: the joint rule's normalizer and the sequence filter's belief. Its calls
+// take turns (a robot's threads may feed one path); several Trajectories may share a Localizer, and
+// the map's transitions, computed on a Localizer's first filtered Trajectory, are shared too.
 class Trajectory {
  public:
   // The localizer must outlive it. Throws fmloc::Error for options out of range, naming them as

@@ -5,7 +5,6 @@
 
 #include <filesystem>
 #include <memory>
-#include <mutex>
 #include <optional>
 #include <string>
 #include <vector>
@@ -32,15 +31,6 @@ auto without_gil(Work&& work) {
   return work();
 }
 
-// Runs work without the GIL under `mutex`: a bound object that is not thread-safe takes its calls
-// one at a time. The mutex is taken with the GIL released, so that a waiting thread never holds it.
-template <typename Work>
-auto locked_without_gil(std::mutex& mutex, Work&& work) {
-  const py::gil_scoped_release released;
-  const std::lock_guard lock(mutex);
-  return work();
-}
-
 // A Python progress callable (or None, or True for fmloc.ProgressBar()) as a ProgressCallback.
 // It is installed even for None, so that Ctrl-C stops the work between batches: the work then
 // ends as the callable's own exception would, raising it (KeyboardInterrupt) once the work has
@@ -50,16 +40,14 @@ class PythonProgress {
   explicit PythonProgress(py::object callable);
   ProgressCallback callback() const;
 
-  // Runs work with the GIL released (under `mutex` when given). An exception the callable raised
+  // Runs work with the GIL released. An exception the callable raised
   // (or Ctrl-C) reaches the caller, also when the work ended without needing to stop (the callable
   // raised after the last step).
   template <typename Work>
-  auto run(Work&& work, std::mutex* mutex = nullptr) const {
+  auto run(Work&& work) const {
     auto result = [&] {
       try {
         const py::gil_scoped_release released;
-        std::unique_lock<std::mutex> lock;
-        if (mutex) lock = std::unique_lock(*mutex);
         return work();
       } catch (const Cancelled&) {
         if (!state_->error) throw;

@@ -14,11 +14,10 @@
 namespace fmloc::python {
 namespace {
 
-// A C++ Trajectory is for one thread at a time: its calls take turns on `mutex`.
+// The C++ Trajectory's calls take turns on its own lock, so threads may share it.
 struct PythonTrajectory {
   const PythonLocalizer& localizer;
   Trajectory trajectory;
-  mutable std::mutex mutex;
 };
 
 std::string shape_of(const py::array& a) {
@@ -142,18 +141,18 @@ filter_temperature: the emissions' tau, default the mode's.)").c_str())
       .def("localize",
            [](PythonTrajectory& t, const py::handle& frame, const std::string& format, const py::object& name) {
              const ImageBatch batch = one_image(frame, format, name);
-             return t.localizer.progress.run([&] { return t.trajectory.localize(batch.inputs.front()); }, &t.mutex);
+             return t.localizer.progress.run([&] { return t.trajectory.localize(batch.inputs.front()); });
            },
            py::arg("frame"), py::arg("format") = "RGB", py::arg("name") = py::none())
       .def("localize_batch",
            [](PythonTrajectory& t, const py::handle& frames, const std::string& format, const py::object& names) {
              const ImageBatch batch = image_batch(frames, format, names);
-             return t.localizer.progress.run([&] { return t.trajectory.localize(batch.inputs); }, &t.mutex);
+             return t.localizer.progress.run([&] { return t.trajectory.localize(batch.inputs); });
            },
            py::arg("frames"), py::arg("format") = "RGB", py::arg("names") = py::none())
-      .def("whole", [](const PythonTrajectory& t) { return locked_without_gil(t.mutex, [&] { return t.trajectory.whole(); }); },
+      .def("whole", [](const PythonTrajectory& t) { return without_gil([&] { return t.trajectory.whole(); }); },
            "Every frame so far, decided over the whole trajectory (joint: normalized by the maximum of all).")
-      .def("__len__", [](const PythonTrajectory& t) { return locked_without_gil(t.mutex, [&] { return t.trajectory.size(); }); });
+      .def("__len__", [](const PythonTrajectory& t) { return without_gil([&] { return t.trajectory.size(); }); });
 }
 
 }  // namespace

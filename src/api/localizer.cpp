@@ -254,10 +254,11 @@ struct Trajectory::Impl {
   std::shared_ptr<const TransitionGraph> transitions;  // when filtering
   FilterParameters parameters;                         // when filtering
   std::unique_ptr<ForwardFilter> online;               // when filtering: the belief after the frames so far
+  mutable std::mutex calls;  // calls from several threads take turns: each sees the frames of those before
 };
 
 Trajectory::Trajectory(const Localizer& localizer, const TrajectoryOptions& options)
-    : impl_(std::make_unique<Impl>(Impl{LocalizerAccess::impl(localizer), options, {}, 0, nullptr, {}, nullptr})) {
+    : impl_(new Impl{LocalizerAccess::impl(localizer), options, {}, 0, nullptr, {}, nullptr}) {
   const Localizer::Impl& l = impl_->localizer;
   options.check();
   if (options.filter == SequenceFilter::None) return;
@@ -269,15 +270,19 @@ Trajectory::~Trajectory() = default;
 Trajectory::Trajectory(Trajectory&&) noexcept = default;
 Trajectory& Trajectory::operator=(Trajectory&&) noexcept = default;
 
-std::size_t Trajectory::size() const { return impl_->evidence.size(); }
+std::size_t Trajectory::size() const {
+  const std::lock_guard lock(impl_->calls);
+  return impl_->evidence.size();
+}
 const TrajectoryOptions& Trajectory::options() const { return impl_->options; }
 
 Localization Trajectory::localize(const ImageInput& frame) { return localize(std::span(&frame, 1)).front(); }
 
 std::vector<Localization> Trajectory::localize(std::span<const ImageInput> frames) {
   Impl& t = *impl_;
+  const std::lock_guard lock(t.calls);
   const Localizer::Impl& l = t.localizer;
-  Evidence fresh = l.gather(frames, static_cast<int>(size()), needs_local_scores(l.method));
+  Evidence fresh = l.gather(frames, static_cast<int>(t.evidence.size()), needs_local_scores(l.method));
   std::vector<Ranking> rankings;
   if (!t.online) {
     rankings = l.rank(l.method, fresh, l.ranking, LocalNormalization::Online, t.local_max);
@@ -296,6 +301,7 @@ std::vector<Localization> Trajectory::localize(std::span<const ImageInput> frame
 
 std::vector<Localization> Trajectory::whole() const {
   const Impl& t = *impl_;
+  const std::lock_guard lock(t.calls);
   const Localizer::Impl& l = t.localizer;
   std::vector<Ranking> rankings;
   if (!t.transitions) {
