@@ -57,7 +57,7 @@ target_link_libraries(fmloc_parsers
 
 # One target per kind of input (fuzz/README.md); seeds in corpus/<target>/.
 set(FMLOC_FUZZ_TARGETS image_decode safetensors model_config tokenizer tables local_features llm_answers
-    hub_names map_store landmark_file)
+    hub_names map_store landmark_file image_view)
 foreach(target IN LISTS FMLOC_FUZZ_TARGETS)
   add_executable(fuzz_${target} ${target}_fuzz.cpp)
   target_link_libraries(fuzz_${target} PRIVATE fmloc_parsers)

@@ -28,6 +28,14 @@ struct ImageView {
   PixelFormat format = PixelFormat::RGB8;
 };
 
+// The pixels of an array as numpy lays one out: `shape` HxW (grey) or HxWxC, `strides` in bytes per
+// axis (negative for a flipped view), `data` its first element. Rows may have any stride; the
+// pixels of a row and their channels must be packed. Throws fmloc::Error naming the shape for a
+// side of 0 or over INT_MAX, channels that are not `format`'s (an HxW array is GRAY8; RGB8 is taken
+// to mean "whatever it is"), or pixels that are not packed.
+ImageView strided_image_view(const std::uint8_t* data, std::span<const std::int64_t> shape,
+                             std::span<const std::int64_t> strides, PixelFormat format);
+
 // One image for the CLIP engine or a Localizer: a file, encoded bytes or an ImageView. It refers
 // to the caller's bytes or pixels, which must stay alive while a call uses it. Its name is what
 // results and error messages call it, and how score matrices (LocalizerOptions::local_scores) and

@@ -2,7 +2,6 @@
 
 #include <fmt/format.h>
 
-#include <climits>
 #include <filesystem>
 
 #include "common.hpp"
@@ -30,37 +29,12 @@ bool is_path(const py::handle& h) { return py::isinstance<py::str>(h) || py::has
 // The pixels of an HxW or HxWxC uint8 array whose rows are axis `axis` (1 for an image of a batch,
 // `offset` bytes into the array).
 ImageView view_of(const py::array& a, PixelFormat format, py::ssize_t offset, int axis) {
-  const int channels = a.ndim() - axis == 2 ? 1 : static_cast<int>(a.shape(axis + 2));
-  const int expected = bytes_per_pixel(format);
-  if (a.ndim() - axis == 2 ? format != PixelFormat::GRAY8 && format != PixelFormat::RGB8 : channels != expected)
-    throw Error(fmt::format("an image array of shape {} does not hold {}-channel pixels (format {}); pass the "
-                            "format its channels are in: RGB or BGR (3), RGBA (4), GRAY (1 or HxW)",
-                            shape_text(a), expected,
-                            format == PixelFormat::RGB8   ? "RGB"
-                            : format == PixelFormat::BGR8 ? "BGR"
-                            : format == PixelFormat::RGBA8 ? "RGBA"
-                                                           : "GRAY"));
-  const py::ssize_t height = a.shape(axis), width = a.shape(axis + 1);
-  if (height < 1 || width < 1) throw Error(fmt::format("an image array of shape {} has no pixels", shape_text(a)));
-  // ImageView's sides are ints: a larger side (a sparse memmap) would wrap around.
-  if (height > INT_MAX || width > INT_MAX)
-    throw Error(fmt::format("an image array of shape {} has {} pixels, more than max_image_pixels allows (and "
-                            "sides of at most {} pixels)",
-                            shape_text(a), static_cast<unsigned long long>(height) * static_cast<unsigned long long>(width),
-                            INT_MAX));
-  const py::ssize_t pixel_stride = a.strides(axis + 1);
-  const bool channels_packed = a.ndim() - axis == 2 || a.strides(axis + 2) == 1;
-  if (pixel_stride != channels || !channels_packed || a.strides(axis) < width * channels)
-    throw Error(fmt::format("an image array of shape {} is not contiguous along its rows; pass "
-                            "numpy.ascontiguousarray(image)",
-                            shape_text(a)));
-  ImageView view;
-  view.pixels = static_cast<const std::uint8_t*>(a.data()) + offset;
-  view.width = static_cast<int>(width);
-  view.height = static_cast<int>(height);
-  view.stride = static_cast<std::size_t>(a.strides(axis));
-  view.format = a.ndim() - axis == 2 ? PixelFormat::GRAY8 : format;
-  return view;
+  std::vector<std::int64_t> shape, strides;
+  for (py::ssize_t d = axis; d < a.ndim(); ++d) {
+    shape.push_back(a.shape(d));
+    strides.push_back(a.strides(d));
+  }
+  return strided_image_view(static_cast<const std::uint8_t*>(a.data()) + offset, shape, strides, format);
 }
 
 // What makes a dtype other than plain uint8, in words: its name, or what it adds to uint8.

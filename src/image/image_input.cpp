@@ -3,7 +3,10 @@
 
 #include <fmt/format.h>
 
+#include <fmt/ranges.h>
+
 #include <algorithm>
+#include <climits>
 
 #include "fmloc/error.hpp"
 #include "image/decode.hpp"
@@ -18,6 +21,50 @@ int bytes_per_pixel(PixelFormat format) {
     case PixelFormat::GRAY8: return 1;
   }
   throw Error("ImageView::format: not a PixelFormat");
+}
+
+namespace {
+
+std::string_view format_name(PixelFormat format) {
+  switch (format) {
+    case PixelFormat::RGB8: return "RGB";
+    case PixelFormat::BGR8: return "BGR";
+    case PixelFormat::RGBA8: return "RGBA";
+    case PixelFormat::GRAY8: return "GRAY";
+  }
+  return "?";
+}
+
+}  // namespace
+
+ImageView strided_image_view(const std::uint8_t* data, std::span<const std::int64_t> shape,
+                             std::span<const std::int64_t> strides, PixelFormat format) {
+  const std::string shape_text = fmt::format("{}", fmt::join(shape, "x"));
+  if ((shape.size() != 2 && shape.size() != 3) || strides.size() != shape.size())
+    throw Error(fmt::format("an image array must be HxW or HxWxC, not of shape {}", shape_text));
+  const bool grey = shape.size() == 2;
+  const std::int64_t channels = grey ? 1 : shape[2];
+  const int expected = bytes_per_pixel(format);
+  if (grey ? format != PixelFormat::GRAY8 && format != PixelFormat::RGB8 : channels != expected)
+    throw Error(fmt::format("an image array of shape {} does not hold {}-channel pixels (format {}); pass the "
+                            "format its channels are in: RGB or BGR (3), RGBA (4), GRAY (1 or HxW)",
+                            shape_text, expected, format_name(format)));
+  const std::int64_t height = shape[0], width = shape[1];
+  if (height < 1 || width < 1) throw Error(fmt::format("an image array of shape {} has no pixels", shape_text));
+  // ImageView's sides are ints: a larger side (a sparse memmap) would wrap around.
+  if (height > INT_MAX || width > INT_MAX)
+    throw Error(fmt::format("an image array of shape {} has {} pixels, more than max_image_pixels allows (and "
+                            "sides of at most {} pixels)",
+                            shape_text, static_cast<std::uint64_t>(height) * static_cast<std::uint64_t>(width), INT_MAX));
+  // Packed pixels and channels; a row at least as long as its pixels (width * channels fits: both
+  // are at most INT_MAX and channels at most 4).
+  const bool channels_packed = grey || strides[2] == 1;
+  if (strides[1] != channels || !channels_packed || strides[0] < width * channels)
+    throw Error(fmt::format("an image array of shape {} is not contiguous along its rows; pass "
+                            "numpy.ascontiguousarray(image)",
+                            shape_text));
+  return {data, static_cast<int>(width), static_cast<int>(height), static_cast<std::size_t>(strides[0]),
+          grey ? PixelFormat::GRAY8 : format};
 }
 
 ImageInput::ImageInput(const std::filesystem::path& file, std::string name)
