@@ -9,7 +9,7 @@ add_executable(fmloc_tests
   llm_room_proposer_test.cpp local_features_test.cpp map_builder_test.cpp map_store_test.cpp matcher_test.cpp
   model_config_test.cpp hub_names_test.cpp models_pull_test.cpp prefetch_test.cpp report_test.cpp
   results_file_test.cpp safetensors_test.cpp score_matrix_test.cpp sha256_test.cpp
-  cli_filter_test.cpp sequence_filter_test.cpp sequence_test.cpp synthetic_filter_test.cpp similarity_test.cpp
+  cli_escapes_test.cpp cli_filter_test.cpp sequence_filter_test.cpp sequence_test.cpp synthetic_filter_test.cpp similarity_test.cpp
   simulated_scene_encoder_test.cpp synthetic_claims_test.cpp
   synthetic_world_test.cpp tokenizer_test.cpp vector_math_test.cpp
   test_support.cpp openai_test_server.cpp hub_test_server.cpp)

@@ -41,8 +41,8 @@ TEST(HubNames, NumbersFromAServerAreDigitsWithin64Bits) {
   EXPECT_EQ(range_start("bytes 100-199/1000"), 100u);
   for (const char* header : {"bytes */1000", "bytes 99999999999999999999-1/2", "items 1-2/3", "bytes 100"})
     EXPECT_EQ(range_start(header), std::nullopt) << header;
-  EXPECT_EQ(printable("ok\x1b[31m"), "ok?[31m");
-  EXPECT_EQ(printable(std::string(50, 'x')), std::string(40, 'x') + "...");
+  EXPECT_EQ(short_printable("ok\x1b[31m"), "ok\\x1b[31m");
+  EXPECT_EQ(short_printable(std::string(50, 'x')), std::string(40, 'x') + "...");
 }
 
 }  // namespace

@@ -4,6 +4,7 @@
 
 #include "cli/command_options.hpp"
 #include "cli/commands.hpp"
+#include "fmloc/printable.hpp"
 #include "fmloc/files.hpp"
 #include "fmloc/landmarks.hpp"
 
@@ -50,7 +51,7 @@ int run_labels_suggest(const std::vector<std::string>& argv) {
   const LabelSuggestions suggestions = suggest_labels(o);
   write_file_atomic(out_file, label_suggestions_text(suggestions));
   for (const SuggestedRoom& room : suggestions.rooms)
-    fmt::print("{}: {} new ({} known already)\n", room.room, room.labels.size(), room.known.size());
+    fmt::print("{}: {} new ({} known already)\n", printable(room.room), room.labels.size(), room.known.size());
   fmt::print("{} candidate labels from {} written to {}; next: fmloc map add-labels MAP {}, then fmloc landmarks "
              "learn\n",
              suggestions.labels.size(), suggestions.server, out_file, out_file);

@@ -6,6 +6,7 @@
 
 #include "cli/command_options.hpp"
 #include "cli/commands.hpp"
+#include "fmloc/printable.hpp"
 #include "fmloc/landmarks.hpp"
 
 namespace fmloc::cli {
@@ -42,7 +43,7 @@ void print_leave_one_out(const LandmarkStudyResult& study) {
   std::ranges::stable_sort(order, std::greater{}, [&](int l) { return study.error_without_m[l]; });
   fmt::print("| label | mean error without it [m] | change [m] | landmark |\n|---|---:|---:|:---:|\n");
   for (const int l : order)
-    fmt::print("| {} | {:.3f} | {:+.3f} | {} |\n", study.labels[l], study.error_without_m[l],
+    fmt::print("| {} | {:.3f} | {:+.3f} | {} |\n", printable(study.labels[l]), study.error_without_m[l],
                study.error_without_m[l] - study.baseline_error_m,
                std::ranges::find(study.landmarks, study.labels[l]) != study.landmarks.end() ? "yes" : "");
 }
@@ -50,7 +51,7 @@ void print_leave_one_out(const LandmarkStudyResult& study) {
 void print_greedy(const LandmarkStudyResult& study) {
   fmt::print("| step | removed | mean error [m] |\n|---:|---|---:|\n| 0 | | {:.3f} |\n", study.baseline_error_m);
   for (std::size_t s = 0; s < study.steps.size(); ++s)
-    fmt::print("| {} | {} | {:.3f} |\n", s + 1, study.steps[s].removed, study.steps[s].error_m);
+    fmt::print("| {} | {} | {:.3f} |\n", s + 1, printable(study.steps[s].removed), study.steps[s].error_m);
 }
 
 }  // namespace

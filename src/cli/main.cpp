@@ -13,6 +13,7 @@
 #include "cli/progress.hpp"
 #include "fmloc/error.hpp"
 #include "fmloc/log.hpp"
+#include "fmloc/printable.hpp"
 #include "fmloc/synthetic.hpp"
 #include "fmloc/version.hpp"
 
@@ -33,7 +34,7 @@ int main(int argc, char** argv) {
   }
   fmloc::register_synthetic_models();
   fmloc::set_log_callback([](fmloc::LogLevel, std::string_view message) {
-    std::fprintf(stderr, "fmloc: warning: %.*s\n", static_cast<int>(message.size()), message.data());
+    std::fprintf(stderr, "fmloc: warning: %s\n", fmloc::printable(message).c_str());
   });
   fmloc::cli::stop_on_interrupt();
   // Past a file-size limit (ulimit -f, prlimit --fsize) a write then fails with EFBIG, which fmloc
@@ -42,13 +43,13 @@ int main(int argc, char** argv) {
   try {
     return fmloc::cli::run_command(fmloc::cli::commands(), args);
   } catch (const fmloc::Cancelled& e) {
-    std::fprintf(stderr, "\nfmloc %s: stopped: %s\n", command.c_str(), fmloc::cli::with_flag_names(e.what()).c_str());
+    std::fprintf(stderr, "\nfmloc %s: stopped: %s\n", command.c_str(), fmloc::printable(fmloc::cli::with_flag_names(e.what())).c_str());
     return 130;
   } catch (const fmloc::Error& e) {
-    std::fprintf(stderr, "fmloc %s: error: %s\n", command.c_str(), fmloc::cli::with_flag_names(e.what()).c_str());
+    std::fprintf(stderr, "fmloc %s: error: %s\n", command.c_str(), fmloc::printable(fmloc::cli::with_flag_names(e.what())).c_str());
     return 1;
   } catch (const std::exception& e) {
-    std::fprintf(stderr, "fmloc %s: internal error: %s\n", command.c_str(), e.what());
+    std::fprintf(stderr, "fmloc %s: internal error: %s\n", command.c_str(), fmloc::printable(e.what()).c_str());
     return 3;
   }
 }

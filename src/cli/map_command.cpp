@@ -6,6 +6,7 @@
 
 #include "cli/command_options.hpp"
 #include "cli/commands.hpp"
+#include "fmloc/printable.hpp"
 
 namespace fmloc::cli {
 namespace {
@@ -105,7 +106,7 @@ namespace {
 
 std::string counts(const std::map<std::string, int>& by_room) {
   std::string out;
-  for (const auto& [room, n] : by_room) out += fmt::format("{}{} {}", out.empty() ? "" : ", ", room, n);
+  for (const auto& [room, n] : by_room) out += fmt::format("{}{} {}", out.empty() ? "" : ", ", printable(room), n);
   return out.empty() ? std::string("-") : out;
 }
 
@@ -115,18 +116,18 @@ int run_map_info(const std::vector<std::string>& argv) {
   const Args args("fmloc map info", argv, {{"help", false}});
   if (print_help_if_asked(args, kInfoHelp)) return 0;
   const MapInfo i = map_info(positional_map(args, kInfoHelp));
-  fmt::print("map            {}\n", i.file.string());
+  fmt::print("map            {}\n", printable(i.file.string()));
   fmt::print("frames         {} ({} described{}, {} with poses)\n", i.frames, i.described,
              i.described < i.frames ? ", unfinished: run map build again" : "", i.posed);
-  fmt::print("model          {}\n               {}\n", i.model, i.model_identity);
+  fmt::print("model          {}\n               {}\n", printable(i.model), printable(i.model_identity));
   fmt::print("precision      {}\n", precision_name(i.precision));
   fmt::print("embedding      {} dimensions, logit scale {}\n", i.embedding_dim, i.logit_scale_exp);
-  fmt::print("object labels  {} (prompt \"{}\", top-k {})\n", i.labels, i.prompt, i.top_k);
-  fmt::print("room proposer  {}\n", i.room_proposer);
-  fmt::print("room prompt    \"{}\"\n", i.room_prompt);
-  fmt::print("room embedding {}\n", i.room_embeddings);
+  fmt::print("object labels  {} (prompt \"{}\", top-k {})\n", i.labels, printable(i.prompt), i.top_k);
+  fmt::print("room proposer  {}\n", printable(i.room_proposer));
+  fmt::print("room prompt    \"{}\"\n", printable(i.room_prompt));
+  fmt::print("room embedding {}\n", printable(i.room_embeddings));
   fmt::print("theta          {}\n", i.theta);
-  fmt::print("local features {} of {} frames ({})\n", i.with_local_features, i.frames, i.local_feature_extractor);
+  fmt::print("local features {} of {} frames ({})\n", i.with_local_features, i.frames, printable(i.local_feature_extractor));
   fmt::print("true rooms     {}\n", counts(i.true_rooms));
   fmt::print("rooms found    {}\n", counts(i.rooms_found));
   return 0;

@@ -12,6 +12,7 @@
 #include "cli/progress.hpp"
 #include "fmloc/error.hpp"
 #include "fmloc/hub.hpp"
+#include "fmloc/printable.hpp"
 
 namespace fmloc::cli {
 namespace {
@@ -96,9 +97,9 @@ int run_models_pull(const std::vector<std::string>& argv) {
   const PullResult result = pull_model(args.positionals()[0], options);
   for (const PulledFile& f : result.files) {
     if (f.state == PulledFileState::AlreadyComplete)
-      std::fprintf(stderr, "%-28s already complete (%s)\n", f.name.c_str(), human_size(f.size).c_str());
+      std::fprintf(stderr, "%-28s already complete (%s)\n", printable(f.name).c_str(), human_size(f.size).c_str());
     else if (f.state == PulledFileState::NotInRepository)
-      std::fprintf(stderr, "%-28s not in the repository, skipped\n", f.name.c_str());
+      std::fprintf(stderr, "%-28s not in the repository, skipped\n", printable(f.name).c_str());
   }
   std::printf("%s\n", result.model_dir.c_str());
   return std::fflush(stdout) == 0 ? 0 : 1;

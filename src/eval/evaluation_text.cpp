@@ -9,6 +9,8 @@
 #include <fmt/format.h>
 #include <nlohmann/json.hpp>
 
+#include "io/text.hpp"
+
 namespace fmloc {
 namespace {
 
@@ -32,7 +34,7 @@ std::string markdown_cell(std::string_view text) {
     if (c == '|') cell += "\\|";
     else cell += c == '\n' || c == '\r' ? ' ' : c;
   }
-  return cell;
+  return printable(cell);
 }
 
 std::string markdown_line(const std::vector<std::string>& cells) {
@@ -63,7 +65,7 @@ nlohmann::json json_number(double value) { return std::isnan(value) ? nlohmann::
 }  // namespace
 
 std::string to_markdown(const EvalResult& result, std::string_view title) {
-  std::string text = title.empty() ? "" : fmt::format("### {}\n\n", title);
+  std::string text = title.empty() ? "" : fmt::format("### {}\n\n", printable(title));
   std::vector<std::string> headers{"room", "queries", "localized", "mean error [m]", "median error [m]",
                                    "room detection [%]"};
   for (int n : result.options.recall_ns) headers.push_back(fmt::format("R@{}", n));

@@ -51,7 +51,7 @@ std::optional<std::uint64_t> size_header(const HttpResponse& res, const char* na
   if (!res.has_header(name)) return std::nullopt;
   const std::string text = res.header(name);
   if (const auto size = parse_u64(text)) return size;
-  throw Error(fmt::format("{}: the server sent an invalid {} '{}'", url, name, printable(text)));
+  throw Error(fmt::format("{}: the server sent an invalid {} '{}'", url, name, short_printable(text)));
 }
 
 std::uint64_t random_u64() {

@@ -1,5 +1,7 @@
 #include "hub/hub_names.hpp"
 
+#include "io/text.hpp"
+
 #include <fmt/format.h>
 
 #include <algorithm>
@@ -83,9 +85,8 @@ std::optional<std::uint64_t> parse_u64(std::string_view text) {
   return value;
 }
 
-std::string printable(std::string_view text) {
-  std::string out;
-  for (unsigned char c : text.substr(0, 40)) out += c >= 0x20 && c < 0x7f ? static_cast<char>(c) : '?';
+std::string short_printable(std::string_view text) {
+  const std::string out = printable(text.substr(0, 40));
   return text.size() > 40 ? out + "..." : out;
 }
 

@@ -33,8 +33,8 @@ std::string percent_encode(const std::string& s);
 // where stoull would throw an exception that ends as "internal error").
 std::optional<std::uint64_t> parse_u64(std::string_view text);
 
-// A server's text for a message: one short line whatever it sent.
-std::string printable(std::string_view text);
+// A server's text for a message: one short line whatever it sent (its first 40 bytes, printable).
+std::string short_printable(std::string_view text);
 
 // START of a Content-Range header "bytes START-END/TOTAL"; nullopt for anything else.
 std::optional<std::uint64_t> range_start(const std::string& content_range);

@@ -5,14 +5,13 @@
 #include <string>
 #include <string_view>
 
+#include "fmloc/printable.hpp"
+
 namespace fmloc {
 
 // The text with every invalid UTF-8 sequence replaced by U+FFFD.
 std::string valid_utf8(std::string_view text);
 
-// The text with control characters (C0, DEL, C1, and so the ESC of terminal escape sequences)
-// written as \xNN, and invalid UTF-8 replaced: safe to print.
-std::string printable(std::string_view text);
 
 // A command the user may copy from a message: the printable text, single-quoted for a POSIX
 // shell unless it is made of characters that need no quotes (paths of letters, digits, /._-).
