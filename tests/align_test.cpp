@@ -193,8 +193,9 @@ TEST(Align, RecoversItFromDirectionsAlone) {
 }
 
 // fmloc align, then fmloc eval of the same results on the aligned and on the unmoved query poses.
-TEST(Align, CommandOutputEvaluatesLikeTheUnmovedTrajectory) {
-  const Case c(0.05, 1.0 * std::numbers::pi / 180, 0.3);
+// The moved query run as a sequence (DIR/moved/poses.csv) and the case's pairs as DIR/pairs.csv,
+// for fmloc align; returns the moved run's folder.
+fs::path write_moved_run(const Case& c) {
   const fs::path moved = c.dir / "moved";
   fs::create_directories(moved);
   write_poses_csv(moved / "poses.csv", c.moved.frames);
@@ -203,6 +204,12 @@ TEST(Align, CommandOutputEvaluatesLikeTheUnmovedTrajectory) {
     pairs += fmt::format("{},{},{},{},{},{},{},{},{}\n", p.query, p.reference, p.relative->t[0], p.relative->t[1],
                          p.relative->t[2], p.relative->q[0], p.relative->q[1], p.relative->q[2], p.relative->q[3]);
   test::write_bytes(c.dir / "pairs.csv", pairs);
+  return moved;
+}
+
+TEST(Align, CommandOutputEvaluatesLikeTheUnmovedTrajectory) {
+  const Case c(0.05, 1.0 * std::numbers::pi / 180, 0.3);
+  const fs::path moved = write_moved_run(c);
   const std::string map = (c.dir / "map.sqlite").string();
   ASSERT_EQ(test::run_cli({"map", "build", "--model", kSyntheticModel, "--sequence", (c.dir / "reference").string(),
                            "--out", map}).exit_code, 0);
@@ -226,6 +233,38 @@ TEST(Align, CommandOutputEvaluatesLikeTheUnmovedTrajectory) {
   EXPECT_NEAR(after.mean_error_m, unmoved.mean_error_m, 0.05);
   EXPECT_NEAR(after.median_error_m, unmoved.median_error_m, 0.05);
   EXPECT_EQ(after.room_detection_pct, unmoved.room_detection_pct);
+}
+
+// --out naming the reference folder (by another name too) used to replace the reference's
+// poses.csv with the aligned query; either input folder is refused, before anything is written.
+TEST(Align, OutputFolderIsNeitherInputFolder) {
+  const Case c(0, 0, 0);
+  const fs::path moved = write_moved_run(c);
+  const std::string reference_poses = read_file(c.dir / "reference" / "poses.csv");
+  const std::string query_poses = read_file(moved / "poses.csv");
+  fs::create_directory_symlink(c.dir / "reference", c.dir / "link");
+  for (const auto& [out, what] : {std::pair{c.dir / "reference", "reference"}, std::pair{c.dir / "link", "reference"},
+                                  std::pair{c.dir / "reference" / ".." / "reference", "reference"},
+                                  std::pair{moved, "query"}}) {
+    const auto run = test::run_cli({"align", "--reference", (c.dir / "reference").string(), "--query", moved.string(),
+                                    "--pairs", (c.dir / "pairs.csv").string(), "--out", out.string()});
+    EXPECT_EQ(run.exit_code, 1) << out;
+    EXPECT_NE(run.err.find(fmt::format("the output folder {} (--out) is the {} folder", out.string(), what)),
+              std::string::npos)
+        << run.err;
+    EXPECT_EQ(std::count(run.err.begin(), run.err.end(), '\n'), 1) << run.err;
+  }
+  EXPECT_EQ(read_file(c.dir / "reference" / "poses.csv"), reference_poses);
+  EXPECT_EQ(read_file(moved / "poses.csv"), query_poses);
+  EXPECT_FALSE(fs::exists(c.dir / "reference" / "alignment.csv"));
+  // The library refuses it too; a folder that does not exist yet is fine.
+  const Alignment a = align_trajectories(c.reference, c.moved, c.pairs);
+  EXPECT_NE(test::error_of([&] { write_aligned_sequence(c.dir / "reference", c.reference, c.moved, a); })
+                .find("is the reference folder"),
+            std::string::npos);
+  write_aligned_sequence(c.dir / "new" / "aligned", c.reference, c.moved, a);
+  EXPECT_EQ(read_sequence(c.dir / "new" / "aligned", {.require_poses = true, .require_image_files = false}).frames.size(),
+            c.query.frames.size());
 }
 
 }  // namespace

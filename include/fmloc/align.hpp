@@ -110,6 +110,18 @@ Alignment align_trajectories(const Sequence& reference, const Sequence& query, s
 // relative pose), one row per pair (atomically); a failed image pair's residuals are empty.
 void write_alignment_csv(const std::filesystem::path& file, const Alignment& alignment);
 
+// Throws fmloc::Error naming out (the command line's --out) when it is the reference or the query
+// folder (std::filesystem::equivalent: also by another name; an out that does not exist yet is
+// neither), whose poses.csv writing the aligned query there would replace.
+void check_aligned_output(const std::filesystem::path& out, const Sequence& reference, const Sequence& query);
+
+// Writes the aligned query recording into the folder out (created): out/poses.csv (the query
+// frames, poses moved by aligned(), a sequence for eval), out/<image> a link to each query image
+// that exists, and out/alignment.csv. Checks out first (check_aligned_output) and throws
+// fmloc::Error when out/<image> exists and is not a link.
+void write_aligned_sequence(const std::filesystem::path& out, const Sequence& reference, const Sequence& query,
+                            const Alignment& alignment);
+
 // transform · pose: a camera pose moved into the transform's frame.
 Pose transformed(const Pose& transform, const Pose& pose);
 // A query camera pose in the reference frame: position s R t + t_T, rotation R R_pose.

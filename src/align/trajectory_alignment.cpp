@@ -17,12 +17,11 @@
 #include "image/decode.hpp"
 #include "io/csv.hpp"
 #include "io/parallel.hpp"
+#include "io/text.hpp"
 
 namespace fmloc {
 namespace {
 
-constexpr std::array<std::string_view, 7> kPoseColumns = {"tx", "ty", "tz", "qx", "qy", "qz", "qw"};
-constexpr double kMaxQuaternionNormError = 1e-3;
 // Two-pair RANSAC samples: each pair is tried with this many partners, drawn with a fixed seed
 // (so the answer is the same every run); 20 partners find an all-inlier sample with 99.9%
 // confidence down to an inlier share of 30% (1 - 0.3^20 per first pair that is an inlier).
@@ -169,41 +168,6 @@ std::vector<PairConstraint> constraints_of(const Sequence& reference, const Sequ
 
 }  // namespace
 
-std::vector<AlignPair> read_align_pairs(const std::filesystem::path& file) {
-  const std::vector<Record> records = parse_csv(read_file(file), file);
-  if (records.empty()) throw Error(file.string() + ": empty (expected the header query,reference[,tx,ty,tz,qx,qy,qz,qw])");
-  const std::vector<std::string>& header = records.front().fields;
-  const auto column = [&](std::string_view name) -> std::optional<std::size_t> {
-    const auto it = std::ranges::find(header, name);
-    return it == header.end() ? std::nullopt : std::optional(static_cast<std::size_t>(it - header.begin()));
-  };
-  const auto query = column("query"), reference = column("reference");
-  if (!query || !reference) throw Error(file.string() + ":1: the header must name the columns query and reference");
-  std::array<std::optional<std::size_t>, 7> pose;
-  for (std::size_t k = 0; k < pose.size(); ++k) pose[k] = column(kPoseColumns[k]);
-  const bool with_pose = std::ranges::all_of(pose, [](const auto& c) { return c.has_value(); });
-  if (!with_pose && std::ranges::any_of(pose, [](const auto& c) { return c.has_value(); }))
-    throw Error(file.string() + ":1: the relative pose needs all of tx, ty, tz, qx, qy, qz, qw");
-  std::vector<AlignPair> pairs;
-  for (const Record& record : std::span(records).subspan(1)) {
-    const Location where{file, record.line};
-    if (record.fields.size() != header.size())
-      where.fail(fmt::format("{} fields, the header has {}", record.fields.size(), header.size()));
-    AlignPair pair{record.fields[*query], record.fields[*reference], std::nullopt};
-    if (with_pose) {
-      std::array<double, 7> v;
-      for (std::size_t k = 0; k < v.size(); ++k) v[k] = parse_number(record.fields[*pose[k]], kPoseColumns[k], where);
-      const double norm = std::sqrt(v[3] * v[3] + v[4] * v[4] + v[5] * v[5] + v[6] * v[6]);
-      if (!(std::abs(norm - 1) <= kMaxQuaternionNormError))
-        where.fail(fmt::format("quaternion (qx, qy, qz, qw) has norm {}, not 1", norm));
-      pair.relative = Pose{{v[0], v[1], v[2]}, {v[3] / norm, v[4] / norm, v[5] / norm, v[6] / norm}};
-    }
-    pairs.push_back(std::move(pair));
-  }
-  if (pairs.empty()) throw Error(file.string() + ": lists no pairs");
-  return pairs;
-}
-
 void write_alignment_csv(const std::filesystem::path& file, const Alignment& alignment) {
   std::string csv = "query,reference,distance_m,angle_deg,inlier,matches\n";
   for (const PairResidual& p : alignment.pairs) {
@@ -213,6 +177,51 @@ void write_alignment_csv(const std::filesystem::path& file, const Alignment& ali
                        p.inlier ? 1 : 0, p.matches < 0 ? "" : std::to_string(p.matches));
   }
   write_file_atomic(file, csv);
+}
+
+namespace {
+
+// out is folder, or the same folder by another name (a link, "a/../a").
+bool same_folder(const std::filesystem::path& out, const std::filesystem::path& folder) {
+  std::error_code ec;
+  return std::filesystem::exists(out, ec) && std::filesystem::equivalent(out, folder, ec);
+}
+
+// out/<name> links to the query image, so that out is a sequence whose images are the originals.
+void link_image(const std::filesystem::path& out, const Frame& frame) {
+  namespace fs = std::filesystem;
+  const fs::path link = out / frame.name;
+  std::error_code ec;
+  if (fs::is_symlink(fs::symlink_status(link, ec))) fs::remove(link);
+  else if (fs::exists(fs::symlink_status(link, ec)))
+    throw Error(link.string() + ": exists and is not a link; choose an empty --out folder");
+  fs::create_directories(link.parent_path());
+  fs::create_symlink(fs::absolute(frame.image), link);
+}
+
+}  // namespace
+
+void check_aligned_output(const std::filesystem::path& out, const Sequence& reference, const Sequence& query) {
+  for (const auto& [folder, what] : {std::pair{&reference.dir, "reference"}, std::pair{&query.dir, "query"}})
+    if (same_folder(out, *folder))
+      throw Error(fmt::format("the output folder {} (--out) is the {} folder, whose poses.csv the aligned query "
+                              "would replace; choose another folder",
+                              printable(out.string()), what));
+}
+
+void write_aligned_sequence(const std::filesystem::path& out, const Sequence& reference, const Sequence& query,
+                            const Alignment& alignment) {
+  check_aligned_output(out, reference, query);
+  std::filesystem::create_directories(out);
+  std::vector<Frame> frames = query.frames;
+  std::error_code ec;
+  for (Frame& f : frames) {
+    if (!f.pose) throw Error(fmt::format("query frame {} has no pose to align", f.name));
+    f.pose = aligned(alignment, *f.pose);
+    if (std::filesystem::exists(f.image, ec)) link_image(out, f);
+  }
+  write_poses_csv(out / "poses.csv", frames);
+  write_alignment_csv(out / "alignment.csv", alignment);
 }
 
 Pose transformed(const Pose& transform, const Pose& pose) { return pose_of(compose(rigid_of(transform), rigid_of(pose))); }

@@ -14,6 +14,7 @@
 #include "fmloc/align.hpp"
 #include "fmloc/error.hpp"
 #include "fmloc/files.hpp"
+#include "fmloc/printable.hpp"
 #include "fmloc/sequence.hpp"
 
 namespace fmloc::cli {
@@ -27,7 +28,7 @@ Flags flags() {
       .own("query", "DIR", "the query sequence (with poses in its own frame)")
       .own("pairs", "FILE", "CSV: query,reference[,tx,ty,tz,qx,qy,qz,qw] (the relative pose, camera-to-camera)")
       .own("intrinsics", "fx,fy,cx,cy", "the camera in pixels of the stored images (pairs without a relative pose)")
-      .own("out", "DIR", "where poses.csv and alignment.csv go (created; not the query folder)")
+      .own("out", "DIR", "where poses.csv and alignment.csv go (created; neither the reference nor the query folder)")
       .rows<AlignOptions>();
 }
 
@@ -43,17 +44,6 @@ CameraIntrinsics parse_intrinsics(const std::string& text) {
     at = next + 1;
   }
   return {v[0], v[1], v[2], v[3]};
-}
-
-// DIR/<name> links to the query image, so that DIR is a sequence whose images are the originals.
-void link_image(const fs::path& out, const Frame& frame) {
-  const fs::path link = out / frame.name;
-  std::error_code ec;
-  if (fs::is_symlink(fs::symlink_status(link, ec))) fs::remove(link);
-  else if (fs::exists(fs::symlink_status(link, ec)))
-    throw Error(link.string() + ": exists and is not a link; choose an empty --out folder");
-  fs::create_directories(link.parent_path());
-  fs::create_symlink(fs::absolute(frame.image), link);
 }
 
 }  // namespace
@@ -92,10 +82,9 @@ int run_align(const std::vector<std::string>& argv) {
   const bool needs_images = !pairs_file || options.intrinsics;
   const Sequence reference =
       read_sequence(args.required("reference"), {.require_poses = true, .require_image_files = needs_images});
-  Sequence query = read_sequence(args.required("query"), {.require_poses = true, .require_image_files = needs_images});
-  std::error_code ec;
-  if (fs::exists(out, ec) && fs::equivalent(out, query.dir, ec))
-    throw Error("--out " + out.string() + " is the query folder; its poses would be overwritten");
+  const Sequence query =
+      read_sequence(args.required("query"), {.require_poses = true, .require_image_files = needs_images});
+  check_aligned_output(out, reference, query);  // before the work, which may take minutes
   if (!pairs_file && !options.intrinsics)
     throw Error("without --pairs the pairs come from the images, whose relative poses need --intrinsics fx,fy,cx,cy");
   const std::vector<AlignPair> pairs = pairs_file ? read_align_pairs(*pairs_file) : find_align_pairs(reference, query, options);
@@ -109,13 +98,7 @@ int run_align(const std::vector<std::string>& argv) {
                  reference.frames.size());
   }
   const Alignment alignment = align_trajectories(reference, query, pairs, options);
-  fs::create_directories(out);
-  for (Frame& f : query.frames) {
-    f.pose = aligned(alignment, *f.pose);
-    if (fs::exists(f.image, ec)) link_image(out, f);
-  }
-  write_poses_csv(out / "poses.csv", query.frames);
-  write_alignment_csv(out / "alignment.csv", alignment);
+  write_aligned_sequence(out, reference, query, alignment);
   const Pose& t = alignment.transform;
   std::printf("align: %d of %zu pairs agree; query frame in the reference frame: t = (%g, %g, %g), q = (%g, %g, %g, %g), "
               "scale %g\n",
@@ -123,10 +106,11 @@ int run_align(const std::vector<std::string>& argv) {
               alignment.scale);
   for (const PairResidual& p : alignment.pairs)
     if (std::isnan(p.distance_m))
-      std::printf("  rejected: %s / %s (%d essential-matrix inliers, fewer than %d)\n", p.query.c_str(),
-                  p.reference.c_str(), p.matches, options.min_inliers);
+      std::printf("  rejected: %s / %s (%d essential-matrix inliers, fewer than %d)\n", printable(p.query).c_str(),
+                  printable(p.reference).c_str(), p.matches, options.min_inliers);
     else if (!p.inlier)
-      std::printf("  rejected: %s / %s (%.3f m, %.2f degrees off)\n", p.query.c_str(), p.reference.c_str(), p.distance_m,
+      std::printf("  rejected: %s / %s (%.3f m, %.2f degrees off)\n", printable(p.query).c_str(),
+                  printable(p.reference).c_str(), p.distance_m,
                   p.angle_deg);
   std::fprintf(stderr, "align: wrote %s and %s\n", (out / "poses.csv").c_str(), (out / "alignment.csv").c_str());
   return 0;
