@@ -216,6 +216,12 @@ struct LocalScoresOptions {
   bool given() const { return !file.empty() || !matrix.empty(); }
 };
 
+// The per-user answer cache (LocalizerOptions::answer_cache, LabelSuggestOptions::answer_cache of
+// the command line): $XDG_CACHE_HOME/fmloc/answers.sqlite, else ~/.cache/fmloc/answers.sqlite. A
+// relative XDG_CACHE_HOME is ignored with a warning (log callback), as the XDG spec says; empty
+// when neither gives a folder (in memory).
+std::filesystem::path user_answer_cache();
+
 struct LocalizerOptions {
   int top_n = 5;                      // matches per frame
   std::optional<double> min_score;    // below this best score a frame is unknown
@@ -237,7 +243,9 @@ struct LocalizerOptions {
   std::optional<std::string> embedding_url;  // the map's embedding server (or where it is now)
   double server_deadline_s = kDefaultServerDeadline;  // seconds per request to those servers
   // Where answers of those servers are kept between runs (after those the map stores): an SQLite
-  // file, created when missing; empty: in memory, for this Localizer only.
+  // file, opened (created when missing) at the first answer a server is needed for; one that cannot
+  // be created is a warning and the answers stay in memory. Empty: in memory, for this Localizer
+  // only. The command line's is user_answer_cache().
   std::filesystem::path answer_cache;
   ClipOptions engine;                 // threads, batch size, weight layout, image size limit, precision
   // A map records the precision it was built at; frames encoded at another one are refused unless

@@ -4,9 +4,12 @@
 #include <chrono>
 #include <algorithm>
 #include <cmath>
+#include <cstdlib>
 #include <limits>
 
 #include "api/internal.hpp"
+#include "io/log.hpp"
+#include "io/text.hpp"
 #include "map/map_labels.hpp"
 
 namespace fmloc {
@@ -44,6 +47,18 @@ MatchOptions match_options(const LoadedMap& map, const LocalizerOptions& o) {
 }
 
 }  // namespace
+
+std::filesystem::path user_answer_cache() {
+  const std::filesystem::path tail = std::filesystem::path("fmloc") / "answers.sqlite";
+  if (const char* xdg = std::getenv("XDG_CACHE_HOME"); xdg && *xdg) {
+    if (std::filesystem::path(xdg).is_absolute()) return xdg / tail;
+    log_warning(fmt::format("XDG_CACHE_HOME={} is not an absolute path and is ignored (the XDG base directory "
+                            "specification); the answer cache is under ~/.cache",
+                            printable(xdg)));
+  }
+  if (const char* home = std::getenv("HOME"); home && *home) return std::filesystem::path(home) / ".cache" / tail;
+  return {};
+}
 
 std::string_view sequence_filter_name(SequenceFilter filter) {
   switch (filter) {

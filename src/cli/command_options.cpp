@@ -119,13 +119,6 @@ std::string with_flag_names(std::string message) {
   return message;
 }
 
-std::filesystem::path user_answer_cache() {
-  if (const char* xdg = std::getenv("XDG_CACHE_HOME"); xdg && *xdg) return std::filesystem::path(xdg) / "fmloc" / "answers.sqlite";
-  if (const char* home = std::getenv("HOME"); home && *home)
-    return std::filesystem::path(home) / ".cache" / "fmloc" / "answers.sqlite";
-  return {};
-}
-
 // ---- The shared groups -------------------------------------------------------------------------
 
 const char* const kModelOrSyntheticHelp =

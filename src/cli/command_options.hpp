@@ -83,10 +83,6 @@ void apply(const Args& args, Options& options, const Fields& fields = {}) {
 // The message with every API option name (LocalizerOptions::top_k) replaced by its flag (--top-k).
 std::string with_flag_names(std::string message);
 
-// The per-user answer cache of the command line: $XDG_CACHE_HOME/fmloc/answers.sqlite, else
-// ~/.cache/fmloc/answers.sqlite; in memory when neither is set.
-std::filesystem::path user_answer_cache();
-
 // The flag groups the commands share.
 // --model (with the command's own help) and how the model runs; reads_map: --allow-precision-mismatch.
 Flags& engine_flags(Flags& flags, const std::string& model_help, bool reads_map = false);

@@ -5,6 +5,9 @@
 
 #include <system_error>
 
+#include "io/log.hpp"
+#include "io/text.hpp"
+
 namespace fmloc {
 namespace {
 
@@ -78,9 +81,32 @@ std::optional<std::string> LayeredAnswerCache::get(const std::string& key) {
   return next_.get(key);
 }
 
+LazyAnswerCache::LazyAnswerCache(std::filesystem::path file) : file_(std::move(file)) {}
+
+AnswerCache& LazyAnswerCache::cache() {
+  const std::lock_guard lock(mutex_);
+  if (cache_) return *cache_;
+  std::error_code ec;
+  const bool existed = std::filesystem::exists(file_, ec);
+  try {
+    cache_ = std::make_unique<SqliteAnswerCache>(file_);
+  } catch (const Error& e) {
+    if (existed) throw;  // a file of someone's that is no cache, or unreadable: not ours to replace
+    log_warning(fmt::format("the answer cache cannot be created ({}); this run keeps the servers' answers in memory, "
+                            "they will not be kept for the next run",
+                            printable(e.what())));
+    cache_ = std::make_unique<MemoryAnswerCache>();
+  }
+  return *cache_;
+}
+
+std::optional<std::string> LazyAnswerCache::get(const std::string& key) { return cache().get(key); }
+
+void LazyAnswerCache::put(const std::string& key, const std::string& value) { cache().put(key, value); }
+
 std::unique_ptr<AnswerCache> open_answer_cache(const std::filesystem::path& file) {
   if (file.empty()) return std::make_unique<MemoryAnswerCache>();
-  return std::make_unique<SqliteAnswerCache>(file);
+  return std::make_unique<LazyAnswerCache>(file);
 }
 
 }  // namespace fmloc

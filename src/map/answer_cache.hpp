@@ -53,7 +53,24 @@ class LayeredAnswerCache : public AnswerCache {
   AnswerCache& next_;
 };
 
-// The cache file given, or an in-memory cache for an empty path.
+// A SqliteAnswerCache opened at its first get or put (the first answer a server is needed for), so
+// that runs that ask no server never touch the file. A file that cannot be created (its folder is
+// read-only, HOME is missing) is a warning (log_warning), and the answers are kept in memory; an
+// existing file that does not open throws fmloc::Error, as SqliteAnswerCache does.
+class LazyAnswerCache : public AnswerCache {
+ public:
+  explicit LazyAnswerCache(std::filesystem::path file);
+  std::optional<std::string> get(const std::string& key) override;
+  void put(const std::string& key, const std::string& value) override;
+
+ private:
+  AnswerCache& cache();
+  std::filesystem::path file_;
+  std::mutex mutex_;
+  std::unique_ptr<AnswerCache> cache_;
+};
+
+// A LazyAnswerCache of the file given, or an in-memory cache for an empty path.
 std::unique_ptr<AnswerCache> open_answer_cache(const std::filesystem::path& file);
 
 }  // namespace fmloc
