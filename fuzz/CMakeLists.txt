@@ -40,7 +40,7 @@ add_library(fmloc_parsers STATIC
   ${FMLOC_ROOT}/src/image/decode.cpp ${FMLOC_ROOT}/src/image/image_input.cpp ${FMLOC_ROOT}/src/image/preprocess.cpp
   ${FMLOC_ROOT}/src/image/resize.cpp
   ${FMLOC_ROOT}/src/clip/model_config.cpp ${FMLOC_ROOT}/src/clip/precision_names.cpp ${FMLOC_ROOT}/src/clip/tokenizer.cpp ${FMLOC_ROOT}/src/clip/unicode_tables.cpp
-  ${FMLOC_ROOT}/src/sequence/sequence.cpp
+  ${FMLOC_ROOT}/src/sequence/sequence.cpp ${FMLOC_ROOT}/src/align/align_pairs.cpp
   ${FMLOC_ROOT}/src/descriptor/descriptor.cpp ${FMLOC_ROOT}/src/descriptor/label_list.cpp
   ${FMLOC_ROOT}/src/descriptor/landmark_file.cpp
   ${FMLOC_ROOT}/src/features/local_features.cpp
@@ -57,7 +57,7 @@ target_link_libraries(fmloc_parsers
 
 # One target per kind of input (fuzz/README.md); seeds in corpus/<target>/.
 set(FMLOC_FUZZ_TARGETS image_decode safetensors model_config tokenizer tables local_features llm_answers
-    hub_names map_store landmark_file)
+    hub_names map_store landmark_file align_pairs printable)
 foreach(target IN LISTS FMLOC_FUZZ_TARGETS)
   add_executable(fuzz_${target} ${target}_fuzz.cpp)
   target_link_libraries(fuzz_${target} PRIVATE fmloc_parsers)
