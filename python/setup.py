@@ -6,15 +6,39 @@ into fmloc/data, where the engine looks beside the module. CMake's build folder 
 at the checkout's root, so a second install rebuilds only what changed.
 Set CMAKE_ARGS for extra CMake options (for example -DCMAKE_CXX_FLAGS=-march=native).
 """
+import importlib.util
 import os
 import re
 import shlex
 import shutil
 import subprocess
 import sys
+import sysconfig
 from pathlib import Path
 
-from setuptools import Extension, setup
+
+def missing_build_dependencies():
+    """What this interpreter lacks of the build's dependencies: (what, Debian 12's package) pairs.
+
+    A python3 that is not Debian's (pyenv, conda) has none of the system's site packages; pip would
+    fail late and obscurely ("invalid command 'bdist_wheel'")."""
+    missing = [(module, package) for module, package in [("setuptools", "python3-setuptools"),
+                                                          ("wheel", "python3-wheel"), ("numpy", "python3-numpy")]
+               if importlib.util.find_spec(module) is None]
+    if importlib.util.find_spec("pybind11") is None and not Path("/usr/lib/cmake/pybind11").is_dir():
+        missing.append(("pybind11", "pybind11-dev"))
+    if not (Path(sysconfig.get_paths()["include"]) / "Python.h").exists():
+        missing.append(("Python.h", "python3-dev"))
+    return missing
+
+
+MISSING = missing_build_dependencies() if __name__ == "__main__" else []  # setuptools runs setup.py as __main__
+if MISSING:
+    sys.exit(f"fmloc: {getattr(sys, '_base_executable', sys.executable)} lacks {', '.join(m for m, _ in MISSING)}; "
+             f"install with Debian's python (apt install python3-venv {' '.join(p for _, p in MISSING)}): "
+             "/usr/bin/python3 -m venv --system-site-packages .venv && .venv/bin/pip install --no-build-isolation ./python")
+
+from setuptools import Extension, setup  # noqa: E402
 from setuptools.command.build_ext import build_ext
 
 HERE = Path(__file__).resolve().parent
