@@ -9,6 +9,7 @@
 #include <fmt/format.h>
 
 #include "fmloc/error.hpp"
+#include "io/median.hpp"
 
 namespace fmloc {
 namespace {
@@ -20,13 +21,6 @@ double distance(const std::array<double, 3>& a, const std::array<double, 3>& b) 
 }
 
 double percent(int count, int of) { return of == 0 ? kUndefined : 100.0 * count / of; }
-
-double median(std::vector<double> values) {
-  if (values.empty()) return kUndefined;
-  std::sort(values.begin(), values.end());
-  const size_t middle = values.size() / 2;
-  return values.size() % 2 ? values[middle] : (values[middle - 1] + values[middle]) / 2;
-}
 
 void check_position(const EvalFrame& frame, std::string_view what, size_t index) {
   if (!std::all_of(frame.position.begin(), frame.position.end(), [](double v) { return std::isfinite(v); }))
