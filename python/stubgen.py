@@ -38,11 +38,13 @@ def python_literal(value):
 
 
 def annotation(row):
-    keyword, default, help_, type_, choices, optional, default_help, value = row
+    keyword, default, help_, type_, choices, optional, default_help, value, unset_word = row
     literal = "Literal[" + ", ".join(python_literal(c) for c in choices) + "]" if choices else None
     text = {"bool": "bool", "int": "int", "float": "float", "choice": literal,
             "str": "PathLike" if value in ("FILE", "DIR") else "str",
             "list": f"List[{literal or 'str'}]"}[type_]
+    if unset_word:
+        text = f"Union[{text}, Literal[{python_literal(unset_word)}]]"
     return f"Optional[{text}]" if optional else text
 
 

@@ -1,11 +1,15 @@
 // End-to-end tests of sequence filtering (fmloc localize --filter, fmloc eval --compare --filter)
 // on the synthetic world: the results file's format, the online filter's causality, the order of
 // the frames, and the errors for options and sequences the filter cannot take.
+#include <fmt/format.h>
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <cmath>
+#include <cstdio>
 #include <map>
 
+#include "fmloc/eval.hpp"
 #include "fmloc/fmloc.hpp"
 #include "fmloc/results.hpp"
 #include "fmloc/sequence.hpp"
@@ -133,6 +137,46 @@ TEST_F(FilterCli, FramesGoInTimeOrderAndRowsInTheFilesOrder) {
   }
 }
 
+// --filter-motion auto: the map's median step between consecutive references, which localize
+// prints with the motion it uses. On the demo's world the reference run steps 0.53 m per frame and
+// the query walk 1.36 m (median 1.08), so auto is no estimate of the query's motion there: the
+// semantic mean error is printed for the default (1.0), auto and 1.5 beside the unfiltered one.
+TEST_F(FilterCli, AutoMotionIsTheMapsMedianStep) {
+  const Map opened = Map::open(map());
+  const Sequence queries = read_sequence(query(), {.require_image_files = false});
+  const auto run = [&](const std::vector<std::string>& extra, const std::string& out) {
+    std::vector<std::string> args = {"localize", "--map", map(), "--sequence", query().string(), "--out",
+                                     file(out).string(), "--mode", "semantic"};
+    args.insert(args.end(), extra.begin(), extra.end());
+    const auto result = run_cli(args);
+    EXPECT_EQ(result.exit_code, 0) << result.err;
+    const std::size_t at = result.err.find("localize: filter motion ");
+    const std::string line = at == std::string::npos ? "" : result.err.substr(at, result.err.find('\n', at) - at);
+    return std::pair(evaluate(opened, read_results_csv(file(out)), queries, out, {}).total.mean_error_m, line);
+  };
+  const auto [single, no_line] = run({}, "single.csv");
+  EXPECT_EQ(no_line, "") << "no filter, no motion";
+  const auto [by_default, default_line] = run({"--filter", "hmm"}, "default.csv");
+  EXPECT_EQ(default_line, "localize: filter motion 1 m per frame (the default)");
+  const auto [automatic, auto_line] = run({"--filter", "hmm", "--filter-motion", "auto"}, "auto.csv");
+  const auto [given, given_line] = run({"--filter", "hmm", "--filter-motion", "1.5"}, "given.csv");
+  EXPECT_EQ(given_line, "localize: filter motion 1.5 m per frame (--filter-motion)");
+  std::printf("[filter] %s; semantic mean error %.3f m, --filter hmm: default %.3f m (%+.0f %%), auto %.3f m (%+.0f %%), "
+              "1.5 m %.3f m (%+.0f %%)\n",
+              auto_line.c_str(), single, by_default, 100 * (by_default / single - 1), automatic,
+              100 * (automatic / single - 1), given, 100 * (given / single - 1));
+  std::vector<double> steps;
+  const std::vector<Frame> references = opened.frames();
+  for (std::size_t i = 1; i < references.size(); ++i)
+    steps.push_back(std::hypot(references[i].pose->t[0] - references[i - 1].pose->t[0],
+                               references[i].pose->t[1] - references[i - 1].pose->t[1],
+                               references[i].pose->t[2] - references[i - 1].pose->t[2]));
+  std::ranges::sort(steps);
+  EXPECT_EQ(auto_line, fmt::format("localize: filter motion {:.3g} m per frame (estimated from the map)", steps[steps.size() / 2]));
+  EXPECT_NE(automatic, by_default);
+  EXPECT_LE(given, 0.7 * single);  // the target, at the query walk's own motion scale
+}
+
 TEST_F(FilterCli, RefusesWhatItCannotFilter) {
   const auto fails = [&](std::vector<std::string> extra, const fs::path& sequence) {
     std::vector<std::string> args = {"localize", "--map", map(), "--sequence", sequence.string(), "--out",
@@ -146,6 +190,8 @@ TEST_F(FilterCli, RefusesWhatItCannotFilter) {
   EXPECT_NE(fails({"--filter", "kalman"}, query()).find("--filter: 'kalman' is not a sequence filter"), std::string::npos);
   EXPECT_NE(fails({"--filter", "hmm", "--filter-motion", "0"}, query()).find("--filter-motion"), std::string::npos);
   EXPECT_NE(fails({"--filter", "hmm", "--filter-motion", "-1"}, query()).find("--filter-motion"), std::string::npos);
+  const std::string motion = fails({"--filter", "hmm", "--filter-motion", "fast"}, query());
+  EXPECT_NE(motion.find("--filter-motion expects a number or auto, got 'fast'"), std::string::npos) << motion;
   EXPECT_NE(fails({"--filter", "hmm-smooth", "--online"}, query()).find("--filter hmm is the online filter"),
             std::string::npos);
   const std::string temperature = fails({"--filter", "hmm", "--filter-temperature", "0"}, query());

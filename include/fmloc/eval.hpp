@@ -37,7 +37,7 @@ struct CompareOptions {
   // Each filter other than None adds every mode once more, filtered (named "semantic+hmm", ...);
   // the queries are then localized in time order (time_order).
   std::vector<SequenceFilter> filters;
-  double filter_motion_m = TrajectoryOptions{}.filter_motion_m;
+  std::optional<double> filter_motion_m = TrajectoryOptions{}.filter_motion_m;  // unset: the map's step
   // Throws fmloc::Error naming the first option out of range as Struct::field (options.hpp's table).
   void check() const;
 };

@@ -294,6 +294,10 @@ class Localizer {
 
   const Map& map() const;
   const LocalizerOptions& options() const;
+  // The motion scale of a filter (TrajectoryOptions::filter_motion_m): the value given, else the
+  // map's own step, the median distance between consecutive references in map order (metres); 1
+  // (reference along the map's order) for a map without reference poses.
+  double filter_motion(std::optional<double> filter_motion_m) const;
 
   struct Impl;  // opaque
 
@@ -327,8 +331,10 @@ SequenceFilter parse_sequence_filter(std::string_view name);
 struct TrajectoryOptions {
   SequenceFilter filter = SequenceFilter::None;
   // How far the camera moves per frame, metres: the sigma of the transitions' Gaussian. Without
-  // reference poses, in references along the map's order.
-  double filter_motion_m = 1.0;
+  // reference poses, in references along the map's order. Unset: the map's own step,
+  // Localizer::filter_motion (the reference run's step, which is a query run's only where both
+  // were taken at the same rate: on the synthetic floor 0.53 m against the queries' 1.36 m).
+  std::optional<double> filter_motion_m = 1.0;
   // τ of the emissions, in the units of the mode's score; default: the mode's above. The cosines
   // of a real CLIP model spread differently from the synthetic sensor's: calibrate it there.
   std::optional<double> filter_temperature;
@@ -358,6 +364,9 @@ class Trajectory {
   std::vector<Localization> whole() const;
   std::size_t size() const;
   const TrajectoryOptions& options() const;
+  // The motion scale its filter uses (localizer.filter_motion(options().filter_motion_m)); 0
+  // unfiltered.
+  double filter_motion() const;
 
  private:
   struct Impl;

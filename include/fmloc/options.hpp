@@ -56,6 +56,9 @@ struct OptionInfo {
   // What the default is, in words, where the value alone does not say it ("all cores", "the
   // map's"); empty: the default value itself, or none for a flag or an unset optional.
   std::string default_help;
+  // An optional field's word for unset on the command line and in --config ("auto"), shown as its
+  // default; empty: the command line cannot unset it.
+  std::string unset_word;
   OptionType type = OptionType::Text;
   bool optional = false;              // a std::optional field, unset by default
   bool negated = false;               // the flag sets the bool field to false (--no-local-features)

@@ -172,12 +172,15 @@ class Localizer:
 class Trajectory:
     def __init__(self, localizer: Localizer, *,
                  # <options Trajectory>
-                 filter: Literal["none", "hmm", "hmm-smooth"] = "none", filter_motion_m: float = 1.0,
+                 filter: Literal["none", "hmm", "hmm-smooth"] = "none",
+                 filter_motion_m: Optional[Union[float, Literal["auto"]]] = 1.0,
                  filter_temperature: Optional[float] = None,
                  # </options>
                  ) -> None: ...
     @property
     def filter(self) -> SequenceFilter: ...
+    @property
+    def filter_motion(self) -> float: ...
     def localize(self, frame: Image, format: Format = "RGB", name: Optional[str] = None) -> Localization: ...
     def localize_batch(self, frames: Images, format: Format = "RGB",
                        names: Optional[List[str]] = None) -> List[Localization]: ...
@@ -192,7 +195,8 @@ def evaluate(map: Union[Map, PathLike], results: Results, sequence: Union[Sequen
 def compare_modes(localizer: Localizer, sequence: Union[Sequence, PathLike], *,
                   # <options compare_modes>
                   online: bool = False, top_n: Optional[int] = None,
-                  filters: List[Literal["none", "hmm", "hmm-smooth"]] = [], filter_motion_m: float = 1.0,
+                  filters: List[Literal["none", "hmm", "hmm-smooth"]] = [],
+                  filter_motion_m: Optional[Union[float, Literal["auto"]]] = 1.0,
                   # </options>
                   recall_distance: Optional[float] = None,
                   recall_ns: Optional[List[int]] = None) -> Dict[str, Evaluation]: ...

@@ -130,7 +130,8 @@ only frames up to t (the joint rule's running normalizer, the filter's belief). 
 Localizer; calls on one Trajectory from several threads take turns.
 filter: 'none', 'hmm' (the forward filter over the map's reference frames: localize gives each frame's
 posterior given the frames so far) or 'hmm-smooth' (whole() gives it given every frame), as `localize --filter`;
-feed the frames in time order (fmloc.time_order). filter_motion_m: how far the camera moves per frame;
+feed the frames in time order (fmloc.time_order). filter_motion_m: how far the camera moves per frame,
+'auto': the map's median step between consecutive references (filter_motion says the value used);
 filter_temperature: the emissions' tau, default the mode's.)").c_str())
       .def(py::init([keywords](const PythonLocalizer& l, const py::kwargs& kwargs) {
              return std::make_unique<PythonTrajectory>(l, Trajectory(*l.localizer, keywords.from(kwargs)));
@@ -139,6 +140,9 @@ filter_temperature: the emissions' tau, default the mode's.)").c_str())
       .def_property_readonly("filter", [](const PythonTrajectory& t) {
         return std::string(sequence_filter_name(t.trajectory.options().filter));
       })
+      .def_property_readonly(
+          "filter_motion", [](const PythonTrajectory& t) { return t.trajectory.filter_motion(); },
+          "The motion scale its filter uses (filter_motion_m or the map's estimate); 0 unfiltered.")
       .def("localize",
            [](PythonTrajectory& t, const py::handle& frame, const std::string& format, const py::object& name) {
              const ImageBatch batch = one_image(frame, format, name);

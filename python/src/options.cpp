@@ -36,15 +36,15 @@ const char* type_word(OptionType type) {
   return "?";
 }
 
-// The rows of a table: (keyword, default, help, type, choices, optional, default_help, value), the rows
-// without a keyword left out.
+// The rows of a table: (keyword, default, help, type, choices, optional, default_help, value,
+// unset_word), the rows without a keyword left out.
 template <class Options>
 py::list rows_of() {
   py::list rows;
   for (const OptionRow<Options>& row : option_table<Options>().rows)
     if (!row.keyword.empty())
       rows.append(py::make_tuple(row.keyword, python_value(row.get(Options{})), row.help, type_word(row.type),
-                                 row.choices, row.optional, row.default_help, row.value));
+                                 row.choices, row.optional, row.default_help, row.value, row.unset_word));
   return rows;
 }
 
@@ -135,7 +135,7 @@ void register_options(py::module_& m) {
         },
         py::arg("name"),
         "The Python keywords of an options table ('LocalizerOptions'): (keyword, default, help, type, choices, "
-        "optional, default_help, value name) per row, in the table's order.");
+        "optional, default_help, value name, unset word) per row, in the table's order.");
 }
 
 }  // namespace fmloc::python

@@ -87,7 +87,8 @@ class Keywords {
   }
   static void set(Options& options, const OptionRow<Options>& row, const py::handle& value) {
     try {
-      row.set(options, value.is_none() ? row.get(Options{}) : option_value(value, row.type));
+      const bool unset = !row.unset_word.empty() && py::isinstance<py::str>(value) && value.cast<std::string>() == row.unset_word;
+      row.set(options, value.is_none() ? row.get(Options{}) : unset ? OptionValue{} : option_value(value, row.type));
     } catch (const Error& e) {
       if (row.type == OptionType::Choice && py::isinstance<py::str>(value)) throw not_a_choice(row.keyword, row.choices, value, e);
       throw Error(fmt::format("{}: {}", row.keyword, e.what()));

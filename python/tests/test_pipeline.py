@@ -210,6 +210,27 @@ def test_filtered_trajectories_give_what_fmloc_localize_filter_gives(synthetic_w
         fmloc.Trajectory(localizer, filter="kalman")
 
 
+def test_filter_motion_auto_is_the_maps_median_step_as_the_cli_gives_it(synthetic_world, tmp_path):
+    world = synthetic_world
+    localizer = fmloc.Localizer(world / "map.sqlite")
+    queries = fmloc.read_sequence(world / "query", require_image_files=False)
+    positions = fmloc.Map(world / "map.sqlite").frames.poses[:, :3]
+    step = float(np.median(np.linalg.norm(np.diff(positions, axis=0), axis=1)))
+    assert fmloc.Trajectory(localizer).filter_motion == 0  # unfiltered
+    assert fmloc.Trajectory(localizer, filter="hmm").filter_motion == 1.0
+    assert fmloc.Trajectory(localizer, filter="hmm", filter_motion_m=None).filter_motion == 1.0  # the default
+    trajectory = fmloc.Trajectory(localizer, filter="hmm", filter_motion_m="auto")
+    assert trajectory.filter_motion == pytest.approx(step)
+    order = fmloc.time_order(queries)
+    names = [queries.frames.names[i] for i in order]
+    localized = trajectory.localize_batch([queries.frames.images[i] for i in order], names=names)
+    fmloc.write_results_csv(tmp_path / "python.csv", dict(zip(names, trajectory.whole())))
+    run_cli("localize", "--map", world / "map.sqlite", "--sequence", world / "query", "--filter", "hmm",
+            "--filter-motion", "auto", "--out", tmp_path / "cli.csv")
+    assert (tmp_path / "python.csv").read_bytes() == (tmp_path / "cli.csv").read_bytes()
+    assert len(localized) == len(queries)
+
+
 def moved_recording(synthetic_world, folder, scale, shift):
     """The first 20 reference frames at scale * position + shift (rotations kept), as a poses.csv
     sequence in folder, and their pairs with the reference frames (identity relative poses)."""

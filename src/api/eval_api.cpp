@@ -66,7 +66,7 @@ std::vector<MethodResult> compare_modes(const Localizer& localizer, const Sequen
   for (const MatchMode method : kMethods) add(std::string(match_mode_name(method)), l.rank(method, evidence, ranking, normalization, 0));
   for (const SequenceFilter filter : options.filters) {
     if (filter == SequenceFilter::None) continue;
-    const std::shared_ptr<const TransitionGraph> graph = l.transitions(options.filter_motion_m);
+    const std::shared_ptr<const TransitionGraph> graph = l.transitions(localizer.filter_motion(options.filter_motion_m));
     for (const MatchMode method : kMethods) {
       const std::vector<Belief> posteriors =
           l.posteriors(filter, {.temperature = emission_temperature(method)}, *graph,

@@ -85,6 +85,7 @@ struct Localizer::Impl {
   std::vector<Ranking> filter_candidates(MatchMode method, const Evidence& evidence, LocalNormalization normalization,
                                          double prior_local_max) const;
   std::shared_ptr<const TransitionGraph> transitions(double motion_m) const;
+  double motion_estimate() const;  // TransitionGraph::typical_motion of the map, made on first use
   std::vector<Belief> posteriors(SequenceFilter filter, const FilterParameters& parameters, const TransitionGraph& graph,
                                  std::span<const Ranking> candidates) const;
   Ranking posterior_ranking(const FrameDescription& description, std::span<const float> room, const Belief& posterior,
@@ -94,6 +95,8 @@ struct Localizer::Impl {
   mutable std::mutex mutex_;
   mutable std::unique_ptr<LocalScoreSource> local_scores_;
   mutable std::map<double, std::shared_ptr<const TransitionGraph>> transitions_;  // by motion scale
+  mutable std::optional<double> motion_estimate_;
+  std::vector<ReferencePlace> places() const;
 };
 
 struct LocalizerAccess {

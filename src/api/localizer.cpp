@@ -159,16 +159,24 @@ std::vector<Ranking> Localizer::Impl::filter_candidates(MatchMode m, const Evide
   return rank(m, evidence, candidates, normalization, prior_local_max);
 }
 
+std::vector<ReferencePlace> Localizer::Impl::places() const {
+  std::vector<ReferencePlace> places;
+  for (const StoredFrame& f : queries->map().frames)
+    places.push_back({f.frame.pose ? std::optional(f.frame.pose->t) : std::nullopt, f.frame.true_room});
+  return places;
+}
+
 std::shared_ptr<const TransitionGraph> Localizer::Impl::transitions(double motion_m) const {
   const std::lock_guard lock(mutex_);
   std::shared_ptr<const TransitionGraph>& graph = transitions_[motion_m];
-  if (!graph) {
-    std::vector<ReferencePlace> places;
-    for (const StoredFrame& f : queries->map().frames)
-      places.push_back({f.frame.pose ? std::optional(f.frame.pose->t) : std::nullopt, f.frame.true_room});
-    graph = std::make_shared<const TransitionGraph>(TransitionGraph::of_places(places, motion_m));
-  }
+  if (!graph) graph = std::make_shared<const TransitionGraph>(TransitionGraph::of_places(places(), motion_m));
   return graph;
+}
+
+double Localizer::Impl::motion_estimate() const {
+  const std::lock_guard lock(mutex_);
+  if (!motion_estimate_) motion_estimate_ = TransitionGraph::typical_motion(places());
+  return *motion_estimate_;
 }
 
 std::vector<Belief> Localizer::Impl::posteriors(SequenceFilter filter, const FilterParameters& parameters,
@@ -214,6 +222,10 @@ Localizer& Localizer::operator=(Localizer&&) noexcept = default;
 const Map& Localizer::map() const { return impl_->map; }
 const LocalizerOptions& Localizer::options() const { return impl_->options; }
 
+double Localizer::filter_motion(std::optional<double> filter_motion_m) const {
+  return filter_motion_m ? *filter_motion_m : impl_->motion_estimate();
+}
+
 Localization Localizer::localize(const ImageInput& frame) const { return localize(std::span(&frame, 1)).front(); }
 
 std::vector<Localization> Localizer::localize(std::span<const ImageInput> frames) const {
@@ -254,14 +266,16 @@ struct Trajectory::Impl {
   std::shared_ptr<const TransitionGraph> transitions;  // when filtering
   FilterParameters parameters;                         // when filtering
   std::unique_ptr<ForwardFilter> online;               // when filtering: the belief after the frames so far
+  double motion_m = 0;                                 // when filtering: the transitions' motion scale
 };
 
 Trajectory::Trajectory(const Localizer& localizer, const TrajectoryOptions& options)
-    : impl_(std::make_unique<Impl>(Impl{LocalizerAccess::impl(localizer), options, {}, 0, nullptr, {}, nullptr})) {
+    : impl_(std::make_unique<Impl>(Impl{LocalizerAccess::impl(localizer), options, {}, 0, nullptr, {}, nullptr, 0})) {
   const Localizer::Impl& l = impl_->localizer;
   options.check();
   if (options.filter == SequenceFilter::None) return;
-  impl_->transitions = l.transitions(options.filter_motion_m);
+  impl_->motion_m = localizer.filter_motion(options.filter_motion_m);
+  impl_->transitions = l.transitions(impl_->motion_m);
   impl_->parameters.temperature = options.filter_temperature.value_or(emission_temperature(l.method));
   impl_->online = std::make_unique<ForwardFilter>(*impl_->transitions, impl_->parameters);
 }
@@ -271,6 +285,7 @@ Trajectory& Trajectory::operator=(Trajectory&&) noexcept = default;
 
 std::size_t Trajectory::size() const { return impl_->evidence.size(); }
 const TrajectoryOptions& Trajectory::options() const { return impl_->options; }
+double Trajectory::filter_motion() const { return impl_->motion_m; }
 
 Localization Trajectory::localize(const ImageInput& frame) { return localize(std::span(&frame, 1)).front(); }
 

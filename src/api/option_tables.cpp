@@ -170,6 +170,7 @@ struct Spec {
   std::function<std::string(const OptionValue&)> check;
   bool negated = false;
   char separator = 0;
+  std::string unset_word;  // an optional field's only
 };
 
 std::string dashed(std::string name) {
@@ -189,6 +190,7 @@ OptionRow<Options> row_of(std::string field, Access access, Spec spec) {
   r.value = std::move(spec.value);
   r.help = std::move(spec.help);
   r.default_help = std::move(spec.default_help);
+  r.unset_word = std::move(spec.unset_word);
   r.type = Field<Value>::type;
   r.optional = optional;
   r.negated = spec.negated;
@@ -283,6 +285,7 @@ auto a_number() {
 
 auto metres_per_frame() {
   return [](const OptionValue& v) -> std::string {
+    if (unset(v)) return "";
     const double m = number_of(v);
     return m > 0 && std::isfinite(m) ? "" : fmt::format("must be a positive number of metres per frame, not {}", m);
   };
@@ -523,8 +526,11 @@ const OptionTable<TrajectoryOptions>& option_table() {
               {.flag = "filter-motion",
                .value = "M",
                .help = "metres the camera moves per frame, the transitions' sigma (without\n"
-                       "reference poses: references along the map's order)",
-               .check = metres_per_frame()}),
+                       "reference poses: references along the map's order); auto: the median\n"
+                       "step between consecutive references of the map (without poses: 1), the\n"
+                       "query run's where both were taken at the same rate",
+               .check = metres_per_frame(),
+               .unset_word = "auto"}),
           row("filter_temperature", &TrajectoryOptions::filter_temperature,
               {.value = "T",
                .help = "tau of the likelihoods exp(score / tau), in the mode's score units\n"
@@ -569,8 +575,10 @@ const OptionTable<CompareOptions>& option_table() {
               row("filter_motion_m", &CompareOptions::filter_motion_m,
                   {.flag = "filter-motion",
                    .value = "M",
-                   .help = "metres the camera moves per frame, the transitions' sigma",
-                   .check = metres_per_frame()}),
+                   .help = "metres the camera moves per frame, the transitions' sigma; auto: the\n"
+                           "median step between consecutive references of the map",
+                   .check = metres_per_frame(),
+                   .unset_word = "auto"}),
           },
       })};
   return table;

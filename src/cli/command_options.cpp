@@ -73,19 +73,21 @@ std::string Flags::help() const {
 
 namespace {
 
-OptionValue parsed(const std::string& flag, const std::string& text, OptionType type) {
+OptionValue parsed(const std::string& flag, const std::string& text, OptionType type, const std::string& unset_word) {
+  if (!unset_word.empty() && text == unset_word) return std::monostate{};
+  const std::string alternative = unset_word.empty() ? "" : " or " + unset_word;
   if (type == OptionType::Integer) {
     std::int64_t n = 0;
     const auto [end, ec] = std::from_chars(text.data(), text.data() + text.size(), n);
     if (ec != std::errc() || end != text.data() + text.size())
-      throw Error("--" + flag + " expects an integer, got '" + text + "'");
+      throw Error("--" + flag + " expects an integer" + alternative + ", got '" + text + "'");
     return n;
   }
   if (type == OptionType::Number) {
     double x = 0;
     const auto [end, ec] = std::from_chars(text.data(), text.data() + text.size(), x);
     if (ec != std::errc() || end != text.data() + text.size() || !std::isfinite(x))
-      throw Error("--" + flag + " expects a number, got '" + text + "'");
+      throw Error("--" + flag + " expects a number" + alternative + ", got '" + text + "'");
     return x;
   }
   return text;
@@ -93,9 +95,11 @@ OptionValue parsed(const std::string& flag, const std::string& text, OptionType 
 
 }  // namespace
 
-OptionValue flag_value(const Args& args, const std::string& flag, OptionType type, bool negated, char separator) {
-  if (type == OptionType::Flag) return !negated;
-  if (type != OptionType::Texts) return parsed(flag, *args.last(flag), type);
+OptionValue flag_value(const Args& args, const OptionInfo& row) {
+  const std::string& flag = row.flag;
+  const char separator = row.separator;
+  if (row.type == OptionType::Flag) return !row.negated;
+  if (row.type != OptionType::Texts) return parsed(flag, *args.last(flag), row.type, row.unset_word);
   std::vector<std::string> values;
   for (const std::string& value : args.all(flag)) {
     if (!separator) {

@@ -51,7 +51,7 @@ class Flags {
     if (!row.default_help.empty()) return ": " + row.default_help;
     if (row.type == OptionType::Flag) return "";
     const std::string text = show_option(row.get(defaults));
-    if (text.empty()) return "";
+    if (text.empty()) return row.unset_word.empty() ? "" : " " + row.unset_word;
     return row.value == "TEXT" ? " \"" + text + "\"" : " " + text;
   }
   void add(OptionSpec spec, FlagHelp help);
@@ -60,8 +60,9 @@ class Flags {
   std::vector<FlagHelp> help_;
 };
 
-// The value of a row as the command line gives it, "--flag expects ..." when it does not parse.
-OptionValue flag_value(const Args& args, const std::string& flag, OptionType type, bool negated, char separator);
+// The value of a row as the command line gives it (unset for its unset word), "--flag expects ..."
+// when it does not parse.
+OptionValue flag_value(const Args& args, const OptionInfo& row);
 
 // Sets every field of `fields` whose flag the command line gives; "--flag: why" for a value the
 // field refuses.
@@ -70,7 +71,7 @@ void apply(const Args& args, Options& options, const Fields& fields = {}) {
   for (const auto& row : option_table<Options>().rows) {
     if (row.flag.empty() || !selects(fields, row.field)) continue;
     if (row.type == OptionType::Flag ? !args.flag(row.flag) : args.all(row.flag).empty()) continue;
-    const OptionValue value = flag_value(args, row.flag, row.type, row.negated, row.separator);
+    const OptionValue value = flag_value(args, row);
     try {
       row.set(options, value);
     } catch (const Error& e) {

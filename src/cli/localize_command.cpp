@@ -1,6 +1,7 @@
 // fmloc localize: matches every image of a query sequence against a map and writes RESULTS.csv.
 #include <fmt/format.h>
 
+#include <algorithm>
 #include <cstdio>
 
 #include "cli/command_options.hpp"
@@ -47,8 +48,9 @@ own: a hidden Markov model whose states are the map's references, with each fram
 likelihoods exp(score / tau) (tau = 0.5 for S_sem, 4 for inliers, 0.5 for S_sem + S_pat-hat,
 0.002 for the cosine, chosen on the synthetic floor; --filter-temperature sets another) and
 transitions from the map's geometry (a Gaussian of sigma --filter-motion in the distance of
-reference poses, cut between rooms whose references are not within 1.5 m of each other, and a
-floor of 0.01 for a robot carried elsewhere). Rank 1 is then the most probable reference, score
+reference poses; auto: the median step between consecutive references of the map), cut
+between rooms whose references are not within 1.5 m of each other, and a floor of 0.01 for a
+robot carried elsewhere). Rank 1 is then the most probable reference, score
 its posterior, --min-score applies to it. Frames go in time order (TUM by timestamp, poses.csv by
 row, image folders by name); rows are written in the sequence's order.
 
@@ -76,6 +78,15 @@ int run_localize(const std::vector<std::string>& argv) {
   for (const std::size_t q : order) frames.push_back(sequence.frames[q]);
   const Localizer localizer(map, localizer_options(args, "localize", &sequence));
   Trajectory trajectory(localizer, filtering);
+  if (filtered) {
+    const std::vector<Frame> references = map.frames();
+    const bool posed = std::ranges::all_of(references, [](const Frame& f) { return f.pose.has_value(); });
+    std::fprintf(stderr, "localize: filter motion %s %s per frame (%s)\n",
+                 fmt::format("{:.3g}", trajectory.filter_motion()).c_str(), posed ? "m" : "references",
+                 !filtering.filter_motion_m ? (posed ? "estimated from the map" : "the map has no poses")
+                 : args.last("filter-motion") ? "--filter-motion"
+                                              : "the default");
+  }
   const std::vector<Localization> online = trajectory.localize(image_inputs(frames));
   const std::vector<Localization> localized = args.flag("online") ? online : trajectory.whole();
   std::vector<const Localization*> results(localized.size());

@@ -10,6 +10,7 @@
 #include <unordered_set>
 
 #include "fmloc/error.hpp"
+#include "io/median.hpp"
 
 namespace fmloc {
 namespace {
@@ -189,6 +190,19 @@ TransitionGraph TransitionGraph::of_places(std::span<const ReferencePlace> place
   }
   tidy(rows);
   return TransitionGraph(std::move(rows), rooms.links());
+}
+
+double TransitionGraph::typical_motion(std::span<const ReferencePlace> places) {
+  if (places.empty()) throw Error("no reference frames to move between");
+  if (!std::ranges::all_of(places, [](const ReferencePlace& p) { return p.position.has_value(); })) return 1;
+  std::vector<double> steps;
+  for (std::size_t i = 1; i < places.size(); ++i) {
+    const std::array<double, 3>& a = *places[i - 1].position;
+    const std::array<double, 3>& b = *places[i].position;
+    const double d = std::hypot(a[0] - b[0], a[1] - b[1], a[2] - b[2]);
+    if (d > 0) steps.push_back(d);  // a frame taken twice at one place is no step
+  }
+  return steps.empty() ? 1 : median(std::move(steps));
 }
 
 TransitionGraph TransitionGraph::of_weights(int states, std::span<const Weight> weights) {

@@ -47,6 +47,11 @@ class TransitionGraph {
   // finite, or no places.
   static TransitionGraph of_places(std::span<const ReferencePlace> places, double motion_m);
 
+  // The motion scale of the map's own reference run: the median distance between consecutive
+  // references (in the places' order, the map's) in metres; 1 (reference along the map's order)
+  // when any place lacks a position, as of_places then counts. Throws fmloc::Error for no places.
+  static double typical_motion(std::span<const ReferencePlace> places);
+
   // A symmetric weight of each listed pair (i, j) (and (j, i)), balanced as of_places balances its
   // Gaussian; every state keeps itself with weight 1 unless the list gives another. For hand-made
   // cases (tests).
