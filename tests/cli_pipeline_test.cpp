@@ -5,7 +5,9 @@
 #include <signal.h>
 #include <sys/wait.h>
 
+#include <algorithm>
 #include <chrono>
+#include <fstream>
 #include <sstream>
 #include <thread>
 
@@ -330,11 +332,22 @@ TEST(CliPipeline, DemoRunsEveryStageOnTheSyntheticWorld) {
   test::TempDir dir;
   const auto demo = run_cli({"demo", "--out-dir", dir.path().string()});
   ASSERT_EQ(demo.exit_code, 0) << demo.err;
+  // A summary that fits one screen: every mode's total alone and filtered, the random match, the
+  // filter's effect and the landmark verdict; the commands' full tables go to tables.md.
+  EXPECT_LE(std::count(demo.out.begin(), demo.out.end(), '\n'), 45) << demo.out;
   EXPECT_NE(demo.out.find("SYNTHETIC"), std::string::npos);
-  EXPECT_NE(demo.out.find("| FM-Loc, all labels |"), std::string::npos) << demo.out;
-  EXPECT_NE(demo.out.find("| random match |"), std::string::npos);
-  EXPECT_NE(demo.out.find("| semantic+hmm |"), std::string::npos) << demo.out;
-  EXPECT_NE(demo.out.find("| joint+hmm-smooth |"), std::string::npos) << demo.out;
+  EXPECT_NE(demo.out.find("| semantic (FM-Loc) | "), std::string::npos) << demo.out;
+  EXPECT_NE(demo.out.find("| clip-global | "), std::string::npos) << demo.out;
+  EXPECT_NE(demo.out.find("| random match |"), std::string::npos) << demo.out;
+  EXPECT_NE(demo.out.find("lowers FM-Loc's mean error by"), std::string::npos) << demo.out;
+  EXPECT_NE(demo.out.find("The default pipeline (intersect, leave-one-out)"), std::string::npos) << demo.out;
+  EXPECT_NE(demo.out.find((dir / "tables.md").string()), std::string::npos) << demo.out;
+  std::ifstream tables_file(dir / "tables.md");
+  const std::string tables((std::istreambuf_iterator<char>(tables_file)), std::istreambuf_iterator<char>());
+  EXPECT_NE(tables.find("| FM-Loc, all labels |"), std::string::npos) << tables;
+  EXPECT_NE(tables.find("| semantic+hmm |"), std::string::npos) << tables;
+  EXPECT_NE(tables.find("| joint+hmm-smooth |"), std::string::npos) << tables;
+  EXPECT_TRUE(fs::exists(dir / "report" / "index.html"));
   // stderr is no terminal here: a step that takes well under 10 s shows only its final line (the
   // comparisons, without and with the filter, run twice).
   for (const auto& [step, count] : {std::pair<std::string, int>{"map build: ", 1}, {"eval verify: ", 2}, {"eval: ", 2}}) {
