@@ -13,6 +13,7 @@
 #include "fmloc/landmarks.hpp"
 #include "io/text.hpp"
 #include "landmarks/landmark_study.hpp"
+#include "io/names.hpp"
 
 namespace fmloc {
 namespace {
@@ -140,9 +141,7 @@ std::string_view landmark_search_name(LandmarkSearch search) {
 }
 
 LandmarkSearch parse_landmark_search(std::string_view name) {
-  for (const LandmarkSearch search : {LandmarkSearch::LeaveOneOut, LandmarkSearch::Greedy})
-    if (name == landmark_search_name(search)) return search;
-  throw Error(fmt::format("'{}' is not a landmark search (leave-one-out or greedy)", name));
+  return parse_name(name, {LandmarkSearch::LeaveOneOut, LandmarkSearch::Greedy}, landmark_search_name, "landmark search");
 }
 
 LandmarkStudyResult learn_landmarks(const Localizer& localizer, const Sequence& queries, const LandmarkOptions& options) {

@@ -11,6 +11,7 @@
 #include "io/log.hpp"
 #include "io/text.hpp"
 #include "map/map_labels.hpp"
+#include "io/names.hpp"
 
 namespace fmloc {
 namespace {
@@ -70,9 +71,8 @@ std::string_view sequence_filter_name(SequenceFilter filter) {
 }
 
 SequenceFilter parse_sequence_filter(std::string_view name) {
-  for (const SequenceFilter filter : {SequenceFilter::None, SequenceFilter::Hmm, SequenceFilter::HmmSmooth})
-    if (name == sequence_filter_name(filter)) return filter;
-  throw Error(fmt::format("'{}' is not a sequence filter (none, hmm or hmm-smooth)", name));
+  return parse_name(name, {SequenceFilter::None, SequenceFilter::Hmm, SequenceFilter::HmmSmooth}, sequence_filter_name,
+                    "sequence filter");
 }
 
 std::vector<ResultRow> result_rows(std::string_view query, const Localization& localization) {

@@ -4,6 +4,7 @@
 #include "api/internal.hpp"
 #include "fmloc/report.hpp"
 #include "report/html_report.hpp"
+#include "io/names.hpp"
 
 namespace fmloc {
 
@@ -17,9 +18,7 @@ std::string_view plot_plane_name(PlotPlane plane) {
 }
 
 PlotPlane parse_plot_plane(std::string_view name) {
-  for (const PlotPlane plane : {PlotPlane::XY, PlotPlane::XZ, PlotPlane::YZ})
-    if (name == plot_plane_name(plane)) return plane;
-  throw Error(fmt::format("'{}' is not a plane (xy, xz or yz)", name));
+  return parse_name(name, {PlotPlane::XY, PlotPlane::XZ, PlotPlane::YZ}, plot_plane_name, "plane");
 }
 
 HtmlReport html_report(const Map& map, std::span<const ResultRow> results, const Sequence& queries,

@@ -4,6 +4,7 @@
 
 #include "fmloc/clip.hpp"
 #include "fmloc/error.hpp"
+#include "io/names.hpp"
 
 namespace fmloc {
 
@@ -16,8 +17,7 @@ std::optional<Precision> precision_from_name(std::string_view name) {
 }
 
 Precision parse_precision(std::string_view name) {
-  if (const auto precision = precision_from_name(name)) return *precision;
-  throw Error(fmt::format("'{}' is not a precision (fp32 or bf16)", name));
+  return parse_name(name, {Precision::Fp32, Precision::Bf16}, precision_name, "precision");
 }
 
 std::string_view weight_layout_name(WeightLayout layout) {
@@ -30,9 +30,8 @@ std::string_view weight_layout_name(WeightLayout layout) {
 }
 
 WeightLayout parse_weight_layout(std::string_view name) {
-  for (const WeightLayout layout : {WeightLayout::Auto, WeightLayout::HuggingFace, WeightLayout::OpenClip})
-    if (name == weight_layout_name(layout)) return layout;
-  throw Error(fmt::format("'{}' is not a weight layout (auto, hf or open_clip)", name));
+  return parse_name(name, {WeightLayout::Auto, WeightLayout::HuggingFace, WeightLayout::OpenClip}, weight_layout_name,
+                    "weight layout");
 }
 
 }  // namespace fmloc

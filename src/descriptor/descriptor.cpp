@@ -8,6 +8,7 @@
 #include <ranges>
 
 #include "fmloc/error.hpp"
+#include "io/names.hpp"
 
 namespace fmloc {
 namespace {
@@ -173,9 +174,7 @@ std::string_view landmark_rule_name(LandmarkRule rule) {
 }
 
 LandmarkRule parse_landmark_rule(std::string_view name) {
-  for (const LandmarkRule rule : {LandmarkRule::Intersect, LandmarkRule::Restrict})
-    if (name == landmark_rule_name(rule)) return rule;
-  throw Error(fmt::format("'{}' is not a landmark rule (intersect or restrict)", name));
+  return parse_name(name, {LandmarkRule::Intersect, LandmarkRule::Restrict}, landmark_rule_name, "landmark rule");
 }
 
 std::string_view landmark_empty_name(LandmarkEmpty empty) {
@@ -188,9 +187,8 @@ std::string_view landmark_empty_name(LandmarkEmpty empty) {
 }
 
 LandmarkEmpty parse_landmark_empty(std::string_view name) {
-  for (const LandmarkEmpty empty : {LandmarkEmpty::Fallback, LandmarkEmpty::Room, LandmarkEmpty::Unknown})
-    if (name == landmark_empty_name(empty)) return empty;
-  throw Error(fmt::format("'{}' is not a choice for empty descriptors (fallback, room or unknown)", name));
+  return parse_name(name, {LandmarkEmpty::Fallback, LandmarkEmpty::Room, LandmarkEmpty::Unknown}, landmark_empty_name,
+                    "choice for empty descriptors");
 }
 
 }  // namespace fmloc

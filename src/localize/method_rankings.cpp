@@ -8,6 +8,7 @@
 
 #include "fmloc/error.hpp"
 #include "io/parallel.hpp"
+#include "io/names.hpp"
 
 namespace fmloc {
 namespace {
@@ -31,9 +32,8 @@ std::string_view match_mode_name(MatchMode method) {
 }
 
 MatchMode parse_match_mode(std::string_view name) {
-  for (const MatchMode mode : kMethods)
-    if (name == match_mode_name(mode)) return mode;
-  throw Error(fmt::format("'{}' is not a match mode (semantic, local, joint or clip-global)", name));
+  return parse_name(name, {MatchMode::Semantic, MatchMode::Local, MatchMode::Joint, MatchMode::ClipGlobal},
+                    match_mode_name, "match mode");
 }
 
 bool needs_local_scores(MatchMode method) { return method == MatchMode::Local || method == MatchMode::Joint; }
