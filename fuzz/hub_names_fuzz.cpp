@@ -64,9 +64,10 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
     FUZZ_CHECK(!text.empty() && text.find_first_not_of("0123456789") == std::string::npos);
     FUZZ_CHECK(std::stoull(text) == *value);
   }
-  const std::string shown = hub::printable(text);
-  FUZZ_CHECK(shown.size() <= 43);
-  for (const char c : shown) FUZZ_CHECK(c >= 0x20 && c < 0x7f);
+  // One short line: 40 bytes at most, each escaped as \xNN at most, then "..."; no control character.
+  const std::string shown = hub::short_printable(text);
+  FUZZ_CHECK(shown.size() <= 4 * 40 + 3);
+  for (const char c : shown) FUZZ_CHECK(static_cast<unsigned char>(c) >= 0x20 && c != 0x7f);
   hub::range_start(text);
   return fuzz::run([&] {
     fuzz::run([&] { check_url(parse_url(text)); });
