@@ -16,10 +16,12 @@
 
 namespace fmloc::test {
 
-std::filesystem::path clip_testdata() {
+std::filesystem::path testdata(const std::string& name) {
   const char* env = std::getenv("FMLOC_SHARED_DIR");
-  return std::filesystem::path(env ? env : FMLOC_CONFIGURED_SHARED_DIR) / "testdata" / "clip";
+  return std::filesystem::path(env ? env : FMLOC_CONFIGURED_SHARED_DIR) / "testdata" / name;
 }
+
+std::filesystem::path clip_testdata() { return testdata("clip"); }
 
 std::filesystem::path repo_data_dir() { return FMLOC_REPO_DATA_DIR; }
 

@@ -9,8 +9,9 @@
 
 namespace fmloc::test {
 
-// <shared>/testdata/clip: $FMLOC_SHARED_DIR if set (ctest sets it), else the folder CMake was configured with.
-std::filesystem::path clip_testdata();
+// <shared>/testdata/NAME: $FMLOC_SHARED_DIR if set (ctest sets it), else the folder CMake was configured with.
+std::filesystem::path testdata(const std::string& name);
+std::filesystem::path clip_testdata();  // testdata("clip")
 std::filesystem::path repo_data_dir();
 
 // A fresh empty folder under the system temp dir, removed when the object goes.

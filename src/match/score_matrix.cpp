@@ -3,11 +3,8 @@
 #include <fmt/format.h>
 
 #include <algorithm>
-#include <bit>
-#include <charconv>
 #include <cmath>
 #include <cstdint>
-#include <cstring>
 #include <optional>
 #include <string_view>
 #include <unordered_map>
@@ -15,15 +12,13 @@
 #include "fmloc/error.hpp"
 #include "io/csv.hpp"
 #include "fmloc/files.hpp"
-#include "io/mapped_file.hpp"
+#include "io/npy.hpp"
 
 namespace fmloc {
 
 namespace fs = std::filesystem;
 
 namespace {
-
-static_assert(std::endian::native == std::endian::little, ".npy data is read in memory order");
 
 // Why a value of the file cannot be a score, or nothing.
 std::optional<std::string> value_problem(double value, const ScoreMatrixOptions& options) {
@@ -54,213 +49,21 @@ std::string first_missing(std::span<const std::string> names, const std::vector<
 
 // ---- .npy -------------------------------------------------------------------------------------
 
-struct NpyDtype {
-  char kind;  // 'f', 'i' or 'u'
-  int size;   // bytes
-};
-
-struct NpyHeader {
-  NpyDtype dtype{};
-  bool fortran_order = false;
-  std::vector<std::uint64_t> shape;
-};
-
-// The header of a .npy file is a Python dict literal such as
-//   {'descr': '<f8', 'fortran_order': False, 'shape': (3, 4), }
-// This reads exactly the literals NumPy writes there: strings, True/False and tuples of integers.
-class NpyHeaderParser {
- public:
-  NpyHeaderParser(std::string_view text, const fs::path& file) : text_(text), file_(file) {}
-
-  NpyHeader parse() {
-    NpyHeader header;
-    bool has_descr = false, has_order = false, has_shape = false;
-    expect('{');
-    while (!accept('}')) {
-      const std::string key = string();
-      expect(':');
-      if (key == "descr") {
-        header.dtype = dtype(string());
-        has_descr = true;
-      } else if (key == "fortran_order") {
-        header.fortran_order = boolean();
-        has_order = true;
-      } else if (key == "shape") {
-        header.shape = shape();
-        has_shape = true;
-      } else {
-        fail("unknown key " + as_quoted(key));
-      }
-      if (!accept(',')) {
-        expect('}');
-        break;
-      }
-    }
-    if (!has_descr || !has_order || !has_shape) fail("lacks one of 'descr', 'fortran_order', 'shape'");
-    return header;
-  }
-
- private:
-  [[noreturn]] void fail(const std::string& problem) const {
-    throw Error(fmt::format("{}: .npy header {}: {}", file_.string(), as_quoted(text_), problem));
-  }
-
-  void skip_space() {
-    while (pos_ < text_.size() && (text_[pos_] == ' ' || text_[pos_] == '\n')) ++pos_;
-  }
-
-  bool accept(char c) {
-    skip_space();
-    if (pos_ < text_.size() && text_[pos_] == c) {
-      ++pos_;
-      return true;
-    }
-    return false;
-  }
-
-  void expect(char c) {
-    if (!accept(c)) fail(fmt::format("expected '{}' at offset {}", c, pos_));
-  }
-
-  std::string string() {
-    skip_space();
-    const char quote = pos_ < text_.size() ? text_[pos_] : '\0';
-    if (quote != '\'' && quote != '"') fail(fmt::format("expected a string at offset {}", pos_));
-    const std::size_t end = text_.find(quote, pos_ + 1);
-    if (end == std::string_view::npos) fail("string never closed");
-    std::string value(text_.substr(pos_ + 1, end - pos_ - 1));
-    pos_ = end + 1;
-    return value;
-  }
-
-  bool boolean() {
-    skip_space();
-    const std::string_view rest = text_.substr(pos_);
-    if (rest.starts_with("True")) {
-      pos_ += 4;
-      return true;
-    }
-    if (rest.starts_with("False")) {
-      pos_ += 5;
-      return false;
-    }
-    fail(fmt::format("expected True or False at offset {}", pos_));
-  }
-
-  std::vector<std::uint64_t> shape() {
-    std::vector<std::uint64_t> dims;
-    expect('(');
-    while (!accept(')')) {
-      skip_space();
-      std::uint64_t dim = 0;
-      const auto [end, ec] = std::from_chars(text_.data() + pos_, text_.data() + text_.size(), dim);
-      if (ec != std::errc()) fail(fmt::format("expected a dimension at offset {}", pos_));
-      pos_ = end - text_.data();
-      dims.push_back(dim);
-      if (!accept(',')) {
-        expect(')');
-        break;
-      }
-    }
-    return dims;
-  }
-
-  NpyDtype dtype(const std::string& descr) const {
-    const std::string hint = "; save the array as float32 or float64, e.g. np.save(file, a.astype('<f4'))";
-    if (descr.size() < 3) fail("dtype " + as_quoted(descr) + " is not supported" + hint);
-    const char order = descr[0], kind = descr[1];
-    int size = 0;
-    const auto [end, ec] = std::from_chars(descr.data() + 2, descr.data() + descr.size(), size);
-    const bool sized = ec == std::errc() && end == descr.data() + descr.size();
-    if (order == '>' && sized && size > 1)
-      fail("dtype " + as_quoted(descr) + " is big-endian, which fmloc does not read; save it little-endian: " +
-           "np.save(file, a.astype(a.dtype.newbyteorder('<')))");
-    const bool supported = sized && (order == '<' || order == '|' || (order == '>' && size == 1)) &&
-                           ((kind == 'f' && (size == 4 || size == 8)) ||
-                            ((kind == 'i' || kind == 'u') && (size == 1 || size == 2 || size == 4 || size == 8)));
-    if (!supported) fail("dtype " + as_quoted(descr) + " is not supported" + hint);
-    return {kind, size};
-  }
-
-  std::string_view text_;
-  const fs::path& file_;
-  std::size_t pos_ = 0;
-};
-
-template <typename T>
-double load(const std::uint8_t* p) {
-  T value;
-  std::memcpy(&value, p, sizeof value);
-  return static_cast<double>(value);
-}
-
-double load_value(const std::uint8_t* p, NpyDtype dtype) {
-  switch (dtype.kind) {
-    case 'f':
-      return dtype.size == 4 ? load<float>(p) : load<double>(p);
-    case 'i':
-      switch (dtype.size) {
-        case 1: return load<std::int8_t>(p);
-        case 2: return load<std::int16_t>(p);
-        case 4: return load<std::int32_t>(p);
-        default: return load<std::int64_t>(p);
-      }
-    default:
-      switch (dtype.size) {
-        case 1: return load<std::uint8_t>(p);
-        case 2: return load<std::uint16_t>(p);
-        case 4: return load<std::uint32_t>(p);
-        default: return load<std::uint64_t>(p);
-      }
-  }
-}
-
 ScoreMatrix read_npy(const fs::path& file, std::span<const std::string> query_names,
                      std::span<const std::string> reference_names, const ScoreMatrixOptions& options) {
-  const MappedFile mapped(file);
-  const std::uint8_t* bytes = mapped.data();
-  const std::size_t size = mapped.size();
-  constexpr std::string_view kMagic = "\x93NUMPY";
-  if (size < kMagic.size() || std::memcmp(bytes, kMagic.data(), kMagic.size()) != 0)
-    throw Error(file.string() + ": not a .npy file (no \\x93NUMPY magic)");
-  if (size < 8) throw Error(file.string() + ": truncated .npy header");
-  const int major = bytes[6];
-  if (major < 1 || major > 3)
-    throw Error(fmt::format("{}: .npy format version {}.{} (fmloc reads 1.0, 2.0 and 3.0)", file.string(), major,
-                            bytes[7]));
-  // Version 1.0 stores the header length in 2 bytes, 2.0 and 3.0 in 4, little-endian.
-  const std::size_t length_bytes = major == 1 ? 2 : 4;
-  if (size < 8 + length_bytes) throw Error(file.string() + ": truncated .npy header");
-  std::size_t header_length = 0;
-  for (std::size_t k = 0; k < length_bytes; ++k) header_length |= std::size_t(bytes[8 + k]) << (8 * k);
-  const std::size_t data_offset = 8 + length_bytes + header_length;
-  if (data_offset > size) throw Error(file.string() + ": truncated .npy header");
-  const NpyHeader header =
-      NpyHeaderParser({reinterpret_cast<const char*>(bytes) + 8 + length_bytes, header_length}, file).parse();
-
+  const NpyFile npy(file);
+  const NpyHeader& header = npy.header();
   const std::uint64_t rows = query_names.size(), columns = reference_names.size();
   if (header.shape != std::vector<std::uint64_t>{rows, columns}) {
-    std::string shape = "(";
-    for (std::size_t d = 0; d < header.shape.size(); ++d)
-      shape += fmt::format("{}{}", d ? ", " : "", header.shape[d]);
-    shape += header.shape.size() == 1 ? ",)" : ")";
     const bool transposed = header.shape == std::vector<std::uint64_t>{columns, rows};
-    throw Error(fmt::format("{}: shape {}, expected ({}, {}): queries × references{}", file.string(), shape, rows,
-                            columns, transposed ? " (the array is transposed)" : ""));
+    throw Error(fmt::format("{}: shape {}, expected ({}, {}): queries × references{}", file.string(),
+                            header.shape_text(), rows, columns, transposed ? " (the array is transposed)" : ""));
   }
-  const std::size_t data_size = rows * columns * header.dtype.size;
-  if (size - data_offset != data_size)
-    throw Error(fmt::format("{}: {} bytes of data, a ({}, {}) array of {}-byte values has {}{}", file.string(),
-                            size - data_offset, rows, columns, header.dtype.size, data_size,
-                            size - data_offset < data_size ? " (truncated)" : ""));
-
   ScoreMatrix matrix{static_cast<int>(rows), static_cast<int>(columns), {}};
   matrix.values.resize(rows * columns);
-  const std::uint8_t* data = bytes + data_offset;
   for (std::size_t q = 0; q < rows; ++q)
     for (std::size_t r = 0; r < columns; ++r) {
-      const std::size_t element = header.fortran_order ? r * rows + q : q * columns + r;
-      const double value = load_value(data + element * header.dtype.size, header.dtype);
+      const double value = npy.value(header.fortran_order ? r * rows + q : q * columns + r);
       if (const auto problem = value_problem(value, options))
         throw Error(fmt::format("{}: element [{}, {}] (query {}, reference {}): {}", file.string(), q, r,
                                 as_quoted(query_names[q]), as_quoted(reference_names[r]), *problem));
