@@ -26,11 +26,12 @@ USES = {
     "localize": ["io", "image", "features", "descriptor", "match", "map"],
     "filter": ["io", "localize"],
     "align": ["io", "image", "sequence", "features"],
+    "patchnetvlad": ["io", "image", "features"],
     "landmarks": ["io", "descriptor", "match"],
     "eval": ["io", "sequence", "map", "localize"],
     "report": ["io", "image", "sequence", "localize", "eval"],
     "api": ["io", "image", "clip", "sequence", "features", "descriptor", "match", "llm", "map", "hub", "localize",
-            "filter", "align", "landmarks", "eval", "report"],
+            "filter", "align", "patchnetvlad", "landmarks", "eval", "report"],
     "cli": [],  # public headers and cli/ only (below)
     "sim": ["io", "image", "clip", "sequence", "features", "descriptor"],
 }
@@ -42,7 +43,7 @@ PUBLIC = {  # public header -> the layer it belongs to
     "results.hpp": "localize", "hub.hpp": "hub",
     "evaluation.hpp": "eval", "report.hpp": "report",
     "fmloc.hpp": "api", "eval.hpp": "api", "landmarks.hpp": "api", "options.hpp": "api",
-    "align.hpp": "align",
+    "align.hpp": "align", "patchnetvlad.hpp": "patchnetvlad",
     "synthetic.hpp": "sim",
 }
 SIDE = "sim"
