@@ -81,24 +81,41 @@ set(FMLOC_SOURCES
   src/report/html_report.cpp src/report/thumbnail.cpp
   src/api/eval_api.cpp src/api/label_suggestions_api.cpp src/api/landmarks_api.cpp src/api/localizer.cpp src/api/map_api.cpp
   src/api/models.cpp src/api/option_tables.cpp src/api/report_api.cpp src/api/version.cpp)
+# The library's objects, compiled once with hidden symbols: libfmloc exports only what a public
+# header declares FMLOC_API (fmloc/export.hpp; scripts/check-exports.py).
+add_library(fmloc_objects OBJECT ${FMLOC_SOURCES})
+set_target_properties(fmloc_objects PROPERTIES CXX_VISIBILITY_PRESET hidden VISIBILITY_INLINES_HIDDEN ON
+                      POSITION_INDEPENDENT_CODE ON)
+target_include_directories(fmloc_objects PUBLIC ${CMAKE_SOURCE_DIR}/include ${CMAKE_BINARY_DIR}/include
+                                         PRIVATE ${CMAKE_SOURCE_DIR}/src)
+set(FMLOC_DEPENDENCIES OpenMP::OpenMP_CXX DNNL::dnnl JPEG::JPEG PNG::PNG ZLIB::ZLIB PkgConfig::PCRE2
+    nlohmann_json::nlohmann_json fmt::fmt SQLite::SQLite3 OpenSSL::Crypto PkgConfig::HTTPLIB
+    opencv_core opencv_imgproc opencv_features2d opencv_calib3d)
+target_link_libraries(fmloc_objects PRIVATE ${FMLOC_DEPENDENCIES})
+target_precompile_headers(fmloc_objects PRIVATE <nlohmann/json.hpp> <filesystem> <string> <vector> <span>)
+
+# fmloc::fmloc, the installed library: its public API only.
 if(FMLOC_SHARED)
-  add_library(fmloc SHARED ${FMLOC_SOURCES})
+  add_library(fmloc SHARED $<TARGET_OBJECTS:fmloc_objects>)
 else()
-  add_library(fmloc STATIC ${FMLOC_SOURCES})
+  add_library(fmloc STATIC $<TARGET_OBJECTS:fmloc_objects>)
 endif()
 add_library(fmloc::fmloc ALIAS fmloc)
 set_target_properties(fmloc PROPERTIES VERSION ${PROJECT_VERSION}
                       SOVERSION ${PROJECT_VERSION_MAJOR}.${PROJECT_VERSION_MINOR})
 target_include_directories(fmloc PUBLIC $<BUILD_INTERFACE:${CMAKE_SOURCE_DIR}/include>
                                         $<BUILD_INTERFACE:${CMAKE_BINARY_DIR}/include>
-                                        $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>
-                                 PRIVATE ${CMAKE_SOURCE_DIR}/src)
+                                        $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
 # Everything private: a consumer of the installed package needs no other package.
-target_link_libraries(fmloc
-  PRIVATE OpenMP::OpenMP_CXX DNNL::dnnl JPEG::JPEG PNG::PNG ZLIB::ZLIB PkgConfig::PCRE2
-          nlohmann_json::nlohmann_json fmt::fmt SQLite::SQLite3 OpenSSL::Crypto PkgConfig::HTTPLIB
-          opencv_core opencv_imgproc opencv_features2d opencv_calib3d)
-target_precompile_headers(fmloc PRIVATE <nlohmann/json.hpp> <filesystem> <string> <vector> <span>)
+target_link_libraries(fmloc PRIVATE ${FMLOC_DEPENDENCIES})
+
+# The same objects as a static archive, for what is built with fmloc and reaches past its public
+# API: the simulator (fmloc_sim), the tests and benchmarks. The command line and the Python module
+# link it too, so that each is one program with one model registry, the simulator's included.
+add_library(fmloc_internal STATIC $<TARGET_OBJECTS:fmloc_objects>)
+target_include_directories(fmloc_internal PUBLIC ${CMAKE_SOURCE_DIR}/include ${CMAKE_BINARY_DIR}/include
+                                          ${CMAKE_SOURCE_DIR}/src)
+target_link_libraries(fmloc_internal PUBLIC ${FMLOC_DEPENDENCIES})
 # On the one file that uses them, so that installing elsewhere recompiles that file alone.
 set_source_files_properties(src/io/data_files.cpp PROPERTIES COMPILE_DEFINITIONS
   "FMLOC_DATA_DIR=\"${CMAKE_SOURCE_DIR}/data\";FMLOC_INSTALLED_DATA_DIR=\"${CMAKE_INSTALL_FULL_DATADIR}/fmloc\"")
@@ -109,7 +126,7 @@ add_library(fmloc_sim STATIC
   src/sim/random_model.cpp src/sim/simulated_local_scores.cpp src/sim/simulated_scene_encoder.cpp
   src/sim/synthetic_models.cpp src/sim/synthetic_world.cpp src/sim/vision_language_sensor.cpp)
 target_include_directories(fmloc_sim PRIVATE ${CMAKE_SOURCE_DIR}/src)
-target_link_libraries(fmloc_sim PUBLIC fmloc PRIVATE nlohmann_json::nlohmann_json fmt::fmt)
+target_link_libraries(fmloc_sim PUBLIC fmloc_internal PRIVATE nlohmann_json::nlohmann_json fmt::fmt)
 
 add_executable(fmloc_cli
   src/cli/main.cpp src/cli/args.cpp src/cli/commands.cpp src/cli/progress.cpp src/cli/command_options.cpp
@@ -119,11 +136,10 @@ add_executable(fmloc_cli
   src/cli/report_command.cpp src/cli/tokenize_command.cpp)
 set_target_properties(fmloc_cli PROPERTIES OUTPUT_NAME fmloc)
 target_include_directories(fmloc_cli PRIVATE ${CMAKE_SOURCE_DIR}/src)
-target_link_libraries(fmloc_cli PRIVATE fmloc fmloc_sim fmt::fmt tomlplusplus::tomlplusplus nlohmann_json::nlohmann_json)
+target_link_libraries(fmloc_cli PRIVATE fmloc_internal fmloc_sim fmt::fmt tomlplusplus::tomlplusplus nlohmann_json::nlohmann_json)
 
 # cmake --install: the command, the data it needs, and the library with its public headers for
-# find_package(fmloc) (target fmloc::fmloc). The installed command finds the library next to it.
-set_target_properties(fmloc_cli PROPERTIES INSTALL_RPATH "$ORIGIN/../${CMAKE_INSTALL_LIBDIR}")
+# find_package(fmloc) (target fmloc::fmloc). The command carries the library inside it.
 install(TARGETS fmloc_cli RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
 install(DIRECTORY data/ DESTINATION ${CMAKE_INSTALL_DATADIR}/fmloc)
 install(TARGETS fmloc EXPORT fmlocTargets

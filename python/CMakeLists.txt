@@ -11,7 +11,7 @@ pybind11_add_module(fmloc_python MODULE
   src/landmarks.cpp src/align.cpp src/images.cpp src/results.cpp)
 set_target_properties(fmloc_python PROPERTIES OUTPUT_NAME _fmloc LIBRARY_OUTPUT_DIRECTORY ${FMLOC_PYTHON_PACKAGE})
 target_include_directories(fmloc_python PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src)
-target_link_libraries(fmloc_python PRIVATE fmloc fmloc_sim fmt::fmt)
+target_link_libraries(fmloc_python PRIVATE fmloc_internal fmloc_sim fmt::fmt)
 
 # The pure-Python part beside the module, so that the staged package imports like the installed one.
 foreach(file __init__.py py.typed)

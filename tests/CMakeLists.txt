@@ -18,7 +18,7 @@ target_include_directories(fmloc_tests PRIVATE ${CMAKE_SOURCE_DIR}/src ${CMAKE_C
 # tests transform photographs with OpenCV, the alignment tests render views of them (calib3d's
 # rotation vectors); the language-model tests serve the OpenAI API with
 # cpp-httplib.
-target_link_libraries(fmloc_tests PRIVATE fmloc fmloc_sim OpenMP::OpenMP_CXX GTest::gtest GTest::gtest_main
+target_link_libraries(fmloc_tests PRIVATE fmloc_internal fmloc_sim OpenMP::OpenMP_CXX GTest::gtest GTest::gtest_main
                       nlohmann_json::nlohmann_json PNG::PNG JPEG::JPEG ZLIB::ZLIB PkgConfig::HTTPLIB
                       fmt::fmt SQLite::SQLite3 opencv_core opencv_imgproc opencv_imgcodecs opencv_calib3d)
 target_compile_definitions(fmloc_tests PRIVATE

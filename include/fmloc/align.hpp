@@ -24,6 +24,7 @@
 #include <string>
 #include <vector>
 
+#include "fmloc/export.hpp"
 #include "fmloc/image.hpp"
 #include "fmloc/pose.hpp"
 #include "fmloc/progress.hpp"
@@ -31,7 +32,7 @@
 
 namespace fmloc {
 
-struct AlignPair {
+struct FMLOC_API AlignPair {
   std::string query, reference;  // image names, as in the sequences
   std::optional<Pose> relative;  // the query camera in the reference camera's frame (camera-to-camera)
   // relative.t is only a direction (an essential matrix's, from another matcher): the pair then
@@ -41,14 +42,14 @@ struct AlignPair {
 
 // A CSV with a header naming the columns query and reference and, optionally, all of tx, ty, tz,
 // qx, qy, qz, qw (the relative pose), in any order. Throws fmloc::Error naming the file and line.
-std::vector<AlignPair> read_align_pairs(const std::filesystem::path& file);
+FMLOC_API std::vector<AlignPair> read_align_pairs(const std::filesystem::path& file);
 
 // A pinhole camera in pixels of the images as stored (both recordings share it).
-struct CameraIntrinsics {
+struct FMLOC_API CameraIntrinsics {
   double fx = 0, fy = 0, cx = 0, cy = 0;
 };
 
-struct AlignOptions {
+struct FMLOC_API AlignOptions {
   double inlier_distance_m = 0.3;  // a pair agrees with a transform when it moves its query camera
   double inlier_angle_deg = 5;     // to within this distance (of its position, or of its ray) and
                                    // angle of where the pair puts it (reference-frame units)
@@ -71,11 +72,11 @@ struct AlignOptions {
 // pixel of the 640-pixel feature images, seeded: the same answer every call) and cv::recoverPose. The
 // translation has unit length: an essential matrix has no scale. nullopt when fewer than
 // min_inliers matches agree. Throws fmloc::Error for an image that cannot be decoded.
-struct RelativePoseEstimate {
+struct FMLOC_API RelativePoseEstimate {
   Pose relative;
   int inliers = 0;  // matches consistent with the essential matrix and in front of both cameras
 };
-std::optional<RelativePoseEstimate> estimate_relative_pose(const ImageInput& query, const ImageInput& reference,
+FMLOC_API std::optional<RelativePoseEstimate> estimate_relative_pose(const ImageInput& query, const ImageInput& reference,
                                                            const CameraIntrinsics& intrinsics, int min_inliers = 30);
 
 // Pairs found from the images: each query frame (every query_stride-th) with the reference frame
@@ -85,14 +86,14 @@ std::optional<RelativePoseEstimate> estimate_relative_pose(const ImageInput& que
 // half a millisecond each, and one feature extraction per image.
 std::vector<AlignPair> find_align_pairs(const Sequence& reference, const Sequence& query, const AlignOptions& options = {});
 
-struct PairResidual {
+struct FMLOC_API PairResidual {
   std::string query, reference;
   double distance_m = 0, angle_deg = 0;  // under the final transform; NaN for an image pair that failed
   bool inlier = false;
   int matches = -1;  // an image pair's essential-matrix inliers (0: too few); -1 for a given relative pose
 };
 
-struct Alignment {
+struct FMLOC_API Alignment {
   Pose transform;                   // the query world in the reference world's frame (rotation, t)
   double scale = 1;                 // s of x_ref = s R x_query + t (1 unless AlignOptions::similarity)
   std::vector<PairResidual> pairs;  // in the order given
@@ -108,23 +109,23 @@ Alignment align_trajectories(const Sequence& reference, const Sequence& query, s
 
 // alignment.csv: query,reference,distance_m,angle_deg,inlier (1 or 0),matches (empty for a given
 // relative pose), one row per pair (atomically); a failed image pair's residuals are empty.
-void write_alignment_csv(const std::filesystem::path& file, const Alignment& alignment);
+FMLOC_API void write_alignment_csv(const std::filesystem::path& file, const Alignment& alignment);
 
 // Throws fmloc::Error naming out (the command line's --out) when it is the reference or the query
 // folder (std::filesystem::equivalent: also by another name; an out that does not exist yet is
 // neither), whose poses.csv writing the aligned query there would replace.
-void check_aligned_output(const std::filesystem::path& out, const Sequence& reference, const Sequence& query);
+FMLOC_API void check_aligned_output(const std::filesystem::path& out, const Sequence& reference, const Sequence& query);
 
 // Writes the aligned query recording into the folder out (created): out/poses.csv (the query
 // frames, poses moved by aligned(), a sequence for eval), out/<image> a link to each query image
 // that exists, and out/alignment.csv. Checks out first (check_aligned_output) and throws
 // fmloc::Error when out/<image> exists and is not a link.
-void write_aligned_sequence(const std::filesystem::path& out, const Sequence& reference, const Sequence& query,
+FMLOC_API void write_aligned_sequence(const std::filesystem::path& out, const Sequence& reference, const Sequence& query,
                             const Alignment& alignment);
 
 // transform · pose: a camera pose moved into the transform's frame.
-Pose transformed(const Pose& transform, const Pose& pose);
+FMLOC_API Pose transformed(const Pose& transform, const Pose& pose);
 // A query camera pose in the reference frame: position s R t + t_T, rotation R R_pose.
-Pose aligned(const Alignment& alignment, const Pose& query_pose);
+FMLOC_API Pose aligned(const Alignment& alignment, const Pose& query_pose);
 
 }  // namespace fmloc

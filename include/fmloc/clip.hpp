@@ -18,12 +18,13 @@
 
 #include "fmloc/clip_geometry.hpp"
 #include "fmloc/error.hpp"
+#include "fmloc/export.hpp"
 #include "fmloc/image.hpp"
 
 namespace fmloc {
 
 // A row-major float32 matrix.
-struct Matrix {
+struct FMLOC_API Matrix {
   int rows = 0, cols = 0;
   std::vector<float> data;
 
@@ -39,8 +40,8 @@ enum class WeightLayout {
   OpenClip,     // open_clip_config.json + open_clip_model.safetensors
 };
 // "auto", "hf", "open_clip"; parse_weight_layout throws fmloc::Error for any other name.
-std::string_view weight_layout_name(WeightLayout layout);
-WeightLayout parse_weight_layout(std::string_view name);
+FMLOC_API std::string_view weight_layout_name(WeightLayout layout);
+FMLOC_API WeightLayout parse_weight_layout(std::string_view name);
 
 inline constexpr int kMaxClipBatch = 4096;
 
@@ -53,14 +54,14 @@ enum class Precision {
   Bf16,
 };
 // "fp32" or "bf16"; precision_from_name reads them back (std::nullopt for any other name).
-std::string_view precision_name(Precision precision);
-std::optional<Precision> precision_from_name(std::string_view name);
+FMLOC_API std::string_view precision_name(Precision precision);
+FMLOC_API std::optional<Precision> precision_from_name(std::string_view name);
 // As precision_from_name, but throws fmloc::Error for any other name, as every enum's parse does.
-Precision parse_precision(std::string_view name);
+FMLOC_API Precision parse_precision(std::string_view name);
 // Why this CPU cannot run `precision` ("bf16 needs a CPU with avx512_bf16 or AMX; ..."), "" when it can.
-std::string precision_unsupported_reason(Precision precision);
+FMLOC_API std::string precision_unsupported_reason(Precision precision);
 
-struct ClipOptions {
+struct FMLOC_API ClipOptions {
   WeightLayout layout = WeightLayout::Auto;
   int threads = 0;                            // 0: all cores (or OMP_NUM_THREADS when set)
   std::uint64_t max_image_pixels = 89478485;  // larger images are refused (decompression bombs)
@@ -71,7 +72,7 @@ struct ClipOptions {
 };
 
 // What was loaded, for logs and for recording a model's identity.
-struct ClipModelInfo {
+struct FMLOC_API ClipModelInfo {
   std::filesystem::path directory;
   WeightLayout layout;                  // HuggingFace or OpenClip, never Auto
   std::filesystem::path weights_file;
@@ -79,13 +80,13 @@ struct ClipModelInfo {
   std::string tokenizer_source;         // "vocab.json + merges.txt" or the BPE file's path
 };
 
-struct TextEncoding {
+struct FMLOC_API TextEncoding {
   std::vector<std::vector<std::int32_t>> input_ids;  // [T][context_length]: padded with 0, truncated keeping the end token
   Matrix pooled;  // [T, text width]: ln_final at the end token
   Matrix embeds;  // [T, embed_dim]: projected, not normalised
 };
 
-struct ImageEncoding {
+struct FMLOC_API ImageEncoding {
   Matrix pixel_values;  // [N, 3 * S * S]: the preprocessed model input, CHW per image
   Matrix pooled;        // [N, vision width]: ln_post of the class token
   Matrix embeds;        // [N, embed_dim]: projected, not normalised
@@ -93,19 +94,19 @@ struct ImageEncoding {
 
 // Where forward passes spend their time, stage by stage (fmloc bench clip --profile). Each stage
 // sums its wall time, calls and work over every pass while the profile is attached.
-struct ClipStage {
+struct FMLOC_API ClipStage {
   std::string name;    // "<tower> <stage>", GEMMs with their shape M x N x K
   long calls = 0;
   double seconds = 0;
   double flops = 0;    // floating-point operations done (0 for memory-bound stages)
   double bytes = 0;    // bytes read and written (memory-bound stages)
 };
-struct ClipProfile {
+struct FMLOC_API ClipProfile {
   std::vector<ClipStage> stages;  // in order of first appearance
   void add(std::string_view name, double seconds, double flops, double bytes);
 };
 
-class ClipModel {
+class FMLOC_API ClipModel {
  public:
   // Loads and validates the model folder; throws fmloc::Error naming the file and the problem.
   static ClipModel load(const std::filesystem::path& directory, const ClipOptions& options = {});
@@ -150,7 +151,7 @@ class ClipModel {
 
 // CLIP's tokenizer of a model folder alone, without its weights: the folder's vocab.json +
 // merges.txt, else CLIP's BPE vocabulary that fmloc ships (as ClipModel::load chooses).
-class ClipTokenizer {
+class FMLOC_API ClipTokenizer {
  public:
   static ClipTokenizer load(const std::filesystem::path& directory);
   ~ClipTokenizer();
@@ -172,12 +173,12 @@ class ClipTokenizer {
 //   text.input_ids [T, context] (I32), text.pooled, text.embeds, text.embeds_norm,
 //   image.pixel_values [N, 3, S, S], image.pooled, image.embeds, image.embeds_norm,
 //   logits_per_image [N, T] and logits_per_text [T, N] (when both are given), logit_scale, logit_scale_exp.
-void write_embeddings(ClipModel& model, std::span<const ImageInput> images, std::span<const std::string> texts,
+FMLOC_API void write_embeddings(ClipModel& model, std::span<const ImageInput> images, std::span<const std::string> texts,
                       const std::filesystem::path& file);
 
 // Rows divided by their L2 norm.
-Matrix normalize_rows(const Matrix& m);
+FMLOC_API Matrix normalize_rows(const Matrix& m);
 // logits_per_image [N, T] = scale · normalize(image) · normalize(text)ᵀ
-Matrix clip_logits(const Matrix& image_embeds, const Matrix& text_embeds, float scale);
+FMLOC_API Matrix clip_logits(const Matrix& image_embeds, const Matrix& text_embeds, float scale);
 
 }  // namespace fmloc

@@ -4,6 +4,7 @@
 #include <array>
 #include <string>
 
+#include "fmloc/export.hpp"
 #include "fmloc/image.hpp"
 
 namespace fmloc {
@@ -15,9 +16,9 @@ enum class Activation {
 };
 
 // The name Hugging Face configs use for it (hidden_act).
-std::string activation_name(Activation activation);
+FMLOC_API std::string activation_name(Activation activation);
 
-struct TowerGeometry {
+struct FMLOC_API TowerGeometry {
   int width = 0;       // hidden size
   int layers = 0;
   int heads = 0;
@@ -28,7 +29,7 @@ struct TowerGeometry {
   int head_dim() const { return width / heads; }
 };
 
-struct ClipGeometry {
+struct FMLOC_API ClipGeometry {
   int image_size = 0;
   int patch_size = 0;
   TowerGeometry vision;

@@ -5,16 +5,18 @@
 #include <stdexcept>
 #include <string>
 
+#include "fmloc/export.hpp"
+
 namespace fmloc {
 
-class Error : public std::runtime_error {
+class FMLOC_API Error : public std::runtime_error {
  public:
   using std::runtime_error::runtime_error;
 };
 
 // The work stopped because a progress callback returned false. Whatever was finished is kept: a
 // stopped map build or download resumes when it runs again.
-class Cancelled : public Error {
+class FMLOC_API Cancelled : public Error {
  public:
   using Error::Error;
 };

@@ -13,13 +13,14 @@
 #include <vector>
 
 #include "fmloc/evaluation.hpp"
+#include "fmloc/export.hpp"
 #include "fmloc/fmloc.hpp"
 
 namespace fmloc {
 
 // Recall@1/5/10 at 1 m for indoor maps; for a sequence in the VPR-datasets layout Recall@1/5/10/20
 // at 25 m, the standard of outdoor place recognition.
-EvalOptions default_eval_options(const Sequence& queries);
+FMLOC_API EvalOptions default_eval_options(const Sequence& queries);
 
 // Throws fmloc::Error naming results_source for a query of the results that is not in the query
 // sequence or has no rows, a reference that is not in the map, ranks out of order, and for a
@@ -30,7 +31,7 @@ EvalResult evaluate(const Map& map, std::span<const ResultRow> results, const Se
 // One evaluated method of a comparison.
 using MethodResult = std::pair<std::string, EvalResult>;
 
-struct CompareOptions {
+struct FMLOC_API CompareOptions {
   EvalOptions eval;
   bool online = false;       // joint: normalize S_pat by the running maximum instead of the whole trajectory's
   std::optional<int> top_n;  // matches kept per query; default: the localizer's, at least the largest N of Recall@N

@@ -9,26 +9,28 @@
 #include <utility>
 #include <vector>
 
+#include "fmloc/export.hpp"
+
 namespace fmloc {
 
 // A posed image with its annotated room ("" = not annotated).
-struct EvalFrame {
+struct FMLOC_API EvalFrame {
   std::array<double, 3> position;  // metres
   std::string room;
 };
 
-struct EvalQuery {
+struct FMLOC_API EvalQuery {
   EvalFrame truth;
   std::vector<int> ranked_references;  // indices into the references, best first; empty = refused
 };
 
-struct EvalOptions {
+struct FMLOC_API EvalOptions {
   double recall_distance_m = 1.0;         // a reference this close (or closer) is a hit
   std::vector<int> recall_ns = {1, 5, 10};
 };
 
 // One line of the tables. Undefined values (no query to average over) are NaN.
-struct RoomRow {
+struct FMLOC_API RoomRow {
   std::string room;
   int queries = 0;
   int localized = 0;   // queries with a non-empty ranking
@@ -42,7 +44,7 @@ struct RoomRow {
   std::vector<double> recall_pct;
 };
 
-struct EvalResult {
+struct FMLOC_API EvalResult {
   std::vector<RoomRow> rooms;  // one per ground-truth room of the queries, sorted by name
   RoomRow total;               // all queries, the unlabelled ones included; room = "total"
   EvalOptions options;
@@ -58,20 +60,20 @@ EvalResult evaluate(std::span<const EvalQuery> queries, std::span<const EvalFram
 // A GitHub Markdown table, one line per room and the total: metres with 2 decimals, percentages
 // with 1, "-" where undefined; a heading with the title (none when empty) and notes on Recall@N and
 // on queries without a ground-truth room.
-std::string to_markdown(const EvalResult& result, std::string_view title);
+FMLOC_API std::string to_markdown(const EvalResult& result, std::string_view title);
 
 // A header and one line per room and the total, full precision, an empty field where undefined.
-std::string to_csv(const EvalResult& result);
+FMLOC_API std::string to_csv(const EvalResult& result);
 
 // {"options": {...}, "rows": [rooms..., total]} with the fields of RoomRow; undefined is null.
-std::string to_json(const EvalResult& result);
+FMLOC_API std::string to_json(const EvalResult& result);
 
 // The paper's layout: one line per (name, result) method, for each room of any method and the
 // total a mean-error and a room-detection column; the best value of each column is bold.
-std::string comparison_markdown(std::span<const std::pair<std::string, EvalResult>> methods);
+FMLOC_API std::string comparison_markdown(std::span<const std::pair<std::string, EvalResult>> methods);
 
 // One line per method over all queries: mean and median error, room detection and Recall@N (the
 // options of the first method), the best of each column bold, and a note on the distance.
-std::string recall_comparison_markdown(std::span<const std::pair<std::string, EvalResult>> methods);
+FMLOC_API std::string recall_comparison_markdown(std::span<const std::pair<std::string, EvalResult>> methods);
 
 }  // namespace fmloc

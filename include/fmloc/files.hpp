@@ -8,6 +8,8 @@
 #include <string>
 #include <string_view>
 
+#include "fmloc/export.hpp"
+
 namespace fmloc {
 
 // What read_file reads at most, by kind of file. Tables (poses.csv, TUM files, results, score
@@ -22,9 +24,9 @@ inline constexpr std::uint64_t kMaxSmallFileBytes = std::uint64_t{16} << 20;  //
 // device (a symlink to /dev/zero) or a socket is refused, and so is a file of more than max_bytes
 // (or that grows past it while read). Throws fmloc::Error naming the file. A command-line config
 // file (--config) is read with read_file(file, kMaxSmallFileBytes) and then parsed from memory.
-std::string read_file(const std::filesystem::path& path, std::uint64_t max_bytes = kMaxReadFileBytes);
-void write_file_atomic(const std::filesystem::path& path, std::string_view bytes);
+FMLOC_API std::string read_file(const std::filesystem::path& path, std::uint64_t max_bytes = kMaxReadFileBytes);
+FMLOC_API void write_file_atomic(const std::filesystem::path& path, std::string_view bytes);
 // The same for a file made of several pieces, written one after another without joining them.
-void write_file_atomic(const std::filesystem::path& path, std::initializer_list<std::string_view> pieces);
+FMLOC_API void write_file_atomic(const std::filesystem::path& path, std::initializer_list<std::string_view> pieces);
 
 }  // namespace fmloc

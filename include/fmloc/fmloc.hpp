@@ -40,6 +40,7 @@
 
 #include "fmloc/clip.hpp"
 #include "fmloc/error.hpp"
+#include "fmloc/export.hpp"
 #include "fmloc/image.hpp"
 #include "fmloc/landmark_filter.hpp"
 #include "fmloc/progress.hpp"
@@ -57,14 +58,14 @@ namespace fmloc {
 
 // One label per line; blank lines and lines starting with '#' are skipped, surrounding whitespace
 // is trimmed. A duplicate label or a file without labels is an error naming the file and line.
-std::vector<std::string> read_label_file(const std::filesystem::path& file);
+FMLOC_API std::vector<std::string> read_label_file(const std::filesystem::path& file);
 // base followed by extra; a label of extra already in base is an error naming extra_source.
-std::vector<std::string> extend_labels(std::vector<std::string> base, const std::vector<std::string>& extra,
+FMLOC_API std::vector<std::string> extend_labels(std::vector<std::string> base, const std::vector<std::string>& extra,
                                        const std::string& extra_source);
 // The shipped object list: the 80 COCO classes, then the indoor objects (data/indoor_labels.txt).
-std::vector<std::string> default_object_labels();
+FMLOC_API std::vector<std::string> default_object_labels();
 // The shipped room vocabulary of the built-in room proposer (data/room_labels.txt).
-std::vector<std::string> default_room_labels();
+FMLOC_API std::vector<std::string> default_room_labels();
 
 // ---- Progress ----------------------------------------------------------------------------------
 
@@ -74,7 +75,7 @@ std::vector<std::string> default_room_labels();
 
 // The room proposer of the paper: a language model on an OpenAI-compatible server (llama-server,
 // Ollama, vLLM, OpenAI). The API key comes from FMLOC_LLM_API_KEY, else OPENAI_API_KEY.
-struct LlmOptions {
+struct FMLOC_API LlmOptions {
   std::string url;  // http://host:port, a trailing /v1 allowed; empty: the built-in proposer
   std::string model;
   std::string api = "completions";  // or "chat"
@@ -88,12 +89,12 @@ inline constexpr double kDefaultServerDeadline = 300;
 
 // e(room) of eq. 4 from a server's /v1/embeddings (as the paper took GPT-3's) instead of CLIP's
 // text encoder.
-struct EmbeddingServerOptions {
+struct FMLOC_API EmbeddingServerOptions {
   std::string url;  // empty: CLIP's text encoder
   std::string model;
 };
 
-struct MapBuildOptions {
+struct FMLOC_API MapBuildOptions {
   std::string model;                // a CLIP model folder or a pulled hub repository id
   std::vector<std::string> labels;  // the object list; empty: default_object_labels()
   std::string prompt = std::string(kDefaultPrompt);  // CLIP prompt of object and room labels; {} is the label
@@ -115,7 +116,7 @@ struct MapBuildOptions {
   void check() const;
 };
 
-struct MapBuildSummary {
+struct FMLOC_API MapBuildSummary {
   int frames = 0;
   int encoded = 0;           // frames described by this call
   int already_described = 0;
@@ -128,10 +129,10 @@ struct MapBuildSummary {
 // build (killed, or stopped through on_progress) resumes when called again with the same options,
 // and gives the map an uninterrupted one gives. A map built with another model or other settings
 // is refused unless options.rebuild.
-MapBuildSummary build_map(const std::filesystem::path& sequence_dir, const std::filesystem::path& map_file,
+FMLOC_API MapBuildSummary build_map(const std::filesystem::path& sequence_dir, const std::filesystem::path& map_file,
                           const MapBuildOptions& options);
 
-struct AddLabelsOptions {
+struct FMLOC_API AddLabelsOptions {
   std::optional<std::string> model;  // where the map's model is now, if it moved (the same model)
   ClipOptions engine;
   bool allow_precision_mismatch = false;  // encode at another engine.precision than the map's
@@ -148,7 +149,7 @@ void add_labels(const std::filesystem::path& map_file, std::span<const std::stri
 // ---- Reading a map -----------------------------------------------------------------------------
 
 // What `fmloc map info` prints; also for a map whose build has not finished.
-struct MapInfo {
+struct FMLOC_API MapInfo {
   std::filesystem::path file;
   int frames = 0, described = 0, posed = 0, with_local_features = 0;
   std::string model;             // the model source the map was built with
@@ -165,17 +166,17 @@ struct MapInfo {
   std::string local_feature_extractor;
   std::map<std::string, int> true_rooms, rooms_found;  // frames per room ("(none)": no room found)
 };
-MapInfo map_info(const std::filesystem::path& map_file);
+FMLOC_API MapInfo map_info(const std::filesystem::path& map_file);
 
 // Writes one line per frame, sorted by image name: its hash, pose, ground-truth and detected room,
 // the room candidates, the top-k objects with their scores, and SHA-256 digests of the stored image
 // embedding and cosines, so that two maps with equal exports hold the same numbers.
-void export_map(const std::filesystem::path& map_file, const std::filesystem::path& csv_file);
+FMLOC_API void export_map(const std::filesystem::path& map_file, const std::filesystem::path& csv_file);
 
 // A built map, loaded once and shared: copies of a Map and every Localizer made from it share one
 // copy of its frames and descriptors. Opening and localizing never write the map file, so a map in
 // a read-only folder works.
-class Map {
+class FMLOC_API Map {
  public:
   // Throws fmloc::Error naming the file for a file that is not a map, or one that was never built
   // or is unfinished (run build_map again).
@@ -203,7 +204,7 @@ class Map {
 
 // S_pat from another program (Patch-NetVLAD, NetVLAD) instead of ORB features: every reference is
 // then a candidate of local and joint matching.
-struct LocalScoresOptions {
+struct FMLOC_API LocalScoresOptions {
   // A CSV file with a header row of reference image names and a first column of query image names,
   // or a .npy file of shape (queries, references) in query_names and map order.
   std::filesystem::path file;
@@ -221,9 +222,9 @@ struct LocalScoresOptions {
 // the command line): $XDG_CACHE_HOME/fmloc/answers.sqlite, else ~/.cache/fmloc/answers.sqlite. A
 // relative XDG_CACHE_HOME is ignored with a warning (log callback), as the XDG spec says; empty
 // when neither gives a folder (in memory).
-std::filesystem::path user_answer_cache();
+FMLOC_API std::filesystem::path user_answer_cache();
 
-struct LocalizerOptions {
+struct FMLOC_API LocalizerOptions {
   int top_n = 5;                      // matches per frame
   std::optional<double> min_score;    // below this best score a frame is unknown
   std::optional<double> theta;        // default: the map's
@@ -257,19 +258,19 @@ struct LocalizerOptions {
   void check() const;
 };
 
-struct DetectedObject {
+struct FMLOC_API DetectedObject {
   std::string label;
   float score;  // s(l): softmax over the label list
 };
 
-struct ReferenceMatch {
+struct FMLOC_API ReferenceMatch {
   std::string reference;            // the reference image's name, as in its poses.csv
   std::optional<Pose> pose;         // its camera pose: the frame's position estimate
   double score;                     // what the mode ranks by
   double object_score, room_score;  // S_obj and S_room of the pair: S_sem = S_obj + S_room
 };
 
-struct Localization {
+struct FMLOC_API Localization {
   std::string room;                     // the frame's room label
   // Its top-k objects, best first; with landmarks, those the landmark rule leaves (what matching
   // then used when none is left is LocalizerOptions::landmark_empty's choice).
@@ -280,9 +281,9 @@ struct Localization {
 };
 
 // RESULTS.csv rows of one localized frame.
-std::vector<ResultRow> result_rows(std::string_view query, const Localization& localization);
+FMLOC_API std::vector<ResultRow> result_rows(std::string_view query, const Localization& localization);
 
-class Localizer {
+class FMLOC_API Localizer {
  public:
   // Loads the map's model (options.model, if it moved) and prepares matching. Throws
   // fmloc::Error for options out of range, naming them as LocalizerOptions::field.
@@ -333,11 +334,11 @@ enum class SequenceFilter {
               // frame (Trajectory::localize, online, is the forward filter)
 };
 // "none", "hmm", "hmm-smooth".
-std::string_view sequence_filter_name(SequenceFilter filter);
+FMLOC_API std::string_view sequence_filter_name(SequenceFilter filter);
 // Throws fmloc::Error for any other name.
-SequenceFilter parse_sequence_filter(std::string_view name);
+FMLOC_API SequenceFilter parse_sequence_filter(std::string_view name);
 
-struct TrajectoryOptions {
+struct FMLOC_API TrajectoryOptions {
   SequenceFilter filter = SequenceFilter::None;
   // How far the camera moves per frame, metres: the sigma of the transitions' Gaussian. Without
   // reference poses, in references along the map's order. Unset: the map's own step,
@@ -355,7 +356,7 @@ struct TrajectoryOptions {
 // earlier frames lives here: the joint rule's normalizer and the sequence filter's belief. Its calls
 // take turns (a robot's threads may feed one path); several Trajectories may share a Localizer, and
 // the map's transitions, computed on a Localizer's first filtered Trajectory, are shared too.
-class Trajectory {
+class FMLOC_API Trajectory {
  public:
   // The localizer must outlive it. Throws fmloc::Error for options out of range, naming them as
   // TrajectoryOptions::field.

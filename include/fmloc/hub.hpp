@@ -21,12 +21,14 @@
 #include <string>
 #include <vector>
 
+#include "fmloc/export.hpp"
+
 namespace fmloc {
 
 // The files of a model repository that a CLIP model folder uses, in download order.
-extern const std::vector<std::string> kHubModelFiles;
+FMLOC_API extern const std::vector<std::string> kHubModelFiles;
 
-struct DownloadProgress {
+struct FMLOC_API DownloadProgress {
   std::string file;
   std::uint64_t bytes_done = 0;    // of the whole file, the resumed part included
   std::uint64_t bytes_total = 0;   // 0 when the hub gave no size
@@ -38,7 +40,7 @@ struct DownloadProgress {
 // pull resumes.
 using DownloadCallback = std::function<bool(const DownloadProgress&)>;
 
-struct PullOptions {
+struct FMLOC_API PullOptions {
   std::string revision = "main";    // branch, tag or commit
   std::filesystem::path local_dir;  // not empty: the files go straight into local_dir/FILE, not the cache
   DownloadCallback progress;
@@ -56,13 +58,13 @@ enum class PulledFileState {
   NotInRepository,  // the repository has no such file (404)
 };
 
-struct PulledFile {
+struct FMLOC_API PulledFile {
   std::string name;
   PulledFileState state;
   std::uint64_t size = 0;  // bytes; 0 for NotInRepository
 };
 
-struct PullResult {
+struct FMLOC_API PullResult {
   std::filesystem::path model_dir;  // the snapshot folder, or local_dir: what --model takes
   std::string commit;               // the hub's X-Repo-Commit, else the revision
   std::vector<PulledFile> files;    // one per kHubModelFiles entry, in that order
@@ -83,21 +85,21 @@ struct PullResult {
 // repository without a loadable pair (config.json + model.safetensors or open_clip_config.json +
 // open_clip_model.safetensors).
 // Messages name the URL, never the token.
-PullResult pull_model(const std::string& repo_id, const PullOptions& options);
+FMLOC_API PullResult pull_model(const std::string& repo_id, const PullOptions& options);
 
 // The cache folder chosen by the environment (see above); throws fmloc::Error when neither
 // HF_HUB_CACHE, HF_HOME, XDG_CACHE_HOME nor HOME is set.
-std::filesystem::path hub_cache_dir();
+FMLOC_API std::filesystem::path hub_cache_dir();
 
 // The snapshot folder of a repository already pulled into the cache: refs/{revision} names the
 // commit, snapshots/{commit} is the folder (a revision that is itself a commit is looked up
 // directly). nullopt when repo_id is not a valid repository id or was not pulled at that revision.
 // For --model: a directory of that name exists -> use the directory (it wins); else this.
-std::optional<std::filesystem::path> find_pulled_model(const std::string& repo_id,
+FMLOC_API std::optional<std::filesystem::path> find_pulled_model(const std::string& repo_id,
                                                        const std::string& revision = "main");
 
 // What --model names: the folder when one exists, else the snapshot of a repository id pulled
 // into the cache, else the text itself (for the loader's "not a model directory" message).
-std::filesystem::path resolve_model_dir(const std::string& model);
+FMLOC_API std::filesystem::path resolve_model_dir(const std::string& model);
 
 }  // namespace fmloc

@@ -14,14 +14,16 @@
 #include <span>
 #include <string>
 
+#include "fmloc/export.hpp"
+
 namespace fmloc {
 
 enum class PixelFormat { RGB8, BGR8, RGBA8, GRAY8 };
 
-int bytes_per_pixel(PixelFormat format);
+FMLOC_API int bytes_per_pixel(PixelFormat format);
 
 // Pixels the caller owns, row by row. Nothing is copied until a call reads them.
-struct ImageView {
+struct FMLOC_API ImageView {
   const std::uint8_t* pixels = nullptr;
   int width = 0, height = 0;
   std::size_t stride = 0;  // bytes from the start of one row to the next; 0: width * bytes_per_pixel
@@ -33,14 +35,14 @@ struct ImageView {
 // pixels of a row and their channels must be packed. Throws fmloc::Error naming the shape for a
 // side of 0 or over INT_MAX, channels that are not `format`'s (an HxW array is GRAY8; RGB8 is taken
 // to mean "whatever it is"), or pixels that are not packed.
-ImageView strided_image_view(const std::uint8_t* data, std::span<const std::int64_t> shape,
+FMLOC_API ImageView strided_image_view(const std::uint8_t* data, std::span<const std::int64_t> shape,
                              std::span<const std::int64_t> strides, PixelFormat format);
 
 // One image for the CLIP engine or a Localizer: a file, encoded bytes or an ImageView. It refers
 // to the caller's bytes or pixels, which must stay alive while a call uses it. Its name is what
 // results and error messages call it, and how score matrices (LocalizerOptions::local_scores) and
 // the synthetic world's simulated sensor find a frame.
-class ImageInput {
+class FMLOC_API ImageInput {
  public:
   enum class Kind { File, Encoded, Pixels };
 
@@ -69,7 +71,7 @@ class ImageInput {
 // Image normalisation (after the resize of the shorter side to image_size and the centre crop).
 // The defaults are openai/CLIP's constants, rounded to float32 as torch does it (decimal to double,
 // then to float), as values read from a config file are.
-struct ImageNormalization {
+struct FMLOC_API ImageNormalization {
   std::array<float, 3> mean{static_cast<float>(0.48145466), static_cast<float>(0.4578275),
                             static_cast<float>(0.40821073)};
   std::array<float, 3> std{static_cast<float>(0.26862954), static_cast<float>(0.26130258),

@@ -7,6 +7,8 @@
 #include <string_view>
 #include <vector>
 
+#include "fmloc/export.hpp"
+
 namespace fmloc {
 
 enum class LandmarkRule {
@@ -26,13 +28,13 @@ enum class LandmarkEmpty {
 };
 
 // "intersect", "restrict".
-std::string_view landmark_rule_name(LandmarkRule rule);
+FMLOC_API std::string_view landmark_rule_name(LandmarkRule rule);
 // Throws fmloc::Error for any other name.
-LandmarkRule parse_landmark_rule(std::string_view name);
+FMLOC_API LandmarkRule parse_landmark_rule(std::string_view name);
 // "fallback", "room", "unknown".
-std::string_view landmark_empty_name(LandmarkEmpty empty);
+FMLOC_API std::string_view landmark_empty_name(LandmarkEmpty empty);
 // Throws fmloc::Error for any other name.
-LandmarkEmpty parse_landmark_empty(std::string_view name);
+FMLOC_API LandmarkEmpty parse_landmark_empty(std::string_view name);
 
 // ---- Landmark files ----------------------------------------------------------------------------
 
@@ -43,12 +45,12 @@ LandmarkEmpty parse_landmark_empty(std::string_view name);
 // "# labels escaped: \\ is a backslash, \xHH the byte HH, \e alone an empty label" before the
 // labels, and every label after it is escaped so; a reader that predates it took that line for a
 // comment. Files without that line read as they always did.
-struct LandmarkFile {
+struct FMLOC_API LandmarkFile {
   std::vector<std::string> landmarks;
   LandmarkRule rule = LandmarkRule::Intersect;
 };
 // Throws fmloc::Error naming the file and line for a bad label list or rule line.
-LandmarkFile read_landmark_file(const std::filesystem::path& file);
+FMLOC_API LandmarkFile read_landmark_file(const std::filesystem::path& file);
 // Writes (atomically) the comment lines (each prefixed "# "), the rule line and the landmarks.
 void write_landmark_file(const std::filesystem::path& file, const LandmarkFile& landmarks,
                          const std::vector<std::string>& comments = {});

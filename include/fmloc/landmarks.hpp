@@ -18,6 +18,7 @@
 #include <string_view>
 #include <vector>
 
+#include "fmloc/export.hpp"
 #include "fmloc/fmloc.hpp"
 
 namespace fmloc {
@@ -30,11 +31,11 @@ enum class LandmarkSearch {
                 // that lowers it by at least min_gain; the labels left are the landmarks
 };
 // "leave-one-out", "greedy".
-std::string_view landmark_search_name(LandmarkSearch search);
+FMLOC_API std::string_view landmark_search_name(LandmarkSearch search);
 // Throws fmloc::Error for any other name.
-LandmarkSearch parse_landmark_search(std::string_view name);
+FMLOC_API LandmarkSearch parse_landmark_search(std::string_view name);
 
-struct LandmarkOptions {
+struct FMLOC_API LandmarkOptions {
   LandmarkSearch search = LandmarkSearch::LeaveOneOut;
   double min_gain = 0.1;  // metres; 0.1 is the paper's threshold
   // The share of the queries held out of learning, the last ones (a contiguous split, so that
@@ -48,7 +49,7 @@ struct LandmarkOptions {
 };
 
 // How one set of landmarks does on a set of queries, against every label.
-struct LandmarkTest {
+struct FMLOC_API LandmarkTest {
   double error_all_labels_m = 0, error_landmarks_m = 0;  // mean errors over the queries localized
   int queries = 0, references = 0;
   int unknown = 0;             // queries the landmarks left unknown (LandmarkEmpty::Unknown)
@@ -56,12 +57,12 @@ struct LandmarkTest {
   int emptied_references = 0;
 };
 
-struct LandmarkStep {
+struct FMLOC_API LandmarkStep {
   std::string removed;  // the label the step removed
   double error_m;       // the mean error on the learning queries with the labels left
 };
 
-struct LandmarkStudyResult {
+struct FMLOC_API LandmarkStudyResult {
   std::vector<std::string> labels;      // the map's object labels
   LandmarkRule rule = LandmarkRule::Intersect;
   LandmarkEmpty empty = LandmarkEmpty::Fallback;
@@ -89,7 +90,7 @@ LandmarkStudyResult learn_landmarks_from_map(const Localizer& localizer, const L
 
 // The queries' mean error with every label and with the landmarks (filtered by the localizer's
 // landmark_rule and landmark_empty): how well landmarks learned elsewhere generalize.
-LandmarkTest test_landmarks(const Localizer& localizer, const Sequence& queries, const std::vector<std::string>& landmarks);
+FMLOC_API LandmarkTest test_landmarks(const Localizer& localizer, const Sequence& queries, const std::vector<std::string>& landmarks);
 
 // ---- Landmark files ----------------------------------------------------------------------------
 
@@ -103,7 +104,7 @@ inline constexpr std::string_view kDefaultSuggestPrompt =
     "fixed furniture, appliances, fixtures and signs, not people and not small items that are "
     "carried around. Answer with the object names only, separated by commas.";
 
-struct LabelSuggestOptions {
+struct FMLOC_API LabelSuggestOptions {
   LlmOptions llm;  // the server (required), model, api, samples (per room) and temperature
   std::vector<std::string> rooms;  // the room types to ask about; empty: default_room_labels()
   int per_room = 10;               // objects asked for and kept per room
@@ -118,14 +119,14 @@ struct LabelSuggestOptions {
   void check() const;
 };
 
-struct SuggestedRoom {
+struct FMLOC_API SuggestedRoom {
   std::string room;
   std::string prompt;                   // as sent
   std::vector<std::string> labels;      // new candidates it gave, most often named first
   std::vector<std::string> known;       // what it named that known_labels already has
 };
 
-struct LabelSuggestions {
+struct FMLOC_API LabelSuggestions {
   std::vector<SuggestedRoom> rooms;
   std::vector<std::string> labels;  // every new candidate once, in room order
   std::string server;               // "URL model NAME api completions samples 5 temperature 0.7"
@@ -136,10 +137,10 @@ struct LabelSuggestions {
 // that known_labels has (also in the plural) or that an earlier room gave. The API key comes from
 // FMLOC_LLM_API_KEY, else OPENAI_API_KEY, and goes only to options.llm.url. Throws fmloc::Error for
 // options out of range (as LabelSuggestOptions::field) and for a server that fails.
-LabelSuggestions suggest_labels(const LabelSuggestOptions& options);
+FMLOC_API LabelSuggestions suggest_labels(const LabelSuggestOptions& options);
 
 // The suggestions as a label file for --extra-labels or map add-labels: the server and every
 // prompt in its header comments, then the labels, each room's under a comment naming it.
-std::string label_suggestions_text(const LabelSuggestions& suggestions);
+FMLOC_API std::string label_suggestions_text(const LabelSuggestions& suggestions);
 
 }  // namespace fmloc

@@ -7,6 +7,8 @@
 #include <functional>
 #include <string_view>
 
+#include "fmloc/export.hpp"
+
 namespace fmloc {
 
 enum class LogLevel {
@@ -17,6 +19,6 @@ using LogCallback = std::function<void(LogLevel level, std::string_view message)
 
 // Replaces the callback for every fmloc call of the process (an empty one drops the messages). It
 // may be called from any thread fmloc works on, one message at a time.
-void set_log_callback(LogCallback callback);
+FMLOC_API void set_log_callback(LogCallback callback);
 
 }  // namespace fmloc

@@ -1,11 +1,12 @@
 #pragma once
 // Where the time of a map build went (fmloc::build_map, `fmloc map build --profile`).
+#include "fmloc/export.hpp"
 namespace fmloc {
 
 // Seconds of wall time. The images are decoded, preprocessed and given local features on a
 // prefetch thread while the encoder runs the batch before, so those three overlap encode_s and the
 // stages add up to more than total_s; wait_s is the time the encoder waited for that thread.
-struct MapBuildProfile {
+struct FMLOC_API MapBuildProfile {
   double model_load_s = 0;      // loading the model, and hashing its files for its identity
   double setup_s = 0;           // reading the sequence, opening the map, storing its frames
   double hashing_s = 0;         // the SHA-256 of every image, which the map records

@@ -15,6 +15,8 @@
 #include <variant>
 #include <vector>
 
+#include "fmloc/export.hpp"
+
 namespace fmloc {
 
 struct AddLabelsOptions;
@@ -47,7 +49,7 @@ enum class OptionType {
 };
 
 // What a row says of its field, whatever struct it is in.
-struct OptionInfo {
+struct FMLOC_API OptionInfo {
   std::string field;    // the field's path in the struct: "top_k", "engine.threads", "llm.url"
   std::string flag;     // the long flag without its dashes, "top-k"; empty: not on the command line
   std::string keyword;  // the Python keyword, "top_k"; empty: not a keyword
@@ -91,23 +93,23 @@ struct OptionTable {
 // The table of each options struct named above.
 template <class Options>
 const OptionTable<Options>& option_table();
-template <> const OptionTable<AddLabelsOptions>& option_table();
-template <> const OptionTable<AlignOptions>& option_table();
-template <> const OptionTable<ClipOptions>& option_table();
-template <> const OptionTable<CompareOptions>& option_table();
-template <> const OptionTable<EmbeddingServerOptions>& option_table();
-template <> const OptionTable<EvalOptions>& option_table();
-template <> const OptionTable<LabelSuggestOptions>& option_table();
-template <> const OptionTable<LandmarkOptions>& option_table();
-template <> const OptionTable<LlmOptions>& option_table();
-template <> const OptionTable<LocalizerOptions>& option_table();
-template <> const OptionTable<MapBuildOptions>& option_table();
-template <> const OptionTable<PullOptions>& option_table();
-template <> const OptionTable<ReportOptions>& option_table();
-template <> const OptionTable<SequenceOptions>& option_table();
-template <> const OptionTable<TrajectoryOptions>& option_table();
+template <> FMLOC_API const OptionTable<AddLabelsOptions>& option_table();
+template <> FMLOC_API const OptionTable<AlignOptions>& option_table();
+template <> FMLOC_API const OptionTable<ClipOptions>& option_table();
+template <> FMLOC_API const OptionTable<CompareOptions>& option_table();
+template <> FMLOC_API const OptionTable<EmbeddingServerOptions>& option_table();
+template <> FMLOC_API const OptionTable<EvalOptions>& option_table();
+template <> FMLOC_API const OptionTable<LabelSuggestOptions>& option_table();
+template <> FMLOC_API const OptionTable<LandmarkOptions>& option_table();
+template <> FMLOC_API const OptionTable<LlmOptions>& option_table();
+template <> FMLOC_API const OptionTable<LocalizerOptions>& option_table();
+template <> FMLOC_API const OptionTable<MapBuildOptions>& option_table();
+template <> FMLOC_API const OptionTable<PullOptions>& option_table();
+template <> FMLOC_API const OptionTable<ReportOptions>& option_table();
+template <> FMLOC_API const OptionTable<SequenceOptions>& option_table();
+template <> FMLOC_API const OptionTable<TrajectoryOptions>& option_table();
 
-[[noreturn]] void throw_option_error(std::string_view table, std::string_view field, std::string_view why);
+[[noreturn]] FMLOC_API void throw_option_error(std::string_view table, std::string_view field, std::string_view why);
 
 // Throws fmloc::Error "Struct::field must ..." for the first row whose value is out of range.
 template <class Options>
@@ -121,10 +123,10 @@ void check_options(const Options& options) {
 }
 
 // A value as --help and docs/cli.md print it: 5, 0.75, "text", a,b; "" for unset or an empty text.
-std::string show_option(const OptionValue& value);
+FMLOC_API std::string show_option(const OptionValue& value);
 
 // Every option name the library's errors use ("LocalizerOptions::top_k", "MapBuildOptions::engine.threads")
 // with its command-line flag ("--top-k", "--threads"), longest name first.
-std::vector<std::pair<std::string, std::string>> option_flag_names();
+FMLOC_API std::vector<std::pair<std::string, std::string>> option_flag_names();
 
 }  // namespace fmloc

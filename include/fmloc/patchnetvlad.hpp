@@ -7,12 +7,14 @@
 #include <string_view>
 #include <vector>
 
+#include "fmloc/export.hpp"
+
 namespace fmloc {
 
 enum class PatchMatcher { ransac, spatial_approximator };  // the .ini's "RANSAC", "spatialApproximator"
 
 // What the official .ini files configure (keys case-insensitive, as configparser reads them).
-struct PatchNetVladConfig {
+struct FMLOC_API PatchNetVladConfig {
   // [feature_extract] imageresizew/h: the network's input size; 0 keeps the image's own.
   int resize_width = 640, resize_height = 480;
   // [feature_match] imageresizew/h: only the keypoint grid of the matcher, int(H / 16) cells.
@@ -30,16 +32,16 @@ struct PatchNetVladConfig {
 };
 
 // The official performance.ini, speed.ini and storage.ini.
-PatchNetVladConfig patchnetvlad_preset(std::string_view name);
+FMLOC_API PatchNetVladConfig patchnetvlad_preset(std::string_view name);
 // An official-style .ini file; throws fmloc::Error naming the file, section and key.
-PatchNetVladConfig read_patchnetvlad_config(const std::filesystem::path& file);
+FMLOC_API PatchNetVladConfig read_patchnetvlad_config(const std::filesystem::path& file);
 // "performance", "speed", "storage", or the path of an .ini file (--patchnetvlad-config).
-PatchNetVladConfig patchnetvlad_config(const std::string& preset_or_file);
+FMLOC_API PatchNetVladConfig patchnetvlad_config(const std::string& preset_or_file);
 
 // The images of --images DIR_OR_LIST: a folder lists its top-level files with the extensions
 // gen_image_file_list.py accepts, in natural order; a text file lists paths one per line, relative
 // to the current directory as dataset_file_path takes them. Two images with the same stem (the
 // official code's feature file names) are an error.
-std::vector<std::filesystem::path> patchnetvlad_image_list(const std::filesystem::path& folder_or_list);
+FMLOC_API std::vector<std::filesystem::path> patchnetvlad_image_list(const std::filesystem::path& folder_or_list);
 
 }  // namespace fmloc

@@ -6,12 +6,14 @@
 #include <string>
 #include <string_view>
 
+#include "fmloc/export.hpp"
+
 namespace fmloc {
 
 // The text with control characters written as \xNN: C0 (newlines too, \x0a), DEL, and C1 (so the
 // ESC of a terminal escape sequence, and its 8-bit form U+009B), and invalid UTF-8 replaced by
 // U+FFFD. Valid UTF-8 text without control characters comes back unchanged; the result is
 // printable's own fixed point (a backslash is left as it is).
-std::string printable(std::string_view text);
+FMLOC_API std::string printable(std::string_view text);
 
 }  // namespace fmloc

@@ -3,10 +3,12 @@
 // throw fmloc::Cancelled (fmloc/error.hpp). Used by the pipeline (fmloc.hpp) and by align.hpp.
 #include <functional>
 
+#include "fmloc/export.hpp"
+
 namespace fmloc {
 
 // What long work reports as it goes.
-struct Progress {
+struct FMLOC_API Progress {
   enum class Step {
     Build,          // map build: frames described (and given local features)
     Describe,       // query frames encoded and described

@@ -3,6 +3,8 @@
 // of what a map records.
 #include <string_view>
 
+#include "fmloc/export.hpp"
+
 namespace fmloc {
 
 // CLIP's prompt for object and room labels: "{}" is the label.

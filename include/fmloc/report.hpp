@@ -10,6 +10,7 @@
 #include <string>
 #include <vector>
 
+#include "fmloc/export.hpp"
 #include "fmloc/results.hpp"
 #include "fmloc/sequence.hpp"
 
@@ -22,10 +23,10 @@ inline constexpr int kThumbnailHeight = 160;  // pixels
 // The plane the poses are projected onto, named by its axes: the first points right, the second up.
 enum class PlotPlane { XY, XZ, YZ };
 // "xy", "xz", "yz"; parse_plot_plane throws fmloc::Error for any other name.
-std::string_view plot_plane_name(PlotPlane plane);
-PlotPlane parse_plot_plane(std::string_view name);
+FMLOC_API std::string_view plot_plane_name(PlotPlane plane);
+FMLOC_API PlotPlane parse_plot_plane(std::string_view name);
 
-struct ReportOptions {
+struct FMLOC_API ReportOptions {
   PlotPlane plane = PlotPlane::XY;
   std::optional<int> gallery_size;  // the worst N queries; all when absent
   int thumbnail_height = kThumbnailHeight;
@@ -37,7 +38,7 @@ struct ReportOptions {
   std::function<void(int, int, double)> on_thumbnail;
 };
 
-struct HtmlReport {
+struct FMLOC_API HtmlReport {
   std::string html;
   int queries = 0, refused = 0;
   int gallery_entries = 0;

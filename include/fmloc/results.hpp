@@ -16,6 +16,7 @@
 #include <string_view>
 #include <vector>
 
+#include "fmloc/export.hpp"
 #include "fmloc/pose.hpp"
 
 namespace fmloc {
@@ -32,11 +33,11 @@ enum class MatchMode {
   ClipGlobal,  // the cosine of the CLIP image embeddings
 };
 // "semantic", "local", "joint", "clip-global".
-std::string_view match_mode_name(MatchMode mode);
+FMLOC_API std::string_view match_mode_name(MatchMode mode);
 // Throws fmloc::Error for any other name.
-MatchMode parse_match_mode(std::string_view name);
+FMLOC_API MatchMode parse_match_mode(std::string_view name);
 
-struct ResultRow {
+struct FMLOC_API ResultRow {
   std::string query;
   int rank = 1;
   std::optional<std::string> reference;  // nullopt: unknown
@@ -48,13 +49,13 @@ struct ResultRow {
 };
 
 // Writes the rows (atomically).
-void write_results_csv(const std::filesystem::path& file, std::span<const ResultRow> rows);
+FMLOC_API void write_results_csv(const std::filesystem::path& file, std::span<const ResultRow> rows);
 // RESULTS.csv, or a predictions file whose rows carry only query, rank, reference and score (its
 // s_obj and s_room are 0). Throws fmloc::Error naming the file and line for a wrong header, field
 // count, rank or number.
-std::vector<ResultRow> read_results_csv(const std::filesystem::path& file);
+FMLOC_API std::vector<ResultRow> read_results_csv(const std::filesystem::path& file);
 // Whether the file has RESULTS.csv's header (fmloc localize's own rows, with each query's room and
 // objects), not another method's predictions.
-bool is_results_csv(const std::filesystem::path& file);
+FMLOC_API bool is_results_csv(const std::filesystem::path& file);
 
 }  // namespace fmloc

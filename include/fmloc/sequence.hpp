@@ -26,12 +26,13 @@
 #include <string_view>
 #include <vector>
 
+#include "fmloc/export.hpp"
 #include "fmloc/image.hpp"
 #include "fmloc/pose.hpp"
 
 namespace fmloc {
 
-struct Frame {
+struct FMLOC_API Frame {
   std::string name;             // the image as written in poses.csv or rgb.txt, relative to the folder
   std::filesystem::path image;  // the folder joined with name
   std::optional<Pose> pose;
@@ -39,7 +40,7 @@ struct Frame {
   std::optional<std::int64_t> time_ns;  // when the image was taken, where the layout says (TUM)
 };
 
-struct SequenceOptions {
+struct FMLOC_API SequenceOptions {
   bool require_poses = false;              // a sequence without poses is an error (evaluation needs them)
   bool skip_unmatched_tum_frames = false;  // drop TUM images without a pose within 20 ms instead of failing
   bool require_image_files = true;         // false: listed images need not exist (evaluation, the simulator)
@@ -48,7 +49,7 @@ struct SequenceOptions {
 // Which layout a folder had. VPR datasets are evaluated the way VPR papers do (Recall@N at 25 m).
 enum class SequenceLayout { PosesCsv, TumRgbd, ImageFolder, VprDatasets };
 
-struct Sequence {
+struct FMLOC_API Sequence {
   std::filesystem::path dir;
   std::vector<Frame> frames;  // in file order
   SequenceLayout layout = SequenceLayout::PosesCsv;
@@ -67,17 +68,17 @@ Sequence read_sequence(const std::filesystem::path& dir, const SequenceOptions& 
 // The frames' indices in the order they were taken, for filtering along the path: TUM by
 // timestamp (equal ones in file order), poses.csv in file order, an image folder by name. Throws
 // fmloc::Error for a VPR-datasets folder, whose images are places, not a path in time.
-std::vector<std::size_t> time_order(const Sequence& sequence);
+FMLOC_API std::vector<std::size_t> time_order(const Sequence& sequence);
 
 // Writes the frames as poses.csv (atomically): pose columns when the frames have poses (all or
 // none), a room column when any frame has a room, names quoted where CSV needs it, numbers in the
 // shortest form that reads back to the same double.
-void write_poses_csv(const std::filesystem::path& file, std::span<const Frame> frames);
+FMLOC_API void write_poses_csv(const std::filesystem::path& file, std::span<const Frame> frames);
 
 // The frames as images to localize or encode: their files, named as in the sequence.
-std::vector<ImageInput> image_inputs(std::span<const Frame> frames);
+FMLOC_API std::vector<ImageInput> image_inputs(std::span<const Frame> frames);
 
 // The Euclidean distance between the two camera positions, metres.
-double translation_distance(const Pose& a, const Pose& b);
+FMLOC_API double translation_distance(const Pose& a, const Pose& b);
 
 }  // namespace fmloc
