@@ -37,7 +37,7 @@ USES = {
 }
 LAYERS = list(USES)
 PUBLIC = {  # public header -> the layer it belongs to
-    "error.hpp": "io", "pose.hpp": "io", "log.hpp": "io", "files.hpp": "io", "version.hpp": "io", "progress.hpp": "io", "printable.hpp": "io",
+    "export.hpp": "io", "error.hpp": "io", "pose.hpp": "io", "log.hpp": "io", "files.hpp": "io", "version.hpp": "io", "progress.hpp": "io", "printable.hpp": "io",
     "image.hpp": "image", "clip_geometry.hpp": "clip", "clip.hpp": "clip", "sequence.hpp": "sequence",
     "prompts.hpp": "descriptor", "landmark_filter.hpp": "descriptor", "map_build_profile.hpp": "map",
     "results.hpp": "localize", "hub.hpp": "hub",
