@@ -61,7 +61,7 @@ set(FMLOC_SOURCES
   src/image/decode.cpp src/image/image_input.cpp src/image/preprocess.cpp src/image/resize.cpp
   src/clip/attention_kernel.cpp src/clip/clip_model.cpp src/clip/clip_weights.cpp src/clip/linear.cpp src/clip/model_config.cpp
   src/clip/embedding_file.cpp src/clip/model_files.cpp src/clip/precision_names.cpp src/clip/profile.cpp src/clip/tokenizer.cpp src/clip/transformer.cpp src/clip/unicode_tables.cpp
-  src/sequence/sequence.cpp
+  src/sequence/frame_names.cpp src/sequence/sequence.cpp
   src/features/local_features.cpp
   src/descriptor/clip_scene_encoder.cpp src/descriptor/describer.cpp src/descriptor/descriptor.cpp
   src/descriptor/label_list.cpp src/descriptor/landmark_file.cpp src/descriptor/room_proposer.cpp src/descriptor/scene_encoder.cpp
@@ -73,7 +73,7 @@ set(FMLOC_SOURCES
   src/map/room_embeddings.cpp src/map/room_proposers.cpp src/map/sqlite.cpp
   src/hub/hub_client.cpp src/hub/hub_names.cpp
   src/localize/local_score_sources.cpp src/localize/map_matcher.cpp src/localize/map_queries.cpp
-  src/localize/method_rankings.cpp src/localize/results_file.cpp
+  src/localize/method_rankings.cpp src/localize/results_file.cpp src/localize/results_formats.cpp
   src/filter/sequence_filter.cpp src/filter/transitions.cpp
   src/align/align_pairs.cpp src/align/relative_pose.cpp src/align/rotations.cpp src/align/trajectory_alignment.cpp
   src/landmarks/landmark_study.cpp

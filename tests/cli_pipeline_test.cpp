@@ -11,7 +11,10 @@
 #include <sstream>
 #include <thread>
 
+#include <fmt/format.h>
+
 #include "fmloc/files.hpp"
+#include "fmloc/sequence.hpp"
 #include "io/sha256.hpp"
 #include "test_support.hpp"
 
@@ -84,6 +87,39 @@ TEST(CliPipeline, BuildLocalizeEvaluateOnTheTinyModel) {
                                 (dir / "query").string()});
   ASSERT_EQ(refused.exit_code, 0) << refused.err;
   EXPECT_NE(refused.out.find("| total | 3 | 0 |"), std::string::npos) << refused.out;
+  EXPECT_NE(eval.err.find(": read as fmloc (--results-format auto)"), std::string::npos) << eval.err;
+
+  // hloc's poses of the queries, written as utils/io.py write_poses writes them (name qw qx qy qz
+  // tx ty tz, camera-from-world) from the ground truth itself: every error 0.
+  std::string hloc;
+  for (const Frame& f : read_sequence(dir / "query").frames) {
+    const auto [x, y, z, w] = f.pose->q;
+    // Camera-from-world: R^T (the conjugate) and -R^T t.
+    const std::array<double, 4> q{-x, -y, -z, w};
+    const auto& t = f.pose->t;
+    // R^T t = t + 2 q_v x (q_v x t + w t) with q_v = (-x, -y, -z).
+    const std::array<double, 3> v{q[0], q[1], q[2]};
+    const auto cross = [](const std::array<double, 3>& a, const std::array<double, 3>& b) {
+      return std::array<double, 3>{a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]};
+    };
+    const std::array<double, 3> c = cross(v, t);
+    const std::array<double, 3> inner{c[0] + w * t[0], c[1] + w * t[1], c[2] + w * t[2]};
+    const std::array<double, 3> outer = cross(v, inner);
+    hloc += fmt::format("{} {} {} {} {} {} {} {}\n", f.name, w, q[0], q[1], q[2], -(t[0] + 2 * outer[0]),
+                        -(t[1] + 2 * outer[1]), -(t[2] + 2 * outer[2]));
+  }
+  test::write_bytes(dir / "hloc_poses.txt", hloc);
+  const auto poses = run_cli({"eval", "--map", map, "--results", (dir / "hloc_poses.txt").string(), "--sequence",
+                              (dir / "query").string(), "--out-dir", (dir / "hloc").string()});
+  ASSERT_EQ(poses.exit_code, 0) << poses.err;
+  EXPECT_NE(poses.err.find("read as hloc-poses (--results-format auto)"), std::string::npos) << poses.err;
+  EXPECT_NE(poses.err.find("hloc's poses are camera-from-world (R, t); evaluated as camera-to-world (R^T, -R^T t)"),
+            std::string::npos)
+      << poses.err;
+  EXPECT_NE(poses.out.find("#### Error to the matched reference (the paper's)"), std::string::npos) << poses.out;
+  EXPECT_NE(poses.out.find("| total | 3 | 3 | 0.00 | 0.00 | 0.00 | 0.00 | 100.0 | 100.0 | 100.0 |"), std::string::npos)
+      << poses.out;
+  EXPECT_NE(read_file(dir / "hloc" / "eval.json").find("\"pose_recall_pct\""), std::string::npos);
 
   // A second build of the same sequence encodes nothing and changes nothing.
   const auto again = build(dir.path(), map);

@@ -4,7 +4,7 @@
 // --compare).
 //
 //   const fmloc::Sequence queries = fmloc::read_sequence("office/query", {.require_poses = true});
-//   const fmloc::EvalResult r = fmloc::evaluate(map, fmloc::read_results_csv("results.csv"), queries);
+//   const fmloc::EvalResult r = fmloc::evaluate(map, fmloc::read_results("results.csv").rows, queries);
 //   std::cout << fmloc::to_markdown(r, "office");
 #include <optional>
 #include <span>
@@ -21,9 +21,11 @@ namespace fmloc {
 // at 25 m, the standard of outdoor place recognition.
 EvalOptions default_eval_options(const Sequence& queries);
 
-// Throws fmloc::Error naming results_source for a query of the results that is not in the query
-// sequence or has no rows, a reference that is not in the map, ranks out of order, and for a
-// reference or query without a pose.
+// A name matches the frame whose name (its path relative to its sequence folder) its last
+// components are, else the frame with its file name. Throws fmloc::Error naming results_source for a query of the
+// results that is not in the query sequence or has no rows (results with pose estimates may leave
+// queries out: they count as failures), a reference that is not in the map, a name that is
+// ambiguous, ranks out of order, and for a reference or query without a pose.
 EvalResult evaluate(const Map& map, std::span<const ResultRow> results, const Sequence& queries,
                     const std::string& results_source = "results", const EvalOptions& options = {});
 

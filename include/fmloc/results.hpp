@@ -9,6 +9,8 @@
 // but names a `query` and a `reference` column (any order, other columns ignored), optionally
 // `rank` (a positive integer; without it a query's ranks are 1, 2, ... in row order) and `score`.
 // A reference "unknown" or empty means the method refused the query.
+//
+// It reads the field's files too (ResultsFormat; docs/formats.md shows each as its tool writes it).
 #include <filesystem>
 #include <optional>
 #include <span>
@@ -44,8 +46,36 @@ struct ResultRow {
   double s_obj = 0, s_room = 0;          // the semantic parts: S_sem = s_obj + s_room
   std::string room;
   std::string objects;  // label:score;...
-  std::optional<Pose> pose;
+  std::optional<Pose> pose;  // the matched reference's pose, not an estimate of the query's
+  std::optional<Pose> estimate;  // a 6-DoF estimate of the query's pose (hloc-poses), camera-to-world
 };
+
+// Who wrote a results file (fmloc eval --results-format):
+enum class ResultsFormat {
+  Auto,          // decided from the first lines; a folder is vpr-preds
+  Fmloc,         // RESULTS.csv of fmloc localize (the header above)
+  Csv,           // any method's predictions: a CSV with query and reference columns (above)
+  PatchNetVlad,  // Patch-NetVLAD's predictions: two # lines, then "query, map" per line, ranked in file order
+  KapturePairs,  // kapture-localization's pairsfile: # lines, then "query, map, score", the higher score first
+  HlocPairs,     // hloc's retrieval pairs: "query reference" per line, ranked in file order
+  HlocPoses,     // hloc's poses: "name qw qx qy qz tx ty tz", camera-from-world; read as estimates
+  VprPreds,      // VPR-methods-evaluation's preds/ folder: NNN.txt of "Query path:" and "Predictions paths:"
+};
+// "auto", "fmloc", "csv", "patchnetvlad", "kapture-pairs", "hloc-pairs", "hloc-poses", "vpr-preds".
+std::string_view results_format_name(ResultsFormat format);
+// Throws fmloc::Error for any other name.
+ResultsFormat parse_results_format(std::string_view name);
+
+struct ResultsFile {
+  ResultsFormat format = ResultsFormat::Fmloc;  // the format read, never Auto
+  std::vector<ResultRow> rows;  // per query its ranks 1, 2, ... in order; names as the file writes them
+};
+// The file (a folder for vpr-preds) in the format; Auto reads it as detect_results_format says.
+// hloc's camera-from-world (R, t) becomes the estimate's camera-to-world (R^T, -R^T t). Throws
+// fmloc::Error naming the file and line for a layout that is not the format's.
+ResultsFile read_results(const std::filesystem::path& path, ResultsFormat format = ResultsFormat::Auto);
+// The format that the first lines (or a folder) of `path` show; throws fmloc::Error when they show none.
+ResultsFormat detect_results_format(const std::filesystem::path& path);
 
 // Writes the rows (atomically).
 void write_results_csv(const std::filesystem::path& file, std::span<const ResultRow> rows);

@@ -13,7 +13,8 @@ namespace {
 
 // Results as RESULTS.csv rows: a results file, a dict {query name: Localization}, or a list of
 // Localization in the order of the sequence's frames.
-std::vector<ResultRow> result_rows_of(const py::handle& results, const Sequence* sequence, std::string& source) {
+std::vector<ResultRow> result_rows_of(const py::handle& results, const Sequence* sequence, std::string& source,
+                                      ResultsFormat format = ResultsFormat::Auto) {
   std::vector<ResultRow> rows;
   const auto add = [&](const std::string& query, const py::handle& localization) {
     for (ResultRow& row : result_rows(query, localization.cast<const Localization&>())) rows.push_back(std::move(row));
@@ -33,7 +34,7 @@ std::vector<ResultRow> result_rows_of(const py::handle& results, const Sequence*
   } else {
     const Path file = as_path(results);
     source = file.string();
-    rows = without_gil([&] { return read_results_csv(file); });
+    rows = without_gil([&] { return read_results(file, format).rows; });
   }
   return rows;
 }
@@ -59,23 +60,27 @@ std::vector<MethodResult> methods_of(const py::dict& methods) {
 void register_evaluation(py::module_& m) {
   m.def("evaluate",
         [](const py::handle& map, const py::handle& results, const py::handle& sequence,
-           std::optional<double> recall_distance_m, std::optional<std::vector<int>> recall_ns) {
+           std::optional<double> recall_distance_m, std::optional<std::vector<int>> recall_ns,
+           const std::string& results_format) {
           const Map opened = map_of(map);
           const Sequence queries = sequence_of(sequence, true);
+          EvalOptions options = eval_options(queries, recall_distance_m, recall_ns);
+          options.results_format = parse_results_format(results_format);
           std::string source;
-          const std::vector<ResultRow> rows = result_rows_of(results, &queries, source);
-          const EvalOptions options = eval_options(queries, recall_distance_m, recall_ns);
+          const std::vector<ResultRow> rows = result_rows_of(results, &queries, source, options.results_format);
           return to_dict(without_gil([&] { return evaluate(opened, rows, queries, source, options); }));
         },
         py::arg("map"), py::arg("results"), py::arg("sequence"), py::kw_only(), py::arg("recall_distance") = py::none(),
-        py::arg("recall_ns") = py::none(),
+        py::arg("recall_ns") = py::none(), py::arg("results_format") = "auto",
         R"(The numbers `fmloc eval` prints: {'rooms': [row, ...], 'total': row, 'recall_distance_m', 'recall_ns'},
 a row holding room, queries, localized, unlabelled, mean_error_m, median_error_m, room_detection_pct and
 recall_pct {N: %}. results: a RESULTS.csv path, a dict {query name: Localization}, or a list of
 Localization in the sequence's frame order. recall_distance in metres; defaults: 1 m and N = 1, 5, 10 (25 m and 1, 5, 10, 20
-for VPR datasets).)");
+for VPR datasets). results_format: how a results path is read, as `fmloc eval --results-format` (auto, fmloc, csv,
+patchnetvlad, kapture-pairs, hloc-pairs, hloc-poses, vpr-preds); with pose estimates (hloc-poses) each row also holds
+pose_estimated, pose_translation_error_m and pose_rotation_error_deg {'mean', 'median'} and pose_recall_pct.)");
 
-  const Keywords<CompareOptions> compare("compare_modes", {"recall_distance_m", "recall_ns"});
+  const Keywords<CompareOptions> compare("compare_modes", {"recall_distance_m", "recall_ns", "results_format"});
   compare.record(m);
   m.def("compare_modes",
         [compare](const PythonLocalizer& l, const py::handle& sequence, std::optional<double> recall_distance_m,

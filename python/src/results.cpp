@@ -162,12 +162,51 @@ const std::vector<Key<LabelSuggestions>> kSuggestionKeys{
 };
 
 
-py::dict row_dict(const RoomRow& row, const EvalOptions& options) {
+py::object optional_number(double value) { return std::isnan(value) ? py::none() : py::object(py::float_(value)); }
+double number_of(const py::handle& value) {
+  return value.is_none() ? std::numeric_limits<double>::quiet_NaN() : value.cast<double>();
+}
+
+// The estimates' keys of a row, as eval.json has them: {mean, median} of each error and the pose
+// recall per kPoseRecallThresholds; rotation only where evaluated.
+void add_pose_keys(py::dict& d, const PoseErrors& pose, bool rotation_evaluated) {
+  const auto mean_median = [](double mean, double median) {
+    py::dict m;
+    m["mean"] = optional_number(mean);
+    m["median"] = optional_number(median);
+    return m;
+  };
+  d["pose_estimated"] = pose.estimated;
+  d["pose_translation_error_m"] = mean_median(pose.mean_translation_m, pose.median_translation_m);
+  if (rotation_evaluated) d["pose_rotation_error_deg"] = mean_median(pose.mean_rotation_deg, pose.median_rotation_deg);
+  py::list recall;
+  for (double pct : pose.recall_pct) recall.append(optional_number(pct));
+  d["pose_recall_pct"] = recall;
+}
+
+PoseErrors pose_of(const py::dict& d) {
+  PoseErrors pose;
+  pose.estimated = d["pose_estimated"].cast<int>();
+  const py::dict translation = d["pose_translation_error_m"];
+  pose.mean_translation_m = number_of(translation["mean"]);
+  pose.median_translation_m = number_of(translation["median"]);
+  pose.mean_rotation_deg = pose.median_rotation_deg = std::numeric_limits<double>::quiet_NaN();
+  if (d.contains("pose_rotation_error_deg")) {
+    const py::dict rotation = d["pose_rotation_error_deg"];
+    pose.mean_rotation_deg = number_of(rotation["mean"]);
+    pose.median_rotation_deg = number_of(rotation["median"]);
+  }
+  for (const py::handle pct : py::list(d["pose_recall_pct"])) pose.recall_pct.push_back(number_of(pct));
+  return pose;
+}
+
+py::dict row_dict(const RoomRow& row, const EvalResult& result) {
   py::dict d = dict_of(row, kRoomRowKeys);
   py::dict recall;
-  for (std::size_t i = 0; i < row.recall_pct.size() && i < options.recall_ns.size(); ++i)
-    recall[py::int_(options.recall_ns[i])] = std::isnan(row.recall_pct[i]) ? py::none() : py::object(py::float_(row.recall_pct[i]));
+  for (std::size_t i = 0; i < row.recall_pct.size() && i < result.options.recall_ns.size(); ++i)
+    recall[py::int_(result.options.recall_ns[i])] = optional_number(row.recall_pct[i]);
   d["recall_pct"] = recall;
+  if (row.pose) add_pose_keys(d, *row.pose, result.rotation_evaluated);
   return d;
 }
 
@@ -175,10 +214,8 @@ RoomRow row_of(const py::handle& h, const EvalOptions& options) {
   const py::dict d = py::reinterpret_borrow<py::dict>(h);
   RoomRow row = from_dict(d, kRoomRowKeys);
   const py::dict recall = d["recall_pct"];
-  for (const int n : options.recall_ns) {
-    const py::object pct = recall[py::int_(n)];
-    row.recall_pct.push_back(pct.is_none() ? std::numeric_limits<double>::quiet_NaN() : pct.cast<double>());
-  }
+  for (const int n : options.recall_ns) row.recall_pct.push_back(number_of(recall[py::int_(n)]));
+  if (d.contains("pose_estimated")) row.pose = pose_of(d);
   return row;
 }
 
@@ -220,11 +257,12 @@ py::dict to_dict(const MapBuildSummary& summary) { return dict_of(summary, kSumm
 py::dict to_dict(const EvalResult& result) {
   py::dict d;
   py::list rooms;
-  for (const RoomRow& row : result.rooms) rooms.append(row_dict(row, result.options));
+  for (const RoomRow& row : result.rooms) rooms.append(row_dict(row, result));
   d["rooms"] = rooms;
-  d["total"] = row_dict(result.total, result.options);
+  d["total"] = row_dict(result.total, result);
   d["recall_distance_m"] = result.options.recall_distance_m;
   d["recall_ns"] = result.options.recall_ns;
+  if (result.total.pose) d["rotation_evaluated"] = result.rotation_evaluated;
   return d;
 }
 
@@ -235,6 +273,7 @@ EvalResult eval_result_of(const py::handle& h) {
   result.options.recall_ns = d["recall_ns"].cast<std::vector<int>>();
   for (const py::handle row : py::list(d["rooms"])) result.rooms.push_back(row_of(row, result.options));
   result.total = row_of(d["total"], result.options);
+  result.rotation_evaluated = d.contains("rotation_evaluated") && d["rotation_evaluated"].cast<bool>();
   return result;
 }
 

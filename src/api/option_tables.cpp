@@ -64,6 +64,9 @@ FMLOC_ENUM_NAMES(SequenceFilter, sequence_filter_name, parse_sequence_filter, Se
 FMLOC_ENUM_NAMES(LandmarkSearch, landmark_search_name, parse_landmark_search, LandmarkSearch::LeaveOneOut,
                  LandmarkSearch::Greedy)
 FMLOC_ENUM_NAMES(PlotPlane, plot_plane_name, parse_plot_plane, PlotPlane::XY, PlotPlane::XZ, PlotPlane::YZ)
+FMLOC_ENUM_NAMES(ResultsFormat, results_format_name, parse_results_format, ResultsFormat::Auto, ResultsFormat::Fmloc,
+                 ResultsFormat::Csv, ResultsFormat::PatchNetVlad, ResultsFormat::KapturePairs, ResultsFormat::HlocPairs,
+                 ResultsFormat::HlocPoses, ResultsFormat::VprPreds)
 #undef FMLOC_ENUM_NAMES
 
 template <class Enum>
@@ -554,6 +557,11 @@ const OptionTable<EvalOptions>& option_table() {
               {.flag = "recall-distance", .value = "M", .help = "Recall@N distance threshold in metres (for indoor maps)"}),
           row("recall_ns", &EvalOptions::recall_ns,
               {.flag = "recall-n", .value = "N,N,...", .help = "the N of Recall@N", .check = positive_integers(), .separator = ','}),
+          row("results_format", &EvalOptions::results_format,
+              {.value = "F",
+               .help = "what wrote --results: fmloc (RESULTS.csv), csv (predictions), patchnetvlad,\n"
+                       "kapture-pairs, hloc-pairs, hloc-poses (6-DoF estimates) or vpr-preds (a\n"
+                       "preds/ folder); auto: told by its first lines (docs/formats.md)"}),
       }};
   return table;
 }

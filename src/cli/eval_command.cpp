@@ -11,6 +11,7 @@
 #include "cli/commands.hpp"
 #include "fmloc/eval.hpp"
 #include "fmloc/files.hpp"
+#include "fmloc/printable.hpp"
 
 namespace fmloc::cli {
 namespace {
@@ -20,7 +21,8 @@ Flags flags() {
   flags.own("map", "MAP", "the map the results were computed against (reference poses and rooms)")
       .own("results", "FILE",
            "RESULTS.csv of fmloc localize, or any method's predictions: a CSV with\n"
-           "query and reference columns (rank optional; other columns ignored)")
+           "query and reference columns (rank optional; other columns ignored), or\n"
+           "a file of the field's tools (--results-format)")
       .own("sequence", "DIR", "the query sequence with ground-truth poses (images are not read)")
       .own("out-dir", "DIR", "where eval.csv and eval.json go", "the results file's folder")
       .rows<EvalOptions>()
@@ -32,9 +34,30 @@ Flags flags() {
 // The queries of a RESULTS.csv of fmloc localize whose objects column is empty: with --landmarks,
 // those the landmarks left without an object (without, every query has its top-k). A predictions
 // file has no objects column, so it has none.
-int queries_without_objects(const std::filesystem::path& file, std::span<const ResultRow> rows) {
-  if (!is_results_csv(file)) return 0;
+int queries_without_objects(const std::filesystem::path& file, ResultsFormat format, std::span<const ResultRow> rows) {
+  if (format != ResultsFormat::Fmloc || !is_results_csv(file)) return 0;
   return static_cast<int>(std::ranges::count_if(rows, [](const ResultRow& r) { return r.rank == 1 && r.objects.empty(); }));
+}
+
+// The results file read in options.results_format and evaluated; then (a failure prints its error
+// alone) stderr says what auto took it for and that hloc's poses were turned around.
+struct EvaluatedFile {
+  ResultsFormat format;
+  std::vector<ResultRow> rows;
+  EvalResult result;
+};
+EvaluatedFile evaluate_file(const Map& map, const std::filesystem::path& file, const Sequence& queries,
+                            EvalOptions options) {
+  ResultsFile results = read_results(file, options.results_format);
+  const bool told = options.results_format == ResultsFormat::Auto;
+  options.results_format = results.format;  // for evaluate's messages
+  EvalResult result = evaluate(map, results.rows, queries, file.string(), options);
+  const std::string name = printable(file.string());
+  if (told) fmt::print(stderr, "eval: {}: read as {} (--results-format auto)\n", name, results_format_name(results.format));
+  if (results.format == ResultsFormat::HlocPoses)
+    fmt::print(stderr, "eval: {}: hloc's poses are camera-from-world (R, t); evaluated as camera-to-world (R^T, -R^T t)\n",
+               name);
+  return {results.format, std::move(results.rows), std::move(result)};
 }
 
 // A --results value of --compare: "NAME=FILE", or a file named by its path.
@@ -87,7 +110,7 @@ int run_eval(const std::vector<std::string>& argv) {
     std::vector<MethodResult> methods = compare_modes(localizer, queries, compare);
     for (const std::string& value : args.all("results")) {
       const auto [name, file] = named_results(value);
-      methods.emplace_back(name, evaluate(map, read_results_csv(file), queries, file.string(), options));
+      methods.emplace_back(name, evaluate_file(map, file, queries, options).result);
     }
     const std::filesystem::path out_dir = args.last("out-dir").value_or(".");
     nlohmann::json json = nlohmann::json::object();
@@ -104,14 +127,13 @@ int run_eval(const std::vector<std::string>& argv) {
     throw Error("--filter and --filter-motion go with --compare (or fmloc localize --filter)");
   const Sequence queries = read_sequence(sequence_dir, {.require_poses = true, .require_image_files = false});
   const std::filesystem::path results_file = args.required("results");
-  const std::vector<ResultRow> rows = read_results_csv(results_file);
-  const EvalResult result = evaluate(map, rows, queries, results_file.string(), options);
+  const auto [format, rows, result] = evaluate_file(map, results_file, queries, options);
   const std::filesystem::path out_dir = args.last("out-dir").value_or(results_file.parent_path().string());
   std::filesystem::create_directories(out_dir.empty() ? "." : out_dir);
   write_file_atomic(out_dir / "eval.csv", to_csv(result));
   write_file_atomic(out_dir / "eval.json", to_json(result));
   std::fputs(to_markdown(result, "fmloc eval: " + results_file.filename().string()).c_str(), stdout);
-  if (const int emptied = queries_without_objects(results_file, rows); emptied > 0)
+  if (const int emptied = queries_without_objects(results_file, format, rows); emptied > 0)
     fmt::print("\n{} of {} queries had no object left by the landmarks (localize --landmark-empty decided their "
                "match).\n",
                emptied, queries.frames.size());

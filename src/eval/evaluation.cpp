@@ -5,11 +5,13 @@
 #include <limits>
 #include <map>
 #include <numeric>
+#include <optional>
 
 #include <fmt/format.h>
 
 #include "fmloc/error.hpp"
 #include "io/median.hpp"
+#include "io/quaternion.hpp"
 
 namespace fmloc {
 namespace {
@@ -27,6 +29,40 @@ void check_position(const EvalFrame& frame, std::string_view what, size_t index)
     throw Error(fmt::format("evaluate: {} {} has a non-finite position", what, index));
 }
 
+double mean(const std::vector<double>& values) {
+  return values.empty() ? kUndefined : std::accumulate(values.begin(), values.end(), 0.0) / values.size();
+}
+
+void check_estimate(const EvalQuery& query, size_t index) {
+  if (!query.estimate) return;
+  const auto finite = [](const auto& values) { return std::ranges::all_of(values, [](double v) { return std::isfinite(v); }); };
+  if (!finite(query.estimate->t) || !finite(query.estimate->q) || std::ranges::all_of(query.estimate->q, [](double v) { return v == 0; }))
+    throw Error(fmt::format("evaluate: query {} has a non-finite or zero pose estimate", index));
+}
+
+// The estimates' errors over the queries; rotation only where `oriented`.
+PoseErrors pose_errors(std::span<const EvalQuery* const> queries, bool oriented) {
+  PoseErrors pose;
+  std::vector<double> translations, rotations;
+  std::vector<int> hits(kPoseRecallThresholds.size(), 0);
+  for (const EvalQuery* query : queries) {
+    if (!query->estimate) continue;
+    const double t = distance(query->estimate->t, query->truth.position);
+    const double r = oriented ? angle_between_deg(*query->truth.orientation, query->estimate->q) : 0;
+    translations.push_back(t);
+    if (oriented) rotations.push_back(r);
+    for (size_t i = 0; i < hits.size(); ++i)
+      if (t < kPoseRecallThresholds[i].first && r < kPoseRecallThresholds[i].second) ++hits[i];
+  }
+  pose.estimated = static_cast<int>(translations.size());
+  pose.mean_translation_m = mean(translations);
+  pose.median_translation_m = median(std::move(translations));
+  pose.mean_rotation_deg = oriented ? mean(rotations) : kUndefined;
+  pose.median_rotation_deg = oriented ? median(std::move(rotations)) : kUndefined;
+  for (int h : hits) pose.recall_pct.push_back(percent(h, static_cast<int>(queries.size())));
+  return pose;
+}
+
 void check_inputs(std::span<const EvalQuery> queries, std::span<const EvalFrame> references,
                   const EvalOptions& options) {
   if (!std::isfinite(options.recall_distance_m) || options.recall_distance_m < 0)
@@ -37,6 +73,7 @@ void check_inputs(std::span<const EvalQuery> queries, std::span<const EvalFrame>
   for (size_t r = 0; r < references.size(); ++r) check_position(references[r], "reference", r);
   for (size_t q = 0; q < queries.size(); ++q) {
     check_position(queries[q].truth, "query", q);
+    check_estimate(queries[q], q);
     for (int r : queries[q].ranked_references)
       if (r < 0 || static_cast<size_t>(r) >= references.size())
         throw Error(fmt::format("evaluate: query {} ranks reference {}, but there are {} references", q, r,
@@ -45,7 +82,7 @@ void check_inputs(std::span<const EvalQuery> queries, std::span<const EvalFrame>
 }
 
 RoomRow summarize(std::string room, std::span<const EvalQuery* const> queries,
-                  std::span<const EvalFrame> references, const EvalOptions& options) {
+                  std::span<const EvalFrame> references, const EvalOptions& options, std::optional<bool> oriented) {
   RoomRow row;
   row.room = std::move(room);
   row.queries = static_cast<int>(queries.size());
@@ -69,10 +106,11 @@ RoomRow summarize(std::string room, std::span<const EvalQuery* const> queries,
         if (first_hit - ranking.begin() < options.recall_ns[i]) ++recall_hits[i];
   }
   row.localized = static_cast<int>(errors.size());
-  row.mean_error_m = errors.empty() ? kUndefined : std::accumulate(errors.begin(), errors.end(), 0.0) / errors.size();
+  row.mean_error_m = mean(errors);
   row.median_error_m = median(std::move(errors));
   row.room_detection_pct = percent(correct_rooms, row.queries - row.unlabelled);
   for (int hits : recall_hits) row.recall_pct.push_back(percent(hits, row.queries));
+  if (oriented) row.pose = pose_errors(queries, *oriented);
   return row;
 }
 
@@ -87,10 +125,15 @@ EvalResult evaluate(std::span<const EvalQuery> queries, std::span<const EvalFram
     if (!query.truth.room.empty()) by_room[query.truth.room].push_back(&query);
     all.push_back(&query);
   }
+  // Rotation errors need every estimated query's true orientation; nullopt: no estimates at all.
+  std::optional<bool> oriented;
+  for (const EvalQuery& query : queries)
+    if (query.estimate) oriented = oriented.value_or(true) && query.truth.orientation.has_value();
   EvalResult result;
   result.options = options;
-  for (auto& [room, members] : by_room) result.rooms.push_back(summarize(room, members, references, options));
-  result.total = summarize("total", all, references, options);
+  result.rotation_evaluated = oriented.value_or(false);
+  for (auto& [room, members] : by_room) result.rooms.push_back(summarize(room, members, references, options, oriented));
+  result.total = summarize("total", all, references, options, oriented);
   return result;
 }
 

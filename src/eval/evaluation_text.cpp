@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include <optional>
 #include <set>
 #include <vector>
 
@@ -62,10 +63,37 @@ std::string csv_number(double value) { return std::isnan(value) ? "" : fmt::form
 
 nlohmann::json json_number(double value) { return std::isnan(value) ? nlohmann::json(nullptr) : nlohmann::json(value); }
 
+// The estimates' table: per room the errors and the pose recall at each threshold.
+std::string pose_markdown(const EvalResult& result) {
+  std::vector<std::string> headers{"room", "queries", "estimated", "mean error [m]", "median error [m]",
+                                   "mean rotation [deg]", "median rotation [deg]"};
+  for (const auto& [metres, degrees] : kPoseRecallThresholds)
+    headers.push_back(result.rotation_evaluated ? fmt::format("({} m, {} deg) [%]", metres, degrees)
+                                                : fmt::format("({} m) [%]", metres));
+  std::string text = "\n#### Error of the 6-DoF pose estimates\n\n" + markdown_header(headers);
+  for (const RoomRow* row : rows_of(result)) {
+    const PoseErrors& pose = *row->pose;
+    std::vector<std::string> cells{row->room, std::to_string(row->queries), std::to_string(pose.estimated),
+                                   fixed(pose.mean_translation_m, 2), fixed(pose.median_translation_m, 2),
+                                   fixed(pose.mean_rotation_deg, 2), fixed(pose.median_rotation_deg, 2)};
+    for (double recall : pose.recall_pct) cells.push_back(fixed(recall, 1));
+    text += markdown_line(cells);
+  }
+  text += "\nPose recall: % of queries whose estimate is within the thresholds (strictly); a query without an "
+          "estimate fails.\n";
+  if (!result.rotation_evaluated)
+    text += "\nThe ground truth has no orientation (VPR layout): rotation errors are not reported, and the pose "
+            "recall counts the translation alone.\n";
+  return text;
+}
+
+bool has_estimates(const EvalResult& result) { return result.total.pose.has_value(); }
+
 }  // namespace
 
 std::string to_markdown(const EvalResult& result, std::string_view title) {
   std::string text = title.empty() ? "" : fmt::format("### {}\n\n", printable(title));
+  if (has_estimates(result)) text += "#### Error to the matched reference (the paper's)\n\n";
   std::vector<std::string> headers{"room", "queries", "localized", "mean error [m]", "median error [m]",
                                    "room detection [%]"};
   for (int n : result.options.recall_ns) headers.push_back(fmt::format("R@{}", n));
@@ -83,18 +111,30 @@ std::string to_markdown(const EvalResult& result, std::string_view title) {
   if (result.total.unlabelled > 0)
     text += fmt::format("\nQueries without a ground-truth room, left out of the room detection rate: {}.\n",
                         result.total.unlabelled);
-  return text;
+  return has_estimates(result) ? text + pose_markdown(result) : text;
 }
 
 std::string to_csv(const EvalResult& result) {
   std::string text = "room,queries,localized,unlabelled,mean_error_m,median_error_m,room_detection_pct";
   for (int n : result.options.recall_ns) text += fmt::format(",recall_at_{}_pct", n);
+  if (has_estimates(result)) {
+    text += ",pose_estimated,pose_translation_mean_m,pose_translation_median_m,pose_rotation_mean_deg,"
+            "pose_rotation_median_deg";
+    for (const auto& [metres, degrees] : kPoseRecallThresholds)
+      text += fmt::format(",pose_recall_{}m_{}deg_pct", metres, degrees);
+  }
   text += "\n";
   for (const RoomRow* row : rows_of(result)) {
     text += fmt::format("{},{},{},{},{},{},{}", csv_field(row->room), row->queries, row->localized, row->unlabelled,
                         csv_number(row->mean_error_m), csv_number(row->median_error_m),
                         csv_number(row->room_detection_pct));
     for (double recall : row->recall_pct) text += fmt::format(",{}", csv_number(recall));
+    if (const std::optional<PoseErrors>& pose = row->pose) {
+      text += fmt::format(",{},{},{},{},{}", pose->estimated, csv_number(pose->mean_translation_m),
+                          csv_number(pose->median_translation_m), csv_number(pose->mean_rotation_deg),
+                          csv_number(pose->median_rotation_deg));
+      for (double recall : pose->recall_pct) text += fmt::format(",{}", csv_number(recall));
+    }
     text += "\n";
   }
   return text;
@@ -113,9 +153,30 @@ std::string to_json(const EvalResult& result) {
                     {"median_error_m", json_number(row->median_error_m)},
                     {"room_detection_pct", json_number(row->room_detection_pct)},
                     {"recall_pct", recall}});
+    if (const std::optional<PoseErrors>& pose = row->pose) {
+      nlohmann::json& r = rows.back();
+      const auto mean_median = [](double mean, double median) {
+        return nlohmann::json{{"mean", json_number(mean)}, {"median", json_number(median)}};
+      };
+      r["pose_estimated"] = pose->estimated;
+      r["pose_translation_error_m"] = mean_median(pose->mean_translation_m, pose->median_translation_m);
+      if (result.rotation_evaluated)
+        r["pose_rotation_error_deg"] = mean_median(pose->mean_rotation_deg, pose->median_rotation_deg);
+      nlohmann::json pose_recall = nlohmann::json::array();
+      for (double value : pose->recall_pct) pose_recall.push_back(json_number(value));
+      r["pose_recall_pct"] = pose_recall;
+    }
   }
-  const nlohmann::json options{{"recall_distance_m", result.options.recall_distance_m},
-                               {"recall_ns", result.options.recall_ns}};
+  nlohmann::json options{{"recall_distance_m", result.options.recall_distance_m},
+                         {"recall_ns", result.options.recall_ns}};
+  if (has_estimates(result)) {
+    nlohmann::json thresholds = nlohmann::json::array();
+    for (const auto& [metres, degrees] : kPoseRecallThresholds)
+      thresholds.push_back(result.rotation_evaluated ? nlohmann::json{{"translation_m", metres}, {"rotation_deg", degrees}}
+                                                     : nlohmann::json{{"translation_m", metres}});
+    options["pose_recall_thresholds"] = thresholds;
+    options["rotation_evaluated"] = result.rotation_evaluated;
+  }
   // Room names may come from a language model: invalid UTF-8 becomes U+FFFD rather than an error.
   return nlohmann::json{{"options", options}, {"rows", rows}}.dump(2, ' ', false, nlohmann::json::error_handler_t::replace) + "\n";
 }

@@ -2,6 +2,7 @@
 
 #include <fmt/format.h>
 
+#include <algorithm>
 #include <charconv>
 #include <cmath>
 
@@ -32,6 +33,32 @@ void Location::fail(const std::string& problem) const {
 std::string_view without_bom(std::string_view text) {
   if (text.starts_with("\xEF\xBB\xBF")) text.remove_prefix(3);
   return text;
+}
+
+std::vector<std::string_view> split_lines(std::string_view text) {
+  std::vector<std::string_view> lines;
+  for (std::size_t start = 0; start < text.size();) {
+    const std::size_t end = std::min(text.find('\n', start), text.size());
+    lines.push_back(text.substr(start, end - start));
+    start = end + 1;
+  }
+  return lines;
+}
+
+std::vector<Record> parse_words(std::string_view text) {
+  constexpr std::string_view kSpace = " \t\r\v\f";
+  std::vector<Record> records;
+  int line = 0;
+  for (const std::string_view row : split_lines(without_bom(text))) {
+    Record record{++line, {}};
+    for (std::size_t p = row.find_first_not_of(kSpace); p != std::string_view::npos;) {
+      const std::size_t q = row.find_first_of(kSpace, p);
+      record.fields.emplace_back(row.substr(p, q - p));
+      p = row.find_first_not_of(kSpace, q);
+    }
+    if (!record.fields.empty() && !record.fields.front().starts_with('#')) records.push_back(std::move(record));
+  }
+  return records;
 }
 
 std::vector<Record> parse_csv(std::string_view text, const fs::path& file) {

@@ -31,6 +31,14 @@ std::string_view without_bom(std::string_view text);
 // line breaks. Rows end with LF or CRLF; empty rows are skipped. A UTF-8 BOM is skipped.
 std::vector<Record> parse_csv(std::string_view text, const std::filesystem::path& file);
 
+// The lines of a text, split at each LF (a CR before it stays); the last has no LF, and a text
+// ending in LF has no empty line after it.
+std::vector<std::string_view> split_lines(std::string_view text);
+
+// Whitespace-separated fields, one row a line; empty lines and lines whose first field starts with
+// # (comments) are skipped. TUM's text files and hloc's pairs and poses. A UTF-8 BOM is skipped.
+std::vector<Record> parse_words(std::string_view text);
+
 // A finite decimal number; otherwise fails naming the column and the text.
 double parse_number(std::string_view text, std::string_view column, const Location& where);
 

@@ -78,6 +78,10 @@ std::vector<ResultRow> read_predictions(std::span<const Record> records, const s
 
 }  // namespace
 
+bool is_results_header(std::span<const std::string> fields) {
+  return fmt::format("{}", fmt::join(fields, ",")) == kHeader;
+}
+
 std::string objects_field(std::span<const ObjectScore> objects, std::span<const std::string> labels) {
   std::string out;
   for (const ObjectScore& o : objects) out += fmt::format("{}{}:{}", out.empty() ? "" : ";", labels[o.label], o.score);
@@ -110,7 +114,7 @@ std::vector<ResultRow> read_results_csv(const std::filesystem::path& file) {
     throw Error(fmt::format("{}: empty (expected the header {}, or a predictions header with query and reference "
                             "columns)",
                             file.string(), kHeader));
-  if (fmt::format("{}", fmt::join(records.front().fields, ",")) != kHeader) return read_predictions(records, file);
+  if (!is_results_header(records.front().fields)) return read_predictions(records, file);
   std::vector<ResultRow> rows;
   for (std::size_t r = 1; r < records.size(); ++r) {
     const Record& record = records[r];

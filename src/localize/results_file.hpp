@@ -8,6 +8,9 @@
 
 namespace fmloc {
 
+// Whether a CSV's first row is RESULTS.csv's header (fmloc localize's own rows, not predictions).
+bool is_results_header(std::span<const std::string> fields);
+
 // "label:score;..." with scores in their shortest round-trip form.
 std::string objects_field(std::span<const ObjectScore> objects, std::span<const std::string> labels);
 

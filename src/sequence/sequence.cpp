@@ -46,27 +46,6 @@ constexpr double kMaxQuaternionNormError = 1e-3;
 constexpr double kUnitNormTolerance = 1e-12;
 constexpr std::int64_t kTumMaxGapNs = 20'000'000;
 
-// TUM's text files: whitespace-separated fields, lines starting with # are comments.
-std::vector<Record> parse_tum_text(std::string_view text) {
-  constexpr std::string_view kSpace = " \t\r\v\f";
-  text = without_bom(text);
-  std::vector<Record> records;
-  int line = 0;
-  for (std::size_t start = 0; start < text.size();) {
-    const std::size_t end = std::min(text.find('\n', start), text.size());
-    const std::string_view row = text.substr(start, end - start);
-    start = end + 1;
-    Record record{++line, {}};
-    for (std::size_t p = row.find_first_not_of(kSpace); p != std::string_view::npos;) {
-      const std::size_t q = row.find_first_of(kSpace, p);
-      record.fields.emplace_back(row.substr(p, q - p));
-      p = row.find_first_not_of(kSpace, q);
-    }
-    if (!record.fields.empty() && !record.fields.front().starts_with('#')) records.push_back(std::move(record));
-  }
-  return records;
-}
-
 // tx ty tz qx qy qz qw; the quaternion must be unit up to kMaxQuaternionNormError and is made unit.
 Pose make_pose(const std::array<double, 7>& v, const Location& where) {
   Pose pose{{v[0], v[1], v[2]}, {v[3], v[4], v[5], v[6]}};
@@ -205,7 +184,7 @@ struct StampedPose {
 // The poses of groundtruth.txt, sorted by time.
 std::vector<StampedPose> read_tum_poses(const fs::path& file) {
   std::vector<StampedPose> poses;
-  for (const Record& record : parse_tum_text(read_file(file))) {
+  for (const Record& record : parse_words(read_file(file))) {
     const Location where{file, record.line};
     if (record.fields.size() != 8)
       where.fail(fmt::format("{} fields, expected 8 (timestamp tx ty tz qx qy qz qw)", record.fields.size()));
@@ -240,7 +219,7 @@ std::vector<Frame> read_tum(const fs::path& dir, const SequenceOptions& options)
   std::optional<std::vector<StampedPose>> poses;
   std::error_code ec;
   if (fs::exists(poses_file, ec)) poses = read_tum_poses(poses_file);
-  const std::vector<Record> records = parse_tum_text(read_file(images_file));
+  const std::vector<Record> records = parse_words(read_file(images_file));
   if (records.empty()) throw Error(images_file.string() + ": lists no images");
   FrameList frames(dir, options.require_image_files);
   for (const Record& record : records) {
