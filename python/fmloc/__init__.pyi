@@ -190,8 +190,11 @@ class Trajectory:
 Results = Union[PathLike, Dict[str, Localization], List[Localization]]
 Evaluation = Dict[str, object]
 
+ResultsFormat = Literal["auto", "fmloc", "csv", "patchnetvlad", "kapture-pairs", "hloc-pairs", "hloc-poses",
+                        "vpr-preds"]
 def evaluate(map: Union[Map, PathLike], results: Results, sequence: Union[Sequence, PathLike], *,
-             recall_distance: Optional[float] = None, recall_ns: Optional[List[int]] = None) -> Evaluation: ...
+             recall_distance: Optional[float] = None, recall_ns: Optional[List[int]] = None,
+             results_format: ResultsFormat = "auto") -> Evaluation: ...
 def compare_modes(localizer: Localizer, sequence: Union[Sequence, PathLike], *,
                   # <options compare_modes>
                   online: bool = False, top_n: Optional[int] = None,

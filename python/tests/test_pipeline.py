@@ -124,6 +124,26 @@ def test_evaluate_gives_the_numbers_of_fmloc_eval(photo_map, photo_sequences, tm
     assert "semantic" in fmloc.comparison_markdown(compared)
 
 
+def test_evaluate_reads_hloc_poses_as_6dof_estimates(photo_map, photo_sequences, tmp_path):
+    query = photo_sequences[1]
+    frames = fmloc.read_sequence(query).frames
+    # hloc's utils/io.py write_poses: name qw qx qy qz tx ty tz, camera-from-world; here the ground
+    # truth turned around: R^T (the conjugate) and -R^T t.
+    lines = []
+    for name, pose in zip(frames.names, frames.poses):
+        t, (x, y, z, w) = pose[:3], pose[3:]
+        v = np.array([-x, -y, -z])
+        r_t = t + 2 * np.cross(v, np.cross(v, t) + w * t)
+        lines.append(f"{name} {w} {-x} {-y} {-z} {-r_t[0]} {-r_t[1]} {-r_t[2]}\n")
+    (tmp_path / "results.txt").write_text("".join(lines))
+    result = fmloc.evaluate(photo_map, tmp_path / "results.txt", query, results_format="hloc-poses")
+    assert result["total"]["pose_estimated"] == 3
+    assert result["total"]["pose_translation_error_m"]["mean"] < 1e-9
+    assert result["total"]["pose_recall_pct"] == [100.0, 100.0, 100.0]
+    assert "#### Error of the 6-DoF pose estimates" in fmloc.to_markdown(result)
+    assert fmloc.evaluate(photo_map, tmp_path / "results.txt", query) == result  # auto
+
+
 def test_landmarks_are_those_of_fmloc_landmarks_learn(synthetic_world, tmp_path):
     world = synthetic_world
     localizer = fmloc.Localizer(world / "map.sqlite", landmark_rule="restrict")

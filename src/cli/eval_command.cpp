@@ -81,6 +81,11 @@ N), as Markdown; writes the same as eval.csv and eval.json. For a RESULTS.csv of
 the VPR-datasets layout (@utm_east@utm_north@ image names) the Recall@N defaults are
 Recall@1,5,10,20 at 25 m, the standard of outdoor place recognition.
 
+--results also reads the field's tools' files (--results-format; docs/formats.md). For 6-DoF
+pose estimates (hloc's poses) it adds a table of their translation and rotation errors and the
+pose recall at (0.25 m, 2 deg), (0.5 m, 5 deg) and (5 m, 10 deg); the first table, the error to
+the matched reference, stays the paper's.
+
 --compare localizes the query images itself with every method of fmloc localize --mode (semantic,
 local, joint, clip-global; see fmloc localize --help) and prints one table per room and one of
 Recall@N with them side by side, plus a line for each --results file (NAME=FILE names it), so
