@@ -35,7 +35,8 @@ find_package(OpenCV 4 REQUIRED COMPONENTS core imgproc features2d calib3d)
 # objects it uses.
 add_library(fmloc_parsers STATIC
   ${FMLOC_ROOT}/src/io/cpu_features.cpp ${FMLOC_ROOT}/src/io/csv.cpp ${FMLOC_ROOT}/src/io/file_io.cpp ${FMLOC_ROOT}/src/io/json.cpp
-  ${FMLOC_ROOT}/src/io/mapped_file.cpp ${FMLOC_ROOT}/src/io/safetensors.cpp ${FMLOC_ROOT}/src/io/text.cpp
+  ${FMLOC_ROOT}/src/io/log.cpp ${FMLOC_ROOT}/src/io/mapped_file.cpp ${FMLOC_ROOT}/src/io/npy.cpp
+  ${FMLOC_ROOT}/src/io/safetensors.cpp ${FMLOC_ROOT}/src/io/text.cpp
   ${FMLOC_ROOT}/src/io/url.cpp
   ${FMLOC_ROOT}/src/image/decode.cpp ${FMLOC_ROOT}/src/image/image_input.cpp ${FMLOC_ROOT}/src/image/preprocess.cpp
   ${FMLOC_ROOT}/src/image/resize.cpp

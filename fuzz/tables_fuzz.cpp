@@ -2,9 +2,12 @@
 //   p  a sequence's poses.csv            t  TUM rgb.txt, a NUL byte, groundtruth.txt (optional)
 //   r  a results or predictions CSV      n  a .npy score matrix of 2 queries x 3 references
 //   s  the same as a CSV score matrix    c  any CSV (io/csv.hpp)
-// (another first byte picks by its value modulo 6). What reads must write back to the same
+//      (or a CSV of listed pairs)        l  hloc pairs, a NUL byte, a 1-D .npy of their scores
+//   i  a folder's _images_paths.txt
+// (another first byte picks by its value modulo 8). TUM frames without a pose are kept. What reads must write back to the same
 // (poses.csv, RESULTS.csv, for text that is valid UTF-8), and a CSV must parse to fields that
 // csv_field writes back to the same records.
+#include <algorithm>
 #include <cmath>
 #include <cstring>
 #include <string>
@@ -25,7 +28,7 @@ using namespace fmloc;
 bool is_utf8(std::string_view text) { return valid_utf8(text) == text; }
 
 void read_sequence_folder(const fs::path& dir) {
-  const Sequence sequence = read_sequence(dir, {.require_image_files = false});
+  const Sequence sequence = read_sequence(dir, {.keep_unmatched_tum_frames = true, .require_image_files = false});
   FUZZ_CHECK(!sequence.frames.empty());
   for (const Frame& frame : sequence.frames) {
     if (!is_utf8(frame.name) || (frame.room && !is_utf8(*frame.room))) return;
@@ -35,6 +38,9 @@ void read_sequence_folder(const fs::path& dir) {
       FUZZ_CHECK(std::abs(norm - 1) < 1e-9);
     }
   }
+  // poses.csv has poses for all frames or none.
+  if (!sequence.has_poses() && std::ranges::any_of(sequence.frames, [](const Frame& f) { return f.pose.has_value(); }))
+    return;
   const fs::path copy = fuzz::scratch_dir() / "written";
   fs::create_directories(copy);
   write_poses_csv(copy / "poses.csv", sequence.frames);
@@ -67,14 +73,28 @@ void read_results(const fs::path& file) {
   FUZZ_CHECK(same_rows(read_results_csv(copy), rows));
 }
 
-void read_scores(const fs::path& file) {
+void read_scores(const fs::path& file, const fs::path& pairs = {}) {
   const std::vector<std::string> queries = {"q0", "q1"}, references = {"r0", "r1", "r2"};
-  for (const bool distances : {false, true}) {
-    const ScoreMatrix m = read_score_matrix(file, queries, references, {.are_distances = distances});
-    FUZZ_CHECK(m.queries == 2 && m.references == 3 && m.values.size() == 6);
-    for (const double v : m.values) FUZZ_CHECK(std::isfinite(v) && v >= 0);
+  score_matrix_queries(file, pairs);
+  // Lower first: it accepts negative scores, which the others refuse.
+  for (const ScoreMatrixOptions options : {ScoreMatrixOptions{.lower_is_better = true, .pairs = pairs},
+                                           ScoreMatrixOptions{.pairs = pairs},
+                                           ScoreMatrixOptions{.are_distances = true, .pairs = pairs}}) {
+    const ScoreMatrix m = read_score_matrix(file, queries, references, options);
+    FUZZ_CHECK(m.queries == 2 && m.references == 3);
+    const std::vector<double>& scores = m.listed ? m.listed_score : m.values;
+    FUZZ_CHECK(m.listed ? m.values.empty() && m.listed_start.size() == 3 && m.listed_start[2] == scores.size() &&
+                              m.listed_reference.size() == scores.size()
+                        : scores.size() == 6);
+    for (const double v : scores) FUZZ_CHECK(std::isfinite(v) && v >= 0);
+    for (int q = 0; q < m.queries; ++q) {
+      const std::span<const int> listed = m.listed_references(q);
+      for (std::size_t k = 0; k < listed.size(); ++k) {
+        FUZZ_CHECK(listed[k] >= 0 && listed[k] < 3 && (k == 0 || listed[k - 1] < listed[k]));
+        FUZZ_CHECK(m.find(q, listed[k]).has_value());
+      }
+    }
   }
-  if (!is_npy(file)) score_matrix_queries(file);
 }
 
 void parse_any_csv(std::string_view text) {
@@ -103,12 +123,13 @@ void parse_any_csv(std::string_view text) {
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
   if (size == 0) return 0;
   const std::string_view payload = fuzz::as_text(data + 1, size - 1);
-  constexpr std::string_view kKinds = "ptrnsc";
+  constexpr std::string_view kKinds = "ptrnscli";
   const char kind = kKinds.find(static_cast<char>(data[0])) != std::string_view::npos
                         ? static_cast<char>(data[0]) : kKinds[data[0] % kKinds.size()];
   const fs::path dir = fuzz::scratch_dir() / "sequence";
   fs::remove_all(dir);
   fs::remove_all(fuzz::scratch_dir() / "written");
+  fs::remove(fuzz::scratch_dir() / "sequence_images_paths.txt");
   fs::create_directories(dir);
   return fuzz::run([&] {
     switch (kind) {
@@ -127,6 +148,16 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
       case 'n': read_scores(fuzz::scratch_file("scores.npy", payload)); break;
       case 's': read_scores(fuzz::scratch_file("scores.csv", payload)); break;
       case 'c': parse_any_csv(payload); break;
+      case 'l': {
+        const std::size_t nul = std::min(payload.find('\0'), payload.size());
+        const fs::path pairs = fuzz::scratch_file("pairs.txt", payload.substr(0, nul));
+        read_scores(fuzz::scratch_file("scores.npy", payload.substr(std::min(nul + 1, payload.size()))), pairs);
+        break;
+      }
+      case 'i':
+        fuzz::scratch_file("sequence_images_paths.txt", payload);
+        read_sequence_folder(dir);
+        break;
     }
   });
 }

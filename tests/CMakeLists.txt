@@ -3,7 +3,7 @@ find_package(OpenCV 4 REQUIRED COMPONENTS core imgproc imgcodecs calib3d)
 include(GoogleTest)
 
 add_executable(fmloc_tests
-  align_images_test.cpp align_test.cpp answer_cache_test.cpp api_test.cpp attention_kernel_test.cpp cli_options_test.cpp cli_precision_test.cpp faults_test.cpp hostile_inputs_test.cpp cli_embed_test.cpp cli_joint_test.cpp cli_llm_test.cpp cli_pipeline_test.cpp clip_model_load_test.cpp
+  align_images_test.cpp align_test.cpp answer_cache_test.cpp api_test.cpp attention_kernel_test.cpp cli_options_test.cpp cli_precision_test.cpp faults_test.cpp hostile_inputs_test.cpp cli_embed_test.cpp cli_joint_test.cpp cli_recordings_test.cpp cli_llm_test.cpp cli_pipeline_test.cpp clip_model_load_test.cpp
   clip_model_test.cpp precision_test.cpp descriptor_test.cpp huge_page_arena_test.cpp evaluation_test.cpp image_decode_test.cpp image_preprocess_test.cpp
   joint_rule_test.cpp label_list_test.cpp landmark_study_test.cpp linear_test.cpp llm_client_test.cpp
   llm_room_proposer_test.cpp local_features_test.cpp map_builder_test.cpp map_store_test.cpp matcher_test.cpp

@@ -14,6 +14,7 @@
 
 #include "image/decode.hpp"
 #include "fmloc/files.hpp"
+#include "io/npy.hpp"
 #include "localize/results_file.hpp"
 #include "fmloc/sequence.hpp"
 #include "sim/simulated_scene_encoder.hpp"
@@ -174,6 +175,51 @@ TEST_F(SyntheticJoint, ExternalScoresReplaceTheBuiltInOnes) {
   for (const char* method : {"semantic", "local", "joint", "clip-global", "nearest"}) EXPECT_TRUE(json.contains(method));
 }
 
+// Scores of each query's candidates only, as Patch-NetVLAD scores its top 100: the oracle's nearest
+// reference and two others per query. The pairs left out are no candidates of local matching.
+TEST_F(SyntheticJoint, ScoresOfCandidatesOnly) {
+  const Oracle o = oracle(query(), reference());
+  const std::size_t n = o.references.size();
+  std::string csv = "query,reference,score\n", pairs;
+  std::vector<double> negative;  // lower is better, as Patch-NetVLAD's
+  std::map<std::string, std::vector<std::string>> listed;
+  for (std::size_t q = 0; q < o.queries.size(); ++q)
+    for (const std::size_t r : {static_cast<std::size_t>(o.nearest[q]), (o.nearest[q] + 7) % n, (o.nearest[q] + 13) % n}) {
+      const bool nearest = static_cast<int>(r) == o.nearest[q];
+      csv += fmt::format("{},{},{}\n", o.queries[q], o.references[r], nearest ? 7 : 0.5);
+      pairs += o.queries[q] + " " + o.references[r] + "\n";
+      negative.push_back(nearest ? -7 : -0.5);
+      listed[o.queries[q]].push_back(o.references[r]);
+    }
+  test::write_bytes(file("candidates.csv"), csv);
+  test::write_bytes(file("pairs.txt"), pairs);
+  write_npy<double>(file("candidates.npy"), {'f', 8}, {negative.size()}, negative);
+  for (const auto& extra : std::vector<std::vector<std::string>>{
+           {"--local-scores", file("candidates.csv").string()},
+           {"--local-scores", file("candidates.npy").string(), "--local-scores-pairs", file("pairs.txt").string(),
+            "--local-scores-order", "lower"}}) {
+    std::vector<std::string> args = {"--mode", "local"};
+    args.insert(args.end(), extra.begin(), extra.end());
+    const auto ranked = localize("candidates.csv.out", args);
+    for (std::size_t q = 0; q < o.queries.size(); ++q) {
+      const std::vector<std::string>& ranking = ranked.at(o.queries[q]);
+      ASSERT_EQ(ranking.front(), o.references[o.nearest[q]]) << extra[1] << " " << o.queries[q];
+      // Three listed pairs, so three references of the five asked for: no other is a candidate.
+      ASSERT_EQ(ranking.size(), 3u) << o.queries[q];
+      for (const std::string& r : ranking)
+        EXPECT_NE(std::ranges::find(listed.at(o.queries[q]), r), listed.at(o.queries[q]).end()) << r;
+    }
+  }
+  // The joint rule takes the semantic or the local best match, whichever sums higher; an unlisted
+  // semantic best adds nothing to its S_sem.
+  const auto semantic = localize("semantic.csv", {"--mode", "semantic"});
+  const auto joint = localize("joint.csv", {"--mode", "joint", "--local-scores", file("candidates.csv").string()});
+  for (std::size_t q = 0; q < o.queries.size(); ++q) {
+    const std::string& chosen = joint.at(o.queries[q]).front();
+    EXPECT_TRUE(chosen == semantic.at(o.queries[q]).front() || chosen == o.references[o.nearest[q]]) << o.queries[q];
+  }
+}
+
 TEST_F(SyntheticJoint, BadScoreFilesFailNamingThem) {
   const auto fails = [&](std::vector<std::string> extra, const std::string& message) {
     std::vector<std::string> args = {"localize", "--map", map(), "--sequence", query().string(), "--out",
@@ -190,6 +236,11 @@ TEST_F(SyntheticJoint, BadScoreFilesFailNamingThem) {
   test::write_bytes(file("small.npy"), npy({1, 2, 3, 4}, 2, 2));
   fails({"--local-scores", file("small.npy").string()}, "small.npy");
   fails({"--local-scores-are-distances"}, "--local-scores-are-distances needs --local-scores");
+  fails({"--local-scores", file("partial.csv").string(), "--local-scores-order", "lower", "--local-scores-are-distances"},
+        "--local-scores-order lower and --local-scores-are-distances do not go together");
+  fails({"--local-scores-order", "sideways"},
+        "--local-scores-order: 'sideways' is not a local score order (higher or lower)");
+  fails({"--local-scores-pairs", file("partial.csv").string()}, "--local-scores-pairs needs --local-scores");
   fails({"--mode", "nearest"}, "--mode: 'nearest' is not a match mode (semantic, local, joint or clip-global)");
 }
 

@@ -89,5 +89,23 @@ TEST(JointRule, BestMatchesBreakTiesByTheOtherScoreThenTheReference) {
   EXPECT_DOUBLE_EQ(ranked[0][3].score, 5);
 }
 
+TEST(JointRule, APairWithoutAScoreIsNoLocalCandidateAndAddsNothingToTheJointSum) {
+  // Scores of each query's candidates only: reference 0 is the semantic best but unscored, so its
+  // Ŝ_pat is 0; references 1 and 2 are scored, 1 at 0 (a real zero is a local candidate).
+  const std::vector<JointCandidate> candidates = {{0, 0.9, 0, false}, {1, 0.5, 0}, {2, 0.2, 4}};
+  EXPECT_EQ(local_best(candidates).reference, 2);
+  const std::vector<std::vector<JointCandidate>> queries = {candidates};
+  const auto local = local_rankings(queries);
+  EXPECT_EQ(references(local[0]), (std::vector<int>{2, 1}));
+  // max 4: I_s = 0.9 + 0 against I_p = 0.2 + 1.0; every candidate is ranked.
+  const auto joint = joint_rankings(queries, LocalNormalization::Trajectory);
+  EXPECT_EQ(references(joint[0]), (std::vector<int>{2, 0, 1}));
+  EXPECT_DOUBLE_EQ(joint[0][1].score, 0.9);
+  // Only unscored candidates: nothing is a local candidate, and the joint rule takes I_s.
+  const std::vector<std::vector<JointCandidate>> unscored = {{{0, 0.3, 0, false}, {1, 0.6, 0, false}}};
+  EXPECT_TRUE(local_rankings(unscored)[0].empty());
+  EXPECT_EQ(joint_rankings(unscored, LocalNormalization::Trajectory)[0][0].candidate.reference, 1);
+}
+
 }  // namespace
 }  // namespace fmloc

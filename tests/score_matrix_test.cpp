@@ -7,6 +7,7 @@
 #include <cstring>
 #include <limits>
 #include <string>
+#include <tuple>
 #include <vector>
 
 #include "fmloc/error.hpp"
@@ -279,6 +280,87 @@ TEST(ScoreMatrixCsvTest, NamesNeedNotBeUniqueAcrossQueriesAndReferences) {
   const std::vector<std::string> names = {"a.jpg", "b.jpg"};
   const ScoreMatrix matrix = read_score_matrix(dir / "s.csv", names, names);
   expect_values(matrix, {{0.25, 1}, {1, 0.5}});
+}
+
+// The listed pairs of a matrix, as (query, reference, S_pat), by query then reference.
+std::vector<std::tuple<int, int, double>> listed_pairs(const ScoreMatrix& matrix) {
+  EXPECT_TRUE(matrix.listed);
+  std::vector<std::tuple<int, int, double>> pairs;
+  for (int q = 0; q < matrix.queries; ++q)
+    for (const int r : matrix.listed_references(q)) pairs.emplace_back(q, r, *matrix.find(q, r));
+  return pairs;
+}
+
+TEST(ScoreMatrixPairsTest, ACsvOfListedPairsHasScoresForThemAlone) {
+  TempDir dir;
+  test::write_bytes(dir / "s.csv", "query,reference,score\nq2.jpg,r3.jpg,7\nq1.jpg,\"r,2.jpg\",0.5\nq2.jpg,r1.jpg,0\n");
+  const ScoreMatrix matrix = read(dir / "s.csv");
+  EXPECT_EQ(listed_pairs(matrix), (std::vector<std::tuple<int, int, double>>{{0, 1, 0.5}, {1, 0, 0}, {1, 2, 7}}));
+  EXPECT_FALSE(matrix.find(0, 0).has_value());  // not listed: no score
+  EXPECT_TRUE(matrix.listed_references(0).size() == 1 && matrix.listed_references(0)[0] == 1);
+  EXPECT_EQ(score_matrix_queries(dir / "s.csv"), (std::vector<std::string>{"q2.jpg", "q1.jpg"}));
+}
+
+TEST(ScoreMatrixPairsTest, LowerIsBetterBecomesTheMaximumMinusTheScore) {
+  // Patch-NetVLAD's scores are negative, lower better: S_pat = max - s, the max over the file.
+  TempDir dir;
+  test::write_bytes(dir / "s.csv", "query,reference,score\nq1.jpg,r1.jpg,-0.5\nq1.jpg,r3.jpg,-2\nq2.jpg,r1.jpg,-1.25\n");
+  EXPECT_EQ(listed_pairs(read(dir / "s.csv", {.lower_is_better = true})),
+            (std::vector<std::tuple<int, int, double>>{{0, 0, 0}, {0, 2, 1.5}, {1, 0, 0.75}}));
+  EXPECT_EQ(read_error(dir / "s.csv"), (dir / "s.csv").string() + ":2: score: score -0.5 is negative (scores are >= 0)");
+  // A full matrix too.
+  test::write_bytes(dir / "m.npy", npy(npy_dict("<f8", false, "(2, 3)"), raw<double>(kValues, false)));
+  expect_values(read(dir / "m.npy", {.lower_is_better = true}), {{6.5, 5.75, 7}, {5, 6.875, 0}});
+}
+
+// hloc's pairs format as pairs_from_retrieval.py writes it: "\n".join(" ".join([i, j]) ...), one
+// pair a line, no header; the .npy holds one score per line in that order.
+TEST(ScoreMatrixPairsTest, A1DNpyTakesItsPairsFromAPairsFile) {
+  TempDir dir;
+  test::write_bytes(dir / "pairs.txt", "q1.jpg r3.jpg\nq1.jpg r1.jpg\nq2.jpg r1.jpg");
+  test::write_bytes(dir / "s.npy", npy(npy_dict("<f4", false, "(3,)"), raw<float>({{0.5, 2, 7}}, false)));
+  const ScoreMatrix matrix = read(dir / "s.npy", {.pairs = dir / "pairs.txt"});
+  EXPECT_EQ(listed_pairs(matrix), (std::vector<std::tuple<int, int, double>>{{0, 0, 2}, {0, 2, 0.5}, {1, 0, 7}}));
+  EXPECT_EQ(score_matrix_queries(dir / "s.npy", dir / "pairs.txt"), (std::vector<std::string>{"q1.jpg", "q2.jpg"}));
+  const ScoreMatrix distances = read(dir / "s.npy", {.are_distances = true, .pairs = dir / "pairs.txt"});
+  EXPECT_EQ(*distances.find(1, 0), 1.0 / 8);
+}
+
+TEST(ScoreMatrixPairsTest, ErrorsNameFileLineAndName) {
+  TempDir dir;
+  const fs::path csv = dir / "s.csv", pairs = dir / "pairs.txt", scores = dir / "s.npy";
+  const auto csv_error = [&](const std::string& text) {
+    test::write_bytes(csv, "query,reference,score\n" + text);
+    return read_error(csv);
+  };
+  EXPECT_EQ(csv_error("q1.jpg,r1.jpg,1\nq1.jpg,r1.jpg,2\n"),
+            csv.string() + ":3: the pair is listed twice (first on line 2)");
+  EXPECT_EQ(csv_error("q9.jpg,r1.jpg,1\n"), csv.string() + ":2: query \"q9.jpg\" is not in the query sequence");
+  EXPECT_EQ(csv_error("q1.jpg,r9.jpg,1\n"), csv.string() + ":2: reference \"r9.jpg\" is not a frame of the map");
+  EXPECT_EQ(csv_error("q1.jpg,r1.jpg\n"), csv.string() + ":2: 2 fields, the header has 3");
+  EXPECT_EQ(csv_error("q1.jpg,r1.jpg,x\n"), csv.string() + ":2: score \"x\" is not a number");
+
+  const std::string three = raw<double>({{1, 2, 3}}, false);
+  test::write_bytes(scores, npy(npy_dict("<f8", false, "(3,)"), three));
+  test::write_bytes(pairs, "q1.jpg r1.jpg\nq2.jpg r1.jpg\n");
+  EXPECT_EQ(read_error(scores, {.pairs = pairs}),
+            scores.string() + ": shape (3,), expected (2,): one score for each of the 2 pairs of " + pairs.string());
+  test::write_bytes(pairs, "q1.jpg r1.jpg\n\nq2.jpg r1.jpg extra\nq2.jpg r3.jpg\n");
+  EXPECT_EQ(read_error(scores, {.pairs = pairs}),
+            pairs.string() + ":3: 3 fields, expected 2 (query reference, as hloc writes pairs)");
+  test::write_bytes(pairs, "q1.jpg r1.jpg\nq2.jpg r1.jpg\nq1.jpg r1.jpg\n");
+  EXPECT_EQ(read_error(scores, {.pairs = pairs}), pairs.string() + ":3: the pair is listed twice (first on line 1)");
+  test::write_bytes(pairs, "q1.jpg r1.jpg\nq2.jpg r1.jpg\nq2.jpg r3.jpg\n");
+  test::write_bytes(scores, npy(npy_dict("<f8", false, "(3,)"), raw<double>({{1, -2, 3}}, false)));
+  EXPECT_EQ(read_error(scores, {.pairs = pairs}),
+            scores.string() + ": element [1] (line 2 of " + pairs.string() + "): score -2 is negative (scores are >= 0)");
+  EXPECT_EQ(read_error(scores),
+            scores.string() + ": shape (3,), expected (2, 3): queries × references (a 1-D array of listed pairs needs "
+                              "their pairs file)");
+  test::write_bytes(csv, "query,reference,score\n");
+  EXPECT_EQ(read_error(csv, {.pairs = pairs}),
+            csv.string() + ": a pairs file (" + pairs.string() +
+                ") goes with a 1-D .npy of their scores; a CSV names its pairs itself");
 }
 
 }  // namespace

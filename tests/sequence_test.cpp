@@ -1,5 +1,6 @@
 #include "fmloc/sequence.hpp"
 
+#include <fmt/format.h>
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -8,6 +9,7 @@
 
 #include "fmloc/error.hpp"
 #include "fmloc/files.hpp"
+#include "fmloc/log.hpp"
 #include "test_support.hpp"
 
 namespace fmloc {
@@ -343,6 +345,66 @@ TEST_F(SequenceTumTest, SkipOptionDropsImagesWithoutPose) {
       (dir / "rgb.txt").string() + ": no image has a pose in " + (dir / "groundtruth.txt").string() + " within 20 ms");
 }
 
+// A recording with a gap: poses every 10 ms but none for 100 ms from 1.10 s, images every 50 ms;
+// the image at 1.15 s is 50 ms from the nearest pose.
+class SequenceTumGapTest : public SequenceTumTest {
+ protected:
+  void SetUp() override {
+    std::string rgb, groundtruth;
+    for (int ms = 1050; ms <= 1250; ms += 50) {
+      rgb += fmt::format("{}.{:03} rgb/{}.png\n", ms / 1000, ms % 1000, ms);
+      make_images(dir, {fmt::format("rgb/{}.png", ms)});
+    }
+    for (int ms = 1000; ms <= 1300; ms += 10)
+      if (ms <= 1100 || ms >= 1200) groundtruth += fmt::format("{}.{:03} {} 0 0 0 0 0 1\n", ms / 1000, ms % 1000, ms);
+    write(rgb, groundtruth);
+    set_log_callback([this](LogLevel, std::string_view message) { warnings.emplace_back(message); });
+  }
+  void TearDown() override { set_log_callback({}); }
+
+  std::vector<std::string> warnings;
+};
+
+TEST_F(SequenceTumGapTest, SkippingDropsTheFramesInTheGapAndListsThemOnce) {
+  const Sequence sequence = read_sequence(dir.path(), {.require_poses = true, .skip_unmatched_tum_frames = true});
+  EXPECT_EQ(names(sequence),
+            (std::vector<std::string>{"rgb/1050.png", "rgb/1100.png", "rgb/1200.png", "rgb/1250.png"}));
+  EXPECT_EQ(warnings, std::vector<std::string>{(dir / "rgb.txt").string() + ": 1 of 5 images have no pose in " +
+                                               (dir / "groundtruth.txt").string() +
+                                               " within 20 ms, skipped (SequenceOptions::skip_unmatched_tum_frames): "
+                                               "\"rgb/1150.png\""});
+}
+
+TEST_F(SequenceTumGapTest, KeepingLeavesThemWithoutAPose) {
+  const Sequence sequence = read_sequence(dir.path(), {.keep_unmatched_tum_frames = true});
+  ASSERT_EQ(sequence.frames.size(), 5u);
+  EXPECT_EQ(sequence.frames[2].name, "rgb/1150.png");
+  EXPECT_FALSE(sequence.frames[2].pose);
+  expect_pose(sequence.frames[3], {1200, 0, 0}, {0, 0, 0, 1});
+  EXPECT_FALSE(sequence.has_poses());
+  ASSERT_EQ(warnings.size(), 1u);
+  EXPECT_NE(warnings[0].find("1 of 5 images have no pose"), std::string::npos) << warnings[0];
+  EXPECT_NE(warnings[0].find("kept without a pose (SequenceOptions::skip_unmatched_tum_frames drops them): "
+                             "\"rgb/1150.png\""),
+            std::string::npos)
+      << warnings[0];
+  // Without either option the gap stops the reading, as before.
+  EXPECT_NE(read_error(dir.path()).find("image \"rgb/1150.png\" has no pose"), std::string::npos);
+}
+
+TEST_F(SequenceTumGapTest, ALongListShowsTheFirstFiveAndACount) {
+  std::string rgb;
+  for (int i = 0; i < 7; ++i) rgb += fmt::format("{} gap{}.png\n", 5 + i, i);
+  make_images(dir, {"gap0.png", "gap1.png", "gap2.png", "gap3.png", "gap4.png", "gap5.png", "gap6.png"});
+  write(rgb + "1.1 rgb/1100.png\n", "1.1 0 0 0 0 0 0 1\n");
+  EXPECT_EQ(read_sequence(dir.path(), {.skip_unmatched_tum_frames = true}).frames.size(), 1u);
+  ASSERT_EQ(warnings.size(), 1u);
+  EXPECT_NE(warnings[0].find(": 7 of 8 images have no pose"), std::string::npos) << warnings[0];
+  EXPECT_TRUE(warnings[0].ends_with(
+      ": \"gap0.png\", \"gap1.png\", \"gap2.png\", \"gap3.png\", \"gap4.png\" and 2 more"))
+      << warnings[0];
+}
+
 TEST_F(SequenceTumTest, WithoutGroundtruthHasNoPoses) {
   make_images(dir, {"rgb/a.png", "rgb/b.png"});
   test::write_bytes(dir / "rgb.txt", "2.0 rgb/b.png\n1.0 rgb/a.png\n");
@@ -403,15 +465,61 @@ TEST(SequenceFolderTest, ListsTheFolderImagesSortedByName) {
     EXPECT_FALSE(frame.pose);
     EXPECT_FALSE(frame.room);
   }
-  EXPECT_EQ(names, (std::vector<std::string>{"C.Jpeg", "a.jpg", "a0.png", "b.PNG"}));  // byte order
+  EXPECT_EQ(names, (std::vector<std::string>{"C.Jpeg", "a.jpg", "a0.png", "b.PNG", "sub/x.jpg"}));  // byte order
+  EXPECT_EQ(sequence.image_folders, 2);
   EXPECT_FALSE(sequence.has_poses());
   EXPECT_EQ(read_error(dir.path(), {.require_poses = true}),
             dir.path().string() + ": no poses (poses.csv with tx..qw columns or TUM groundtruth.txt); eval needs them");
 }
 
+// VPR-methods-evaluation finds a dataset's images with
+//   sorted(glob(f"{dataset_folder}/**/*.jpg", recursive=True))
+// (github.com/gmberton/VPR-methods-evaluation, test_dataset.py, read_images_paths, commit
+// 0ce8085): every .jpg of the folder and its subfolders, hidden folders excepted, sorted by path as
+// Python compares strings. The expected list is what that line printed for this folder.
+TEST(SequenceFolderTest, FindsImagesInSubfoldersAsVprMethodsEvaluationGlobs) {
+  TempDir dir;
+  make_images(dir, {"@1@2@.jpg", "2019/@3@4@.jpg", "2019-06/@5@6@.jpg", "2019/a/@7@8@.jpg", ".hidden/@9@9@.jpg",
+                    "B/@0@0@.jpg", "2019/notes.txt"});
+  const Sequence sequence = read_sequence(dir.path(), {.require_poses = true});
+  EXPECT_EQ(sequence.layout, SequenceLayout::VprDatasets);
+  std::vector<std::string> names;
+  for (const Frame& frame : sequence.frames) {
+    names.push_back(frame.name);
+    EXPECT_EQ(frame.image, dir / frame.name);
+  }
+  EXPECT_EQ(names, (std::vector<std::string>{"2019-06/@5@6@.jpg", "2019/@3@4@.jpg", "2019/a/@7@8@.jpg", "@1@2@.jpg",
+                                             "B/@0@0@.jpg"}));
+  expect_pose(sequence.frames[2], {7, 8, 0}, {0, 0, 0, 1});  // the file name's coordinates
+  EXPECT_EQ(sequence.image_folders, 5);
+}
+
+// read_images_paths again: when "{dataset_folder}_images_paths.txt" exists, its lines
+// (file.read().splitlines()) are the images, each dataset_folder + "/" + line, in the file's order.
+TEST(SequenceFolderTest, ImagesPathsFileBesideTheFolderListsTheImages) {
+  TempDir dir;
+  make_images(dir, {"database/b/@1@1@.jpg", "database/a/@2@2@.jpg", "database/a/@3@3@.jpg"});
+  test::write_bytes(dir / "database_images_paths.txt", "b/@1@1@.jpg\r\na/@2@2@.jpg\n");
+  for (const fs::path& folder : {dir / "database", dir / "database/"}) {
+    const Sequence sequence = read_sequence(folder);
+    ASSERT_EQ(sequence.frames.size(), 2u) << folder;
+    EXPECT_EQ(sequence.frames[0].name, "b/@1@1@.jpg");
+    EXPECT_EQ(sequence.frames[1].name, "a/@2@2@.jpg");
+    EXPECT_EQ(sequence.layout, SequenceLayout::VprDatasets);
+    EXPECT_EQ(sequence.image_folders, 2);
+  }
+  test::write_bytes(dir / "database_images_paths.txt", "a/@2@2@.jpg\na/@9@9@.jpg\n");
+  expect_error_at(read_error(dir / "database"), dir / "database_images_paths.txt", 2,
+                  "image \"a/@9@9@.jpg\" does not exist");
+  test::write_bytes(dir / "database_images_paths.txt", "../database/a/@2@2@.jpg\n");
+  expect_error_at(read_error(dir / "database"), dir / "database_images_paths.txt", 1, "climbs out of the folder");
+  test::write_bytes(dir / "database_images_paths.txt", "\n");
+  EXPECT_EQ(read_error(dir / "database"), (dir / "database_images_paths.txt").string() + ": lists no images");
+}
+
 TEST(SequenceFolderTest, RejectsFoldersWithoutImages) {
   TempDir dir;
-  make_images(dir, {"notes.txt", "sub/x.jpg"});
+  make_images(dir, {"notes.txt", "sub/x.txt", ".thumbnails/x.jpg"});  // hidden folders are not searched
   EXPECT_EQ(read_error(dir.path()),
             dir.path().string() + ": no poses.csv, no rgb.txt and no .jpg, .jpeg or .png images");
   EXPECT_EQ(read_error(dir / "absent"), (dir / "absent").string() + ": not a folder");

@@ -108,6 +108,7 @@ struct MapBuildOptions {
   EmbeddingServerOptions embeddings;     // room embeddings from a server instead of CLIP
   double server_deadline_s = kDefaultServerDeadline;  // seconds per request to those servers
   bool rebuild = false;                  // start over a map built with another model or settings
+  bool skip_unmatched_tum_frames = false;  // drop TUM images without a pose within 20 ms (SequenceOptions)
   bool local_features = true;            // store ORB keypoints too, for local and joint matching
   ClipOptions engine;                    // threads, batch size, weight layout, image size limit, precision
   ProgressCallback on_progress;
@@ -121,6 +122,7 @@ struct MapBuildSummary {
   int already_described = 0;
   int featured = 0;          // frames given local features by this call
   MapBuildProfile profile;   // where this call's time went
+  int image_folders = 0;     // a folder of images alone: the folders its images are in (Sequence)
 };
 
 // Describes every image of the sequence folder (poses.csv, TUM rgb.txt + groundtruth.txt, images
@@ -201,11 +203,23 @@ class Map {
 
 // ---- Localizing --------------------------------------------------------------------------------
 
-// S_pat from another program (Patch-NetVLAD, NetVLAD) instead of ORB features: every reference is
-// then a candidate of local and joint matching.
+// Which way a score file's scores are better.
+enum class LocalScoreOrder {
+  Higher,  // scores >= 0, higher is better (the default)
+  Lower,   // scores of any sign, lower is better: S_pat = (the maximum over the file) - s
+};
+std::string_view local_score_order_name(LocalScoreOrder order);
+LocalScoreOrder parse_local_score_order(std::string_view name);
+
+// S_pat from another program (Patch-NetVLAD, NetVLAD) instead of ORB features. Scores of every
+// pair make every reference a candidate of local and joint matching; scores of some pairs (each
+// query's candidates) add those: a pair they leave out is no candidate of the local match, and its
+// Ŝ_pat in the joint rule is 0. The formats are docs/formats.md's.
 struct LocalScoresOptions {
   // A CSV file with a header row of reference image names and a first column of query image names,
-  // or a .npy file of shape (queries, references) in query_names and map order.
+  // or a CSV with the header query,reference,score and a row per listed pair, or a .npy file of
+  // shape (queries, references) in query_names and map order, or a 1-D .npy of the scores of the
+  // pairs file's pairs.
   std::filesystem::path file;
   // Or the matrix itself, row-major [queries, references] in query_names and map order.
   std::vector<float> matrix;
@@ -214,6 +228,9 @@ struct LocalScoresOptions {
   // localized (a Trajectory's, or a batch's).
   std::vector<std::string> query_names;
   bool are_distances = false;  // the scores are distances d: S_pat = 1 / (1 + d)
+  LocalScoreOrder order = LocalScoreOrder::Higher;  // not Lower with are_distances
+  // A 1-D .npy file's pairs, in hloc's pairs format: "query reference" per line, in the array's order.
+  std::filesystem::path pairs;
   bool given() const { return !file.empty() || !matrix.empty(); }
 };
 

@@ -7,12 +7,19 @@
 //    image. A UTF-8 BOM, CRLF line ends and blank lines are accepted; an empty room field means the
 //    frame has no room label.
 //  * TUM RGB-D: rgb.txt ("timestamp filename") and, optionally, groundtruth.txt ("timestamp tx ty tz
-//    qx qy qz qw"); each image takes the pose with the nearest timestamp, which must be within 20 ms.
-//  * a folder of images alone: its .jpg, .jpeg and .png files (any case), sorted by name, no poses.
+//    qx qy qz qw"); each image takes the pose with the nearest timestamp, which must be within 20 ms
+//    (SequenceOptions may skip the others, or keep them without a pose; they are then listed once,
+//    as a count and the first names, through the log callback).
+//  * a folder of images alone: its .jpg, .jpeg and .png files (any case) and those of its subfolders
+//    (not hidden ones), named by their paths relative to it with '/', sorted byte by byte, no poses:
+//    the images VPR-methods-evaluation's glob("**/*.jpg", recursive=True) finds. When a file
+//    {folder}_images_paths.txt lies beside the folder (database_images_paths.txt beside database/),
+//    its lines name the images instead, relative to the folder and in its order, as
+//    VPR-methods-evaluation reads it.
 //  * VPR datasets (the layout of gmberton's VPR-datasets-downloader, e.g. pitts30k/images/test/
 //    database/ or .../queries/): a folder of images alone whose names carry UTM coordinates,
 //    @utm_east@utm_north@zone@letter@lat@lon@pano_id@...@.jpg (fields after north may be empty).
-//    It is recognised by its image names: once one starts with '@', every one must carry east and
+//    It is recognised by its image file names: once one starts with '@', every one must carry east and
 //    north, or reading fails naming the image. The pose is (east, north, 0) in UTM metres with the
 //    identity rotation: the names carry no orientation. The dataset root itself (database/ and
 //    queries/, no images) is refused with a message saying which folder goes where.
@@ -42,6 +49,7 @@ struct Frame {
 struct SequenceOptions {
   bool require_poses = false;              // a sequence without poses is an error (evaluation needs them)
   bool skip_unmatched_tum_frames = false;  // drop TUM images without a pose within 20 ms instead of failing
+  bool keep_unmatched_tum_frames = false;  // keep them without a pose instead (localizing needs none)
   bool require_image_files = true;         // false: listed images need not exist (evaluation, the simulator)
 };
 
@@ -52,6 +60,7 @@ struct Sequence {
   std::filesystem::path dir;
   std::vector<Frame> frames;  // in file order
   SequenceLayout layout = SequenceLayout::PosesCsv;
+  int image_folders = 0;  // a folder of images alone: the folders its images are in (0: poses.csv, TUM)
 
   bool has_poses() const;                          // every frame has a pose
   bool has_rooms() const;                          // some frame has a room label

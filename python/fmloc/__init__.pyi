@@ -85,7 +85,7 @@ class Sequence:
 def read_sequence(dir: PathLike, *,
                   # <options read_sequence>
                   require_poses: bool = False, skip_unmatched_tum_frames: bool = False,
-                  require_image_files: bool = True,
+                  keep_unmatched_tum_frames: bool = False, require_image_files: bool = True,
                   # </options>
                   ) -> Sequence: ...
 def default_object_labels() -> List[str]: ...
@@ -99,9 +99,9 @@ def build_map(sequence: PathLike, out: PathLike, *, model: str,
               room_labels: List[str] = [], room_candidates: int = 5, theta: float = 0.75, llm_url: str = "",
               llm_model: str = "", llm_api: str = "completions", llm_samples: int = 5, llm_temperature: float = 0.7,
               embedding_url: str = "", embedding_model: str = "", server_deadline_s: float = 300.0,
-              rebuild: bool = False, local_features: bool = True, layout: Literal["auto", "hf", "open_clip"] = "auto",
-              threads: int = 0, batch_size: int = 16, max_image_pixels: int = 89478485,
-              precision: Literal["fp32", "bf16"] = "fp32",
+              rebuild: bool = False, skip_unmatched_tum_frames: bool = False, local_features: bool = True,
+              layout: Literal["auto", "hf", "open_clip"] = "auto", threads: int = 0, batch_size: int = 16,
+              max_image_pixels: int = 89478485, precision: Literal["fp32", "bf16"] = "fp32",
               # </options>
               progress: ProgressArg = None) -> Dict[str, object]: ...
 def add_labels(map: PathLike, labels: List[str], *,
@@ -153,11 +153,12 @@ class Localizer:
                  landmark_rule: Literal["intersect", "restrict"] = "intersect",
                  landmark_empty: Literal["fallback", "room", "unknown"] = "fallback",
                  mode: Literal["semantic", "local", "joint", "clip-global"] = "semantic", local_candidates: int = 20,
-                 local_scores_are_distances: bool = False, model: Optional[PathLike] = None,
-                 llm_url: Optional[str] = None, embedding_url: Optional[str] = None, server_deadline_s: float = 300.0,
-                 answer_cache: PathLike = "", allow_precision_mismatch: bool = False,
-                 layout: Literal["auto", "hf", "open_clip"] = "auto", threads: int = 0, batch_size: int = 16,
-                 max_image_pixels: int = 89478485, precision: Literal["fp32", "bf16"] = "fp32",
+                 local_scores_are_distances: bool = False, local_scores_order: Literal["higher", "lower"] = "higher",
+                 local_scores_pairs: PathLike = "", model: Optional[PathLike] = None, llm_url: Optional[str] = None,
+                 embedding_url: Optional[str] = None, server_deadline_s: float = 300.0, answer_cache: PathLike = "",
+                 allow_precision_mismatch: bool = False, layout: Literal["auto", "hf", "open_clip"] = "auto",
+                 threads: int = 0, batch_size: int = 16, max_image_pixels: int = 89478485,
+                 precision: Literal["fp32", "bf16"] = "fp32",
                  # </options>
                  local_scores: Union[None, PathLike, npt.NDArray[np.float32]] = None,
                  local_score_queries: Optional[List[str]] = None, progress: ProgressArg = None) -> None: ...

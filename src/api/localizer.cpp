@@ -14,6 +14,19 @@
 #include "io/names.hpp"
 
 namespace fmloc {
+
+std::string_view local_score_order_name(LocalScoreOrder order) {
+  switch (order) {
+    case LocalScoreOrder::Higher: return "higher";
+    case LocalScoreOrder::Lower: return "lower";
+  }
+  return "?";
+}
+
+LocalScoreOrder parse_local_score_order(std::string_view name) {
+  return parse_name(name, {LocalScoreOrder::Higher, LocalScoreOrder::Lower}, local_score_order_name,
+                    "local score order");
+}
 namespace {
 
 // Progress of one step of a call, as the caller's callback takes it; false from it stops the call.
@@ -117,7 +130,8 @@ const LocalScoreSource& Localizer::Impl::local_scores() const {
   const LoadedMap& loaded = queries->map();
   const LocalScoresOptions& given = options.local_scores;
   if (given.given())
-    local_scores_ = matrix_score_source(loaded, {given.file, given.matrix, given.query_names, given.are_distances});
+    local_scores_ = matrix_score_source(loaded, {given.file, given.matrix, given.query_names, given.are_distances,
+                                                 given.order == LocalScoreOrder::Lower, given.pairs});
   else if (auto simulated = simulated_score_source(queries->encoder(), loaded))
     local_scores_ = std::move(simulated);
   else

@@ -98,7 +98,9 @@ MapBuildSummary build_map(const std::filesystem::path& sequence_dir, const std::
   MapWriterLock writer(map_file);
   std::unique_ptr<SceneEncoder> encoder = open_model(options.model, options.engine);
   const double model_load_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
-  request.sequence = read_sequence(sequence_dir, {.require_image_files = encoder->reads_image_files()});
+  request.sequence = read_sequence(sequence_dir, {.skip_unmatched_tum_frames = options.skip_unmatched_tum_frames,
+                                                 .require_image_files = encoder->reads_image_files()});
+  const int image_folders = request.sequence.image_folders;
   const double read_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count() - model_load_s;
   MapBuildProgress done = build_map(request, std::move(writer), *encoder, [&](const MapBuildProgress& p) {
     return !options.on_progress || options.on_progress({Progress::Step::Build, p.done, p.total, p.processed, p.seconds});
@@ -106,7 +108,7 @@ MapBuildSummary build_map(const std::filesystem::path& sequence_dir, const std::
   done.profile.model_load_s = model_load_s;
   done.profile.setup_s += read_s;
   done.profile.total_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
-  return {done.total, done.encoded, done.total - done.encoded, done.featured, done.profile};
+  return {done.total, done.encoded, done.total - done.encoded, done.featured, done.profile, image_folders};
 }
 
 void add_labels(const std::filesystem::path& map_file, std::span<const std::string> labels,

@@ -63,6 +63,8 @@ FMLOC_ENUM_NAMES(SequenceFilter, sequence_filter_name, parse_sequence_filter, Se
                  SequenceFilter::HmmSmooth)
 FMLOC_ENUM_NAMES(LandmarkSearch, landmark_search_name, parse_landmark_search, LandmarkSearch::LeaveOneOut,
                  LandmarkSearch::Greedy)
+FMLOC_ENUM_NAMES(LocalScoreOrder, local_score_order_name, parse_local_score_order, LocalScoreOrder::Higher,
+                 LocalScoreOrder::Lower)
 FMLOC_ENUM_NAMES(PlotPlane, plot_plane_name, parse_plot_plane, PlotPlane::XY, PlotPlane::XZ, PlotPlane::YZ)
 #undef FMLOC_ENUM_NAMES
 
@@ -257,6 +259,13 @@ std::vector<OptionRow<Options>> join(std::vector<std::vector<OptionRow<Options>>
   return rows;
 }
 
+// SequenceOptions::skip_unmatched_tum_frames, and the options that pass it on.
+Spec skip_unposed_spec() {
+  return {.flag = "skip-unposed",
+          .help = "drop the TUM images without a ground-truth pose within 20 ms (listed once on\n"
+                  "stderr) instead of failing"};
+}
+
 // ---- Checks ------------------------------------------------------------------------------------
 
 double number_of(const OptionValue& v) {
@@ -412,6 +421,7 @@ const OptionTable<MapBuildOptions>& option_table() {
                    .check = positive()}),
               row("rebuild", &MapBuildOptions::rebuild,
                   {.help = "start the map over when it holds descriptors of other settings"}),
+              row("skip_unmatched_tum_frames", &MapBuildOptions::skip_unmatched_tum_frames, skip_unposed_spec()),
               row("local_features", &MapBuildOptions::local_features,
                   {.flag = "no-local-features",
                    .help = "skip the ORB keypoints local and joint matching verify against (they are\n"
@@ -480,11 +490,25 @@ const OptionTable<LocalizerOptions>& option_table() {
                    .help = "S_pat from another program (Patch-NetVLAD, NetVLAD) instead of ORB: CSV\n"
                            "with a header row of reference image names and a first column of query image\n"
                            "names, or .npy of shape (queries, references) in poses.csv order; scores >= 0,\n"
-                           "higher is better; every reference is then a candidate"}),
+                           "higher is better; every reference is then a candidate. Or some pairs only\n"
+                           "(each query's candidates): CSV with the header query,reference,score, or a\n"
+                           "1-D .npy with --local-scores-pairs; the pairs left out are no candidates"}),
               row("local_scores.are_distances", &LocalizerOptions::local_scores, &LocalScoresOptions::are_distances,
                   {.flag = "local-scores-are-distances",
                    .keyword = "local_scores_are_distances",
                    .help = "the file holds distances d; S_pat = 1 / (1 + d)"}),
+              row("local_scores.order", &LocalizerOptions::local_scores, &LocalScoresOptions::order,
+                  {.flag = "local-scores-order",
+                   .keyword = "local_scores_order",
+                   .value = "O",
+                   .help = "higher or lower: which scores are better; lower takes S_pat = max - s, the\n"
+                           "maximum over the file (scores of any sign, as Patch-NetVLAD's)"}),
+              row("local_scores.pairs", &LocalizerOptions::local_scores, &LocalScoresOptions::pairs,
+                  {.flag = "local-scores-pairs",
+                   .keyword = "local_scores_pairs",
+                   .value = "FILE",
+                   .help = "the pairs of a 1-D .npy of --local-scores, in hloc's pairs format\n"
+                           "(\"query reference\" per line, in the array's order)"}),
           },
           {
               row("model", &LocalizerOptions::model, {.value = "DIR", .help = kMapsModel}),
@@ -699,8 +723,9 @@ const OptionTable<SequenceOptions>& option_table() {
       {
           row("require_poses", &SequenceOptions::require_poses,
               {.flag = "-", .help = "a sequence without poses is an error"}),
-          row("skip_unmatched_tum_frames", &SequenceOptions::skip_unmatched_tum_frames,
-              {.flag = "-", .help = "drop TUM images without a pose within 20 ms instead of failing"}),
+          row("skip_unmatched_tum_frames", &SequenceOptions::skip_unmatched_tum_frames, skip_unposed_spec()),
+          row("keep_unmatched_tum_frames", &SequenceOptions::keep_unmatched_tum_frames,
+              {.flag = "-", .help = "keep TUM images without a pose within 20 ms, without a pose"}),
           row("require_image_files", &SequenceOptions::require_image_files,
               {.flag = "-", .help = "listed images must exist"}),
       }};
@@ -732,6 +757,7 @@ std::vector<std::pair<std::string, std::string>> option_flag_names() {
   add_flag_names<ClipOptions>(names);
   add_flag_names<EvalOptions>(names);
   add_flag_names<ReportOptions>(names);
+  add_flag_names<SequenceOptions>(names);
   // Names that are not rows of their own: what the matrix or its rows are on the command line.
   names.emplace_back("LocalizerOptions::local_scores.query_names", "the query sequence's names");
   names.emplace_back("LocalizerOptions::local_scores.matrix", "--local-scores");
@@ -758,6 +784,13 @@ void LocalizerOptions::check() const {
   check_options(*this);
   if (local_scores.are_distances && !local_scores.given())
     throw Error("LocalizerOptions::local_scores.are_distances needs LocalizerOptions::local_scores");
+  if (local_scores.order == LocalScoreOrder::Lower && !local_scores.given())
+    throw Error("LocalizerOptions::local_scores.order needs LocalizerOptions::local_scores");
+  if (local_scores.order == LocalScoreOrder::Lower && local_scores.are_distances)
+    throw Error("LocalizerOptions::local_scores.order lower and LocalizerOptions::local_scores.are_distances do not "
+                "go together: distances are lower-is-better already, and become 1 / (1 + d)");
+  if (!local_scores.pairs.empty() && local_scores.file.empty())
+    throw Error("LocalizerOptions::local_scores.pairs needs LocalizerOptions::local_scores.file (a 1-D .npy)");
   if (!local_scores.file.empty() && !local_scores.matrix.empty())
     throw Error("LocalizerOptions::local_scores takes a file or a matrix, not both");
 }

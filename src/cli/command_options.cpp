@@ -175,7 +175,7 @@ ClipOptions engine_options(const Args& args) {
 MapBuildOptions map_build_options(const Args& args) {
   MapBuildOptions o;
   apply(args, o, {"model", "prompt", "top_k", "room_prompt", "room_candidates", "theta", "llm.", "embeddings.",
-                  "server_deadline_s", "rebuild", "local_features", "engine."});
+                  "server_deadline_s", "rebuild", "local_features", "skip_unmatched_tum_frames", "engine."});
   o.model = args.required("model");
   o.labels = args.last("labels") ? read_label_file(*args.last("labels")) : default_object_labels();
   for (const std::string& file : args.all("extra-labels")) o.labels = extend_labels(std::move(o.labels), read_label_file(file), file);
@@ -214,8 +214,17 @@ std::vector<std::size_t> filter_order(const Sequence& sequence) {
   }
 }
 
-Sequence read_queries(const Map& map, const std::string& dir, bool require_poses) {
-  return read_sequence(dir, {.require_poses = require_poses, .require_image_files = map.reads_image_files()});
+Sequence read_sequence_as_asked(const Args& args, const std::string& dir, SequenceOptions options) {
+  apply(args, options, {"skip_unmatched_tum_frames"});
+  return read_sequence(dir, options);
+}
+
+Sequence read_queries(const Args& args, const Map& map, const std::string& dir, bool require_poses) {
+  // Localizing needs no poses: without --skip-unposed a frame without one is localized all the same.
+  return read_sequence_as_asked(args, dir,
+                                {.require_poses = require_poses,
+                                 .keep_unmatched_tum_frames = !require_poses,
+                                 .require_image_files = map.reads_image_files()});
 }
 
 std::string positional_map(const Args& args, const std::string& usage) {

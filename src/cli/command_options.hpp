@@ -106,8 +106,11 @@ LocalizerOptions localizer_options(const Args& args, const std::string& command,
 // without one.
 std::vector<std::size_t> filter_order(const Sequence& sequence);
 
-// The sequence of a map's queries: image files required where the map's model reads them.
-Sequence read_queries(const Map& map, const std::string& dir, bool require_poses);
+// The sequence in the folder, with --skip-unposed (SequenceOptions' rows) applied to the options.
+Sequence read_sequence_as_asked(const Args& args, const std::string& dir, SequenceOptions options);
+// The sequence of a map's queries: image files required where the map's model reads them; where
+// poses are not required, TUM frames without one are kept (unless --skip-unposed).
+Sequence read_queries(const Args& args, const Map& map, const std::string& dir, bool require_poses);
 
 // The map file named by the first positional argument.
 std::string positional_map(const Args& args, const std::string& usage);

@@ -24,6 +24,7 @@ Flags flags() {
       .own("sequence", "DIR", "the query sequence with ground-truth poses (images are not read)")
       .own("out-dir", "DIR", "where eval.csv and eval.json go", "the results file's folder")
       .rows<EvalOptions>()
+      .rows<SequenceOptions>({"skip_unmatched_tum_frames"})
       .own("compare", "", "localize the queries with every mode and compare them (below)");
   ranking_flags(flags).rows<CompareOptions>({"filters", "filter_motion_m"});
   return engine_flags(server_flags(flags), kMapsModelHelp, true);
@@ -74,12 +75,14 @@ int run_eval(const std::vector<std::string>& argv) {
   if (print_help_if_asked(args, eval_help())) return 0;
   const Map map = Map::open(args.required("map"));
   const std::filesystem::path sequence_dir = args.required("sequence");
-  EvalOptions options = default_eval_options(read_sequence(sequence_dir, {.require_image_files = false}));
+  // Read once, so that --skip-unposed lists the frames it drops once; --compare reads the images.
+  const Sequence queries = read_sequence_as_asked(
+      args, sequence_dir, {.require_poses = true, .require_image_files = args.flag("compare") && map.reads_image_files()});
+  EvalOptions options = default_eval_options(queries);
   apply(args, options);
   check_options(options);
 
   if (args.flag("compare")) {
-    const Sequence queries = read_queries(map, sequence_dir.string(), true);
     const Localizer localizer(map, localizer_options(args, "eval", &queries));
     CompareOptions compare{.eval = options};
     apply(args, compare, {"online", "filters", "filter_motion_m"});
@@ -102,7 +105,6 @@ int run_eval(const std::vector<std::string>& argv) {
 
   if (args.last("filter") || args.last("filter-motion"))
     throw Error("--filter and --filter-motion go with --compare (or fmloc localize --filter)");
-  const Sequence queries = read_sequence(sequence_dir, {.require_poses = true, .require_image_files = false});
   const std::filesystem::path results_file = args.required("results");
   const std::vector<ResultRow> rows = read_results_csv(results_file);
   const EvalResult result = evaluate(map, rows, queries, results_file.string(), options);

@@ -19,6 +19,7 @@ Flags flags() {
       .own("from-map", "", "learn on the map's references instead of a query sequence")
       .own("out", "FILE", "the landmark list to write")
       .own("test", "DIR", "a second query sequence (poses required) to test the landmarks on")
+      .rows<SequenceOptions>({"skip_unmatched_tum_frames"})
       .rows<LandmarkOptions>()
       .rows<LocalizerOptions>({"landmark_rule", "landmark_empty", "top_k", "theta"});
   return engine_flags(server_flags(flags), kMapsModelHelp, true);
@@ -92,9 +93,9 @@ int run_landmarks_learn(const std::vector<std::string>& argv) {
 
   const Map map = Map::open(args.required("map"));
   const std::optional<Sequence> learn =
-      from_map ? std::nullopt : std::optional(read_queries(map, args.required("sequence"), true));
+      from_map ? std::nullopt : std::optional(read_queries(args, map, args.required("sequence"), true));
   const std::optional<Sequence> test =
-      args.last("test") ? std::optional(read_queries(map, *args.last("test"), true)) : std::nullopt;
+      args.last("test") ? std::optional(read_queries(args, map, *args.last("test"), true)) : std::nullopt;
   const Localizer localizer(map, localizer_options(args, "landmarks learn"));
   const LandmarkStudyResult study =
       from_map ? learn_landmarks_from_map(localizer, options) : learn_landmarks(localizer, *learn, options);

@@ -14,7 +14,11 @@ Flags flags() {
   Flags flags;
   flags.own("map", "MAP", "the map (fmloc map build)")
       .own("sequence", "DIR", "the query images (poses are not needed)")
-      .own("out", "FILE", "the results file (written atomically)");
+      .own("out", "FILE", "the results file (written atomically)")
+      .rows<SequenceOptions>({"skip_unmatched_tum_frames"})
+      .help_of("skip-unposed",
+               "drop the TUM images without a ground-truth pose within 20 ms; without it they\n"
+               "are localized all the same (either way listed once on stderr)");
   ranking_flags(flags).rows<TrajectoryOptions>();
   return engine_flags(server_flags(flags), kMapsModelHelp, true);
 }
@@ -69,7 +73,7 @@ int run_localize(const std::vector<std::string>& argv) {
     throw Error("--online and --filter hmm-smooth: smoothing decides every frame over the whole sequence; "
                 "--filter hmm is the online filter");
   const Map map = Map::open(args.required("map"));
-  const Sequence sequence = read_queries(map, args.required("sequence"), false);
+  const Sequence sequence = read_queries(args, map, args.required("sequence"), false);
   // Filtered, the frames go in time order; the rows keep the sequence's.
   std::vector<std::size_t> order(sequence.frames.size());
   for (std::size_t q = 0; q < order.size(); ++q) order[q] = q;

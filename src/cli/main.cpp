@@ -34,7 +34,7 @@ int main(int argc, char** argv) {
   }
   fmloc::register_synthetic_models();
   fmloc::set_log_callback([](fmloc::LogLevel, std::string_view message) {
-    std::fprintf(stderr, "fmloc: warning: %s\n", fmloc::printable(message).c_str());
+    std::fprintf(stderr, "fmloc: warning: %s\n", fmloc::printable(fmloc::cli::with_flag_names(std::string(message))).c_str());
   });
   fmloc::cli::stop_on_interrupt();
   // Past a file-size limit (ulimit -f, prlimit --fsize) a write then fails with EFBIG, which fmloc

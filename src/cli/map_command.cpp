@@ -15,7 +15,7 @@ Flags build_flags() {
   Flags flags;
   flags.own("sequence", "DIR", "the reference sequence")
       .own("out", "MAP", "the map file (created, or resumed)")
-      .rows<MapBuildOptions>({"rebuild", "local_features"})
+      .rows<MapBuildOptions>({"rebuild", "local_features", "skip_unmatched_tum_frames"})
       .own("profile", "",
            "print where the time went to stdout: model load, label encoding, decoding,\n"
            "preprocessing, hashing, ORB, encoding, waits and writing, and the steady-state\n"
@@ -96,6 +96,9 @@ int run_map_build(const std::vector<std::string>& argv) {
   const std::string map_file = args.required("out");
   const MapBuildSummary done = build_map(args.required("sequence"), map_file, map_build_options(args));
   const std::string features = done.featured > 0 ? fmt::format(", local features for {}", done.featured) : "";
+  // Said only where subfolders were read, so that a flat folder's line is as it was.
+  if (done.image_folders > 1)
+    std::fprintf(stderr, "map build: %d images in %d folders\n", done.frames, done.image_folders);
   std::fprintf(stderr, "map build: %s: %d frames, %d encoded now, %d already described%s\n", map_file.c_str(),
                done.frames, done.encoded, done.already_described, features.c_str());
   if (args.flag("profile")) print_profile(done.profile);

@@ -19,6 +19,11 @@ class LocalScores {
   // over each query's candidate set. score() is safe to call from several threads at once.
   virtual bool covers_every_reference() const = 0;
   virtual double score(int query, int reference) const = 0;
+  // Scores that list only some pairs (a file of each query's candidates): whether the pair has a
+  // score, and the references the query has one with, which join its candidate set. A pair without
+  // is no candidate of local matching, and score() gives it 0.
+  virtual bool scored(int /*query*/, int /*reference*/) const { return true; }
+  virtual std::span<const int> listed(int /*query*/) const { return {}; }
 };
 
 // Verifies query features against reference features (features/local_features.hpp).

@@ -2,6 +2,7 @@
 
 #include <fmt/format.h>
 
+#include <algorithm>
 #include <charconv>
 #include <cmath>
 
@@ -32,6 +33,26 @@ void Location::fail(const std::string& problem) const {
 std::string_view without_bom(std::string_view text) {
   if (text.starts_with("\xEF\xBB\xBF")) text.remove_prefix(3);
   return text;
+}
+
+std::vector<Record> parse_spaced_text(std::string_view text) {
+  constexpr std::string_view kSpace = " \t\r\v\f";
+  text = without_bom(text);
+  std::vector<Record> records;
+  int line = 0;
+  for (std::size_t start = 0; start < text.size();) {
+    const std::size_t end = std::min(text.find('\n', start), text.size());
+    const std::string_view row = text.substr(start, end - start);
+    start = end + 1;
+    Record record{++line, {}};
+    for (std::size_t p = row.find_first_not_of(kSpace); p != std::string_view::npos;) {
+      const std::size_t q = row.find_first_of(kSpace, p);
+      record.fields.emplace_back(row.substr(p, q - p));
+      p = row.find_first_not_of(kSpace, q);
+    }
+    if (!record.fields.empty() && !record.fields.front().starts_with('#')) records.push_back(std::move(record));
+  }
+  return records;
 }
 
 std::vector<Record> parse_csv(std::string_view text, const fs::path& file) {

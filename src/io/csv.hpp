@@ -31,6 +31,10 @@ std::string_view without_bom(std::string_view text);
 // line breaks. Rows end with LF or CRLF; empty rows are skipped. A UTF-8 BOM is skipped.
 std::vector<Record> parse_csv(std::string_view text, const std::filesystem::path& file);
 
+// Whitespace-separated fields, blank lines and lines whose first field starts with # skipped: TUM's
+// text files, hloc's pairs. A UTF-8 BOM is skipped.
+std::vector<Record> parse_spaced_text(std::string_view text);
+
 // A finite decimal number; otherwise fails naming the column and the text.
 double parse_number(std::string_view text, std::string_view column, const Location& where);
 

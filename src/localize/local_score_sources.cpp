@@ -74,8 +74,10 @@ class MatrixRows : public LocalScores {
  public:
   MatrixRows(std::shared_ptr<const ScoreMatrix> matrix, std::vector<int> rows)
       : matrix_(std::move(matrix)), rows_(std::move(rows)) {}
-  bool covers_every_reference() const override { return true; }
-  double score(int query, int reference) const override { return matrix_->at(rows_.at(query), reference); }
+  bool covers_every_reference() const override { return !matrix_->listed; }
+  double score(int query, int reference) const override { return matrix_->find(rows_.at(query), reference).value_or(0); }
+  bool scored(int query, int reference) const override { return matrix_->find(rows_.at(query), reference).has_value(); }
+  std::span<const int> listed(int query) const override { return matrix_->listed_references(rows_.at(query)); }
 
  private:
   std::shared_ptr<const ScoreMatrix> matrix_;
@@ -88,7 +90,7 @@ class MatrixSource : public LocalScoreSource {
       : matrix_(std::move(matrix)), source_(std::move(source)) {
     for (std::size_t i = 0; i < query_names.size(); ++i) row_of_.emplace(std::move(query_names[i]), static_cast<int>(i));
   }
-  bool covers_every_reference() const override { return true; }
+  bool covers_every_reference() const override { return !matrix_->listed; }
   std::unique_ptr<LocalScores> scores_for(std::span<const ImageInput> frames, int first,
                                           const std::function<void(int, int)>&) const override {
     std::vector<int> rows;
@@ -143,7 +145,7 @@ std::unique_ptr<LocalScoreSource> simulated_score_source(const SceneEncoder& enc
 
 std::unique_ptr<LocalScoreSource> matrix_score_source(const LoadedMap& map, const ScoreMatrixInput& input) {
   const std::vector<std::string> references = reference_names(map);
-  const ScoreMatrixOptions options{input.are_distances};
+  const ScoreMatrixOptions options{input.are_distances, input.lower_is_better, input.pairs};
   if (input.file.empty()) {
     const std::string source = "LocalizerOptions::local_scores";
     if (input.values.size() % std::max<std::size_t>(references.size(), 1) != 0)
@@ -158,8 +160,8 @@ std::unique_ptr<LocalScoreSource> matrix_score_source(const LoadedMap& map, cons
         input.query_names, source);
   }
   std::vector<std::string> queries = input.query_names;
-  if (queries.empty() && !is_npy(input.file)) queries = score_matrix_queries(input.file);
-  if (queries.empty())
+  if (queries.empty()) queries = score_matrix_queries(input.file, input.pairs);
+  if (queries.empty() && is_npy(input.file))
     throw Error(fmt::format("{}: a .npy file's rows need their query names (LocalizerOptions::local_scores.query_names)",
                             input.file.string()));
   auto matrix = std::make_shared<const ScoreMatrix>(read_score_matrix(input.file, queries, references, options));

@@ -19,7 +19,7 @@ namespace fmloc {
 class LocalScoreSource {
  public:
   virtual ~LocalScoreSource() = default;
-  // True when the scores cover every reference (a matrix), so that every reference is a candidate.
+  // True when the scores cover every reference (a full matrix), so that every reference is a candidate.
   virtual bool covers_every_reference() const = 0;
   // S_pat of the frames against the map's references (query i of the result is frames[i]). The
   // frames are the caller's frames first, first + 1, ... in the order it localizes them (a
@@ -39,15 +39,18 @@ std::unique_ptr<LocalScoreSource> feature_score_source(std::shared_ptr<const std
 // encoder that simulates none.
 std::unique_ptr<LocalScoreSource> simulated_score_source(const SceneEncoder& encoder, const LoadedMap& map);
 
-// A score matrix: a CSV or .npy file (match/score_matrix.hpp), or values the caller holds
-// (row-major, queries × the map's references). The rows are the queries query_names names, found
-// by the frames' names; for a CSV without query_names its own first column; else the frames in
-// the order they are localized. Errors name the file (or "LocalizerOptions::local_scores").
+// A score matrix: a CSV or .npy file (match/score_matrix.hpp; a 1-D .npy with its pairs file), or
+// values the caller holds (row-major, queries × the map's references). The rows are the queries
+// query_names names, found by the frames' names; without query_names those the file names (a
+// CSV's first column, the pairs file's); else the frames in the order they are localized. Errors
+// name the file (or "LocalizerOptions::local_scores").
 struct ScoreMatrixInput {
   std::filesystem::path file;
   std::vector<float> values;
   std::vector<std::string> query_names;
   bool are_distances = false;
+  bool lower_is_better = false;
+  std::filesystem::path pairs;
 };
 std::unique_ptr<LocalScoreSource> matrix_score_source(const LoadedMap& map, const ScoreMatrixInput& input);
 

@@ -54,11 +54,13 @@ std::vector<std::vector<JointCandidate>> joint_candidates(const MapMatcher& matc
     } else {
       for (const Match& m : matcher.top(queries[i], query_rooms[i], local_candidates)) pool.push_back(m.reference);
       for (const auto& [r, cosine] : matcher.global_top(queries[i], local_candidates)) pool.push_back(r);
+      std::ranges::copy(scores.listed(i), std::back_inserter(pool));
       std::ranges::sort(pool);
       pool.erase(std::unique(pool.begin(), pool.end()), pool.end());
     }
     const MapMatcher::PreparedQuery query = matcher.prepare(queries[i], query_rooms[i]);
-    for (const int r : pool) all[i].push_back({r, matcher.similarity(query, r).total, scores.score(i, r)});
+    for (const int r : pool)
+      all[i].push_back({r, matcher.similarity(query, r).total, scores.score(i, r), scores.scored(i, r)});
     const int finished = ++done;
     if (on_progress) {
       const std::lock_guard lock(progress);

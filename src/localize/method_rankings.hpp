@@ -5,7 +5,8 @@
 //
 // Local and joint matching verify a candidate set per query: the union of the top local_candidates
 // references by global-embedding cosine and the top local_candidates by S_sem. Local scores that
-// cover every reference (a score matrix) make every reference a candidate. The candidates and their
+// cover every reference (a score matrix) make every reference a candidate; scores that list only
+// some pairs (a file of each query's candidates) add the listed references. The candidates and their
 // scores are computed once per query (joint_candidates), and ranked under any method and any
 // normalization of the joint rule afterwards.
 #include <functional>

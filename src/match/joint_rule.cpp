@@ -12,6 +12,7 @@ bool semantic_before(const JointCandidate& a, const JointCandidate& b) {
 }
 
 bool local_before(const JointCandidate& a, const JointCandidate& b) {
+  if (a.scored != b.scored) return a.scored;
   if (a.local != b.local) return a.local > b.local;
   if (a.semantic != b.semantic) return a.semantic > b.semantic;
   return a.reference < b.reference;
@@ -46,7 +47,8 @@ std::vector<std::vector<RankedCandidate>> local_rankings(std::span<const std::ve
   for (std::vector<JointCandidate> candidates : queries) {
     std::ranges::sort(candidates, local_before);
     std::vector<RankedCandidate>& ranking = rankings.emplace_back();
-    for (const JointCandidate& c : candidates) ranking.push_back({c, c.local});
+    for (const JointCandidate& c : candidates)
+      if (c.scored) ranking.push_back({c, c.local});
   }
   return rankings;
 }

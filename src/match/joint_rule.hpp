@@ -16,6 +16,9 @@ struct JointCandidate {
   int reference;
   double semantic;  // S_sem(i, r), eq. 2
   double local;     // S_pat(i, r) >= 0, higher is better
+  // False for a pair that scores listing only candidates leave out: local is 0, and the pair is no
+  // candidate of the local best match (local_best, local_rankings) while the joint rule ranks it.
+  bool scored = true;
 };
 
 enum class LocalNormalization {
@@ -32,10 +35,11 @@ struct RankedCandidate {
 // The best candidate by semantic score; ties go to the higher local score, then the lower
 // reference. Candidates must not be empty.
 const JointCandidate& semantic_best(std::span<const JointCandidate> candidates);
-// The best candidate by local score; ties go to the higher semantic score, then the lower reference.
+// The best candidate by local score; ties go to the higher semantic score, then the lower reference;
+// a scored candidate comes before every unscored one.
 const JointCandidate& local_best(std::span<const JointCandidate> candidates);
 
-// Each query's candidates ranked by local score (the order of local_best), score = S_pat.
+// Each query's scored candidates ranked by local score (the order of local_best), score = S_pat.
 std::vector<std::vector<RankedCandidate>> local_rankings(std::span<const std::vector<JointCandidate>> queries);
 
 // Each query's candidates under the joint rule: first the one the rule chooses, then the others by

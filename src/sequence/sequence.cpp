@@ -7,11 +7,13 @@
 #include <cmath>
 #include <cstdint>
 #include <map>
+#include <set>
 #include <system_error>
 
 #include "fmloc/error.hpp"
 #include "io/csv.hpp"
 #include "fmloc/files.hpp"
+#include "io/log.hpp"
 
 namespace fmloc {
 
@@ -45,27 +47,6 @@ constexpr double kMaxQuaternionNormError = 1e-3;
 // would change their last bits, and then writing and reading back would not give the same numbers.
 constexpr double kUnitNormTolerance = 1e-12;
 constexpr std::int64_t kTumMaxGapNs = 20'000'000;
-
-// TUM's text files: whitespace-separated fields, lines starting with # are comments.
-std::vector<Record> parse_tum_text(std::string_view text) {
-  constexpr std::string_view kSpace = " \t\r\v\f";
-  text = without_bom(text);
-  std::vector<Record> records;
-  int line = 0;
-  for (std::size_t start = 0; start < text.size();) {
-    const std::size_t end = std::min(text.find('\n', start), text.size());
-    const std::string_view row = text.substr(start, end - start);
-    start = end + 1;
-    Record record{++line, {}};
-    for (std::size_t p = row.find_first_not_of(kSpace); p != std::string_view::npos;) {
-      const std::size_t q = row.find_first_of(kSpace, p);
-      record.fields.emplace_back(row.substr(p, q - p));
-      p = row.find_first_not_of(kSpace, q);
-    }
-    if (!record.fields.empty() && !record.fields.front().starts_with('#')) records.push_back(std::move(record));
-  }
-  return records;
-}
 
 // tx ty tz qx qy qz qw; the quaternion must be unit up to kMaxQuaternionNormError and is made unit.
 Pose make_pose(const std::array<double, 7>& v, const Location& where) {
@@ -205,7 +186,7 @@ struct StampedPose {
 // The poses of groundtruth.txt, sorted by time.
 std::vector<StampedPose> read_tum_poses(const fs::path& file) {
   std::vector<StampedPose> poses;
-  for (const Record& record : parse_tum_text(read_file(file))) {
+  for (const Record& record : parse_spaced_text(read_file(file))) {
     const Location where{file, record.line};
     if (record.fields.size() != 8)
       where.fail(fmt::format("{} fields, expected 8 (timestamp tx ty tz qx qy qz qw)", record.fields.size()));
@@ -235,14 +216,25 @@ NearestPose nearest_pose(const std::vector<StampedPose>& poses, std::int64_t tim
   return {after->pose, after->time_ns - time_ns};
 }
 
+// The first few names, quoted, and how many more there are: a long list stays one line.
+std::string first_names(std::span<const std::string> names) {
+  constexpr std::size_t kShown = 5;
+  std::vector<std::string> shown;
+  for (const std::string& name : names.first(std::min(names.size(), kShown))) shown.push_back(as_quoted(name));
+  std::string text = fmt::format("{}", fmt::join(shown, ", "));
+  if (names.size() > kShown) text += fmt::format(" and {} more", names.size() - kShown);
+  return text;
+}
+
 std::vector<Frame> read_tum(const fs::path& dir, const SequenceOptions& options) {
   const fs::path images_file = dir / kTumImagesFile, poses_file = dir / kTumPosesFile;
   std::optional<std::vector<StampedPose>> poses;
   std::error_code ec;
   if (fs::exists(poses_file, ec)) poses = read_tum_poses(poses_file);
-  const std::vector<Record> records = parse_tum_text(read_file(images_file));
+  const std::vector<Record> records = parse_spaced_text(read_file(images_file));
   if (records.empty()) throw Error(images_file.string() + ": lists no images");
   FrameList frames(dir, options.require_image_files);
+  std::vector<std::string> unmatched;  // images without a pose within 20 ms
   for (const Record& record : records) {
     const Location where{images_file, record.line};
     if (record.fields.size() != 2)
@@ -252,15 +244,26 @@ std::vector<Frame> read_tum(const fs::path& dir, const SequenceOptions& options)
     std::optional<Pose> pose;
     if (poses) {
       const NearestPose nearest = nearest_pose(*poses, time_ns);
-      if (nearest.gap_ns > kTumMaxGapNs) {
+      if (nearest.gap_ns <= kTumMaxGapNs) {
+        pose = nearest.pose;
+      } else {
+        if (!options.skip_unmatched_tum_frames && !options.keep_unmatched_tum_frames)
+          where.fail(fmt::format("image {} has no pose in {} within 20 ms (the nearest is {:.3f} ms away)",
+                                 as_quoted(name), poses_file.string(), nearest.gap_ns / 1e6));
+        unmatched.push_back(name);
         if (options.skip_unmatched_tum_frames) continue;
-        where.fail(fmt::format("image {} has no pose in {} within 20 ms (the nearest is {:.3f} ms away)",
-                               as_quoted(name), poses_file.string(), nearest.gap_ns / 1e6));
       }
-      pose = nearest.pose;
     }
     frames.add(where, name, pose, std::nullopt, time_ns);
   }
+  // Once per reading, so that a recording with many gaps gives one line, not one per frame.
+  if (!unmatched.empty())
+    log_warning(fmt::format("{}: {} of {} images have no pose in {} within 20 ms, {}: {}", images_file.string(),
+                            unmatched.size(), records.size(), poses_file.string(),
+                            options.skip_unmatched_tum_frames
+                                ? "skipped (SequenceOptions::skip_unmatched_tum_frames)"
+                                : "kept without a pose (SequenceOptions::skip_unmatched_tum_frames drops them)",
+                            first_names(unmatched)));
   std::vector<Frame> result = frames.take();
   if (result.empty())
     throw Error(fmt::format("{}: no image has a pose in {} within 20 ms", images_file.string(), poses_file.string()));
@@ -273,14 +276,41 @@ bool is_image_name(const fs::path& path) {
   return extension == ".jpg" || extension == ".jpeg" || extension == ".png";
 }
 
-// The JPEG and PNG files of the folder itself, sorted by name byte by byte.
-std::vector<std::string> list_images(const fs::path& dir) {
+// The images of a folder of images alone, relative to it, as VPR-methods-evaluation finds a
+// dataset's (test_dataset.py, read_images_paths): those that {folder}_images_paths.txt beside the
+// folder lists, in its order, else the JPEG and PNG files of the folder and its subfolders, sorted
+// by path byte by byte. As glob's "**", it skips hidden folders and those it may not read.
+std::vector<std::string> list_images(const fs::path& dir, const SequenceOptions& options) {
   std::error_code ec;
+  const fs::path folder = dir.has_filename() ? dir : dir.parent_path();  // "database/" is "database"
+  const fs::path listing = folder.string() + "_images_paths.txt";
+  if (fs::exists(listing, ec)) {
+    FrameList frames(dir, options.require_image_files);
+    const std::string content = read_file(listing);
+    int line = 0;
+    for (std::string_view text = without_bom(content); !text.empty();) {
+      const std::size_t end = std::min(text.find('\n'), text.size());
+      std::string_view name = text.substr(0, end);
+      text.remove_prefix(std::min(end + 1, text.size()));
+      ++line;
+      if (name.ends_with('\r')) name.remove_suffix(1);
+      if (!name.empty()) frames.add({listing, line}, std::string(name), std::nullopt, std::nullopt);
+    }
+    std::vector<std::string> names;
+    for (Frame& frame : frames.take()) names.push_back(std::move(frame.name));
+    if (names.empty()) throw Error(listing.string() + ": lists no images");
+    return names;
+  }
   std::vector<std::string> names;
-  for (fs::directory_iterator it(dir, ec), end; !ec && it != end; it.increment(ec))
-    if (it->is_regular_file(ec) && is_image_name(it->path())) names.push_back(it->path().filename().string());
+  for (fs::recursive_directory_iterator it(dir, fs::directory_options::skip_permission_denied, ec), end;
+       !ec && it != end; it.increment(ec)) {
+    if (it->is_directory(ec) && it->path().filename().string().starts_with('.')) it.disable_recursion_pending();
+    else if (it->is_regular_file(ec) && is_image_name(it->path()))
+      names.push_back(it->path().lexically_relative(dir).generic_string());
+  }
   if (ec) throw Error(dir.string() + ": cannot list: " + ec.message());
-  if (names.empty() && fs::is_directory(dir / "database", ec) && fs::is_directory(dir / "queries", ec))
+  const bool in_subfolders = std::ranges::all_of(names, [](const std::string& n) { return n.find('/') != n.npos; });
+  if (in_subfolders && fs::is_directory(dir / "database", ec) && fs::is_directory(dir / "queries", ec))
     throw Error(fmt::format("{}: a VPR dataset's root (database/ and queries/, no images): pass {} to map build and "
                             "{} to localize and eval",
                             dir.string(), (dir / "database").string(), (dir / "queries").string()));
@@ -291,13 +321,15 @@ std::vector<std::string> list_images(const fs::path& dir) {
 
 constexpr std::string_view kVprNameForm = "@utm_east@utm_north@...@.jpg";
 
-bool is_vpr_name(std::string_view name) { return name.starts_with('@'); }
+// By its file name: the folders above it may be named anything.
+bool is_vpr_name(std::string_view name) { return fs::path(name).filename().string().starts_with('@'); }
 
-// A VPR-datasets image at (east, north, 0) with the identity rotation; its name is
+// A VPR-datasets image at (east, north, 0) with the identity rotation; its file name is
 // @utm_east@utm_north@... and the fields after north are not needed.
 Frame vpr_frame(const fs::path& dir, const std::string& name) {
   const fs::path image = dir / name;
-  std::string_view rest = std::string_view(name).substr(1);
+  const std::string file_name = image.filename().string();
+  std::string_view rest = std::string_view(file_name).substr(1);
   std::array<double, 2> position{};
   for (std::size_t k = 0; k < position.size(); ++k) {
     const std::string_view axis = k == 0 ? "utm_east" : "utm_north";
@@ -339,12 +371,17 @@ Sequence read_sequence(const fs::path& dir, const SequenceOptions& options) {
   } else if (fs::exists(dir / kTumImagesFile, ec)) {
     sequence.layout = SequenceLayout::TumRgbd;
     sequence.frames = read_tum(dir, options);
-  } else if (const std::vector<std::string> names = list_images(dir); std::ranges::any_of(names, is_vpr_name)) {
+  } else if (const std::vector<std::string> names = list_images(dir, options); std::ranges::any_of(names, is_vpr_name)) {
     sequence.layout = SequenceLayout::VprDatasets;
     sequence.frames = read_vpr_folder(dir, names);
   } else {
     sequence.layout = SequenceLayout::ImageFolder;
     for (const std::string& name : names) sequence.frames.push_back({name, dir / name, std::nullopt, std::nullopt});
+  }
+  if (sequence.layout == SequenceLayout::ImageFolder || sequence.layout == SequenceLayout::VprDatasets) {
+    std::set<fs::path> folders;
+    for (const Frame& frame : sequence.frames) folders.insert(fs::path(frame.name).parent_path());
+    sequence.image_folders = static_cast<int>(folders.size());
   }
   if (options.require_poses && !sequence.has_poses())
     throw Error(dir.string() + ": no poses (poses.csv with tx..qw columns or TUM groundtruth.txt); eval needs them");
