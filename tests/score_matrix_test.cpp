@@ -138,7 +138,8 @@ TEST(ScoreMatrixNpyTest, RejectsWrongShapes) {
   EXPECT_EQ(error_for_shape("(2, 4)", 8), file + ": shape (2, 4), expected (2, 3): queries × references");
   EXPECT_EQ(error_for_shape("(3, 2)", 6),
             file + ": shape (3, 2), expected (2, 3): queries × references (the array is transposed)");
-  EXPECT_EQ(error_for_shape("(6,)", 6), file + ": shape (6,), expected (2, 3): queries × references");
+  EXPECT_EQ(error_for_shape("(6,)", 6), file + ": shape (6,), expected (2, 3): queries × references (a 1-D array of "
+                                               "listed pairs needs their pairs file)");
   EXPECT_EQ(error_for_shape("(1, 2, 3)", 6), file + ": shape (1, 2, 3), expected (2, 3): queries × references");
 }
 
