@@ -77,7 +77,7 @@ void read_scores(const fs::path& file, const fs::path& pairs = {}) {
   const std::vector<std::string> queries = {"q0", "q1"}, references = {"r0", "r1", "r2"};
   score_matrix_queries(file, pairs);
   // Lower first: it accepts negative scores, which the others refuse.
-  for (const ScoreMatrixOptions options : {ScoreMatrixOptions{.lower_is_better = true, .pairs = pairs},
+  for (const ScoreMatrixOptions& options : {ScoreMatrixOptions{.lower_is_better = true, .pairs = pairs},
                                            ScoreMatrixOptions{.pairs = pairs},
                                            ScoreMatrixOptions{.are_distances = true, .pairs = pairs}}) {
     const ScoreMatrix m = read_score_matrix(file, queries, references, options);
