@@ -32,6 +32,8 @@ find_package(SQLite3 REQUIRED)
 find_package(OpenSSL REQUIRED COMPONENTS Crypto)
 pkg_check_modules(PCRE2 REQUIRED IMPORTED_TARGET libpcre2-8)
 pkg_check_modules(HTTPLIB REQUIRED IMPORTED_TARGET cpp-httplib)
+# PyTorch checkpoints (Patch-NetVLAD's .pth.tar) are zip archives.
+pkg_check_modules(LIBZIP REQUIRED IMPORTED_TARGET libzip)
 find_package(tomlplusplus REQUIRED)
 # ORB keypoints, descriptor matching and RANSAC for the local-feature score.
 find_package(OpenCV 4 REQUIRED COMPONENTS core imgproc features2d calib3d)
@@ -57,7 +59,7 @@ configure_file(cmake/version.hpp.in ${CMAKE_BINARY_DIR}/include/fmloc/version.hp
 # The library: layers from io up to api (README, "Architecture").
 set(FMLOC_SOURCES
   src/io/cpu_features.cpp src/io/csv.cpp src/io/data_files.cpp src/io/file_io.cpp src/io/http.cpp src/io/json.cpp src/io/log.cpp
-  src/io/huge_page_arena.cpp src/io/mapped_file.cpp src/io/npy.cpp src/io/safetensors.cpp src/io/sha256.cpp src/io/text.cpp src/io/url.cpp
+  src/io/huge_page_arena.cpp src/io/mapped_file.cpp src/io/npy.cpp src/io/safetensors.cpp src/io/sha256.cpp src/io/text.cpp src/io/torch_checkpoint.cpp src/io/url.cpp
   src/image/decode.cpp src/image/image_input.cpp src/image/preprocess.cpp src/image/resize.cpp
   src/clip/attention_kernel.cpp src/clip/clip_model.cpp src/clip/clip_weights.cpp src/clip/linear.cpp src/clip/model_config.cpp
   src/clip/embedding_file.cpp src/clip/model_files.cpp src/clip/precision_names.cpp src/clip/profile.cpp src/clip/tokenizer.cpp src/clip/transformer.cpp src/clip/unicode_tables.cpp
@@ -96,7 +98,7 @@ target_include_directories(fmloc PUBLIC $<BUILD_INTERFACE:${CMAKE_SOURCE_DIR}/in
 # Everything private: a consumer of the installed package needs no other package.
 target_link_libraries(fmloc
   PRIVATE OpenMP::OpenMP_CXX DNNL::dnnl JPEG::JPEG PNG::PNG ZLIB::ZLIB PkgConfig::PCRE2
-          nlohmann_json::nlohmann_json fmt::fmt SQLite::SQLite3 OpenSSL::Crypto PkgConfig::HTTPLIB
+          nlohmann_json::nlohmann_json fmt::fmt SQLite::SQLite3 OpenSSL::Crypto PkgConfig::HTTPLIB PkgConfig::LIBZIP
           opencv_core opencv_imgproc opencv_features2d opencv_calib3d)
 target_precompile_headers(fmloc PRIVATE <nlohmann/json.hpp> <filesystem> <string> <vector> <span>)
 # On the one file that uses them, so that installing elsewhere recompiles that file alone.

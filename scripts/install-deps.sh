@@ -18,6 +18,7 @@ packages=(
   libssl-dev                  # SHA-256 of images and model files (OpenSSL's libcrypto)
   libcpp-httplib-dev          # language-model, embedding and Hugging Face hub servers over HTTP(S)
   libtomlplusplus-dev         # --config files
+  libzip-dev                  # PyTorch checkpoints (zip archives): Patch-NetVLAD's models
   libopencv-dev               # ORB features, matching and RANSAC (the local-feature score)
   chromium                    # the tests open fmloc report's page in headless Chromium
   libgtest-dev libgmock-dev libbenchmark-dev

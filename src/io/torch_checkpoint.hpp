@@ -21,12 +21,21 @@ struct CheckpointTensor {
   std::vector<float> values;
 };
 
+// Caps on what a checkpoint may make fmloc read and build (the fuzz target sets small ones).
+struct TorchCheckpointLimits {
+  std::uint64_t max_entries = 1 << 16;                      // zip entries
+  std::uint64_t max_pickle_bytes = std::uint64_t{64} << 20;  // data.pkl
+  std::uint64_t max_objects = 1 << 20;  // objects the unpickler makes, and the items of its containers
+  std::uint64_t max_tensors = 1 << 16;  // state_dict entries
+  std::uint64_t max_tensor_bytes = std::uint64_t{16} << 30;  // the state_dict's storages together
+};
+
 class TorchCheckpoint {
  public:
   // Throws fmloc::Error naming the file: not a zip (the pre-1.6 format gets how to re-save it), an
   // opcode or global outside the allowed set, a tensor that is not float32 or exceeds its storage,
   // sizes past the caps.
-  explicit TorchCheckpoint(const std::filesystem::path& file);
+  explicit TorchCheckpoint(const std::filesystem::path& file, const TorchCheckpointLimits& limits = {});
 
   // The tensors of the top-level "state_dict" (or of the top-level dict itself when it is one), in
   // the file's order.
