@@ -59,7 +59,7 @@ configure_file(cmake/version.hpp.in ${CMAKE_BINARY_DIR}/include/fmloc/version.hp
 # The library: layers from io up to api (README, "Architecture").
 set(FMLOC_SOURCES
   src/io/cpu_features.cpp src/io/csv.cpp src/io/data_files.cpp src/io/file_io.cpp src/io/http.cpp src/io/json.cpp src/io/log.cpp
-  src/io/huge_page_arena.cpp src/io/mapped_file.cpp src/io/npy.cpp src/io/safetensors.cpp src/io/sha256.cpp src/io/text.cpp src/io/torch_checkpoint.cpp src/io/url.cpp
+  src/io/huge_page_arena.cpp src/io/ini.cpp src/io/mapped_file.cpp src/io/npy.cpp src/io/safetensors.cpp src/io/sha256.cpp src/io/text.cpp src/io/torch_checkpoint.cpp src/io/url.cpp
   src/image/decode.cpp src/image/image_input.cpp src/image/preprocess.cpp src/image/resize.cpp
   src/clip/attention_kernel.cpp src/clip/clip_model.cpp src/clip/clip_weights.cpp src/clip/linear.cpp src/clip/model_config.cpp
   src/clip/embedding_file.cpp src/clip/model_files.cpp src/clip/precision_names.cpp src/clip/profile.cpp src/clip/tokenizer.cpp src/clip/transformer.cpp src/clip/unicode_tables.cpp
@@ -78,6 +78,7 @@ set(FMLOC_SOURCES
   src/localize/method_rankings.cpp src/localize/results_file.cpp
   src/filter/sequence_filter.cpp src/filter/transitions.cpp
   src/align/align_pairs.cpp src/align/relative_pose.cpp src/align/rotations.cpp src/align/trajectory_alignment.cpp
+  src/patchnetvlad/config.cpp
   src/landmarks/landmark_study.cpp
   src/eval/evaluation.cpp src/eval/evaluation_text.cpp src/eval/results_evaluation.cpp
   src/report/html_report.cpp src/report/thumbnail.cpp

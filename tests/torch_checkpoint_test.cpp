@@ -127,7 +127,7 @@ TEST(TorchCheckpoint, LoadsThePatchNetVladCheckpoint) {
 // recalls and best_score as numpy float64 scalars, not_improved, the optimizer's state and parallel
 // are all accepted as data; a parameter, a transposed view and a storage offset come out in C order.
 TEST(TorchCheckpoint, LoadsATrainPyCheckpoint) {
-  const TorchCheckpoint checkpoint(fs::path(FMLOC_TESTS_DATA_DIR) / "torch_checkpoint/train_kind.pth.tar");
+  const TorchCheckpoint checkpoint(test::repo_data_dir().parent_path() / "tests/data/torch_checkpoint/train_kind.pth.tar");
   ASSERT_EQ(checkpoint.tensors().size(), 4u);
   EXPECT_EQ(checkpoint.integer("epoch"), 3);
   EXPECT_EQ(checkpoint.integer("not_improved"), 2);
@@ -200,7 +200,18 @@ TEST(TorchCheckpoint, RefusesBrokenTensorsAndInputsPastTheCaps) {
   expect_refused(good, "more than 10 objects", {.max_objects = 10});
   expect_refused(good, "more than the 64 bytes fmloc reads", {.max_pickle_bytes = 64});
   expect_refused(good, "3 zip entries, more than the 2", {.max_entries = 2});
-  expect_refused(good, "tensors of more than 4 bytes in all", {.max_tensor_bytes = 4});
+  expect_refused(good, "a storage of 2 values, more than the 4 bytes of tensors", {.max_tensor_bytes = 4});
+  // Two tensors: {'state_dict': {'a': storage 0, 'b': storage KEY of numel values}}.
+  const auto two = [&](const std::string& key, int numel) {
+    const std::string pickle = "\x80\x02}(" + str("state_dict") + kOrderedDict + "(" + str("a") +
+                               tensor("0", 2, 0, {2}, {1}) + str("b") + tensor(key, numel, 0, {1}, {1}) + "uu.";
+    return write_checkpoint(dir, pickle, {{"0", floats({1, 2})}, {"1", floats({3, 4})}});
+  };
+  expect_refused(two("1", 2), "tensors of more than 12 bytes in all", {.max_tensor_bytes = 12});
+  expect_refused(two("0", 4), "tensor 'b': its storage 0 is declared with 4 values and with 2");
+  const TorchCheckpoint shared(two("0", 2));  // two tensors over one storage
+  EXPECT_EQ(shared.tensor("a").values, (std::vector<float>{1, 2}));
+  EXPECT_EQ(shared.tensor("b").values, (std::vector<float>{1}));
   expect_refused(write_checkpoint(dir, state_dict("w", tensor("0", 2, 0, {2}, {1})), {{"0", floats({1, 2})}}),
                  "1 tensors, more than the 0", {.max_tensors = 0});
 }

@@ -27,6 +27,7 @@ struct PatchNetVladConfig {
 
   int candidates() const;  // the largest of recall_ns: how many NetVLAD candidates are reranked
   void check() const;      // throws fmloc::Error for sizes that disagree or are out of range
+  bool operator==(const PatchNetVladConfig&) const = default;
 };
 
 // The official performance.ini, speed.ini and storage.ini.

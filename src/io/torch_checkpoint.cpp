@@ -627,6 +627,9 @@ TorchCheckpoint::TorchCheckpoint(const std::filesystem::path& file, const TorchC
     if (numel > 0 && static_cast<std::uint64_t>(t.number) + extent > static_cast<std::uint64_t>(s.number))
       throw Error(fmt::format("{}: {} at offset {} with strides {} needs more than the {} values of its storage", what,
                               shape_string(t.shape), t.number, shape_string(t.stride), s.number));
+    if (static_cast<std::uint64_t>(s.number) > limits.max_tensor_bytes / 4)
+      throw Error(fmt::format("{}: a storage of {} values, more than the {} of tensors fmloc reads", what, s.number,
+                              byte_count_text(limits.max_tensor_bytes)));
     auto found = storages.find(s.key);
     if (found == storages.end()) {
       const std::int64_t index = zip.find(prefix + "data/" + s.key);
@@ -641,6 +644,9 @@ TorchCheckpoint::TorchCheckpoint(const std::filesystem::path& file, const TorchC
     }
     CheckpointTensor tensor{name, t.shape, {}};
     std::vector<float>& storage = found->second;
+    if (storage.size() != static_cast<std::uint64_t>(s.number))  // the same key under two sizes
+      throw Error(fmt::format("{}: its storage {} is declared with {} values and with {}", what, printable(s.key),
+                              s.number, storage.size()));
     bool in_order = t.number == 0 && numel == storage.size();
     for (std::size_t d = t.shape.size(), step = 1; d-- > 0; step *= static_cast<std::size_t>(t.shape[d]))
       in_order = in_order && (t.shape[d] == 1 || static_cast<std::size_t>(t.stride[d]) == step);
