@@ -78,7 +78,7 @@ set(FMLOC_SOURCES
   src/localize/method_rankings.cpp src/localize/results_file.cpp
   src/filter/sequence_filter.cpp src/filter/transitions.cpp
   src/align/align_pairs.cpp src/align/relative_pose.cpp src/align/rotations.cpp src/align/trajectory_alignment.cpp
-  src/patchnetvlad/config.cpp
+  src/patchnetvlad/config.cpp src/patchnetvlad/image_list.cpp
   src/landmarks/landmark_study.cpp
   src/eval/evaluation.cpp src/eval/evaluation_text.cpp src/eval/results_evaluation.cpp
   src/report/html_report.cpp src/report/thumbnail.cpp
