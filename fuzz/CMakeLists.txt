@@ -29,13 +29,14 @@ find_package(nlohmann_json 3 REQUIRED)
 find_package(fmt REQUIRED)
 find_package(SQLite3 REQUIRED)
 pkg_check_modules(PCRE2 REQUIRED IMPORTED_TARGET libpcre2-8)
+pkg_check_modules(LIBZIP REQUIRED IMPORTED_TARGET libzip)
 find_package(OpenCV 4 REQUIRED COMPONENTS core imgproc features2d calib3d)
 
 # The parsing sources and the few they call, instrumented for coverage; a target links only the
 # objects it uses.
 add_library(fmloc_parsers STATIC
-  ${FMLOC_ROOT}/src/io/cpu_features.cpp ${FMLOC_ROOT}/src/io/csv.cpp ${FMLOC_ROOT}/src/io/file_io.cpp ${FMLOC_ROOT}/src/io/json.cpp
-  ${FMLOC_ROOT}/src/io/mapped_file.cpp ${FMLOC_ROOT}/src/io/safetensors.cpp ${FMLOC_ROOT}/src/io/text.cpp
+  ${FMLOC_ROOT}/src/io/cpu_features.cpp ${FMLOC_ROOT}/src/io/csv.cpp ${FMLOC_ROOT}/src/io/file_io.cpp ${FMLOC_ROOT}/src/io/ini.cpp ${FMLOC_ROOT}/src/io/json.cpp
+  ${FMLOC_ROOT}/src/io/mapped_file.cpp ${FMLOC_ROOT}/src/io/safetensors.cpp ${FMLOC_ROOT}/src/io/text.cpp ${FMLOC_ROOT}/src/io/torch_checkpoint.cpp
   ${FMLOC_ROOT}/src/io/url.cpp
   ${FMLOC_ROOT}/src/image/decode.cpp ${FMLOC_ROOT}/src/image/image_input.cpp ${FMLOC_ROOT}/src/image/preprocess.cpp
   ${FMLOC_ROOT}/src/image/resize.cpp
@@ -47,21 +48,22 @@ add_library(fmloc_parsers STATIC
   ${FMLOC_ROOT}/src/match/score_matrix.cpp
   ${FMLOC_ROOT}/src/llm/openai_answers.cpp ${FMLOC_ROOT}/src/llm/room_answers.cpp
   ${FMLOC_ROOT}/src/map/map_store.cpp ${FMLOC_ROOT}/src/map/sqlite.cpp
-  ${FMLOC_ROOT}/src/hub/hub_names.cpp
+  ${FMLOC_ROOT}/src/hub/hub_names.cpp ${FMLOC_ROOT}/src/patchnetvlad/config.cpp
   ${FMLOC_ROOT}/src/localize/results_file.cpp)
 target_include_directories(fmloc_parsers PUBLIC ${FMLOC_ROOT}/include ${FMLOC_ROOT}/src)
 target_link_libraries(fmloc_parsers
   PUBLIC nlohmann_json::nlohmann_json fmt::fmt
-  PRIVATE JPEG::JPEG PNG::PNG ZLIB::ZLIB PkgConfig::PCRE2 SQLite::SQLite3
+  PRIVATE JPEG::JPEG PNG::PNG ZLIB::ZLIB PkgConfig::PCRE2 PkgConfig::LIBZIP SQLite::SQLite3
           opencv_core opencv_imgproc opencv_features2d opencv_calib3d)
 
 # One target per kind of input (fuzz/README.md); seeds in corpus/<target>/.
 set(FMLOC_FUZZ_TARGETS image_decode safetensors model_config tokenizer tables local_features llm_answers
-    hub_names map_store landmark_file image_view align_pairs printable)
+    hub_names map_store landmark_file image_view align_pairs printable torch_checkpoint ini)
 foreach(target IN LISTS FMLOC_FUZZ_TARGETS)
   add_executable(fuzz_${target} ${target}_fuzz.cpp)
   target_link_libraries(fuzz_${target} PRIVATE fmloc_parsers)
 endforeach()
 target_link_libraries(fuzz_tokenizer PRIVATE ZLIB::ZLIB)
+target_link_libraries(fuzz_torch_checkpoint PRIVATE PkgConfig::LIBZIP)  # it writes the archives it reads
 # The tokenizer target encodes with CLIP's own vocabulary, as fmloc ships it.
 target_compile_definitions(fuzz_tokenizer PRIVATE FMLOC_FUZZ_BPE_FILE="${FMLOC_ROOT}/data/bpe_simple_vocab_16e6.txt.gz")
