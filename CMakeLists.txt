@@ -63,6 +63,7 @@ set(FMLOC_SOURCES
   src/clip/embedding_file.cpp src/clip/model_files.cpp src/clip/precision_names.cpp src/clip/profile.cpp src/clip/tokenizer.cpp src/clip/transformer.cpp src/clip/unicode_tables.cpp
   src/sequence/sequence.cpp
   src/features/local_features.cpp
+  src/patchnetvlad/preprocess.cpp
   src/descriptor/clip_scene_encoder.cpp src/descriptor/describer.cpp src/descriptor/descriptor.cpp
   src/descriptor/label_list.cpp src/descriptor/landmark_file.cpp src/descriptor/room_proposer.cpp src/descriptor/scene_encoder.cpp
   src/descriptor/scene_encoders.cpp

@@ -12,6 +12,7 @@ add_executable(fmloc_tests
   cli_escapes_test.cpp cli_filter_test.cpp sequence_filter_test.cpp sequence_test.cpp synthetic_filter_test.cpp similarity_test.cpp
   simulated_scene_encoder_test.cpp synthetic_claims_test.cpp
   synthetic_world_test.cpp tokenizer_test.cpp vector_math_test.cpp
+  patchnetvlad_extract_test.cpp
   test_support.cpp openai_test_server.cpp hub_test_server.cpp)
 target_include_directories(fmloc_tests PRIVATE ${CMAKE_SOURCE_DIR}/src ${CMAKE_CURRENT_SOURCE_DIR})
 # The image tests write PNG and JPEG files with libpng and libjpeg themselves, the local-feature

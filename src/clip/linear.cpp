@@ -185,12 +185,6 @@ void gemm_nn(int m, int n, int k, const float* a, int lda, const float* b, int l
     throw Error("oneDNN sgemm failed");
 }
 
-void set_compute_threads(int threads) {
-  // OpenMP's own default, read before fmloc first changes it: every core, or OMP_NUM_THREADS.
-  static const int default_threads = std::max(1, omp_get_max_threads());
-  omp_set_num_threads(threads > 0 ? threads : default_threads);
-}
-
 std::string kernel_isa() {
   switch (dnnl::get_effective_cpu_isa()) {
     case dnnl::cpu_isa::avx512_core_amx: return "avx512_core_amx";

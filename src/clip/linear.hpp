@@ -54,8 +54,6 @@ class LinearKernel {
 void gemm_nt(int m, int n, int k, float alpha, const float* a, int lda, const float* b, int ldb, float* c, int ldc);
 void gemm_nn(int m, int n, int k, const float* a, int lda, const float* b, int ldb, float* c, int ldc);
 
-// The thread count for oneDNN and our OpenMP loops; 0 means all cores (or OMP_NUM_THREADS when set).
-void set_compute_threads(int threads);
 // The instruction set oneDNN's kernels use on this CPU ("avx512_core", "avx2", ...).
 std::string kernel_isa();
 // Why oneDNN cannot run bf16 kernels with instruction set `isa` (a kernel_isa() name), "" when it can.

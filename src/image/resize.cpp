@@ -42,7 +42,7 @@ Image blank_like(const Image& in, int width, int height) {
 }
 
 // Pillow's bicubic kernel (a = -0.5), with its operation order.
-double bicubic(double x) {
+double bicubic_kernel(double x) {
   constexpr double a = -0.5;
   if (x < 0.0) x = -x;
   if (x < 1.0) return ((a + 2.0) * x - (a + 3.0)) * x * x + 1;
@@ -50,7 +50,24 @@ double bicubic(double x) {
   return 0.0;
 }
 
-// One bicubic pass along an axis, for output indices [first, first + count): output k reads source
+// Pillow's bilinear (triangle) kernel.
+double bilinear_kernel(double x) {
+  if (x < 0.0) x = -x;
+  if (x < 1.0) return 1.0 - x;
+  return 0.0;
+}
+
+// Pillow's filters: the kernel and its support at scale 1.
+struct Filter {
+  double (*kernel)(double);
+  double support;
+};
+
+Filter filter_of(ResampleFilter filter) {
+  return filter == ResampleFilter::Bilinear ? Filter{bilinear_kernel, 1.0} : Filter{bicubic_kernel, 2.0};
+}
+
+// One pass along an axis, for output indices [first, first + count): output k reads source
 // samples [start[k], start[k] + taps) with weights[k * taps + j], in 2^22 fixed point. The weights
 // are Pillow's (precompute_coeffs + normalize_coeffs_8bpc); the window is padded with zero weights
 // to a whole number of vectors where the source is long enough.
@@ -60,10 +77,10 @@ struct Pass {
   std::vector<std::int32_t> weights;
 };
 
-Pass bicubic_pass(int in_size, int out_size, int first, int count) {
+Pass filter_pass(const Filter& filter, int in_size, int out_size, int first, int count) {
   const double scale = static_cast<double>(in_size) / out_size;
   const double filterscale = std::max(scale, 1.0);  // antialias: widen the kernel when shrinking
-  const double support = 2.0 * filterscale;
+  const double support = filter.support * filterscale;
   const double inv_filterscale = 1.0 / filterscale;
 
   std::vector<int> lo(count), hi(count);
@@ -85,7 +102,7 @@ Pass bicubic_pass(int in_size, int out_size, int first, int count) {
     const int n = hi[k] - lo[k];
     double sum = 0.0;
     for (int j = 0; j < n; ++j) {
-      w[j] = bicubic((j + lo[k] - center + 0.5) * inv_filterscale);
+      w[j] = filter.kernel((j + lo[k] - center + 0.5) * inv_filterscale);
       sum += w[j];
     }
     pass.start[k] = std::min(lo[k], in_size - pass.taps);
@@ -196,7 +213,7 @@ RowAccumulator row_accumulator() {
 // each rounding to bytes. The horizontally resampled rows stream through a ring of `taps` rows: the
 // vertical windows only move down, so each source row is resampled once, when a window first
 // reaches it, and rows no window reads are skipped.
-Image resize_bicubic(const Image& in, int width, int height, const Region& r) {
+Image resize_filtered(const Image& in, int width, int height, const Region& r, const Filter& filter) {
   const int channels = in.channels();
   Image out = blank_like(in, r.width, r.height);
   const std::size_t in_stride = std::size_t(in.width) * channels;
@@ -207,7 +224,7 @@ Image resize_bicubic(const Image& in, int width, int height, const Region& r) {
   RowResampler resample_row = nullptr;
   std::vector<std::int32_t> planes;
   if (horizontal) {
-    columns = bicubic_pass(in.width, width, r.left, r.width);
+    columns = filter_pass(filter, in.width, width, r.left, r.width);
     resample_row = row_resampler(channels);
     planes.resize(in_stride);
   }
@@ -219,7 +236,7 @@ Image resize_bicubic(const Image& in, int width, int height, const Region& r) {
     return out;
   }
 
-  const Pass rows = bicubic_pass(in.height, height, r.top, r.height);
+  const Pass rows = filter_pass(filter, in.height, height, r.top, r.height);
   std::vector<std::uint8_t> ring(horizontal ? rows.taps * row_bytes : 0);
   // Row y of the vertical pass's input: from the ring, or the source itself when the width stays.
   const auto ring_row = [&](int y) { return &ring[std::size_t(y % rows.taps) * row_bytes]; };
@@ -313,7 +330,7 @@ ImageSize shorter_side_size(int width, int height, int size) {
   return {longer(height, width), size};
 }
 
-Image resize_region(const Image& in, int width, int height, const Region& region) {
+Image resize_region(const Image& in, int width, int height, const Region& region, ResampleFilter filter) {
   check_image(in);
   if (width <= 0 || height <= 0 || region.left < 0 || region.top < 0 || region.width <= 0 ||
       region.height <= 0 || region.left + region.width > width ||
@@ -321,16 +338,16 @@ Image resize_region(const Image& in, int width, int height, const Region& region
     throw std::invalid_argument("resize: the region must lie inside the output size");
   if (width == in.width && height == in.height) return crop(in, region);
   if (in.mode == ColorMode::P) return resize_nearest(in, width, height, region);
-  if (!has_alpha(in.mode)) return resize_bicubic(in, width, height, region);
+  if (!has_alpha(in.mode)) return resize_filtered(in, width, height, region, filter_of(filter));
   Image premultiplied = in;
   map_colour(premultiplied, premultiply);
-  Image out = resize_bicubic(premultiplied, width, height, region);
+  Image out = resize_filtered(premultiplied, width, height, region, filter_of(filter));
   map_colour(out, unpremultiply);
   return out;
 }
 
-Image resize(const Image& in, int width, int height) {
-  return resize_region(in, width, height, {0, 0, width, height});
+Image resize(const Image& in, int width, int height, ResampleFilter filter) {
+  return resize_region(in, width, height, {0, 0, width, height}, filter);
 }
 
 Image resize_shorter_side(const Image& in, int size) {

@@ -5,6 +5,7 @@
 // images of different sizes, candidate sets of different lengths, server answers), and none starts
 // after one has failed; every lower iteration has started by then, so the error rethrown is the
 // one a serial loop would meet first, whatever the threads' timing.
+#include <algorithm>
 #include <atomic>
 #include <exception>
 #include <mutex>
@@ -12,6 +13,13 @@
 #include <omp.h>
 
 namespace fmloc {
+
+// The thread count for oneDNN and our OpenMP loops; 0 means all cores (or OMP_NUM_THREADS when set).
+inline void set_compute_threads(int threads) {
+  // OpenMP's own default, read before fmloc first changes it: every core, or OMP_NUM_THREADS.
+  static const int default_threads = std::max(1, omp_get_max_threads());
+  omp_set_num_threads(threads > 0 ? threads : default_threads);
+}
 
 // Runs task(0) ... task(count - 1) on up to max_threads threads (0: OpenMP's default, all cores;
 // more than the cores for work that waits, such as requests to a server).
