@@ -65,7 +65,6 @@ set(FMLOC_SOURCES
   src/clip/embedding_file.cpp src/clip/model_files.cpp src/clip/precision_names.cpp src/clip/profile.cpp src/clip/tokenizer.cpp src/clip/transformer.cpp src/clip/unicode_tables.cpp
   src/sequence/sequence.cpp
   src/features/local_features.cpp
-  src/patchnetvlad/preprocess.cpp
   src/descriptor/clip_scene_encoder.cpp src/descriptor/describer.cpp src/descriptor/descriptor.cpp
   src/descriptor/label_list.cpp src/descriptor/landmark_file.cpp src/descriptor/room_proposer.cpp src/descriptor/scene_encoder.cpp
   src/descriptor/scene_encoders.cpp
@@ -79,7 +78,8 @@ set(FMLOC_SOURCES
   src/localize/method_rankings.cpp src/localize/results_file.cpp
   src/filter/sequence_filter.cpp src/filter/transitions.cpp
   src/align/align_pairs.cpp src/align/relative_pose.cpp src/align/rotations.cpp src/align/trajectory_alignment.cpp
-  src/patchnetvlad/config.cpp src/patchnetvlad/image_list.cpp
+  src/patchnetvlad/config.cpp src/patchnetvlad/extract.cpp src/patchnetvlad/image_list.cpp src/patchnetvlad/network.cpp
+  src/patchnetvlad/preprocess.cpp
   src/landmarks/landmark_study.cpp
   src/eval/evaluation.cpp src/eval/evaluation_text.cpp src/eval/results_evaluation.cpp
   src/report/html_report.cpp src/report/thumbnail.cpp
@@ -117,7 +117,7 @@ target_link_libraries(fmloc_sim PUBLIC fmloc PRIVATE nlohmann_json::nlohmann_jso
 
 add_executable(fmloc_cli
   src/cli/main.cpp src/cli/args.cpp src/cli/commands.cpp src/cli/progress.cpp src/cli/command_options.cpp
-  src/cli/align_command.cpp src/cli/bench_command.cpp src/cli/bench_localize.cpp src/cli/demo_command.cpp src/cli/embed_command.cpp
+  src/cli/align_command.cpp src/cli/bench_command.cpp src/cli/bench_localize.cpp src/cli/demo_command.cpp src/cli/embed_command.cpp src/cli/patchnetvlad_extract_command.cpp
   src/cli/eval_command.cpp src/cli/labels_command.cpp src/cli/landmarks_command.cpp src/cli/localize_command.cpp
   src/cli/map_command.cpp src/cli/models_command.cpp
   src/cli/report_command.cpp src/cli/tokenize_command.cpp)

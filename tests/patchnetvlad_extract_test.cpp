@@ -7,14 +7,18 @@
 #include <algorithm>
 #include <cmath>
 #include <cstring>
+#include <map>
 #include <string>
 #include <vector>
 
 #include "fmloc/log.hpp"
+#include "fmloc/patchnetvlad.hpp"
 #include "image/decode.hpp"
 #include "image/preprocess.hpp"
 #include "image/resize.hpp"
 #include "io/npy.hpp"
+#include "io/torch_checkpoint.hpp"
+#include "patchnetvlad/network.hpp"
 #include "patchnetvlad/preprocess.hpp"
 #include "test_support.hpp"
 
@@ -110,6 +114,135 @@ TEST(PatchNetVladPreprocess, NormalizesChannelsFirst) {
   EXPECT_EQ(input.chw[1], (10.0f / 255.0f - 0.485f) / 0.229f);
   EXPECT_EQ(input.chw[2], (128.0f / 255.0f - 0.456f) / 0.224f);
   EXPECT_EQ(input.chw[5], (30.0f / 255.0f - 0.406f) / 0.225f);
+}
+
+// ---- The network and feature_extract.py's files ----------------------------------------------
+
+const std::filesystem::path& checkpoint() {
+  static const std::filesystem::path path = data() / "models/pnv_random_k16_WPCA128.pth.tar";
+  return path;
+}
+
+PatchNetVladConfig config(const std::string& name) { return read_patchnetvlad_config(data() / "configs" / (name + ".ini")); }
+
+std::string size_name(const PatchNetVladConfig& c) { return fmt::format("{}x{}", c.resize_width, c.resize_height); }
+
+// Every image's features, extracted once per input size and shared by the tests: storage's 640x480
+// with patch size 5 is performance's network and one of its patch sizes (2, 5, 8), so the
+// performance run serves both.
+const std::map<std::string, PatchNetVladFeatures>& features(const std::string& config_name) {
+  static std::map<std::string, std::map<std::string, PatchNetVladFeatures>> cache;
+  const std::string run = config_name == "storage" ? "performance" : config_name;
+  auto [it, fresh] = cache.try_emplace(run);
+  if (fresh) {
+    const PatchNetVladExtractor extractor(checkpoint(), config(run));
+    for (const std::string& name : kImages) it->second[name] = extractor.extract(ImageInput(image_file(name)));
+  }
+  return it->second;
+}
+
+// The patch features of `patch_size` among the run's patch sizes.
+const std::vector<float>& patches(const std::string& config_name, const std::string& image, int patch_size) {
+  const std::vector<int> sizes = config(config_name == "storage" ? "performance" : config_name).patch_sizes;
+  const auto at = std::ranges::find(sizes, patch_size);
+  if (at == sizes.end()) throw std::runtime_error("no patch size " + std::to_string(patch_size));
+  return features(config_name).at(image).patches.at(std::size_t(at - sizes.begin()));
+}
+
+const char* const kLists[] = {"index", "query"};
+std::vector<std::string> list_images(const std::string& list) {
+  const auto begin = list == "index" ? std::begin(kImages) : std::begin(kImages) + 4;
+  return {begin, list == "index" ? std::begin(kImages) + 4 : std::end(kImages)};
+}
+
+class PatchNetVladCase : public testing::TestWithParam<std::string> {};
+
+TEST_P(PatchNetVladCase, GlobalFeaturesMatchTheOfficialCode) {
+  const PatchNetVladConfig c = config(GetParam());
+  for (const std::string list : kLists) {
+    std::vector<float> rows;
+    for (const std::string& name : list_images(list)) {
+      const std::vector<float>& g = features(GetParam()).at(name).global;
+      ASSERT_EQ(g.size(), std::size_t(c.num_pcs));
+      rows.insert(rows.end(), g.begin(), g.end());
+    }
+    EXPECT_TRUE(close_to(rows.data(), rows.size(), reference() / GetParam() / list / "globalfeats.npy", 1e-5));
+  }
+}
+
+TEST_P(PatchNetVladCase, PatchFeaturesMatchTheOfficialCode) {
+  for (const std::string list : kLists)
+    for (const std::string& name : list_images(list))
+      for (const int p : config(GetParam()).patch_sizes) {
+        const std::vector<float>& got = patches(GetParam(), name, p);
+        const std::filesystem::path want = reference() / GetParam() / list / fmt::format("patchfeats_psize{}_{}.npy", p, name);
+        EXPECT_TRUE(close_to(got.data(), got.size(), want, 1e-4));
+      }
+}
+
+INSTANTIATE_TEST_SUITE_P(Reference, PatchNetVladCase, testing::Values("performance", "speed", "storage"));
+
+// The steps inside the network on the two images the official run recorded them for: conv5_3, the
+// soft assignment, and the VLADs before WPCA (global, and the first 8 patches of each size).
+TEST(PatchNetVladNetwork, StepsMatchTheOfficialCode) {
+  const PatchNetVladWeights weights = patchnetvlad_weights(TorchCheckpoint(checkpoint()), checkpoint().string());
+  Vgg16Encoder encoder(weights.encoder);
+  for (const std::string case_name : {"performance", "speed"}) {
+    const PatchNetVladConfig c = config(case_name);
+    for (const std::string name : {"tokyo_db", "q_tokyo_crop"}) {
+      const std::filesystem::path debug = reference() / "debug" / size_name(c) / name;
+      PatchNetVladInput input;
+      patchnetvlad_normalize(patchnetvlad_resized(decode_image_file(image_file(name)), c.resize_width, c.resize_height, name),
+                             input);
+      std::vector<float> conv5;
+      encoder.run(input.chw.data(), input.width, input.height, conv5);
+      EXPECT_TRUE(close_to(conv5.data(), conv5.size(), debug.string() + ".conv5_3.npy", 1e-5));
+      const int w = Vgg16Encoder::output_size(input.width), h = Vgg16Encoder::output_size(input.height);
+      const VladOutputs vlad = patchnetvlad_pool(weights, conv5, w, h, c.patch_sizes, c.strides);
+      EXPECT_TRUE(close_to(vlad.soft_assign.data(), vlad.soft_assign.size(), debug.string() + ".soft_assign.npy", 1e-5));
+      EXPECT_TRUE(close_to(vlad.global.data(), vlad.global.size(), debug.string() + ".vlad_global_prepca.npy", 1e-5));
+      for (std::size_t s = 0; s < c.patch_sizes.size(); ++s) {
+        const std::size_t rows = std::size_t(weights.clusters) * weights.dim, count = vlad.local[s].size() / rows;
+        ASSERT_EQ(count, std::size_t(patch_grid(h, c.patch_sizes[s], 1) * patch_grid(w, c.patch_sizes[s], 1)));
+        std::vector<float> first8(rows * 8);
+        for (std::size_t r = 0; r < rows; ++r)
+          std::copy_n(&vlad.local[s][r * count], 8, &first8[r * 8]);
+        EXPECT_TRUE(close_to(first8.data(), first8.size(),
+                             debug.string() + fmt::format(".vlad_local_prepca_psize{}_first8.npy", c.patch_sizes[s]), 1e-4));
+      }
+    }
+  }
+}
+
+// The checkpoint's PCA dimension is the configuration's num_pcs, or the extractor says which differ.
+TEST(PatchNetVladExtract, RefusesACheckpointOfAnotherPcaDimension) {
+  EXPECT_NE(test::error_of([] { PatchNetVladExtractor(checkpoint(), patchnetvlad_preset("performance")); })
+                .find("WPCA.0.weight has 128 outputs, but the configuration's num_pcs is 4096"),
+            std::string::npos);
+}
+
+// The command writes every file feature_extract.py writes, with the same names, shapes and values
+// (the speed case's query list).
+TEST(PatchNetVladExtractCli, WritesTheOfficialFiles) {
+  const test::TempDir tmp;
+  std::string list;
+  for (const std::string& name : list_images("query")) list += image_file(name).string() + "\n";
+  test::write_bytes(tmp / "query.txt", list);
+  const auto r = test::run_cli({"patchnetvlad", "extract", "--checkpoint", checkpoint().string(), "--patchnetvlad-config",
+                                (data() / "configs/speed.ini").string(), "--images", (tmp / "query.txt").string(), "--out",
+                                (tmp / "out").string(), "--threads", "2"});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  const std::filesystem::path want = reference() / "speed/query";
+  std::size_t files = 0;
+  for (const auto& entry : std::filesystem::directory_iterator(want)) {
+    const NpyFile got(tmp / "out" / entry.path().filename());
+    EXPECT_EQ(got.header().shape, NpyFile(entry.path()).header().shape) << entry.path().filename();
+    EXPECT_TRUE(close_to(reinterpret_cast<const float*>(got.data()), got.header().elements(), entry.path(),
+                         entry.path().filename() == "globalfeats.npy" ? 1e-5 : 1e-4));
+    ++files;
+  }
+  EXPECT_EQ(files, 4u);
+  EXPECT_EQ(std::distance(std::filesystem::directory_iterator(tmp / "out"), {}), 4);
 }
 
 }  // namespace

@@ -2,10 +2,15 @@
 // NetVLAD and Patch-NetVLAD (Hausler et al., CVPR 2021) as the official code runs them
 // (github.com/QVPR/Patch-NetVLAD): its checkpoints loaded unchanged, its .ini configurations, its
 // features (feature_extract.py) and its reranking (feature_match.py), exact to its outputs.
+#include <cstdint>
 #include <filesystem>
+#include <memory>
 #include <string>
 #include <string_view>
 #include <vector>
+
+#include "fmloc/image.hpp"
+#include "fmloc/progress.hpp"
 
 namespace fmloc {
 
@@ -42,5 +47,50 @@ PatchNetVladConfig patchnetvlad_config(const std::string& preset_or_file);
 // to the current directory as dataset_file_path takes them. Two images with the same stem (the
 // official code's feature file names) are an error.
 std::vector<std::filesystem::path> patchnetvlad_image_list(const std::filesystem::path& folder_or_list);
+
+// ---- Feature extraction: feature_extract.py ----------------------------------------------------
+
+struct PatchNetVladExtractOptions {
+  int threads = 0;                            // compute threads; 0: all cores
+  std::uint64_t max_image_pixels = 89478485;  // larger images are refused (Pillow's MAX_IMAGE_PIXELS)
+
+  void check() const;  // throws fmloc::Error naming the field (its table's checks)
+};
+
+// One image's features as feature_extract.py computes them, unit-norm vectors of num_pcs floats.
+struct PatchNetVladFeatures {
+  std::vector<float> global;  // [num_pcs]
+  // Per patch size of the configuration, in its order: [num_pcs, patches] row-major (the
+  // patchfeats file's layout); column p is the patch i * wout + j of the conv5_3 grid.
+  std::vector<std::vector<float>> patches;
+};
+
+// A Patch-NetVLAD model (VGG16, PatchNetVLAD pooling, WPCA) loaded from an official checkpoint.
+// Calls from several threads take turns; each runs on options.threads.
+class PatchNetVladExtractor {
+ public:
+  // Throws fmloc::Error naming the file for a checkpoint that is not such a model, or whose PCA
+  // dimension is not config.num_pcs.
+  PatchNetVladExtractor(const std::filesystem::path& checkpoint, const PatchNetVladConfig& config,
+                        const PatchNetVladExtractOptions& options = {});
+  ~PatchNetVladExtractor();
+  PatchNetVladExtractor(PatchNetVladExtractor&&) noexcept;
+  PatchNetVladExtractor& operator=(PatchNetVladExtractor&&) noexcept;
+
+  const PatchNetVladConfig& config() const;
+  // Resized to the configuration's size, as the official loader does. Patch features only for
+  // the "patchnetvlad" pooling; "netvlad" gives the global one alone.
+  PatchNetVladFeatures extract(const ImageInput& image) const;
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
+// Writes into `out` (created if missing) what feature_extract.py writes for these images:
+// globalfeats.npy, float32 [images, num_pcs] in their order, and patchfeats_psize{P}_{stem}.npy,
+// float32 [num_pcs, patches], per image and patch size. Reports each image written as Progress::Step::Describe.
+void write_patchnetvlad_features(const PatchNetVladExtractor& extractor, const std::vector<std::filesystem::path>& images,
+                                 const std::filesystem::path& out, const ProgressCallback& progress = {});
 
 }  // namespace fmloc

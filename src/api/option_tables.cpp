@@ -17,6 +17,7 @@
 #include "fmloc/fmloc.hpp"
 #include "fmloc/hub.hpp"
 #include "fmloc/landmarks.hpp"
+#include "fmloc/patchnetvlad.hpp"
 #include "fmloc/report.hpp"
 
 namespace fmloc {
@@ -298,6 +299,21 @@ auto positive_integers() {
   };
 }
 
+// The rows every engine's options share: --threads and --max-pixels.
+template <class Options>
+OptionRow<Options> threads_row(int Options::*field) {
+  return row("threads", field,
+             {.value = "N", .help = "compute threads", .default_help = "0: all cores", .check = at_least(0, "0 (all cores) or more")});
+}
+template <class Options>
+OptionRow<Options> max_pixels_row(std::uint64_t Options::*field) {
+  return row("max_image_pixels", field,
+             {.flag = "max-pixels",
+              .value = "N",
+              .help = "refuse images with more pixels (decompression bombs; the default is Pillow's limit)",
+              .check = at_least(1)});
+}
+
 const std::string kMapsModel = "where the map's model is now, if it moved (the same model)";
 
 }  // namespace
@@ -311,23 +327,13 @@ const OptionTable<ClipOptions>& option_table() {
       {
           row("layout", &ClipOptions::layout,
               {.value = "NAME", .help = "which weight file of the model folder to load: auto, hf or open_clip"}),
-          row("threads", &ClipOptions::threads,
-              {.value = "N",
-               .help = "compute threads",
-               .default_help = "0: all cores",
-               .check = at_least(0, "0 (all cores) or more")}),
+          threads_row(&ClipOptions::threads),
           row("batch_size", &ClipOptions::batch_size,
               {.value = "N", .help = "images per forward pass", .check = [](const OptionValue& v) -> std::string {
                  const std::int64_t n = std::get<std::int64_t>(v);
                  return n >= 1 && n <= kMaxClipBatch ? "" : fmt::format("must be 1 to {}, not {}", kMaxClipBatch, n);
                }}),
-          row("max_image_pixels", &ClipOptions::max_image_pixels,
-              {.flag = "max-pixels",
-               .value = "N",
-               .help = "refuse images with more pixels (decompression bombs; the default is Pillow's limit)",
-               .check = [](const OptionValue& v) -> std::string {
-                 return std::get<std::int64_t>(v) >= 1 ? "" : "must be at least 1";
-               }}),
+          max_pixels_row(&ClipOptions::max_image_pixels),
           row("precision", &ClipOptions::precision,
               {.value = "P",
                .help = "fp32 or bf16: bf16 stores the dense layers' weights in bfloat16 and runs\n"
@@ -663,6 +669,17 @@ const OptionTable<AlignOptions>& option_table() {
 }
 
 template <>
+const OptionTable<PatchNetVladExtractOptions>& option_table() {
+  static const OptionTable<PatchNetVladExtractOptions> table{
+      "PatchNetVladExtractOptions",
+      {
+          threads_row(&PatchNetVladExtractOptions::threads),
+          max_pixels_row(&PatchNetVladExtractOptions::max_image_pixels),
+      }};
+  return table;
+}
+
+template <>
 const OptionTable<PullOptions>& option_table() {
   static const OptionTable<PullOptions> table{
       "PullOptions",
@@ -732,6 +749,7 @@ std::vector<std::pair<std::string, std::string>> option_flag_names() {
   add_flag_names<ClipOptions>(names);
   add_flag_names<EvalOptions>(names);
   add_flag_names<ReportOptions>(names);
+  add_flag_names<PatchNetVladExtractOptions>(names);
   // Names that are not rows of their own: what the matrix or its rows are on the command line.
   names.emplace_back("LocalizerOptions::local_scores.query_names", "the query sequence's names");
   names.emplace_back("LocalizerOptions::local_scores.matrix", "--local-scores");
@@ -744,6 +762,8 @@ std::vector<std::pair<std::string, std::string>> option_flag_names() {
 // ---- Checks beyond a row's own ------------------------------------------------------------------
 
 void ClipOptions::check() const { check_options(*this); }
+
+void PatchNetVladExtractOptions::check() const { check_options(*this); }
 
 void MapBuildOptions::check() const {
   check_options(*this);

@@ -39,6 +39,11 @@ constexpr Command kBenchCommands[] = {
      bench_localize_help},
 };
 
+constexpr Command kPatchNetVladCommands[] = {
+    {"extract", "Patch-NetVLAD features of images, the files feature_extract.py writes", run_patchnetvlad_extract,
+     patchnetvlad_extract_help},
+};
+
 constexpr Command kCommands[] = {
     {"demo", "map, localize, evaluate and learn landmarks on the synthetic office floor", run_demo, demo_help},
     {"map", "build a map from a reference sequence (build), inspect it (info, export), add labels", nullptr, nullptr,
@@ -55,6 +60,8 @@ constexpr Command kCommands[] = {
      kLabelsCommands},
     {"models", "download a CLIP model from the Hugging Face hub (models pull REPO_ID)", nullptr, nullptr,
      kModelsCommands},
+    {"patchnetvlad", "Patch-NetVLAD as its official code runs it: extract features", nullptr, nullptr,
+     kPatchNetVladCommands},
     {"embed", "encode images and texts with a CLIP model, write a .safetensors file", run_embed, embed_help},
     {"tokenize", "print CLIP token ids of each text, one JSON array per line", run_tokenize, tokenize_help},
     {"bench", "benchmark the CLIP engine (bench clip) or localize (bench localize)", nullptr, nullptr,

@@ -51,6 +51,8 @@ int run_labels_suggest(const std::vector<std::string>& args);
 std::string labels_suggest_help();
 int run_models_pull(const std::vector<std::string>& args);
 std::string models_pull_help();
+int run_patchnetvlad_extract(const std::vector<std::string>& args);
+std::string patchnetvlad_extract_help();
 int run_embed(const std::vector<std::string>& args);
 std::string embed_help();
 int run_tokenize(const std::vector<std::string>& args);
