@@ -214,6 +214,36 @@ TEST(PatchNetVladNetwork, StepsMatchTheOfficialCode) {
   }
 }
 
+// A small model with random weights: K = 2 clusters of C = 3 dimensions, 4 PCA outputs.
+PatchNetVladWeights small_model() {
+  PatchNetVladWeights w;
+  w.clusters = 2, w.dim = 3, w.num_pcs = 4;
+  w.centroids = {0.5f, -0.2f, 0.1f, -0.3f, 0.4f, 0.6f};
+  w.assign = {1.0f, -2.0f, 0.5f, -1.5f, 0.7f, 2.0f};
+  for (int i = 0; i < 24; ++i) w.wpca_weight.push_back(std::sin(1.7f * i));
+  w.wpca_bias = {0.1f, -0.2f, 0.0f, 0.3f};
+  return w;
+}
+
+// A patch that covers the whole map sums the same residuals as the global VLAD: after the
+// normalisations the two are the same vector. A patch size larger than the map gives no patches.
+TEST(PatchNetVladNetwork, APatchOfTheWholeMapIsTheGlobalVlad) {
+  const PatchNetVladWeights w = small_model();
+  const int width = 3, height = 3;
+  std::vector<float> conv5(3 * width * height);
+  for (std::size_t i = 0; i < conv5.size(); ++i) conv5[i] = std::cos(0.9f * float(i)) + 0.2f;
+  const VladOutputs v = patchnetvlad_pool(w, conv5, width, height, {3, 4, 2}, {1, 1, 1});
+  ASSERT_EQ(v.local.size(), 3u);
+  ASSERT_EQ(v.local[0].size(), v.global.size());
+  for (std::size_t i = 0; i < v.global.size(); ++i) EXPECT_NEAR(v.local[0][i], v.global[i], 1e-6) << i;
+  EXPECT_TRUE(v.local[1].empty());
+  EXPECT_EQ(v.local[2].size(), 6u * 4);  // 2 x 2 patches of size 2
+  std::vector<float> y(4);
+  wpca_project(w, v.global.data(), 1, y.data());
+  EXPECT_NEAR(y[0] * y[0] + y[1] * y[1] + y[2] * y[2] + y[3] * y[3], 1.0, 1e-6);
+  wpca_project(w, v.local[1].data(), 0, nullptr);  // no patches, nothing to project
+}
+
 // The checkpoint's PCA dimension is the configuration's num_pcs, or the extractor says which differ.
 TEST(PatchNetVladExtract, RefusesACheckpointOfAnotherPcaDimension) {
   EXPECT_NE(test::error_of([] { PatchNetVladExtractor(checkpoint(), patchnetvlad_preset("performance")); })

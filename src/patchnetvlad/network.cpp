@@ -262,6 +262,7 @@ VladOutputs patchnetvlad_pool(const PatchNetVladWeights& weights, const std::vec
 
 void wpca_project(const PatchNetVladWeights& weights, const float* v, int count, float* y) {
   const int D = weights.num_pcs, KC = weights.clusters * weights.dim;
+  if (count == 0) return;  // a patch size larger than the map: no patches (sgemm refuses empty matrices)
   gemm_nn(D, count, KC, weights.wpca_weight.data(), v, y);
   for (int d = 0; d < D; ++d)
     for (int p = 0; p < count; ++p) y[std::size_t(d) * count + p] += weights.wpca_bias[d];
