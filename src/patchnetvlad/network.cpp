@@ -101,10 +101,13 @@ PatchNetVladWeights patchnetvlad_weights(const TorchCheckpoint& checkpoint, cons
 }
 
 // The primitives of one input size: [reorder in], then conv (+ReLU), [pool], ... with reorders
-// only where oneDNN's chosen layouts differ, and the final reorder to plain CHW.
+// only where oneDNN's chosen layouts differ, and the final reorder to plain CHW. Each step reads
+// the previous one's output only, so the activations take turns in two buffers (conv1_1's output,
+// the largest, is 77 MiB at 640x480).
 struct Vgg16Encoder::Plan {
   int width = 0, height = 0;
   memory input, output;  // plain nchw, pointing at the caller's buffers at each run
+  memory buffers[2];
   std::vector<std::pair<dnnl::primitive, std::unordered_map<int, memory>>> steps;
 };
 
@@ -123,10 +126,17 @@ void Vgg16Encoder::run(const float* chw, int width, int height, std::vector<floa
     memory::dim h = height, w = width, c = 3;
     plan->input = memory({{1, 3, h, w}, dt::f32, tag::nchw}, engine, DNNL_MEMORY_NONE);
     memory current = plan->input;
+    std::vector<std::pair<memory, int>> activations;  // each with the buffer it lives in
+    std::size_t bytes[2] = {0, 0};
+    const auto activation = [&](const memory::desc& md) {
+      const int buffer = activations.empty() ? 0 : 1 - activations.back().second;
+      bytes[buffer] = std::max(bytes[buffer], md.get_size());
+      return activations.emplace_back(memory(md, engine, DNNL_MEMORY_NONE), buffer).first;
+    };
     // Moves `current` into the layout `wanted`, where it is not in it already.
     const auto into = [&](const memory::desc& wanted) {
       if (current.get_desc() == wanted) return;
-      memory moved(wanted, engine);
+      const memory moved = activation(wanted);
       plan->steps.push_back({dnnl::reorder(current, moved), {{DNNL_ARG_FROM, current}, {DNNL_ARG_TO, moved}}});
       current = moved;
     };
@@ -148,7 +158,7 @@ void Vgg16Encoder::run(const float* chw, int width, int height, std::vector<floa
       dnnl::reorder(plain_weights, packed).execute(stream, plain_weights, packed);
       memory b({{o}, dt::f32, tag::x}, engine, const_cast<float*>(layer.bias.data()));
       into(pd.src_desc());
-      memory result(pd.dst_desc(), engine);
+      const memory result = activation(pd.dst_desc());
       plan->steps.push_back({dnnl::convolution_forward(pd),
                              {{DNNL_ARG_SRC, current}, {DNNL_ARG_WEIGHTS, packed}, {DNNL_ARG_BIAS, b}, {DNNL_ARG_DST, result}}});
       current = result;
@@ -159,7 +169,7 @@ void Vgg16Encoder::run(const float* chw, int width, int height, std::vector<floa
             {dnnl::prop_kind::forward_inference, dnnl::algorithm::pooling_max, current.get_desc(), pooled, {2, 2}, {2, 2},
              {0, 0}, {0, 0}},
             engine);
-        memory result_pooled(pool.dst_desc(), engine);
+        const memory result_pooled = activation(pool.dst_desc());
         plan->steps.push_back({dnnl::pooling_forward(pool), {{DNNL_ARG_SRC, current}, {DNNL_ARG_DST, result_pooled}}});
         current = result_pooled;
         h /= 2;
@@ -172,6 +182,9 @@ void Vgg16Encoder::run(const float* chw, int width, int height, std::vector<floa
       plan->steps.back().second[DNNL_ARG_DST] = plan->output;
     else
       plan->steps.push_back({dnnl::reorder(current, plan->output), {{DNNL_ARG_FROM, current}, {DNNL_ARG_TO, plan->output}}});
+    for (int b = 0; b < 2; ++b)
+      plan->buffers[b] = memory({{memory::dim(bytes[b] / sizeof(float))}, dt::f32, tag::x}, engine);
+    for (auto& [m, buffer] : activations) m.set_data_handle(plan->buffers[buffer].get_data_handle());
     stream.wait();
     plan_ = std::move(plan);
   }
