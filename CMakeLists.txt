@@ -75,6 +75,7 @@ set(FMLOC_SOURCES
   src/localize/local_score_sources.cpp src/localize/map_matcher.cpp src/localize/map_queries.cpp
   src/localize/method_rankings.cpp src/localize/results_file.cpp
   src/filter/sequence_filter.cpp src/filter/transitions.cpp
+  src/patchnetvlad/match.cpp
   src/align/align_pairs.cpp src/align/relative_pose.cpp src/align/rotations.cpp src/align/trajectory_alignment.cpp
   src/landmarks/landmark_study.cpp
   src/eval/evaluation.cpp src/eval/evaluation_text.cpp src/eval/results_evaluation.cpp

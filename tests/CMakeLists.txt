@@ -8,7 +8,7 @@ add_executable(fmloc_tests
   joint_rule_test.cpp label_list_test.cpp landmark_study_test.cpp linear_test.cpp llm_client_test.cpp
   llm_room_proposer_test.cpp local_features_test.cpp map_builder_test.cpp map_store_test.cpp matcher_test.cpp
   model_config_test.cpp hub_names_test.cpp models_pull_test.cpp prefetch_test.cpp report_test.cpp
-  results_file_test.cpp safetensors_test.cpp score_matrix_test.cpp npy_test.cpp sha256_test.cpp
+  patchnetvlad_match_test.cpp results_file_test.cpp safetensors_test.cpp score_matrix_test.cpp npy_test.cpp sha256_test.cpp
   cli_escapes_test.cpp cli_filter_test.cpp sequence_filter_test.cpp sequence_test.cpp synthetic_filter_test.cpp similarity_test.cpp
   simulated_scene_encoder_test.cpp synthetic_claims_test.cpp
   synthetic_world_test.cpp tokenizer_test.cpp vector_math_test.cpp

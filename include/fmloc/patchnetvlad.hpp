@@ -3,9 +3,12 @@
 // (github.com/QVPR/Patch-NetVLAD): its checkpoints loaded unchanged, its .ini configurations, its
 // features (feature_extract.py) and its reranking (feature_match.py), exact to its outputs.
 #include <filesystem>
+#include <span>
 #include <string>
 #include <string_view>
 #include <vector>
+
+#include "fmloc/progress.hpp"
 
 namespace fmloc {
 
@@ -41,5 +44,74 @@ PatchNetVladConfig patchnetvlad_config(const std::string& preset_or_file);
 // to the current directory as dataset_file_path takes them. Two images with the same stem (the
 // official code's feature file names) are an error.
 std::vector<std::filesystem::path> patchnetvlad_image_list(const std::filesystem::path& folder_or_list);
+
+// ---- Matching: feature_match.py's reranking ------------------------------------------------------
+// NetVLAD retrieval (exact squared L2 over the global descriptors, nearest first, ties by index row,
+// as faiss IndexFlatL2 orders them), then per patch size the mutual nearest neighbours of the patch
+// descriptors (distances sqrt(2 - 2 q.d + 1e-9) in float32, the first index on ties, as torch_nn),
+// scored by the configured matcher: RANSAC (cv::findHomography, threshold 24 px per stride;
+// -inliers / query patches, 0 with at most 3 mutuals or a failed estimate) or spatialApproximator.
+// A query's candidates are reranked by normalise_func's weighted z-scores (lower is better); a
+// patch size whose scores are equal for every candidate (standard deviation 0, where the official
+// code divides by zero and gets NaN) contributes 0 for that query. Ties keep the NetVLAD order.
+//
+//   const auto config = fmloc::patchnetvlad_config("performance");
+//   const auto matches = fmloc::match_patchnetvlad(config, queries, index, "query_feats", "index_feats");
+//   fmloc::write_patchnetvlad_matches("results", config, queries, index, matches);
+
+// One image's descriptors of one patch size, as patchfeats_psize{P}_{stem}.npy holds them: float32,
+// `dim` rows of `patches` columns, column p the patch i * Wout + j.
+struct PatchFeatures {
+  const float* data = nullptr;
+  int dim = 0, patches = 0;
+};
+
+// One candidate's scores, per patch size of the configuration.
+struct PatchNetVladScore {
+  std::vector<int> mutuals;  // mutual nearest neighbours
+  std::vector<int> inliers;  // RANSAC's inliers (0 where it did not run); empty for spatialApproximator
+  std::vector<double> raw;   // the matcher's score (lower is better), normalise_func's input
+  double weighted = 0;       // sum of patch_weights[p] * raw[p]
+  double normalized = 0;     // normalise_func's weighted z-score among the query's candidates
+};
+
+// Scores a query against its candidates: `query` holds one PatchFeatures per patch size, in the
+// configuration's order; `candidates` those of each candidate in turn (candidate c, patch size p at
+// c * patch_sizes + p). Returns one score per candidate, normalized among them. Throws fmloc::Error
+// for features whose dimension or patch count does not fit the configuration's keypoint grid.
+std::vector<PatchNetVladScore> score_patchnetvlad_candidates(const PatchNetVladConfig& config,
+                                                             std::span<const PatchFeatures> query,
+                                                             std::span<const PatchFeatures> candidates, int threads = 0);
+// The candidates' positions, best first: ascending normalized score, ties by position.
+std::vector<int> patchnetvlad_order(std::span<const PatchNetVladScore> scores);
+
+struct PatchNetVladMatchOptions {
+  int threads = 0;  // 0: all cores
+  // Reports each query matched (Progress::Step::Verify); false stops with fmloc::Cancelled.
+  ProgressCallback on_progress;
+};
+
+struct PatchNetVladQueryMatch {
+  std::vector<int> netvlad;          // index rows, nearest first: min(index images, candidates())
+  std::vector<float> netvlad_l2sq;   // their squared L2 distances
+  std::vector<PatchNetVladScore> scores;  // per candidate, in NetVLAD order
+  std::vector<int> reranked;         // index rows, best first
+};
+
+// feature_match.py on the features feature_extract.py (or fmloc patchnetvlad extract) wrote into
+// the two folders: globalfeats.npy and patchfeats_psize{P}_{stem}.npy. Throws fmloc::Error naming
+// the file for a missing or malformed one.
+std::vector<PatchNetVladQueryMatch> match_patchnetvlad(const PatchNetVladConfig& config,
+                                                       std::span<const std::filesystem::path> query_images,
+                                                       std::span<const std::filesystem::path> index_images,
+                                                       const std::filesystem::path& query_features,
+                                                       const std::filesystem::path& index_features,
+                                                       const PatchNetVladMatchOptions& options = {});
+// Writes out/NetVLAD_predictions.txt and out/PatchNetVLAD_predictions.txt as feature_match.py's
+// write_kapture_output does, and out/PatchNetVLAD_scores.csv (docs/formats.md); creates `out`.
+void write_patchnetvlad_matches(const std::filesystem::path& out, const PatchNetVladConfig& config,
+                                std::span<const std::filesystem::path> query_images,
+                                std::span<const std::filesystem::path> index_images,
+                                std::span<const PatchNetVladQueryMatch> matches);
 
 }  // namespace fmloc

@@ -17,6 +17,7 @@
 #include "fmloc/fmloc.hpp"
 #include "fmloc/hub.hpp"
 #include "fmloc/landmarks.hpp"
+#include "fmloc/patchnetvlad.hpp"
 #include "fmloc/report.hpp"
 
 namespace fmloc {
@@ -663,6 +664,20 @@ const OptionTable<AlignOptions>& option_table() {
 }
 
 template <>
+const OptionTable<PatchNetVladMatchOptions>& option_table() {
+  static const OptionTable<PatchNetVladMatchOptions> table{
+      "PatchNetVladMatchOptions",
+      {
+          row("threads", &PatchNetVladMatchOptions::threads,
+              {.value = "N",
+               .help = "compute threads",
+               .default_help = "0: all cores",
+               .check = at_least(0, "0 (all cores) or more")}),
+      }};
+  return table;
+}
+
+template <>
 const OptionTable<PullOptions>& option_table() {
   static const OptionTable<PullOptions> table{
       "PullOptions",
@@ -728,6 +743,7 @@ std::vector<std::pair<std::string, std::string>> option_flag_names() {
   add_flag_names<LandmarkOptions>(names);
   add_flag_names<LabelSuggestOptions>(names);
   add_flag_names<AlignOptions>(names);
+  add_flag_names<PatchNetVladMatchOptions>(names);
   add_flag_names<PullOptions>(names);
   add_flag_names<ClipOptions>(names);
   add_flag_names<EvalOptions>(names);
