@@ -77,7 +77,7 @@ set(FMLOC_SOURCES
   src/localize/local_score_sources.cpp src/localize/map_matcher.cpp src/localize/map_queries.cpp
   src/localize/method_rankings.cpp src/localize/results_file.cpp
   src/filter/sequence_filter.cpp src/filter/transitions.cpp
-  src/patchnetvlad/match.cpp
+  src/patchnetvlad/match.cpp src/patchnetvlad/match_files.cpp
   src/align/align_pairs.cpp src/align/relative_pose.cpp src/align/rotations.cpp src/align/trajectory_alignment.cpp
   src/patchnetvlad/config.cpp src/patchnetvlad/image_list.cpp
   src/landmarks/landmark_study.cpp
@@ -117,7 +117,7 @@ target_link_libraries(fmloc_sim PUBLIC fmloc PRIVATE nlohmann_json::nlohmann_jso
 
 add_executable(fmloc_cli
   src/cli/main.cpp src/cli/args.cpp src/cli/commands.cpp src/cli/progress.cpp src/cli/command_options.cpp
-  src/cli/align_command.cpp src/cli/bench_command.cpp src/cli/bench_localize.cpp src/cli/demo_command.cpp src/cli/embed_command.cpp
+  src/cli/align_command.cpp src/cli/patchnetvlad_command.cpp src/cli/bench_command.cpp src/cli/bench_localize.cpp src/cli/demo_command.cpp src/cli/embed_command.cpp
   src/cli/eval_command.cpp src/cli/labels_command.cpp src/cli/landmarks_command.cpp src/cli/localize_command.cpp
   src/cli/map_command.cpp src/cli/models_command.cpp
   src/cli/report_command.cpp src/cli/tokenize_command.cpp)

@@ -2,6 +2,7 @@
 // (testdata/patchnetvlad, README sections 8 and 9).
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <fstream>
 #include <string>
@@ -19,17 +20,8 @@ namespace fs = std::filesystem;
 
 fs::path data_dir() { return test::testdata("patchnetvlad"); }
 
-// The reference configs/<case>.ini, as fields.
 PatchNetVladConfig reference_config(const std::string& name) {
-  PatchNetVladConfig c;
-  c.num_pcs = 128;
-  if (name == "performance") return c;
-  c.matcher = PatchMatcher::spatial_approximator;
-  c.patch_weights = {1};
-  c.patch_sizes = {5};
-  c.strides = {1};
-  if (name == "speed") c.resize_width = c.match_resize_width = 400, c.resize_height = c.match_resize_height = 300;
-  return c;
+  return read_patchnetvlad_config(data_dir() / "configs" / (name + ".ini"));
 }
 
 std::vector<std::string> list_stems(const std::string& list) {
@@ -91,7 +83,7 @@ TEST_P(PatchNetVladMatch, KeypointGridsAreTheOfficialOnes) {
 TEST_P(PatchNetVladMatch, NetVladCandidatesAreFaissOnes) {
   const NpyFile q(ref() / "query/globalfeats.npy"), x(ref() / "index/globalfeats.npy");
   const int nq = static_cast<int>(q.header().shape[0]), nx = static_cast<int>(x.header().shape[0]);
-  const int k = std::min(nx, 100);  // n_values_all's largest
+  const int k = std::min(nx, config().candidates());
   const NearestRows nearest = nearest_l2(reinterpret_cast<const float*>(q.data()), nq,
                                          reinterpret_cast<const float*>(x.data()), nx,
                                          static_cast<int>(q.header().shape[1]), k);
@@ -184,7 +176,72 @@ TEST_P(PatchNetVladMatch, RerankingIsTheOfficialOne) {
   }
 }
 
+std::string file_text(const fs::path& file) {
+  std::ifstream in(file, std::ios::binary);
+  return {std::istreambuf_iterator<char>(in), {}};
+}
+
+// fmloc patchnetvlad match on the reference image lists.
+test::CommandResult run_match(const std::string& config, const fs::path& query_features, const fs::path& index_features,
+                              const fs::path& out) {
+  return test::run_cli({"patchnetvlad", "match", "--patchnetvlad-config", config, "--query-images",
+                        (data_dir() / "query_images.txt").string(), "--index-images",
+                        (data_dir() / "index_images.txt").string(), "--query-features", query_features.string(),
+                        "--index-features", index_features.string(), "--out", out.string(), "--threads", "2"});
+}
+
+// fmloc patchnetvlad match as feature_match.py was run: byte-identical predictions.
+TEST_P(PatchNetVladMatch, CommandWritesTheOfficialPredictions) {
+  const test::TempDir out;
+  const test::CommandResult r = run_match((data_dir() / "configs" / (GetParam() + ".ini")).string(), ref() / "query",
+                                          ref() / "index", out / "results");
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  for (const char* name : {"NetVLAD_predictions.txt", "PatchNetVLAD_predictions.txt"})
+    EXPECT_EQ(file_text(out / "results" / name), file_text(ref() / "results" / name)) << name;
+  // The scores file: a header, then every candidate of every query, best first.
+  const std::string csv = file_text(out / "results" / "PatchNetVLAD_scores.csv");
+  const std::string header = GetParam() == "performance"
+                                 ? "query,reference,score_psize2,score_psize5,score_psize8,weighted_score,normalized_score\n"
+                                 : "query,reference,score_psize5,weighted_score,normalized_score\n";
+  EXPECT_TRUE(csv.starts_with(header)) << csv;
+  EXPECT_EQ(std::ranges::count(csv, '\n'), 1 + 3 * 4);
+  EXPECT_NE(csv.find("\nimages/q_tokyo_crop.png,images/tokyo_db.png,"), std::string::npos) << csv;
+  // Its z-scores read back as the official ones, in the reranked order.
+  const Array normalized = load(ref() / "scores_normalized.npy"), ranking = load(ref() / "patchnetvlad_ranking.npy");
+  const Array candidates = load(ref() / "netvlad_candidates.npy");
+  std::vector<double> expected;
+  for (std::size_t q = 0; q < 3; ++q)
+    for (std::size_t r = 0; r < 4; ++r)
+      for (std::size_t c = 0; c < 4; ++c)
+        if (candidates.values[q * 4 + c] == ranking.values[q * 4 + r]) expected.push_back(normalized.values[q * 4 + c]);
+  std::size_t line = 0;
+  for (std::size_t at = csv.find('\n'); at + 1 < csv.size(); at = csv.find('\n', at + 1), ++line) {
+    const std::size_t end = csv.find('\n', at + 1), comma = csv.rfind(',', end);
+    EXPECT_EQ(std::stod(csv.substr(comma + 1, end - comma - 1)), expected.at(line)) << line;
+  }
+}
+
 INSTANTIATE_TEST_SUITE_P(Cases, PatchNetVladMatch, testing::Values("performance", "speed", "storage"));
+
+TEST(PatchNetVladMatchCommand, NamesAMissingFeatureFile) {
+  const test::TempDir dir;
+  const fs::path ref = data_dir() / "reference" / "storage";
+  fs::create_directories(dir / "index");
+  test::copy_file(ref / "index" / "globalfeats.npy", dir / "index" / "globalfeats.npy");
+  const test::CommandResult r = run_match("storage", ref / "query", dir / "index", dir / "out");
+  EXPECT_NE(r.exit_code, 0);
+  EXPECT_NE(r.err.find("patchfeats_psize5_"), std::string::npos) << r.err;
+  EXPECT_FALSE(fs::exists(dir / "out" / "PatchNetVLAD_predictions.txt"));
+}
+
+TEST(PatchNetVladMatchCommand, RefusesFeaturesOfAnotherGrid) {
+  // speed's 400x300 features against storage's 640x480 keypoint grid.
+  const fs::path ref = data_dir() / "reference" / "speed";
+  const test::TempDir dir;
+  const test::CommandResult r = run_match("storage", ref / "query", ref / "index", dir / "out");
+  EXPECT_NE(r.exit_code, 0);
+  EXPECT_NE(r.err.find("have 294 patches; the keypoint grid of [feature_match] 640x480 has 936"), std::string::npos) << r.err;
+}
 
 TEST(PatchNetVladNormalise, ZeroStandardDeviationContributesNothing) {
   // Two patch sizes; the second scores every candidate alike.

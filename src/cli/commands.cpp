@@ -33,6 +33,10 @@ constexpr Command kLabelsCommands[] = {
 constexpr Command kModelsCommands[] = {
     {"pull", "download a CLIP model from the Hugging Face hub", run_models_pull, models_pull_help},
 };
+constexpr Command kPatchNetVladCommands[] = {
+    {"match", "rerank NetVLAD candidates with Patch-NetVLAD features, as feature_match.py does",
+     run_patchnetvlad_match, patchnetvlad_match_help},
+};
 constexpr Command kBenchCommands[] = {
     {"clip", "the CLIP engine on a model with random weights", run_bench_clip, bench_clip_help},
     {"localize", "per-frame latency of localize against a map of random references", run_bench_localize,
@@ -47,6 +51,8 @@ constexpr Command kCommands[] = {
     {"eval", "the paper's table: mean error and room detection per room, Recall@N", run_eval, eval_help},
     {"align", "move a query recording's poses into the reference recording's frame (image pairs)", run_align,
      align_help},
+    {"patchnetvlad", "the NetVLAD and Patch-NetVLAD baselines as the official scripts run them (match)", nullptr,
+     nullptr, kPatchNetVladCommands},
     {"report", "an HTML page of a results file: the table, a trajectory plot, query/match thumbnails", run_report,
      report_help},
     {"landmarks", "learn which labels matter (leave-one-label-out or greedy), write a landmark list", nullptr, nullptr,

@@ -43,6 +43,8 @@ int run_eval(const std::vector<std::string>& args);
 std::string eval_help();
 int run_align(const std::vector<std::string>& args);
 std::string align_help();
+int run_patchnetvlad_match(const std::vector<std::string>& args);
+std::string patchnetvlad_match_help();
 int run_report(const std::vector<std::string>& args);
 std::string report_help();
 int run_landmarks_learn(const std::vector<std::string>& args);

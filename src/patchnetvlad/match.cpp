@@ -259,7 +259,7 @@ std::vector<PatchNetVladScore> score_patchnetvlad_candidates(const PatchNetVladC
   for (int p = 0; p < sizes; ++p) grids.push_back(patchnetvlad_patch_grid(config, config.patch_sizes[p], config.strides[p]));
   const auto check_patches = [&](const PatchFeatures& f, int p, const std::string& which) {
     if (f.patches != static_cast<int>(grids[p].x.size()))
-      throw Error(fmt::format("Patch-NetVLAD {} features of patch size {} have {} patches; the [feature_match] grid of "
+      throw Error(fmt::format("Patch-NetVLAD {} features of patch size {} have {} patches; the keypoint grid of [feature_match] "
                               "{}x{} has {}",
                               which, config.patch_sizes[p], f.patches, config.match_resize_width,
                               config.match_resize_height, grids[p].x.size()));
