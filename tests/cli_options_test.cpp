@@ -12,6 +12,7 @@
 #include "fmloc/hub.hpp"
 #include "fmloc/landmarks.hpp"
 #include "fmloc/options.hpp"
+#include "fmloc/patchnetvlad.hpp"
 #include "fmloc/report.hpp"
 #include "test_support.hpp"
 
@@ -71,6 +72,7 @@ TEST(CliOptions, HelpShowsTheStructsDefaults) {
   expect_defaults_in_help<LocalizerOptions>({"landmarks", "learn"});
   expect_defaults_in_help<LandmarkOptions>({"landmarks", "learn"});
   expect_defaults_in_help<AlignOptions>({"align"});
+  expect_defaults_in_help<PatchNetVladMatchOptions>({"patchnetvlad", "match"});
   expect_defaults_in_help<LabelSuggestOptions>({"labels", "suggest"});
   expect_defaults_in_help<PullOptions>({"models", "pull"});
   expect_defaults_in_help<ReportOptions>({"report"});
