@@ -243,6 +243,16 @@ TEST(PatchNetVladMatchCommand, RefusesFeaturesOfAnotherGrid) {
   EXPECT_NE(r.err.find("have 294 patches; the keypoint grid of [feature_match] 640x480 has 936"), std::string::npos) << r.err;
 }
 
+TEST(PatchNetVladScore, RefusesAConfigurationWithoutPatches) {
+  PatchNetVladConfig config = reference_config("storage");
+  config.pooling = "netvlad";
+  EXPECT_EQ(test::error_of([&] { score_patchnetvlad_candidates(config, {}, {}); }),
+            "PatchNetVladConfig::pooling is 'netvlad': reranking needs patchnetvlad's patch features");
+  config = reference_config("storage");
+  config.patch_weights = {0.5, 0.5};
+  EXPECT_NE(test::error_of([&] { score_patchnetvlad_candidates(config, {}, {}); }).find("patch_weights"), std::string::npos);
+}
+
 TEST(PatchNetVladNormalise, ZeroStandardDeviationContributesNothing) {
   // Two patch sizes; the second scores every candidate alike.
   const std::vector<double> raw = {-3, -1, -1, -1, -2, -1};

@@ -12,6 +12,7 @@
 #include <opencv2/calib3d.hpp>
 
 #include "fmloc/error.hpp"
+#include "fmloc/printable.hpp"
 #include "io/cpu_features.hpp"
 #include "io/parallel.hpp"
 
@@ -248,10 +249,11 @@ NearestRows nearest_l2(const float* queries, int query_count, const float* index
 std::vector<PatchNetVladScore> score_patchnetvlad_candidates(const PatchNetVladConfig& config,
                                                              std::span<const PatchFeatures> query,
                                                              std::span<const PatchFeatures> candidates, int threads) {
+  config.check();
+  if (config.pooling != "patchnetvlad")
+    throw Error(fmt::format("PatchNetVladConfig::pooling is '{}': reranking needs patchnetvlad's patch features",
+                            printable(config.pooling)));
   const int sizes = static_cast<int>(config.patch_sizes.size());
-  if (config.strides.size() != config.patch_sizes.size() || config.patch_weights.size() != config.patch_sizes.size())
-    throw Error(fmt::format("Patch-NetVLAD configuration has {} patch sizes, {} strides and {} patch weights",
-                            sizes, config.strides.size(), config.patch_weights.size()));
   if (query.size() != static_cast<std::size_t>(sizes) || candidates.size() % sizes != 0)
     throw Error(fmt::format("Patch-NetVLAD scoring needs features of {} patch sizes per image", sizes));
   // Every image's patches must be the [feature_match] grid's: the matcher looks its keypoints up.

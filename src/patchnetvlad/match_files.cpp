@@ -71,7 +71,7 @@ std::vector<PatchNetVladQueryMatch> match_patchnetvlad(const PatchNetVladConfig&
                                                        std::span<const fs::path> index_images,
                                                        const fs::path& query_features, const fs::path& index_features,
                                                        const PatchNetVladMatchOptions& options) {
-  config.check();
+  config.check();  // before any file is read
   if (query_images.empty() || index_images.empty())
     throw Error(fmt::format("Patch-NetVLAD matching needs query and index images ({} and {} given)",
                             query_images.size(), index_images.size()));
