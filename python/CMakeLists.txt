@@ -8,7 +8,7 @@ find_package(pybind11 2.10 CONFIG REQUIRED)
 set(FMLOC_PYTHON_PACKAGE ${CMAKE_BINARY_DIR}/python/fmloc)
 pybind11_add_module(fmloc_python MODULE
   src/module.cpp src/common.cpp src/options.cpp src/clip.cpp src/map.cpp src/localize.cpp src/evaluation.cpp
-  src/landmarks.cpp src/align.cpp src/images.cpp src/results.cpp)
+  src/landmarks.cpp src/align.cpp src/patchnetvlad.cpp src/images.cpp src/results.cpp)
 set_target_properties(fmloc_python PROPERTIES OUTPUT_NAME _fmloc LIBRARY_OUTPUT_DIRECTORY ${FMLOC_PYTHON_PACKAGE})
 target_include_directories(fmloc_python PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src)
 target_link_libraries(fmloc_python PRIVATE fmloc fmloc_sim fmt::fmt)

@@ -81,6 +81,7 @@ void register_localizing(py::module_& m);
 void register_evaluation(py::module_& m);
 void register_landmarks(py::module_& m);
 void register_align(py::module_& m);
+void register_patchnetvlad(py::module_& m);
 void register_options(py::module_& m);
 
 }  // namespace fmloc::python

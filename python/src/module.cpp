@@ -86,4 +86,5 @@ PYBIND11_MODULE(_fmloc, m) {
   register_evaluation(m);
   register_landmarks(m);
   register_align(m);
+  register_patchnetvlad(m);
 }

@@ -1,0 +1,49 @@
+"""fmloc.match_patchnetvlad and fmloc.score_patchnetvlad_candidates against the official
+feature_match.py run of the shared Patch-NetVLAD test data."""
+import pathlib
+
+import numpy as np
+import pytest
+
+import fmloc
+from conftest import SHARED
+
+DATA = SHARED / "testdata" / "patchnetvlad"
+
+
+def lines(name):
+    return (DATA / name).read_text().splitlines()
+
+
+@pytest.mark.parametrize("case", ["performance", "storage"])
+def test_match_is_the_official_run(case, tmp_path):
+    ref = DATA / "reference" / case
+    queries = lines("query_images.txt")
+    index = lines("index_images.txt")
+    matches = fmloc.match_patchnetvlad(str(DATA / "configs" / f"{case}.ini"), queries, index, ref / "query",
+                                       ref / "index", out=tmp_path, threads=1)
+    assert [m["netvlad"] for m in matches] == np.load(ref / "netvlad_candidates.npy").tolist()
+    assert [m["reranked"] for m in matches] == np.load(ref / "patchnetvlad_ranking.npy").tolist()
+    mutuals = np.load(ref / "mutual_nn_counts.npy")
+    assert [[s["mutuals"] for s in m["scores"]] for m in matches] == mutuals.tolist()
+    normalized = np.array([[s["normalized"] for s in m["scores"]] for m in matches])
+    np.testing.assert_allclose(normalized, np.load(ref / "scores_normalized.npy"), rtol=0, atol=1e-12)
+    for name in ("NetVLAD_predictions.txt", "PatchNetVLAD_predictions.txt"):
+        assert (tmp_path / name).read_bytes() == (ref / "results" / name).read_bytes()
+
+
+def test_scores_from_arrays():
+    ref = DATA / "reference" / "speed"
+    candidates = np.load(ref / "netvlad_candidates.npy")[0]
+    stems = [pathlib.Path(p).stem for p in lines("index_images.txt")]
+    query = [np.load(ref / "query" / "patchfeats_psize5_q_tokyo_crop.npy")]
+    cands = [[np.load(ref / "index" / f"patchfeats_psize5_{stems[c]}.npy")] for c in candidates]
+    out = fmloc.score_patchnetvlad_candidates(str(DATA / "configs" / "speed.ini"), query, cands)
+    raw = np.array([s["raw"] for s in out["scores"]])
+    np.testing.assert_array_equal(raw, np.load(ref / "scores_raw.npy")[0])
+    assert candidates[out["order"]].tolist() == np.load(ref / "patchnetvlad_ranking.npy")[0].tolist()
+
+
+def test_wrong_arrays_are_an_error():
+    with pytest.raises(fmloc.Error, match=r"one \[dim, patches\] array per patch size"):
+        fmloc.score_patchnetvlad_candidates("speed", [np.zeros(5, np.float32)], [])
