@@ -712,6 +712,16 @@ const OptionTable<PatchNetVladExtractOptions>& option_table() {
 }
 
 template <>
+const OptionTable<PatchNetVladMatchOptions>& option_table() {
+  static const OptionTable<PatchNetVladMatchOptions> table{
+      "PatchNetVladMatchOptions",
+      {
+          threads_row(&PatchNetVladMatchOptions::threads),
+      }};
+  return table;
+}
+
+template <>
 const OptionTable<PullOptions>& option_table() {
   static const OptionTable<PullOptions> table{
       "PullOptions",
@@ -778,6 +788,7 @@ std::vector<std::pair<std::string, std::string>> option_flag_names() {
   add_flag_names<LandmarkOptions>(names);
   add_flag_names<LabelSuggestOptions>(names);
   add_flag_names<AlignOptions>(names);
+  add_flag_names<PatchNetVladMatchOptions>(names);
   add_flag_names<PullOptions>(names);
   add_flag_names<ClipOptions>(names);
   add_flag_names<EvalOptions>(names);

@@ -33,15 +33,16 @@ constexpr Command kLabelsCommands[] = {
 constexpr Command kModelsCommands[] = {
     {"pull", "download a CLIP model from the Hugging Face hub", run_models_pull, models_pull_help},
 };
+constexpr Command kPatchNetVladCommands[] = {
+    {"extract", "Patch-NetVLAD features of images, the files feature_extract.py writes", run_patchnetvlad_extract,
+     patchnetvlad_extract_help},
+    {"match", "rerank NetVLAD candidates with Patch-NetVLAD features, as feature_match.py does",
+     run_patchnetvlad_match, patchnetvlad_match_help},
+};
 constexpr Command kBenchCommands[] = {
     {"clip", "the CLIP engine on a model with random weights", run_bench_clip, bench_clip_help},
     {"localize", "per-frame latency of localize against a map of random references", run_bench_localize,
      bench_localize_help},
-};
-
-constexpr Command kPatchNetVladCommands[] = {
-    {"extract", "Patch-NetVLAD features of images, the files feature_extract.py writes", run_patchnetvlad_extract,
-     patchnetvlad_extract_help},
 };
 
 constexpr Command kCommands[] = {
@@ -52,6 +53,8 @@ constexpr Command kCommands[] = {
     {"eval", "the paper's table: mean error and room detection per room, Recall@N", run_eval, eval_help},
     {"align", "move a query recording's poses into the reference recording's frame (image pairs)", run_align,
      align_help},
+    {"patchnetvlad", "the NetVLAD and Patch-NetVLAD baselines as the official scripts run them (extract, match)",
+     nullptr, nullptr, kPatchNetVladCommands},
     {"report", "an HTML page of a results file: the table, a trajectory plot, query/match thumbnails", run_report,
      report_help},
     {"landmarks", "learn which labels matter (leave-one-label-out or greedy), write a landmark list", nullptr, nullptr,
@@ -60,8 +63,6 @@ constexpr Command kCommands[] = {
      kLabelsCommands},
     {"models", "download a CLIP model from the Hugging Face hub (models pull REPO_ID)", nullptr, nullptr,
      kModelsCommands},
-    {"patchnetvlad", "Patch-NetVLAD as its official code runs it: extract features", nullptr, nullptr,
-     kPatchNetVladCommands},
     {"embed", "encode images and texts with a CLIP model, write a .safetensors file", run_embed, embed_help},
     {"tokenize", "print CLIP token ids of each text, one JSON array per line", run_tokenize, tokenize_help},
     {"bench", "benchmark the CLIP engine (bench clip) or localize (bench localize)", nullptr, nullptr,
