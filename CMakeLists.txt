@@ -58,12 +58,12 @@ configure_file(cmake/version.hpp.in ${CMAKE_BINARY_DIR}/include/fmloc/version.hp
 
 # The library: layers from io up to api (README, "Architecture").
 set(FMLOC_SOURCES
-  src/io/cpu_features.cpp src/io/csv.cpp src/io/data_files.cpp src/io/file_io.cpp src/io/http.cpp src/io/json.cpp src/io/log.cpp
+  src/io/cpu_features.cpp src/io/csv.cpp src/io/data_files.cpp src/io/file_io.cpp src/io/frame_names.cpp src/io/http.cpp src/io/json.cpp src/io/log.cpp
   src/io/huge_page_arena.cpp src/io/ini.cpp src/io/mapped_file.cpp src/io/npy.cpp src/io/safetensors.cpp src/io/sha256.cpp src/io/text.cpp src/io/torch_checkpoint.cpp src/io/url.cpp
   src/image/decode.cpp src/image/image_input.cpp src/image/preprocess.cpp src/image/resize.cpp
   src/clip/attention_kernel.cpp src/clip/clip_model.cpp src/clip/clip_weights.cpp src/clip/linear.cpp src/clip/model_config.cpp
   src/clip/embedding_file.cpp src/clip/model_files.cpp src/clip/precision_names.cpp src/clip/profile.cpp src/clip/tokenizer.cpp src/clip/transformer.cpp src/clip/unicode_tables.cpp
-  src/sequence/frame_names.cpp src/sequence/sequence.cpp
+  src/sequence/sequence.cpp
   src/features/local_features.cpp
   src/descriptor/clip_scene_encoder.cpp src/descriptor/describer.cpp src/descriptor/descriptor.cpp
   src/descriptor/label_list.cpp src/descriptor/landmark_file.cpp src/descriptor/room_proposer.cpp src/descriptor/scene_encoder.cpp

@@ -1,4 +1,4 @@
-#include "sequence/frame_names.hpp"
+#include "io/frame_names.hpp"
 
 #include <gtest/gtest.h>
 

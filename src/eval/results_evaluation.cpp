@@ -5,7 +5,7 @@
 #include <algorithm>
 
 #include "fmloc/error.hpp"
-#include "sequence/frame_names.hpp"
+#include "io/frame_names.hpp"
 
 namespace fmloc {
 

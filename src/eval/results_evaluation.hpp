@@ -12,7 +12,7 @@
 
 namespace fmloc {
 
-// Names match frames as FrameNames says (sequence/frame_names.hpp): a path ending in a frame's
+// Names match frames as FrameNames says (io/frame_names.hpp): a path ending in a frame's
 // name, else with its file name. Throws fmloc::Error naming results_source for a query of the
 // results that is not in the query sequence or has no rows (results with pose estimates may leave
 // queries out: they count as failures), a reference that is not in the map, a name that is

@@ -7,12 +7,12 @@
 #include <cstdint>
 #include <optional>
 #include <string_view>
-#include <unordered_map>
 #include <unordered_set>
 
 #include "fmloc/error.hpp"
 #include "io/csv.hpp"
 #include "fmloc/files.hpp"
+#include "io/frame_names.hpp"
 #include "io/npy.hpp"
 
 namespace fmloc {
@@ -42,10 +42,14 @@ void orient(std::vector<double>& values, const std::string& source, const ScoreM
   }
 }
 
-std::unordered_map<std::string_view, int> index_of(std::span<const std::string> names) {
-  std::unordered_map<std::string_view, int> index;
-  for (std::size_t i = 0; i < names.size(); ++i) index.emplace(names[i], static_cast<int>(i));
-  return index;
+// The frame a name in the file names, as in results files (io/frame_names.hpp); -1: none.
+int find_frame(const FrameNames& frames, const std::string& name, const Location& where) {
+  const auto index = frames.find(name, fmt::format("{}:{}", where.file.string(), where.line));
+  return index ? static_cast<int>(*index) : -1;
+}
+
+FrameNames frame_names(std::span<const std::string> names, std::string what) {
+  return FrameNames(std::vector<std::string>(names.begin(), names.end()), std::move(what));
 }
 
 // The first of the names whose flag is unset, and how many more there are, for messages.
@@ -92,8 +96,8 @@ ScoreMatrix read_csv(const std::vector<Record>& records, const fs::path& file, s
                      std::span<const std::string> reference_names, const ScoreMatrixOptions& options) {
   if (records.empty()) throw Error(file.string() + ": empty (expected a header row of reference image names)");
   const Record& header = records.front();
-  const auto reference_index = index_of(reference_names);
-  const auto query_index = index_of(query_names);
+  const FrameNames references = frame_names(reference_names, "reference");
+  const FrameNames queries = frame_names(query_names, "query");
 
   // column_reference[c]: the reference of CSV column c (c >= 1).
   std::vector<int> column_reference(header.fields.size(), -1);
@@ -101,12 +105,12 @@ ScoreMatrix read_csv(const std::vector<Record>& records, const fs::path& file, s
   for (std::size_t c = 1; c < header.fields.size(); ++c) {
     const Location where{file, header.line};
     const std::string& name = header.fields[c];
-    const auto it = reference_index.find(name);
-    if (it == reference_index.end()) where.fail(fmt::format("column {}: reference {} is not a frame of the map", c + 1, as_quoted(name)));
-    int& column = reference_column[it->second];
+    const int reference = find_frame(references, name, where);
+    if (reference < 0) where.fail(fmt::format("column {}: reference {} is not a frame of the map", c + 1, as_quoted(name)));
+    int& column = reference_column[reference];
     if (column) where.fail(fmt::format("reference {} names columns {} and {}", as_quoted(name), column, c + 1));
     column = static_cast<int>(c + 1);
-    column_reference[c] = it->second;
+    column_reference[c] = reference;
   }
   if (std::ranges::find(reference_column, 0) != reference_column.end())
     Location{file, header.line}.fail("no column for reference " + first_missing(reference_names, reference_column));
@@ -119,12 +123,12 @@ ScoreMatrix read_csv(const std::vector<Record>& records, const fs::path& file, s
     if (record.fields.size() != header.fields.size())
       where.fail(fmt::format("{} fields, the header has {}", record.fields.size(), header.fields.size()));
     const std::string& name = record.fields[0];
-    const auto it = query_index.find(name);
-    if (it == query_index.end()) where.fail("query " + as_quoted(name) + " is not in the query sequence");
-    int& line = query_line[it->second];
+    const int query = find_frame(queries, name, where);
+    if (query < 0) where.fail("query " + as_quoted(name) + " is not in the query sequence");
+    int& line = query_line[query];
     if (line) where.fail(fmt::format("query {} has a second row (first on line {})", as_quoted(name), line));
     line = record.line;
-    double* row = matrix.values.data() + static_cast<std::size_t>(it->second) * reference_names.size();
+    double* row = matrix.values.data() + static_cast<std::size_t>(query) * reference_names.size();
     for (std::size_t c = 1; c < record.fields.size(); ++c) {
       const std::string column = fmt::format("column {} ({})", c + 1, as_quoted(header.fields[c]));
       const double value = parse_number(record.fields[c], column, where);
@@ -169,14 +173,17 @@ ScoreMatrix listed_matrix(std::vector<ListedPair> pairs, const fs::path& file, s
 
 // A listed pair's names, found among the queries and references.
 struct PairNames {
-  std::unordered_map<std::string_view, int> queries, references;
+  FrameNames queries, references;
+
+  PairNames(std::span<const std::string> query_names, std::span<const std::string> reference_names)
+      : queries(frame_names(query_names, "query")), references(frame_names(reference_names, "reference")) {}
 
   std::pair<int, int> find(const std::string& query, const std::string& reference, const Location& where) const {
-    const auto q = queries.find(query);
-    if (q == queries.end()) where.fail("query " + as_quoted(query) + " is not in the query sequence");
-    const auto r = references.find(reference);
-    if (r == references.end()) where.fail("reference " + as_quoted(reference) + " is not a frame of the map");
-    return {q->second, r->second};
+    const int q = find_frame(queries, query, where);
+    if (q < 0) where.fail("query " + as_quoted(query) + " is not in the query sequence");
+    const int r = find_frame(references, reference, where);
+    if (r < 0) where.fail("reference " + as_quoted(reference) + " is not a frame of the map");
+    return {q, r};
   }
 };
 
@@ -197,7 +204,7 @@ ScoreMatrix read_npy_pairs(const fs::path& file, std::span<const std::string> qu
   if (npy.header().shape != std::vector<std::uint64_t>{lines.size()})
     throw Error(fmt::format("{}: shape {}, expected ({},): one score for each of the {} pairs of {}", file.string(),
                             npy.header().shape_text(), lines.size(), lines.size(), options.pairs.string()));
-  const PairNames names{index_of(query_names), index_of(reference_names)};
+  const PairNames names(query_names, reference_names);
   std::vector<ListedPair> pairs;
   for (std::size_t i = 0; i < lines.size(); ++i) {
     const Location where{options.pairs, lines[i].line};
@@ -218,7 +225,7 @@ bool is_pairs_csv(const std::vector<Record>& records) {
 ScoreMatrix read_pairs_csv(const std::vector<Record>& records, const fs::path& file,
                            std::span<const std::string> query_names, std::span<const std::string> reference_names,
                            const ScoreMatrixOptions& options) {
-  const PairNames names{index_of(query_names), index_of(reference_names)};
+  const PairNames names(query_names, reference_names);
   std::vector<ListedPair> pairs;
   for (const Record& record : std::span(records).subspan(1)) {
     const Location where{file, record.line};

@@ -16,7 +16,8 @@
 // A pair a file does not list has no score: it is no candidate of local matching, and its S_pat is
 // 0. Scores are finite; by default >= 0 and higher is better. Distances (options.are_distances,
 // >= 0) become 1 / (1 + d); scores where lower is better (options.lower_is_better, any sign)
-// become max - s, the maximum over the file.
+// become max - s, the maximum over the file. Names match frames as in results files
+// (io/frame_names.hpp): by their last path components, else by their file name.
 #include <filesystem>
 #include <optional>
 #include <span>
