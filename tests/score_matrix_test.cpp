@@ -308,16 +308,11 @@ TEST(ScoreMatrixPairsTest, PathsMatchFramesByTheirLastComponents) {
   TempDir dir;
   const std::vector<std::string> queries = {"a/q1.jpg", "b/q1.jpg"};
   const std::vector<std::string> references = {"db/r1.jpg", "r2.jpg"};
-  test::write_bytes(dir / "s.csv", "query,reference,score
-/data/queries/b/q1.jpg,/data/db/r1.jpg,3
-"
-                                   "queries/a/q1.jpg,images/r2.jpg,1
-");
+  test::write_bytes(dir / "s.csv", "query,reference,score\n/data/queries/b/q1.jpg,/data/db/r1.jpg,3\n"
+                                   "queries/a/q1.jpg,images/r2.jpg,1\n");
   const ScoreMatrix matrix = read_score_matrix(dir / "s.csv", queries, references);
   EXPECT_EQ(listed_pairs(matrix), (std::vector<std::tuple<int, int, double>>{{0, 1, 1}, {1, 0, 3}}));
-  test::write_bytes(dir / "t.csv", "query,reference,score
-q1.jpg,r1.jpg,3
-");
+  test::write_bytes(dir / "t.csv", "query,reference,score\nq1.jpg,r1.jpg,3\n");
   EXPECT_EQ(test::error_of([&] { read_score_matrix(dir / "t.csv", queries, references); }),
             (dir / "t.csv").string() + ":2: \"q1.jpg\" is ambiguous: by its file name it is any of the query frames "
             "\"a/q1.jpg\" and \"b/q1.jpg\"");
