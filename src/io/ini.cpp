@@ -7,17 +7,11 @@
 #include "fmloc/error.hpp"
 #include "fmloc/files.hpp"
 #include "fmloc/printable.hpp"
+#include "io/text.hpp"
 
 namespace fmloc {
 namespace {
 
-constexpr std::string_view kSpace = " \t\n\r\f\v";
-
-std::string_view strip(std::string_view s) {
-  const std::size_t begin = s.find_first_not_of(kSpace);
-  if (begin == std::string_view::npos) return {};
-  return s.substr(begin, s.find_last_not_of(kSpace) - begin + 1);
-}
 
 // configparser's MAX_INTERPOLATION_DEPTH, and caps of our own: references expanded per value (a
 // hostile file could make them grow exponentially), and the length of an interpolated value.
@@ -51,13 +45,13 @@ IniFile::IniFile(std::string_view text, std::string source) : source_(std::move(
     const auto fail = [&](const std::string& problem) {
       throw Error(fmt::format("{}: line {}: {}", source_, number, problem));
     };
-    const std::string_view stripped = strip(line);
+    const std::string_view stripped = trimmed(line);
     if (stripped.starts_with('#') || stripped.starts_with(';')) continue;
     if (stripped.empty()) {
       ++blank_lines;
       continue;
     }
-    const std::size_t line_indent = line.find_first_not_of(kSpace);
+    const std::size_t line_indent = line.find_first_not_of(kAsciiWhitespace);
     if (value != nullptr && line_indent > indent) {
       value->append(blank_lines + 1, '\n').append(stripped);
       blank_lines = 0;
@@ -79,9 +73,9 @@ IniFile::IniFile(std::string_view text, std::string source) : source_(std::move(
     if (section == nullptr) fail("a key before the first [section]");
     const std::size_t delimiter = stripped.find_first_of("=:");
     if (delimiter == std::string_view::npos) fail(fmt::format("'{}' is neither a [section] nor key = value", printable(stripped)));
-    const std::string key = ascii_lower(strip(stripped.substr(0, delimiter)));
+    const std::string key = ascii_lower(trimmed(stripped.substr(0, delimiter)));
     if (key.empty()) fail("a value without a key");
-    const auto [it, fresh] = section->values.try_emplace(key, strip(stripped.substr(delimiter + 1)));
+    const auto [it, fresh] = section->values.try_emplace(key, trimmed(stripped.substr(delimiter + 1)));
     if (!fresh) fail(fmt::format("key '{}' is repeated in [{}]", printable(key), printable(section->name)));
     value = &it->second;
   }

@@ -53,6 +53,12 @@ std::string transform(std::string_view text, Append append) {
 
 }  // namespace
 
+std::string_view trimmed(std::string_view text, std::string_view space) {
+  const std::size_t begin = text.find_first_not_of(space);
+  if (begin == std::string_view::npos) return {};
+  return text.substr(begin, text.find_last_not_of(space) - begin + 1);
+}
+
 std::string valid_utf8(std::string_view text) {
   return transform(text, [](std::string& out, std::string_view bytes, char32_t) { out += bytes; });
 }

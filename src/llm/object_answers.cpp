@@ -3,16 +3,13 @@
 #include <algorithm>
 #include <cctype>
 
+#include "io/text.hpp"
 #include "llm/room_answers.hpp"
 
 namespace fmloc {
 namespace {
 
-std::string_view trim(std::string_view s) {
-  const auto first = s.find_first_not_of(" \t\r\f\v");
-  if (first == std::string_view::npos) return {};
-  return s.substr(first, s.find_last_not_of(" \t\r\f\v") - first + 1);
-}
+std::string_view trim(std::string_view s) { return trimmed(s, " \t\r\f\v"); }
 
 // The item without a leading list marker: "1.", "12)", "-", "*", "•", and "and " / "or ".
 std::string_view without_marker(std::string_view item) {

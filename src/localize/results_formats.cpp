@@ -13,19 +13,13 @@
 #include "io/csv.hpp"
 #include "io/names.hpp"
 #include "io/quaternion.hpp"
+#include "io/text.hpp"
 #include "localize/results_file.hpp"
 
 namespace fmloc {
 namespace fs = std::filesystem;
 namespace {
 
-constexpr std::string_view kSpace = " \t\r\n\v\f";
-
-std::string_view trimmed(std::string_view text) {
-  const std::size_t begin = text.find_first_not_of(kSpace);
-  if (begin == std::string_view::npos) return {};
-  return text.substr(begin, text.find_last_not_of(kSpace) - begin + 1);
-}
 
 // kapture's table_from_file (github:naver/kapture kapture/io/csv.py): blank lines and lines
 // starting with # are skipped, the others split at each comma and every field stripped.

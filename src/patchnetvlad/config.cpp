@@ -12,6 +12,7 @@
 #include "fmloc/printable.hpp"
 #include "io/ini.hpp"
 #include "io/names.hpp"
+#include "io/text.hpp"
 
 namespace fmloc {
 namespace {
@@ -20,10 +21,7 @@ std::string_view matcher_name(PatchMatcher matcher) {
   return matcher == PatchMatcher::ransac ? "RANSAC" : "spatialApproximator";
 }
 
-std::string_view trim(std::string_view s) {
-  const std::size_t begin = s.find_first_not_of(" \t");
-  return begin == std::string_view::npos ? std::string_view{} : s.substr(begin, s.find_last_not_of(" \t") - begin + 1);
-}
+std::string_view trim(std::string_view s) { return trimmed(s, " \t"); }
 
 // The comma-separated pieces of a value, each as Python's int() or float() takes it (surrounding
 // blanks allowed, a + sign too).
