@@ -84,7 +84,7 @@ FMLOC_API std::optional<RelativePoseEstimate> estimate_relative_pose(const Image
 // it has at least min_inliers; no relative pose (align_trajectories then estimates it). It
 // compares every query with every reference: (queries / stride) × references verifications, about
 // half a millisecond each, and one feature extraction per image.
-std::vector<AlignPair> find_align_pairs(const Sequence& reference, const Sequence& query, const AlignOptions& options = {});
+FMLOC_API std::vector<AlignPair> find_align_pairs(const Sequence& reference, const Sequence& query, const AlignOptions& options = {});
 
 struct FMLOC_API PairResidual {
   std::string query, reference;
@@ -104,7 +104,7 @@ struct FMLOC_API Alignment {
 // naming an image the sequence lacks or a frame without a pose, a pair without a relative pose
 // when AlignOptions::intrinsics is unset, fewer than two pairs agreeing, or inliers that do not fix
 // the translation (image pairs whose rays are parallel).
-Alignment align_trajectories(const Sequence& reference, const Sequence& query, std::span<const AlignPair> pairs,
+FMLOC_API Alignment align_trajectories(const Sequence& reference, const Sequence& query, std::span<const AlignPair> pairs,
                              const AlignOptions& options = {});
 
 // alignment.csv: query,reference,distance_m,angle_deg,inlier (1 or 0),matches (empty for a given

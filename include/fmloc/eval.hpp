@@ -27,7 +27,7 @@ FMLOC_API EvalOptions default_eval_options(const Sequence& queries);
 // results that is not in the query sequence or has no rows (results with pose estimates may leave
 // queries out: they count as failures), a reference that is not in the map, a name that is
 // ambiguous, ranks out of order, and for a reference or query without a pose.
-EvalResult evaluate(const Map& map, std::span<const ResultRow> results, const Sequence& queries,
+FMLOC_API EvalResult evaluate(const Map& map, std::span<const ResultRow> results, const Sequence& queries,
                     const std::string& results_source = "results", const EvalOptions& options = {});
 
 // One evaluated method of a comparison.
@@ -48,7 +48,7 @@ struct FMLOC_API CompareOptions {
 // Localizes the queries once and evaluates every mode of MatchMode on them, in that order (named
 // by match_mode_name), then each filter's modes, with the localizer's options (its mode aside).
 // Local and joint need local scores: the map's local features or LocalizerOptions::local_scores.
-std::vector<MethodResult> compare_modes(const Localizer& localizer, const Sequence& queries,
+FMLOC_API std::vector<MethodResult> compare_modes(const Localizer& localizer, const Sequence& queries,
                                         const CompareOptions& options = {});
 
 }  // namespace fmloc

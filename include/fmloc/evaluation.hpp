@@ -76,7 +76,7 @@ struct FMLOC_API EvalResult {
 
 // Throws fmloc::Error for a reference index out of range, a non-finite position or estimate, a
 // negative or non-finite recall distance, or an N < 1.
-EvalResult evaluate(std::span<const EvalQuery> queries, std::span<const EvalFrame> references,
+FMLOC_API EvalResult evaluate(std::span<const EvalQuery> queries, std::span<const EvalFrame> references,
                     const EvalOptions& options = {});
 
 // The evaluation as text: Markdown tables for people (one method, or several side by side as in

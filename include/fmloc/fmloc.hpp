@@ -145,7 +145,7 @@ struct FMLOC_API AddLabelsOptions {
 
 // Adds labels to the map's object list, encoding only the new label texts; every frame's cosines
 // come from its stored image embedding. One transaction. A label the map has already is an error.
-void add_labels(const std::filesystem::path& map_file, std::span<const std::string> labels,
+FMLOC_API void add_labels(const std::filesystem::path& map_file, std::span<const std::string> labels,
                 const AddLabelsOptions& options = {});
 
 // ---- Reading a map -----------------------------------------------------------------------------

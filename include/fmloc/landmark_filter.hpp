@@ -52,7 +52,7 @@ struct FMLOC_API LandmarkFile {
 // Throws fmloc::Error naming the file and line for a bad label list or rule line.
 FMLOC_API LandmarkFile read_landmark_file(const std::filesystem::path& file);
 // Writes (atomically) the comment lines (each prefixed "# "), the rule line and the landmarks.
-void write_landmark_file(const std::filesystem::path& file, const LandmarkFile& landmarks,
+FMLOC_API void write_landmark_file(const std::filesystem::path& file, const LandmarkFile& landmarks,
                          const std::vector<std::string>& comments = {});
 
 }  // namespace fmloc

@@ -81,12 +81,12 @@ struct FMLOC_API LandmarkStudyResult {
 // and landmark_empty; it starts from every label of the map. Room labels stay those chosen over
 // the full label list. Throws fmloc::Error for a map frame or query without a pose, and for
 // options out of range, naming them as LandmarkOptions::field.
-LandmarkStudyResult learn_landmarks(const Localizer& localizer, const Sequence& queries, const LandmarkOptions& options = {});
+FMLOC_API LandmarkStudyResult learn_landmarks(const Localizer& localizer, const Sequence& queries, const LandmarkOptions& options = {});
 
 // The study with the map's own references as the queries, for a place with no posed query run:
 // each reference is matched against the references farther than options.exclude_radius from it.
 // With a holdout, the last references are the held-out queries.
-LandmarkStudyResult learn_landmarks_from_map(const Localizer& localizer, const LandmarkOptions& options = {});
+FMLOC_API LandmarkStudyResult learn_landmarks_from_map(const Localizer& localizer, const LandmarkOptions& options = {});
 
 // The queries' mean error with every label and with the landmarks (filtered by the localizer's
 // landmark_rule and landmark_empty): how well landmarks learned elsewhere generalize.

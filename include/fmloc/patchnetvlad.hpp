@@ -92,7 +92,7 @@ class FMLOC_API PatchNetVladExtractor {
 // Writes into `out` (created if missing) what feature_extract.py writes for these images:
 // globalfeats.npy, float32 [images, num_pcs] in their order, and patchfeats_psize{P}_{stem}.npy,
 // float32 [num_pcs, patches], per image and patch size. Reports each image written as Progress::Step::Describe.
-void write_patchnetvlad_features(const PatchNetVladExtractor& extractor, const std::vector<std::filesystem::path>& images,
+FMLOC_API void write_patchnetvlad_features(const PatchNetVladExtractor& extractor, const std::vector<std::filesystem::path>& images,
                                  const std::filesystem::path& out, const ProgressCallback& progress = {});
 
 // ---- Matching: feature_match.py's reranking ------------------------------------------------------
@@ -151,7 +151,7 @@ struct FMLOC_API PatchNetVladQueryMatch {
 // feature_match.py on the features feature_extract.py (or fmloc patchnetvlad extract) wrote into
 // the two folders: globalfeats.npy and patchfeats_psize{P}_{stem}.npy. Throws fmloc::Error naming
 // the file for a missing or malformed one.
-std::vector<PatchNetVladQueryMatch> match_patchnetvlad(const PatchNetVladConfig& config,
+FMLOC_API std::vector<PatchNetVladQueryMatch> match_patchnetvlad(const PatchNetVladConfig& config,
                                                        std::span<const std::filesystem::path> query_images,
                                                        std::span<const std::filesystem::path> index_images,
                                                        const std::filesystem::path& query_features,

@@ -49,7 +49,7 @@ struct FMLOC_API HtmlReport {
 // The page for the results of `queries` against `map`. Throws fmloc::Error naming results_source
 // for results that do not fit the map or the queries (see evaluate), and naming the image for one
 // that exists but cannot be decoded.
-HtmlReport html_report(const Map& map, std::span<const ResultRow> results, const Sequence& queries,
+FMLOC_API HtmlReport html_report(const Map& map, std::span<const ResultRow> results, const Sequence& queries,
                        const std::string& results_source, const ReportOptions& options = {});
 
 }  // namespace fmloc

@@ -72,7 +72,7 @@ struct FMLOC_API Sequence {
 // input: missing image files, duplicate images, unparsable or non-finite numbers, a wrong field
 // count, a wrong header, a quaternion whose norm is off 1 by more than 1e-3 (smaller errors are
 // normalised away), no images at all, an image of a VPR-datasets folder without UTM coordinates.
-Sequence read_sequence(const std::filesystem::path& dir, const SequenceOptions& options = {});
+FMLOC_API Sequence read_sequence(const std::filesystem::path& dir, const SequenceOptions& options = {});
 
 // The frames' indices in the order they were taken, for filtering along the path: TUM by
 // timestamp (equal ones in file order), poses.csv in file order, an image folder by name. Throws
