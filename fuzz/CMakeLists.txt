@@ -35,7 +35,7 @@ find_package(OpenCV 4 REQUIRED COMPONENTS core imgproc features2d calib3d)
 # The parsing sources and the few they call, instrumented for coverage; a target links only the
 # objects it uses.
 add_library(fmloc_parsers STATIC
-  ${FMLOC_ROOT}/src/io/cpu_features.cpp ${FMLOC_ROOT}/src/io/csv.cpp ${FMLOC_ROOT}/src/io/file_io.cpp ${FMLOC_ROOT}/src/io/ini.cpp ${FMLOC_ROOT}/src/io/json.cpp
+  ${FMLOC_ROOT}/src/io/cpu_features.cpp ${FMLOC_ROOT}/src/io/csv.cpp ${FMLOC_ROOT}/src/io/file_io.cpp ${FMLOC_ROOT}/src/io/frame_names.cpp ${FMLOC_ROOT}/src/io/ini.cpp ${FMLOC_ROOT}/src/io/json.cpp
   ${FMLOC_ROOT}/src/io/log.cpp ${FMLOC_ROOT}/src/io/mapped_file.cpp ${FMLOC_ROOT}/src/io/npy.cpp
   ${FMLOC_ROOT}/src/io/safetensors.cpp ${FMLOC_ROOT}/src/io/text.cpp ${FMLOC_ROOT}/src/io/torch_checkpoint.cpp
   ${FMLOC_ROOT}/src/io/url.cpp

@@ -93,7 +93,7 @@ header="image,tx,ty,tz,qx,qy,qz,qw,room"
   done
 } >"$in/office/query/poses.csv"
 
-# Places for fmloc align, as tests/align_images_test.cpp makes them: each test photo is a reference
+# Places for fmloc align, as tests/align/align_images_test.cpp makes them: each test photo is a reference
 # camera's 640x480 view; the query camera's view is rendered through the homographies of two planes
 # meeting like a room's corner under a known motion; the query run lives in another frame (moved by
 # a similarity of scale 0.4). pairs.csv pairs each query view with its photo (no relative pose).

@@ -2,17 +2,33 @@ find_package(GTest REQUIRED)
 find_package(OpenCV 4 REQUIRED COMPONENTS core imgproc imgcodecs calib3d)
 include(GoogleTest)
 
+# One folder per layer of the library (docs/architecture.md), as src/ has them.
 add_executable(fmloc_tests
-  align_images_test.cpp align_test.cpp answer_cache_test.cpp api_test.cpp attention_kernel_test.cpp cli_options_test.cpp cli_precision_test.cpp faults_test.cpp hostile_inputs_test.cpp cli_embed_test.cpp cli_joint_test.cpp cli_recordings_test.cpp cli_llm_test.cpp cli_pipeline_test.cpp clip_model_load_test.cpp
-  clip_model_test.cpp precision_test.cpp descriptor_test.cpp huge_page_arena_test.cpp evaluation_test.cpp image_decode_test.cpp image_preprocess_test.cpp
-  joint_rule_test.cpp label_list_test.cpp landmark_study_test.cpp linear_test.cpp llm_client_test.cpp
-  llm_room_proposer_test.cpp local_features_test.cpp map_builder_test.cpp map_store_test.cpp matcher_test.cpp
-  model_config_test.cpp hub_names_test.cpp models_pull_test.cpp prefetch_test.cpp report_test.cpp
-  patchnetvlad_match_test.cpp results_file_test.cpp results_formats_test.cpp frame_names_test.cpp pose_evaluation_test.cpp safetensors_test.cpp score_matrix_test.cpp npy_test.cpp sha256_test.cpp
-  cli_escapes_test.cpp cli_filter_test.cpp sequence_filter_test.cpp sequence_test.cpp synthetic_filter_test.cpp similarity_test.cpp
-  simulated_scene_encoder_test.cpp synthetic_claims_test.cpp
-  synthetic_world_test.cpp tokenizer_test.cpp torch_checkpoint_test.cpp ini_test.cpp patchnetvlad_config_test.cpp patchnetvlad_image_list_test.cpp vector_math_test.cpp
-  patchnetvlad_extract_test.cpp
+  io/frame_names_test.cpp io/huge_page_arena_test.cpp io/ini_test.cpp io/npy_test.cpp io/prefetch_test.cpp
+    io/safetensors_test.cpp io/sha256_test.cpp io/torch_checkpoint_test.cpp
+  image/image_decode_test.cpp image/image_preprocess_test.cpp
+  clip/attention_kernel_test.cpp clip/clip_model_load_test.cpp clip/clip_model_test.cpp clip/linear_test.cpp
+    clip/model_config_test.cpp clip/precision_test.cpp clip/tokenizer_test.cpp clip/vector_math_test.cpp
+  sequence/sequence_test.cpp
+  features/local_features_test.cpp
+  descriptor/descriptor_test.cpp descriptor/label_list_test.cpp
+  match/joint_rule_test.cpp match/matcher_test.cpp match/score_matrix_test.cpp match/similarity_test.cpp
+  llm/llm_client_test.cpp llm/llm_room_proposer_test.cpp
+  map/answer_cache_test.cpp map/map_builder_test.cpp map/map_store_test.cpp
+  hub/hub_names_test.cpp hub/models_pull_test.cpp
+  localize/results_file_test.cpp localize/results_formats_test.cpp
+  filter/sequence_filter_test.cpp
+  align/align_images_test.cpp align/align_test.cpp
+  patchnetvlad/patchnetvlad_config_test.cpp patchnetvlad/patchnetvlad_extract_test.cpp
+    patchnetvlad/patchnetvlad_image_list_test.cpp patchnetvlad/patchnetvlad_match_test.cpp
+  landmarks/landmark_study_test.cpp
+  eval/evaluation_test.cpp eval/pose_evaluation_test.cpp
+  report/report_test.cpp
+  api/api_test.cpp api/faults_test.cpp api/hostile_inputs_test.cpp
+  cli/cli_embed_test.cpp cli/cli_escapes_test.cpp cli/cli_filter_test.cpp cli/cli_joint_test.cpp cli/cli_llm_test.cpp
+    cli/cli_options_test.cpp cli/cli_pipeline_test.cpp cli/cli_precision_test.cpp cli/cli_recordings_test.cpp
+  sim/simulated_scene_encoder_test.cpp sim/synthetic_claims_test.cpp sim/synthetic_filter_test.cpp
+    sim/synthetic_world_test.cpp
   test_support.cpp openai_test_server.cpp hub_test_server.cpp)
 target_include_directories(fmloc_tests PRIVATE ${CMAKE_SOURCE_DIR}/src ${CMAKE_CURRENT_SOURCE_DIR})
 # The image tests write PNG and JPEG files with libpng and libjpeg themselves, the local-feature

@@ -157,7 +157,11 @@ std::vector<std::string> list_images(const std::string& list) {
 
 class PatchNetVladCase : public testing::TestWithParam<std::string> {};
 
-TEST_P(PatchNetVladCase, GlobalFeaturesMatchTheOfficialCode) {
+// One test per case, so that each process (ctest runs every test in its own) extracts its images
+// once: the global and patch features, then matching them (feature_match.py on what fmloc
+// patchnetvlad extract writes) ranks every query's true match first, as the official run does on
+// the official features.
+TEST_P(PatchNetVladCase, FeaturesAndTheirMatchesAreTheOfficialOnes) {
   const PatchNetVladConfig c = config(GetParam());
   for (const std::string list : kLists) {
     std::vector<float> rows;
@@ -168,16 +172,42 @@ TEST_P(PatchNetVladCase, GlobalFeaturesMatchTheOfficialCode) {
     }
     EXPECT_TRUE(close_to(rows.data(), rows.size(), reference() / GetParam() / list / "globalfeats.npy", 1e-5));
   }
-}
-
-TEST_P(PatchNetVladCase, PatchFeaturesMatchTheOfficialCode) {
   for (const std::string list : kLists)
     for (const std::string& name : list_images(list))
-      for (const int p : config(GetParam()).patch_sizes) {
+      for (const int p : c.patch_sizes) {
         const std::vector<float>& got = patches(GetParam(), name, p);
         const std::filesystem::path want = reference() / GetParam() / list / fmt::format("patchfeats_psize{}_{}.npy", p, name);
         EXPECT_TRUE(close_to(got.data(), got.size(), want, 1e-4));
       }
+
+  const test::TempDir tmp;
+  std::map<std::string, std::vector<std::filesystem::path>> images;
+  for (const char* list : kLists) {
+    std::filesystem::create_directories(tmp / list);
+    std::vector<float> global;
+    for (const std::string& name : list_images(list)) {
+      const PatchNetVladFeatures& f = features(GetParam()).at(name);
+      global.insert(global.end(), f.global.begin(), f.global.end());
+      for (const int p : c.patch_sizes) {
+        const std::vector<float>& patch = patches(GetParam(), name, p);
+        write_npy(tmp / list / fmt::format("patchfeats_psize{}_{}.npy", p, name), NpyDtype{'f', 4},
+                  {std::uint64_t(c.num_pcs), patch.size() / c.num_pcs}, std::span<const float>(patch));
+      }
+      images[list].push_back(image_file(name));
+    }
+    write_npy(tmp / list / "globalfeats.npy", NpyDtype{'f', 4}, {images[list].size(), std::uint64_t(c.num_pcs)},
+              std::span<const float>(global));
+  }
+  const std::vector<PatchNetVladQueryMatch> matches =
+      match_patchnetvlad(c, images["query"], images["index"], tmp / "query", tmp / "index");
+  const NpyFile ranking(reference() / GetParam() / "patchnetvlad_ranking.npy");
+  const NpyFile candidates(reference() / GetParam() / "netvlad_candidates.npy");
+  const std::size_t n = candidates.header().shape[1];
+  ASSERT_EQ(matches.size(), 3u);
+  for (std::size_t q = 0; q < matches.size(); ++q) {
+    EXPECT_EQ(matches[q].netvlad.at(0), candidates.value(q * n)) << q;
+    EXPECT_EQ(matches[q].reranked.at(0), ranking.value(q * n)) << q;
+  }
 }
 
 INSTANTIATE_TEST_SUITE_P(Reference, PatchNetVladCase, testing::Values("performance", "speed", "storage"));
