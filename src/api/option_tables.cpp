@@ -135,7 +135,7 @@ struct Field {
       else if (const std::string* s = std::get_if<std::string>(&value)) {
         if (!parse_integer(*s, n)) throw Error(fmt::format("must be integers, not '{}'", *s));
       } else wrong_type("an integer");
-      if (std::is_unsigned_v<T> && n < 0) return 0;  // out of range: the row's check says why
+      if (std::is_unsigned_v<T> && n < 0) throw Error(fmt::format("must not be negative, not {}", n));
       if (!std::in_range<T>(n)) throw Error(fmt::format("must be at most {}, not {}", std::numeric_limits<T>::max(), n));
       return static_cast<T>(n);
     } else if constexpr (std::is_floating_point_v<T>) {
