@@ -5,14 +5,17 @@ Each round runs, for every geometry (ViT-B/32, B/16, L/14 with random weights), 
 --json`, PyTorch (../shared/bench/peers/clip_torch.py in its fastest configuration here: OpenMP
 OpenBLAS, glibc malloc tuned to keep freed memory) and ONNX Runtime (ort_bench.js on the exported
 image encoder), all with the same thread count; with --map-build it also times a whole map build
-against the PyTorch pipeline (bench/map_build_peer.py). It prints the per-round ratios, then one
+against the PyTorch pipeline (bench/map_build_peer.py); with --patchnetvlad it also times
+`fmloc patchnetvlad extract` and `match` against the official Patch-NetVLAD code for every preset
+(bench/patchnetvlad_peer.py), the two codes' order swapped from round to round. It prints the
+per-round ratios, then one
 table of their medians with the CPU model, the instruction set and the FMA peak measured in the
 same run. Host load moves two-thread timings by 20-30% here, so only ratios measured in the same
 round are compared, and no absolute time is quoted in the table.
 
 Usage: bench/compare_peers.py [--rounds N] [--threads N] [--geometries b32,b16,l14] [--map-build]
-       (--geometries "" --map-build: the map-build comparison only)
-       [--sequence DIR] [--model DIR]
+       [--patchnetvlad] (--geometries "" --map-build: the map-build comparison only)
+       [--sequence DIR] [--model DIR] [--patchnetvlad-work DIR] [--patchnetvlad-images N]
 Needs: python3-torch, python3-onnx, libopenblas0-openmp, gcc, and npm's onnxruntime-node in
 /tmp/peers/ort (see the peers' README); ONNX Runtime is skipped when it is not installed.
 """
@@ -25,6 +28,7 @@ import subprocess
 import sys
 import tempfile
 
+import patchnetvlad_peer as pnv
 from map_build_peer import LIB, TUNED_MALLOC, bench_env, run_fmloc_build, run_torch_build
 
 ORT_MODULES = "/tmp/peers/ort/node_modules"
@@ -124,6 +128,11 @@ def main():
     ap.add_argument("--onnx-dir", default="/tmp/peers/onnx", help="exported models go to DIR-<geometry>")
     ap.add_argument("--sequence", default="/tmp/peers/seq200", help="map build: made by make_sequence.py if missing")
     ap.add_argument("--model", default="/tmp/peers/hfclip", help="map build: made by make_hf_clip.py if missing")
+    ap.add_argument("--patchnetvlad", action="store_true",
+                    help="also time Patch-NetVLAD extraction and matching against the official code")
+    ap.add_argument("--patchnetvlad-work", default="/tmp/peers/patchnetvlad",
+                    help="Patch-NetVLAD: random-weight checkpoints (made if missing), configurations and outputs")
+    ap.add_argument("--patchnetvlad-images", type=int, default=3, help="Patch-NetVLAD: how many test photos")
     args = ap.parse_args()
     geometries = [g for g in args.geometries.split(",") if g]  # --geometries "": the map build only
     for g in geometries:
@@ -141,6 +150,14 @@ def main():
                 subprocess.run(["/usr/bin/python3", os.path.join(args.peers, script), path], check=True,
                                capture_output=True)
         images = sum(1 for f in os.listdir(args.sequence) if f.endswith(".jpg"))
+    if args.patchnetvlad:
+        photos = os.path.join(args.peers, "..", "..", "testdata", "patchnetvlad", "images")
+        photos = sorted(os.path.join(photos, f) for f in os.listdir(photos) if f.endswith(".jpg"))[:args.patchnetvlad_images]
+        listing = pnv.setup(args.peers, args.patchnetvlad_work, photos)
+        pnv_ratios = {(p, case, against): [] for p in pnv.PRESETS for case in ("extract", "match")
+                      for against in ("wall", "main")}
+        pnv_rss = {}
+        pnv_bytes = {}
 
     ratios = {g: {k: [] for k in ("b1_vs_ort", "b8_vs_ort", "b1_vs_torch", "b8_vs_torch", "text_vs_torch",
                                   "b8_peak_share")} for g in geometries}
@@ -173,6 +190,32 @@ def main():
             map_ratios.append(fmloc_s / torch_s)
             print(f"round {r + 1} map build --no-local-features of {images} images: fmloc {fmloc_s:.1f} s, "
                   f"PyTorch {torch_s:.1f} s", flush=True)
+        if args.patchnetvlad:
+            work = args.patchnetvlad_work
+            for preset in pnv.PRESETS:
+                features = os.path.join(work, f"official-{preset}")
+                cases = {
+                    ("extract", "fmloc"): lambda: pnv.fmloc_extract(args.fmloc, work, preset, listing,
+                                                                    os.path.join(work, f"fmloc-{preset}"), args.threads),
+                    ("extract", "official"): lambda: pnv.official_extract(args.peers, work, preset, listing, features,
+                                                                          args.threads),
+                    ("match", "fmloc"): lambda: pnv.fmloc_match(args.fmloc, preset, listing, features,
+                                                                os.path.join(work, f"fmloc-match-{preset}"), args.threads),
+                    ("match", "official"): lambda: pnv.official_match(args.peers, work, preset, listing, features,
+                                                                      os.path.join(work, f"official-match-{preset}"),
+                                                                      args.threads),
+                }
+                for case in ("extract", "match"):
+                    order = ("fmloc", "official") if r % 2 == 0 else ("official", "fmloc")
+                    got = {who: cases[(case, who)]() for who in order}
+                    (f_s, f_rss), (o_s, o_rss, o_main) = got["fmloc"], got["official"]
+                    pnv_ratios[(preset, case, "wall")].append(o_s / f_s)
+                    pnv_ratios[(preset, case, "main")].append(o_main / f_s)
+                    for who, rss in (("fmloc", f_rss), ("official", o_rss)):
+                        pnv_rss[(preset, case, who)] = max(pnv_rss.get((preset, case, who), 0), rss)
+                    print(f"round {r + 1} Patch-NetVLAD {preset} {case} of {len(photos)} images: fmloc {f_s:.1f} s "
+                          f"({f_rss:.0f} MiB) | official {o_s:.1f} s, main() {o_main:.1f} s ({o_rss:.0f} MiB)", flush=True)
+                pnv_bytes[preset] = pnv.feature_bytes_per_image(os.path.join(work, f"fmloc-{preset}"), len(photos))
 
     def cell(values, fmt="{:.2f}x"):
         return fmt.format(median(values)) if values else "-"
@@ -196,6 +239,21 @@ def main():
         print(f"map build --no-local-features of {images} images, start to exit: fmloc takes "
               f"{median(map_ratios):.2f}x the PyTorch pipeline's time (rounds: "
               f"{', '.join(f'{v:.2f}' for v in map_ratios)})")
+    if args.patchnetvlad:
+        print()
+        print(f"Patch-NetVLAD, {len(photos)} photos resized to 640x480, every one a query against all; matching on the "
+              "official features. Speed-up = official time / fmloc time (start to exit; 'main()': the official "
+              "runner's main() only, its imports left out). Peak memory: max RSS.")
+        print()
+        print("| preset | extract speed-up | extract vs main() | match speed-up | match vs main() | "
+              "extract peak memory fmloc / official | match peak memory fmloc / official | features per image |")
+        print("| --- | --- | --- | --- | --- | --- | --- | --- |")
+        for p in pnv.PRESETS:
+            memory = {case: f"{pnv_rss[(p, case, 'fmloc')]:.0f} / {pnv_rss[(p, case, 'official')]:.0f} MiB"
+                      for case in ("extract", "match")}
+            print(f"| {p} | {cell(pnv_ratios[(p, 'extract', 'wall')])} | {cell(pnv_ratios[(p, 'extract', 'main')])} | "
+                  f"{cell(pnv_ratios[(p, 'match', 'wall')])} | {cell(pnv_ratios[(p, 'match', 'main')])} | "
+                  f"{memory['extract']} | {memory['match']} | {pnv_bytes[p] / 1e6:.2f} MB |")
 
 
 if __name__ == "__main__":
