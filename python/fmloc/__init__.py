@@ -29,6 +29,7 @@ from ._fmloc import (
     Localizer,
     Map,
     Match,
+    PatchNetVladExtractor,
     Progress,
     Sequence,
     Trajectory,

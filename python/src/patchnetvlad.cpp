@@ -1,4 +1,5 @@
-// Patch-NetVLAD's matching (PatchNetVladMatchOptions), as the official feature_match.py reranks.
+// Patch-NetVLAD as its official code runs it: the features feature_extract.py computes
+// (PatchNetVladExtractOptions) and the reranking of feature_match.py (PatchNetVladMatchOptions).
 #include <pybind11/numpy.h>
 #include <pybind11/stl.h>
 
@@ -8,6 +9,7 @@
 
 #include "common.hpp"
 #include "fmloc/patchnetvlad.hpp"
+#include "images.hpp"
 #include "options.hpp"
 
 namespace fmloc::python {
@@ -57,9 +59,59 @@ std::vector<fs::path> images_of(const py::handle& images) {
   return patchnetvlad_image_list(as_path(images));
 }
 
+// A float32 array of the shape given, holding a copy of the values.
+py::array_t<float> array_of(const std::vector<float>& values, std::vector<py::ssize_t> shape) {
+  py::array_t<float> a(shape);
+  std::copy(values.begin(), values.end(), a.mutable_data());
+  return a;
+}
+
 }  // namespace
 
 void register_patchnetvlad(py::module_& m) {
+  const Keywords<PatchNetVladExtractOptions> extract_keywords("PatchNetVladExtractor");
+  extract_keywords.record(m);
+  py::class_<PatchNetVladExtractor>(m, "PatchNetVladExtractor", extract_keywords.doc(R"(A Patch-NetVLAD model from an official
+checkpoint (*.pth.tar, loaded unchanged): the features feature_extract.py computes. config: performance,
+speed, storage or an .ini file.)").c_str())
+      .def(py::init([extract_keywords](const py::handle& checkpoint, const std::string& config, const py::kwargs& kwargs) {
+             const PatchNetVladConfig c = patchnetvlad_config(config);
+             const PatchNetVladExtractOptions o = extract_keywords.from(kwargs);
+             const fs::path file = as_path(checkpoint);
+             return without_gil([&] { return std::make_unique<PatchNetVladExtractor>(file, c, o); });
+           }),
+           py::arg("checkpoint"), py::arg("config"))
+      .def(
+          "extract",
+          [](const PatchNetVladExtractor& e, const py::handle& image, const std::string& format) {
+            const ImageBatch batch = one_image(image, format, py::none());
+            const PatchNetVladFeatures f = without_gil([&] { return e.extract(batch.inputs.front()); });
+            const py::ssize_t dim = static_cast<py::ssize_t>(f.global.size());
+            py::list patches;
+            for (const std::vector<float>& p : f.patches)
+              patches.append(array_of(p, {dim, dim ? static_cast<py::ssize_t>(p.size()) / dim : 0}));
+            py::dict out;
+            out["global"] = array_of(f.global, {dim});
+            out["patches"] = patches;
+            return out;
+          },
+          py::arg("image"), py::arg("format") = "RGB",
+          R"(One image (a path, bytes or a uint8 array in `format`) -> {'global': float32 [num_pcs], 'patches': one
+float32 [num_pcs, patches] array per patch size}, as the official patchfeats files hold them.)")
+      .def(
+          "write_features",
+          [](const PatchNetVladExtractor& e, const py::handle& images, const py::handle& out, const py::object& progress) {
+            const std::vector<fs::path> files = images_of(images);
+            const fs::path folder = as_path(out);
+            const PythonProgress reporter(progress);
+            reporter.run([&] {
+              write_patchnetvlad_features(e, files, folder, reporter.callback());
+              return true;
+            });
+          },
+          py::arg("images"), py::arg("out"), py::kw_only(), py::arg("progress") = py::none(),
+          "`fmloc patchnetvlad extract`: writes globalfeats.npy and patchfeats_psize{P}_{stem}.npy into out.");
+
   m.def(
       "score_patchnetvlad_candidates",
       [](const std::string& config, const py::handle& query, const py::handle& candidates, int threads) {

@@ -47,3 +47,19 @@ def test_scores_from_arrays():
 def test_wrong_arrays_are_an_error():
     with pytest.raises(fmloc.Error, match=r"one \[dim, patches\] array per patch size"):
         fmloc.score_patchnetvlad_candidates("speed", [np.zeros(5, np.float32)], [])
+
+
+def test_extractor_gives_the_official_features(tmp_path):
+    config = str(DATA / "configs" / "speed.ini")
+    extractor = fmloc.PatchNetVladExtractor(DATA / "models" / "pnv_random_k16_WPCA128.pth.tar", config, threads=2)
+    ref = DATA / "reference" / "speed" / "query"
+    f = extractor.extract(DATA / "images" / "q_tokyo_crop.png")
+    want = np.load(ref / "patchfeats_psize5_q_tokyo_crop.npy")
+    assert f["global"].shape == (128,) and [p.shape for p in f["patches"]] == [want.shape]
+    np.testing.assert_allclose(f["global"], np.load(ref / "globalfeats.npy")[0], rtol=0, atol=1e-5)
+    np.testing.assert_allclose(f["patches"][0], want, rtol=0, atol=1e-4 * np.abs(want).max())
+    extractor.write_features([DATA / "images" / "q_tokyo_crop.png"], tmp_path / "out")
+    assert sorted(p.name for p in (tmp_path / "out").iterdir()) == ["globalfeats.npy",
+                                                                   "patchfeats_psize5_q_tokyo_crop.npy"]
+    with pytest.raises(fmloc.Error, match="threads"):
+        fmloc.PatchNetVladExtractor(DATA / "models" / "pnv_random_k16_WPCA128.pth.tar", config, threads=-1)
