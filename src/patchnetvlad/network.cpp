@@ -260,7 +260,7 @@ VladOutputs patchnetvlad_pool(const PatchNetVladWeights& weights, const std::vec
     // The depthwise 2x2 conv with weights [[1, -1], [-1, 1]] and dilation P, then / P².
     for (std::size_t kc = 0; kc < KC; ++kc) {
       const float* I = &integral[kc * plane];
-      float* row = &v[kc * count];
+      float* row = v.data() + kc * count;  // v is empty for a patch larger than the map
       for (int i = 0; i < hout; ++i)
         for (int j = 0; j < wout; ++j) {
           const float* top = I + std::size_t(i * stride) * W1 + j * stride;
