@@ -63,7 +63,7 @@ bool same_rows(const std::vector<ResultRow>& a, const std::vector<ResultRow>& b)
   return true;
 }
 
-void read_results(const fs::path& file) {
+void round_trip_results(const fs::path& file) {
   const std::vector<ResultRow> rows = read_results_csv(file);
   for (const ResultRow& row : rows)
     if (!is_utf8(row.query) || !is_utf8(row.reference.value_or("")) || !is_utf8(row.room) || !is_utf8(row.objects))
@@ -144,7 +144,7 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
         read_sequence_folder(dir);
         break;
       }
-      case 'r': read_results(fuzz::scratch_file("results.csv", payload)); break;
+      case 'r': round_trip_results(fuzz::scratch_file("results.csv", payload)); break;
       case 'n': read_scores(fuzz::scratch_file("scores.npy", payload)); break;
       case 's': read_scores(fuzz::scratch_file("scores.csv", payload)); break;
       case 'c': parse_any_csv(payload); break;
