@@ -191,6 +191,15 @@ ResultsFormat parse_results_format(std::string_view name) {
                     results_format_name, "results format");
 }
 
+namespace {
+
+// The fields of a file's first line as parsed; none when it parsed to no record (a BOM alone).
+std::vector<std::string> first_fields(const std::vector<Record>& records) {
+  return records.empty() ? std::vector<std::string>{} : records.front().fields;
+}
+
+}  // namespace
+
 ResultsFormat detect_results_format(const fs::path& path) {
   std::error_code ec;
   if (fs::is_directory(path, ec)) return ResultsFormat::VprPreds;
@@ -208,16 +217,16 @@ ResultsFormat detect_results_format(const fs::path& path) {
   }
   if (first.empty()) throw Error(fmt::format("{}: no results in the file (only blank or # lines)", path.string()));
   if (first.find(',') != std::string_view::npos) {
-    const std::vector<Record> csv = parse_csv(first, path);
-    const auto names = [&](std::string_view column) { return std::ranges::count(csv.front().fields, column) > 0; };
-    if (is_results_header(csv.front().fields)) return ResultsFormat::Fmloc;
+    const std::vector<std::string> header = first_fields(parse_csv(first, path));
+    const auto names = [&](std::string_view column) { return std::ranges::count(header, column) > 0; };
+    if (is_results_header(header)) return ResultsFormat::Fmloc;
     if (names("query") && names("reference")) return ResultsFormat::Csv;
-    const std::size_t fields = kapture_table(first).front().fields.size();
+    const std::size_t fields = first_fields(kapture_table(first)).size();
     if (fields == 2) return ResultsFormat::PatchNetVlad;
     if (fields == 3) return ResultsFormat::KapturePairs;
     return ResultsFormat::Csv;  // its reader says what the header lacks
   }
-  const std::size_t words = parse_words(first).front().fields.size();
+  const std::size_t words = first_fields(parse_words(first)).size();
   if (words == 2) return ResultsFormat::HlocPairs;
   if (words == 8) return ResultsFormat::HlocPoses;
   throw Error(fmt::format("{}: cannot tell the results format from the first line ({} fields, no comma); name it "

@@ -196,6 +196,16 @@ MapFrame vpr_reference(const std::string& name, double east) { return {name, nam
 //   q2 at 150: d3 (50 m), d4 (50 m)           no database image within 25 m: never
 //   q3 at 10:  d1 (0 m), d0 (10 m)            rank 1
 // R@1 = 2/4 = 50 %, R@5 = R@10 = R@20 = 3/4 = 75 %.
+// A first line that is a byte-order mark alone (inside the file, where no reader skips it) has no
+// fields: auto says it cannot tell (found by the results_formats fuzz target).
+TEST(ResultsFormats, AFirstLineOfABomAloneIsNoFormat) {
+  TempDir dir;
+  test::write_bytes(dir / "bom.txt", "\n\n\xef\xbb\xbf\nq1.jpg d1.jpg\n");
+  EXPECT_EQ(test::error_of([&] { detect_results_format(dir / "bom.txt"); }),
+            (dir / "bom.txt").string() + ": cannot tell the results format from the first line (0 fields, no comma); "
+            "name it with --results-format");
+}
+
 TEST(ResultsFormats, RecallFromPatchNetVladAndHlocEqualsVprMethodsEvaluation) {
   const Sequence queries{"/data/queries",
                          {vpr_query("@0@0@q0.jpg", 0), vpr_query("@50@0@q1.jpg", 50), vpr_query("@150@0@q2.jpg", 150),
