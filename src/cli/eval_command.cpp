@@ -34,9 +34,10 @@ Flags flags() {
 
 // The queries of a RESULTS.csv of fmloc localize whose objects column is empty: with --landmarks,
 // those the landmarks left without an object (without, every query has its top-k). A predictions
-// file has no objects column, so it has none.
-int queries_without_objects(const std::filesystem::path& file, ResultsFormat format, std::span<const ResultRow> rows) {
-  if (format != ResultsFormat::Fmloc || !is_results_csv(file)) return 0;
+// file has no objects column, so it has none. Results read as fmloc are a RESULTS.csv (read_results
+// checks its header), so the file is not read again.
+int queries_without_objects(ResultsFormat format, std::span<const ResultRow> rows) {
+  if (format != ResultsFormat::Fmloc) return 0;
   return static_cast<int>(std::ranges::count_if(rows, [](const ResultRow& r) { return r.rank == 1 && r.objects.empty(); }));
 }
 
@@ -140,7 +141,7 @@ int run_eval(const std::vector<std::string>& argv) {
   write_file_atomic(out_dir / "eval.csv", to_csv(result));
   write_file_atomic(out_dir / "eval.json", to_json(result));
   std::fputs(to_markdown(result, "fmloc eval: " + results_file.filename().string()).c_str(), stdout);
-  if (const int emptied = queries_without_objects(results_file, format, rows); emptied > 0)
+  if (const int emptied = queries_without_objects(format, rows); emptied > 0)
     fmt::print("\n{} of {} queries had no object left by the landmarks (localize --landmark-empty decided their "
                "match).\n",
                emptied, queries.frames.size());
