@@ -125,9 +125,10 @@ target_link_libraries(fmloc_internal PUBLIC ${FMLOC_DEPENDENCIES})
 set_source_files_properties(src/io/data_files.cpp PROPERTIES COMPILE_DEFINITIONS
   "FMLOC_DATA_DIR=\"${CMAKE_SOURCE_DIR}/data\";FMLOC_INSTALLED_DATA_DIR=\"${CMAKE_INSTALL_FULL_DATADIR}/fmloc\"")
 
-# The synthetic world and random-weight models (fmloc/synthetic.hpp): for fmloc demo, fmloc bench,
-# the tests and the Python package; not part of the installed fmloc::fmloc.
-add_library(fmloc_sim STATIC
+# The synthetic world and random-weight models (sim/synthetic.hpp): for fmloc demo, fmloc bench,
+# the tests and the Python package; not part of the installed fmloc::fmloc. An object library, so
+# that its registration of the simulated models (synthetic_models.cpp) is linked into each of them.
+add_library(fmloc_sim OBJECT
   src/sim/random_model.cpp src/sim/simulated_local_scores.cpp src/sim/simulated_scene_encoder.cpp
   src/sim/synthetic_models.cpp src/sim/synthetic_world.cpp src/sim/vision_language_sensor.cpp)
 target_include_directories(fmloc_sim PRIVATE ${CMAKE_SOURCE_DIR}/src)

@@ -14,7 +14,7 @@
 #include <typeinfo>
 #include <unistd.h>
 
-#include "fmloc/error.hpp"
+#include "fmloc/core.hpp"
 
 namespace fmloc::fuzz {
 

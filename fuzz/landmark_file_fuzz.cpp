@@ -8,7 +8,7 @@
 #include <string>
 #include <vector>
 
-#include "fmloc/landmark_filter.hpp"
+#include "fmloc/descriptor.hpp"
 #include "fuzz_support.hpp"
 
 namespace {

@@ -1,9 +1,9 @@
-// The escaping function (fmloc::printable, include/fmloc/printable.hpp): for any bytes, the result
+// The escaping function (fmloc::printable, include/fmloc/core.hpp): for any bytes, the result
 // is valid UTF-8 without a control character (C0, DEL, C1), printable leaves it as it is, and text
 // that is valid UTF-8 without control characters comes back unchanged.
 #include <string>
 
-#include "fmloc/printable.hpp"
+#include "fmloc/core.hpp"
 #include "fuzz_support.hpp"
 #include "io/text.hpp"
 

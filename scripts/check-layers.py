@@ -5,8 +5,8 @@ Each folder under src/ is a layer, and USES names the layers each one may use: a
 headers of its own folder and of the layers its layer names, no others (the graph has no cycles).
 Public headers (include/fmloc/) belong to the layer that implements them and include only public
 headers of their layer or of those it uses. sim/ (library fmloc_sim) stands to the side: only the
-command line and the tests include it. The command line includes public headers and its own (cli/)
-only; `fmloc bench`, a developer tool, may include anything. Usage: scripts/check-layers.py [ROOT]
+command line and the tests include it. The command line includes public headers, its own (cli/)
+and the simulator's (fmloc demo) only; `fmloc bench`, a developer tool, may include anything. Usage: scripts/check-layers.py [ROOT]
 """
 import pathlib
 import re
@@ -37,14 +37,13 @@ USES = {
 }
 LAYERS = list(USES)
 PUBLIC = {  # public header -> the layer it belongs to
-    "export.hpp": "io", "error.hpp": "io", "pose.hpp": "io", "log.hpp": "io", "files.hpp": "io", "version.hpp": "io", "progress.hpp": "io", "printable.hpp": "io",
-    "image.hpp": "image", "clip_geometry.hpp": "clip", "clip.hpp": "clip", "sequence.hpp": "sequence",
-    "prompts.hpp": "descriptor", "landmark_filter.hpp": "descriptor", "map_build_profile.hpp": "map",
+    "export.hpp": "io", "core.hpp": "io", "version.hpp": "io",
+    "image.hpp": "image", "clip.hpp": "clip", "sequence.hpp": "sequence",
+    "descriptor.hpp": "descriptor",
     "results.hpp": "localize", "hub.hpp": "hub",
-    "evaluation.hpp": "eval", "report.hpp": "report",
-    "fmloc.hpp": "api", "eval.hpp": "api", "landmarks.hpp": "api", "options.hpp": "api",
+    "metrics.hpp": "eval", "report.hpp": "report",
+    "fmloc.hpp": "api", "evaluation.hpp": "api", "landmarks.hpp": "api", "options.hpp": "api",
     "align.hpp": "align", "patchnetvlad.hpp": "patchnetvlad",
-    "synthetic.hpp": "sim",
 }
 SIDE = "sim"
 DEVELOPER_TOOLS = {"src/cli/bench_command.cpp", "src/cli/bench_localize.cpp"}
@@ -99,7 +98,7 @@ def main():
             if rel.startswith("include/") and not target.startswith("fmloc/"):
                 problems.append(f"{rel}: a public header includes the internal header {target}")
             elif source_layer == "cli" and rel not in DEVELOPER_TOOLS and not (
-                    target.startswith("fmloc/") or target.startswith("cli/")):
+                    target.startswith("fmloc/") or target.startswith("cli/") or target.startswith(SIDE + "/")):
                 problems.append(f"{rel}: the command line includes the internal header {target}; use the public API")
             elif source_layer != "cli" and not allowed(source_layer, target_layer):
                 problems.append(f"{rel}: layer {source_layer} includes {target} of layer {target_layer}, which it does not "

@@ -11,8 +11,7 @@
 #include <random>
 #include <stdexcept>
 
-#include "fmloc/files.hpp"
-#include "fmloc/synthetic.hpp"
+#include "fmloc/core.hpp"
 
 namespace fmloc::test {
 
@@ -41,12 +40,11 @@ namespace {
 
 // Every test process has an answer cache of its own (the command line's per-user cache lives under
 // XDG_CACHE_HOME), so that no run sees answers another left there; and the synthetic world is a
-// model like any other, for the API tests as for the command line.
+// model like any other (fmloc_sim registers it), for the API tests as for the command line.
 struct ProcessSetup {
   TempDir cache;
   ProcessSetup() {
     ::setenv("XDG_CACHE_HOME", cache.path().c_str(), 1);
-    register_synthetic_models();
   }
 } process_setup;
 

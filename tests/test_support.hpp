@@ -5,7 +5,7 @@
 #include <string>
 #include <vector>
 
-#include "fmloc/error.hpp"
+#include "fmloc/core.hpp"
 
 namespace fmloc::test {
 

@@ -26,8 +26,7 @@
 
 #include "fmloc/export.hpp"
 #include "fmloc/image.hpp"
-#include "fmloc/pose.hpp"
-#include "fmloc/progress.hpp"
+#include "fmloc/core.hpp"
 #include "fmloc/sequence.hpp"
 
 namespace fmloc {

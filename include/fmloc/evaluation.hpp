@@ -1,108 +1,54 @@
 #pragma once
-// The localization metrics of the paper's section IV (Tables I-II), per ground-truth room of the
-// query and over the whole query trajectory: the translation error between a query's true position
-// and the position of its rank-1 reference, the room detection rate, and Recall@N at a distance.
-// Where results carry a 6-DoF estimate of each query's pose (hloc's poses), also the estimate's
-// translation and rotation error and the pose recall at hloc's benchmark thresholds.
-#include <array>
+// Evaluating localization results against a map and a query sequence with ground truth, the way
+// the paper does (fmloc eval), and comparing fmloc's matching modes side by side (fmloc eval
+// --compare).
+//
+//   const fmloc::Sequence queries = fmloc::read_sequence("office/query", {.require_poses = true});
+//   const fmloc::EvalResult r = fmloc::evaluate(map, fmloc::read_results("results.csv").rows, queries);
+//   std::cout << fmloc::to_markdown(r, "office");
 #include <optional>
 #include <span>
 #include <string>
-#include <string_view>
 #include <utility>
 #include <vector>
 
+#include "fmloc/metrics.hpp"
 #include "fmloc/export.hpp"
-#include "fmloc/pose.hpp"
-#include "fmloc/results.hpp"
+#include "fmloc/fmloc.hpp"
 
 namespace fmloc {
 
-// A posed image with its annotated room ("" = not annotated).
-struct FMLOC_API EvalFrame {
-  std::array<double, 3> position;  // metres
-  std::string room;
-  // Camera-to-world x, y, z, w; nullopt: the ground truth has none (the VPR layout).
-  std::optional<std::array<double, 4>> orientation;
+// Recall@1/5/10 at 1 m for indoor maps; for a sequence in the VPR-datasets layout Recall@1/5/10/20
+// at 25 m, the standard of outdoor place recognition.
+FMLOC_API EvalOptions default_eval_options(const Sequence& queries);
+
+// A name matches the frame whose name (its path relative to its sequence folder) its last
+// components are, else the frame with its file name. Throws fmloc::Error naming results_source for a query of the
+// results that is not in the query sequence or has no rows (results with pose estimates may leave
+// queries out: they count as failures), a reference that is not in the map, a name that is
+// ambiguous, ranks out of order, and for a reference or query without a pose.
+FMLOC_API EvalResult evaluate(const Map& map, std::span<const ResultRow> results, const Sequence& queries,
+                    const std::string& results_source = "results", const EvalOptions& options = {});
+
+// One evaluated method of a comparison.
+using MethodResult = std::pair<std::string, EvalResult>;
+
+struct FMLOC_API CompareOptions {
+  EvalOptions eval;
+  bool online = false;       // joint: normalize S_pat by the running maximum instead of the whole trajectory's
+  std::optional<int> top_n;  // matches kept per query; default: the localizer's, at least the largest N of Recall@N
+  // Each filter other than None adds every mode once more, filtered (named "semantic+hmm", ...);
+  // the queries are then localized in time order (time_order).
+  std::vector<SequenceFilter> filters;
+  std::optional<double> filter_motion_m = TrajectoryOptions{}.filter_motion_m;  // unset: the map's step
+  // Throws fmloc::Error naming the first option out of range as Struct::field (options.hpp's table).
+  void check() const;
 };
 
-struct FMLOC_API EvalQuery {
-  EvalFrame truth;
-  std::vector<int> ranked_references;  // indices into the references, best first; empty = refused
-  std::optional<Pose> estimate;         // a 6-DoF estimate of the query's pose, camera-to-world
-};
-
-struct FMLOC_API EvalOptions {
-  double recall_distance_m = 1.0;         // a reference this close (or closer) is a hit
-  std::vector<int> recall_ns = {1, 5, 10};
-  ResultsFormat results_format = ResultsFormat::Auto;  // how fmloc eval reads --results
-};
-
-// hloc's benchmark thresholds of the pose recall: (metres, degrees), each strict (<).
-inline constexpr std::array<std::pair<double, double>, 3> kPoseRecallThresholds = {{{0.25, 2}, {0.5, 5}, {5, 10}}};
-
-// The errors of 6-DoF pose estimates against the ground truth. Undefined values are NaN.
-struct FMLOC_API PoseErrors {
-  int estimated = 0;                                  // queries with an estimate
-  double mean_translation_m = 0, median_translation_m = 0;  // over the estimated queries
-  double mean_rotation_deg = 0, median_rotation_deg = 0;    // NaN where the ground truth has no orientation
-  // Per kPoseRecallThresholds: share of the queries whose estimate is within both (only the
-  // translation where the ground truth has no orientation); a query without an estimate fails.
-  std::vector<double> recall_pct;
-};
-
-// One line of the tables. Undefined values (no query to average over) are NaN.
-struct FMLOC_API RoomRow {
-  std::string room;
-  int queries = 0;
-  int localized = 0;   // queries with a non-empty ranking
-  int unlabelled = 0;  // queries without a ground-truth room; they are left out of the detection rate
-  double mean_error_m = 0, median_error_m = 0;  // over the localized queries
-  // Share of the labelled queries whose rank-1 reference lies in their room; a refused query is
-  // wrong, as the paper counts it for every method.
-  double room_detection_pct = 0;
-  // Per options.recall_ns: share of the queries with one of their first N references within
-  // options.recall_distance_m; a refused query is a miss.
-  std::vector<double> recall_pct;
-  std::optional<PoseErrors> pose;  // only where some query has an estimate
-};
-
-struct FMLOC_API EvalResult {
-  std::vector<RoomRow> rooms;  // one per ground-truth room of the queries, sorted by name
-  RoomRow total;               // all queries, the unlabelled ones included; room = "total"
-  EvalOptions options;
-  bool rotation_evaluated = false;  // some query has an estimate and every one's ground truth an orientation
-};
-
-// Throws fmloc::Error for a reference index out of range, a non-finite position or estimate, a
-// negative or non-finite recall distance, or an N < 1.
-FMLOC_API EvalResult evaluate(std::span<const EvalQuery> queries, std::span<const EvalFrame> references,
-                    const EvalOptions& options = {});
-
-// The evaluation as text: Markdown tables for people (one method, or several side by side as in
-// the paper's Tables I-II), CSV and JSON for scripts.
-// A GitHub Markdown table, one line per room and the total: metres with 2 decimals, percentages
-// with 1, "-" where undefined; a heading with the title (none when empty) and notes on Recall@N and
-// on queries without a ground-truth room. With pose estimates, that table is headed as the error to
-// the matched reference (the paper's), and a second one gives the estimates' errors.
-FMLOC_API std::string to_markdown(const EvalResult& result, std::string_view title);
-
-// A header and one line per room and the total, full precision, an empty field where undefined;
-// with pose estimates, their columns too.
-FMLOC_API std::string to_csv(const EvalResult& result);
-
-// {"options": {...}, "rows": [rooms..., total]} with the fields of RoomRow; undefined is null. With
-// pose estimates each row also has pose_estimated, pose_translation_error_m {mean, median},
-// pose_rotation_error_deg {mean, median} (where evaluated) and pose_recall_pct, and the options
-// pose_recall_thresholds and rotation_evaluated.
-FMLOC_API std::string to_json(const EvalResult& result);
-
-// The paper's layout: one line per (name, result) method, for each room of any method and the
-// total a mean-error and a room-detection column; the best value of each column is bold.
-FMLOC_API std::string comparison_markdown(std::span<const std::pair<std::string, EvalResult>> methods);
-
-// One line per method over all queries: mean and median error, room detection and Recall@N (the
-// options of the first method), the best of each column bold, and a note on the distance.
-FMLOC_API std::string recall_comparison_markdown(std::span<const std::pair<std::string, EvalResult>> methods);
+// Localizes the queries once and evaluates every mode of MatchMode on them, in that order (named
+// by match_mode_name), then each filter's modes, with the localizer's options (its mode aside).
+// Local and joint need local scores: the map's local features or LocalizerOptions::local_scores.
+FMLOC_API std::vector<MethodResult> compare_modes(const Localizer& localizer, const Sequence& queries,
+                                        const CompareOptions& options = {});
 
 }  // namespace fmloc

@@ -39,15 +39,10 @@
 #include <vector>
 
 #include "fmloc/clip.hpp"
-#include "fmloc/error.hpp"
+#include "fmloc/core.hpp"
 #include "fmloc/export.hpp"
 #include "fmloc/image.hpp"
-#include "fmloc/landmark_filter.hpp"
-#include "fmloc/progress.hpp"
-#include "fmloc/log.hpp"
-#include "fmloc/map_build_profile.hpp"
-#include "fmloc/pose.hpp"
-#include "fmloc/prompts.hpp"
+#include "fmloc/descriptor.hpp"
 #include "fmloc/results.hpp"
 #include "fmloc/sequence.hpp"
 #include "fmloc/version.hpp"
@@ -69,7 +64,7 @@ FMLOC_API std::vector<std::string> default_room_labels();
 
 // ---- Progress ----------------------------------------------------------------------------------
 
-// Progress and ProgressCallback: fmloc/progress.hpp (align.hpp reports through them too).
+// Progress and ProgressCallback: fmloc/core.hpp (align.hpp reports through them too).
 
 // ---- Building a map ----------------------------------------------------------------------------
 
@@ -157,7 +152,6 @@ struct FMLOC_API MapInfo {
   std::string model;             // the model source the map was built with
   std::string model_identity;    // what makes its descriptors comparable ("clip sha256:...")
   Precision precision = Precision::Fp32;  // the engine precision it was built at
-  bool synthetic = false;        // the model is a simulated sensor (fmloc_sim), not a vision-language model
   int embedding_dim = 0;
   float logit_scale_exp = 0;
   int labels = 0;
@@ -191,8 +185,6 @@ class FMLOC_API Map {
   std::vector<Frame> frames() const;        // name, image path, pose, ground-truth room; in map order
   Matrix embeddings() const;                // [frames, embedding dim]: the image embeddings, unit rows
   MapInfo info() const;
-  // Whether its model reads image files (a simulated sensor knows its frames by name).
-  bool reads_image_files() const;
 
   struct Impl;  // opaque
 
@@ -201,6 +193,10 @@ class FMLOC_API Map {
   explicit Map(std::shared_ptr<const Impl> impl);
   std::shared_ptr<const Impl> impl_;
 };
+
+// The frames to localize against the map, read as read_sequence reads them, with their image files
+// required (SequenceOptions::require_image_files) where the map's model reads images.
+FMLOC_API Sequence read_queries(const Map& map, const std::filesystem::path& dir, SequenceOptions options = {});
 
 // ---- Localizing --------------------------------------------------------------------------------
 

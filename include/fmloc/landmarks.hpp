@@ -94,7 +94,7 @@ FMLOC_API LandmarkTest test_landmarks(const Localizer& localizer, const Sequence
 
 // ---- Landmark files ----------------------------------------------------------------------------
 
-// LandmarkFile, read_landmark_file and write_landmark_file: fmloc/landmark_filter.hpp.
+// LandmarkFile, read_landmark_file and write_landmark_file: fmloc/descriptor.hpp.
 
 // ---- Candidate labels from a language model ----------------------------------------------------
 

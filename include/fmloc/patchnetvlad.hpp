@@ -12,7 +12,7 @@
 
 #include "fmloc/export.hpp"
 #include "fmloc/image.hpp"
-#include "fmloc/progress.hpp"
+#include "fmloc/core.hpp"
 
 namespace fmloc {
 

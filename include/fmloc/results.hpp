@@ -19,7 +19,7 @@
 #include <vector>
 
 #include "fmloc/export.hpp"
-#include "fmloc/pose.hpp"
+#include "fmloc/core.hpp"
 
 namespace fmloc {
 

@@ -35,7 +35,7 @@
 
 #include "fmloc/export.hpp"
 #include "fmloc/image.hpp"
-#include "fmloc/pose.hpp"
+#include "fmloc/core.hpp"
 
 namespace fmloc {
 

@@ -49,6 +49,7 @@ from ._fmloc import (
     match_patchnetvlad,
     read_label_file,
     read_landmark_file,
+    read_queries,
     read_sequence,
     recall_comparison_markdown,
     score_patchnetvlad_candidates,

@@ -4,7 +4,7 @@
 #include <fmt/format.h>
 
 #include "common.hpp"
-#include "fmloc/eval.hpp"
+#include "fmloc/evaluation.hpp"
 #include "options.hpp"
 #include "results.hpp"
 

@@ -5,7 +5,7 @@
 #include <filesystem>
 
 #include "common.hpp"
-#include "fmloc/error.hpp"
+#include "fmloc/core.hpp"
 
 namespace fmloc::python {
 namespace {

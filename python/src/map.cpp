@@ -39,6 +39,20 @@ void register_sequences(py::module_& m) {
           return without_gil([&] { return read_sequence(folder, o); });
         },
         py::arg("dir"), keywords.doc("Reads a sequence folder in whichever layout it has.").c_str());
+  const Keywords<SequenceOptions> query_keywords("read_queries", {"require_image_files"});
+  query_keywords.record(m);
+  m.def("read_queries",
+        [query_keywords](const py::handle& map, const py::handle& dir, const py::kwargs& kwargs) {
+          const Map opened = map_of(map);
+          const Path folder = as_path(dir);
+          const SequenceOptions o = query_keywords.from(kwargs);
+          return without_gil([&] { return read_queries(opened, folder, o); });
+        },
+        py::arg("map"), py::arg("dir"),
+        query_keywords
+            .doc("The frames to localize against the map (a Map or its file): read_sequence with their image files "
+                 "required where the map's model reads images.")
+            .c_str());
 
   m.def("default_object_labels", &default_object_labels, "The 80 COCO classes, then the indoor objects fmloc ships.");
   m.def("default_room_labels", &default_room_labels, "The built-in room proposer's vocabulary.");
@@ -105,7 +119,6 @@ void register_map(py::module_& m) {
       .def("embeddings", [](const Map& map) { return to_array(without_gil([&] { return map.embeddings(); })); },
            "float32 [N, D]: the reference images' CLIP embeddings, unit rows, in map order")
       .def("info", [](const Map& map) { return to_dict(without_gil([&] { return map.info(); })); })
-      .def_property_readonly("reads_image_files", &Map::reads_image_files)
       .def("__repr__", [](const Map& map) { return fmt::format("fmloc.Map('{}', {} frames)", map.file().string(), map.size()); });
 }
 

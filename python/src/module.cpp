@@ -8,8 +8,7 @@
 #include <fmt/format.h>
 
 #include "common.hpp"
-#include "fmloc/log.hpp"
-#include "fmloc/synthetic.hpp"
+#include "fmloc/core.hpp"
 #include "fmloc/version.hpp"
 #include "results.hpp"
 
@@ -64,7 +63,6 @@ PYBIND11_MODULE(_fmloc, m) {
 
   const auto error = py::register_exception<Error>(m, "Error", PyExc_RuntimeError);
   py::register_exception<Cancelled>(m, "Cancelled", error.ptr());
-  register_synthetic_models();  // maps of the synthetic world (fmloc demo) open here too
 
   // Warnings of the library reach Python's warnings module; none after the interpreter's end.
   set_log_callback([](LogLevel, std::string_view message) {

@@ -8,7 +8,7 @@
 
 #include "common.hpp"
 #include "fmloc/align.hpp"
-#include "fmloc/eval.hpp"
+#include "fmloc/evaluation.hpp"
 #include "fmloc/hub.hpp"
 #include "fmloc/landmarks.hpp"
 #include "fmloc/patchnetvlad.hpp"

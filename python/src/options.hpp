@@ -11,7 +11,7 @@
 #include <string>
 #include <vector>
 
-#include "fmloc/error.hpp"
+#include "fmloc/core.hpp"
 #include "fmloc/options.hpp"
 
 namespace fmloc::python {

@@ -96,7 +96,7 @@ const std::vector<Key<MapInfo>> kMapInfoKeys{
     computed<MapInfo>("file", [](const MapInfo& i) { return i.file.string(); }),
     key("frames", &MapInfo::frames), key("described", &MapInfo::described), key("posed", &MapInfo::posed),
     key("with_local_features", &MapInfo::with_local_features), key("model", &MapInfo::model),
-    key("model_identity", &MapInfo::model_identity), key("synthetic", &MapInfo::synthetic),
+    key("model_identity", &MapInfo::model_identity),
     key("embedding_dim", &MapInfo::embedding_dim), key("logit_scale_exp", &MapInfo::logit_scale_exp),
     key("labels", &MapInfo::labels), key("prompt", &MapInfo::prompt), key("room_prompt", &MapInfo::room_prompt),
     key("top_k", &MapInfo::top_k), key("room_proposer", &MapInfo::room_proposer),

@@ -10,7 +10,7 @@
 
 #include "fmloc/align.hpp"
 #include "fmloc/clip.hpp"
-#include "fmloc/eval.hpp"
+#include "fmloc/evaluation.hpp"
 #include "fmloc/fmloc.hpp"
 #include "fmloc/landmarks.hpp"
 

@@ -14,7 +14,7 @@ from conftest import run_cli
 def localized_file(localizer, sequence, path, mode):
     """RESULTS.csv of the sequence as `fmloc localize` computes it: the joint rule normalizes over
     the whole trajectory, the other modes take each frame on its own."""
-    queries = fmloc.read_sequence(sequence, require_image_files=localizer.map.reads_image_files)
+    queries = fmloc.read_queries(localizer.map, sequence)
     if mode == "joint":
         trajectory = fmloc.Trajectory(localizer)
         trajectory.localize_batch(queries)

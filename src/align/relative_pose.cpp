@@ -10,7 +10,7 @@
 #include <vector>
 
 #include "align/rotations.hpp"
-#include "fmloc/error.hpp"
+#include "fmloc/core.hpp"
 #include "image/decode.hpp"
 #include "image/image_input.hpp"
 #include "io/parallel.hpp"

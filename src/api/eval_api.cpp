@@ -6,7 +6,7 @@
 #include "api/internal.hpp"
 #include "descriptor/scene_encoder.hpp"
 #include "eval/results_evaluation.hpp"
-#include "fmloc/eval.hpp"
+#include "fmloc/evaluation.hpp"
 
 namespace fmloc {
 namespace {

@@ -9,7 +9,7 @@
 #include "api/internal.hpp"
 #include "descriptor/label_list.hpp"
 #include "descriptor/scene_encoder.hpp"
-#include "fmloc/files.hpp"
+#include "fmloc/core.hpp"
 #include "fmloc/landmarks.hpp"
 #include "io/text.hpp"
 #include "landmarks/landmark_study.hpp"

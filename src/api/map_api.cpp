@@ -9,7 +9,7 @@
 #include "descriptor/label_list.hpp"
 #include "descriptor/room_proposer.hpp"
 #include "io/csv.hpp"
-#include "fmloc/files.hpp"
+#include "fmloc/core.hpp"
 #include "io/sha256.hpp"
 #include "llm/llm_room_proposer.hpp"
 #include "localize/results_file.hpp"
@@ -152,7 +152,6 @@ MapInfo map_info(const std::filesystem::path& map_file) {
   info.model = s.model_source;
   info.model_identity = s.encoder_identity;
   info.precision = s.precision;
-  info.synthetic = is_simulated_model(s.model_source);
   info.embedding_dim = s.embedding_dim;
   info.logit_scale_exp = s.logit_scale_exp;
   info.labels = static_cast<int>(store.labels().size());
@@ -217,8 +216,12 @@ const std::filesystem::path& Map::file() const { return impl_->loaded->file; }
 std::size_t Map::size() const { return impl_->loaded->frames.size(); }
 std::string Map::model() const { return impl_->loaded->settings.model_source; }
 std::vector<std::string> Map::labels() const { return label_texts(impl_->loaded->labels); }
-bool Map::reads_image_files() const { return !impl_->simulated; }
 MapInfo Map::info() const { return map_info(file()); }
+
+Sequence read_queries(const Map& map, const std::filesystem::path& dir, SequenceOptions options) {
+  options.require_image_files = !MapAccess::impl(map).simulated;  // a simulated sensor knows its frames by name
+  return read_sequence(dir, options);
+}
 
 std::vector<Frame> Map::frames() const {
   std::vector<Frame> frames;

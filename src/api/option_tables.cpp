@@ -13,7 +13,7 @@
 #include <utility>
 
 #include "fmloc/align.hpp"
-#include "fmloc/eval.hpp"
+#include "fmloc/evaluation.hpp"
 #include "fmloc/fmloc.hpp"
 #include "fmloc/hub.hpp"
 #include "fmloc/landmarks.hpp"

@@ -12,9 +12,7 @@
 #include "cli/commands.hpp"
 #include "cli/progress.hpp"
 #include "fmloc/align.hpp"
-#include "fmloc/error.hpp"
-#include "fmloc/files.hpp"
-#include "fmloc/printable.hpp"
+#include "fmloc/core.hpp"
 #include "fmloc/sequence.hpp"
 
 namespace fmloc::cli {

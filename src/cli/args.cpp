@@ -8,8 +8,7 @@
 
 #include <toml++/toml.h>
 
-#include "fmloc/error.hpp"
-#include "fmloc/files.hpp"
+#include "fmloc/core.hpp"
 
 namespace fmloc::cli {
 

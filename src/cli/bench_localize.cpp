@@ -15,7 +15,7 @@
 #include "cli/command_options.hpp"
 #include "clip/linear.hpp"
 #include "fmloc/fmloc.hpp"
-#include "fmloc/files.hpp"
+#include "fmloc/core.hpp"
 #include "map/map_store.hpp"
 #include "report/thumbnail.hpp"
 #include "sim/random_model.hpp"

@@ -8,7 +8,7 @@
 #include <string>
 #include <vector>
 
-#include "fmloc/error.hpp"
+#include "fmloc/core.hpp"
 
 namespace fmloc::cli {
 

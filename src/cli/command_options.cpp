@@ -9,7 +9,7 @@
 #include <cstdlib>
 
 #include "cli/progress.hpp"
-#include "fmloc/eval.hpp"
+#include "fmloc/evaluation.hpp"
 #include "fmloc/landmarks.hpp"
 
 namespace fmloc::cli {
@@ -221,10 +221,9 @@ Sequence read_sequence_as_asked(const Args& args, const std::string& dir, Sequen
 
 Sequence read_queries(const Args& args, const Map& map, const std::string& dir, bool require_poses) {
   // Localizing needs no poses: without --skip-unposed a frame without one is localized all the same.
-  return read_sequence_as_asked(args, dir,
-                                {.require_poses = require_poses,
-                                 .keep_unmatched_tum_frames = !require_poses,
-                                 .require_image_files = map.reads_image_files()});
+  SequenceOptions options{.require_poses = require_poses, .keep_unmatched_tum_frames = !require_poses};
+  apply(args, options, {"skip_unmatched_tum_frames"});
+  return fmloc::read_queries(map, dir, options);
 }
 
 std::string positional_map(const Args& args, const std::string& usage) {

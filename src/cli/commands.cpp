@@ -6,7 +6,7 @@
 #include <algorithm>
 #include <cstdio>
 
-#include "fmloc/error.hpp"
+#include "fmloc/core.hpp"
 
 namespace fmloc::cli {
 

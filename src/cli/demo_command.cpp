@@ -12,10 +12,10 @@
 #include "cli/args.hpp"
 #include "cli/command_options.hpp"
 #include "cli/commands.hpp"
-#include "fmloc/eval.hpp"
-#include "fmloc/files.hpp"
+#include "fmloc/evaluation.hpp"
+#include "fmloc/core.hpp"
 #include "fmloc/landmarks.hpp"
-#include "fmloc/synthetic.hpp"
+#include "sim/synthetic.hpp"
 
 namespace fmloc::cli {
 namespace {

@@ -9,9 +9,8 @@
 
 #include "cli/command_options.hpp"
 #include "cli/commands.hpp"
-#include "fmloc/eval.hpp"
-#include "fmloc/files.hpp"
-#include "fmloc/printable.hpp"
+#include "fmloc/evaluation.hpp"
+#include "fmloc/core.hpp"
 
 namespace fmloc::cli {
 namespace {
@@ -105,8 +104,9 @@ int run_eval(const std::vector<std::string>& argv) {
   const Map map = Map::open(args.required("map"));
   const std::filesystem::path sequence_dir = args.required("sequence");
   // Read once, so that --skip-unposed lists the frames it drops once; --compare reads the images.
-  const Sequence queries = read_sequence_as_asked(
-      args, sequence_dir, {.require_poses = true, .require_image_files = args.flag("compare") && map.reads_image_files()});
+  const Sequence queries =
+      args.flag("compare") ? read_queries(args, map, sequence_dir, true)
+                           : read_sequence_as_asked(args, sequence_dir, {.require_poses = true, .require_image_files = false});
   EvalOptions options = default_eval_options(queries);
   apply(args, options);
   check_options(options);

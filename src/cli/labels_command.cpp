@@ -4,8 +4,7 @@
 
 #include "cli/command_options.hpp"
 #include "cli/commands.hpp"
-#include "fmloc/printable.hpp"
-#include "fmloc/files.hpp"
+#include "fmloc/core.hpp"
 #include "fmloc/landmarks.hpp"
 
 namespace fmloc::cli {

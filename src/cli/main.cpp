@@ -11,10 +11,7 @@
 #include "cli/commands.hpp"
 #include "cli/command_options.hpp"
 #include "cli/progress.hpp"
-#include "fmloc/error.hpp"
-#include "fmloc/log.hpp"
-#include "fmloc/printable.hpp"
-#include "fmloc/synthetic.hpp"
+#include "fmloc/core.hpp"
 #include "fmloc/version.hpp"
 
 int main(int argc, char** argv) {
@@ -32,7 +29,6 @@ int main(int argc, char** argv) {
     std::fprintf(stderr, "fmloc: unknown command '%s' (see fmloc --help)\n", command.c_str());
     return 2;
   }
-  fmloc::register_synthetic_models();
   fmloc::set_log_callback([](fmloc::LogLevel, std::string_view message) {
     std::fprintf(stderr, "fmloc: warning: %s\n", fmloc::printable(fmloc::cli::with_flag_names(std::string(message))).c_str());
   });

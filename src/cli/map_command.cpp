@@ -6,7 +6,7 @@
 
 #include "cli/command_options.hpp"
 #include "cli/commands.hpp"
-#include "fmloc/printable.hpp"
+#include "fmloc/core.hpp"
 
 namespace fmloc::cli {
 namespace {

@@ -10,9 +10,8 @@
 #include "cli/command_options.hpp"
 #include "cli/commands.hpp"
 #include "cli/progress.hpp"
-#include "fmloc/error.hpp"
+#include "fmloc/core.hpp"
 #include "fmloc/hub.hpp"
-#include "fmloc/printable.hpp"
 
 namespace fmloc::cli {
 namespace {

@@ -9,7 +9,7 @@
 #include "cli/commands.hpp"
 #include "cli/progress.hpp"
 #include "fmloc/patchnetvlad.hpp"
-#include "fmloc/printable.hpp"
+#include "fmloc/core.hpp"
 
 namespace fmloc::cli {
 namespace {

@@ -6,7 +6,7 @@
 #include "cli/command_options.hpp"
 #include "cli/commands.hpp"
 #include "cli/progress.hpp"
-#include "fmloc/files.hpp"
+#include "fmloc/core.hpp"
 #include "fmloc/report.hpp"
 
 namespace fmloc::cli {

@@ -6,7 +6,7 @@
 #include <string>
 #include <utility>
 
-#include "fmloc/error.hpp"
+#include "fmloc/core.hpp"
 #include "io/huge_page_arena.hpp"
 
 namespace fmloc {

@@ -8,7 +8,7 @@
 #include <string>
 #include <vector>
 
-#include "fmloc/clip_geometry.hpp"
+#include "fmloc/clip.hpp"
 #include "clip/linear.hpp"
 #include "io/safetensors.hpp"
 

@@ -9,7 +9,7 @@
 #include <vector>
 
 #include "clip/clip_weights.hpp"
-#include "fmloc/error.hpp"
+#include "fmloc/core.hpp"
 #include "io/huge_page_arena.hpp"
 
 namespace fmloc {

@@ -9,7 +9,7 @@
 #include <memory>
 #include <string>
 
-#include "fmloc/clip_geometry.hpp"
+#include "fmloc/clip.hpp"
 
 namespace fmloc {
 

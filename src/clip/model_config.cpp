@@ -3,9 +3,8 @@
 #include <cmath>
 #include <nlohmann/json.hpp>
 
-#include "fmloc/error.hpp"
+#include "fmloc/core.hpp"
 #include "io/json.hpp"
-#include "fmloc/files.hpp"
 
 namespace fmloc {
 

@@ -5,7 +5,7 @@
 #include <filesystem>
 #include <optional>
 
-#include "fmloc/clip_geometry.hpp"
+#include "fmloc/clip.hpp"
 
 namespace fmloc {
 

@@ -3,7 +3,7 @@
 #include <fmt/format.h>
 
 #include "fmloc/clip.hpp"
-#include "fmloc/error.hpp"
+#include "fmloc/core.hpp"
 #include "io/names.hpp"
 
 namespace fmloc {

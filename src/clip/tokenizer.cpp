@@ -13,9 +13,8 @@
 #include <stdexcept>
 
 #include "clip/unicode_tables.hpp"
-#include "fmloc/error.hpp"
+#include "fmloc/core.hpp"
 #include "io/json.hpp"
-#include "fmloc/files.hpp"
 #include "io/regular_file.hpp"
 #include "io/text.hpp"
 

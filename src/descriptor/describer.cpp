@@ -5,7 +5,7 @@
 #include <cmath>
 
 #include "descriptor/embedding_math.hpp"
-#include "fmloc/error.hpp"
+#include "fmloc/core.hpp"
 
 namespace fmloc {
 

@@ -7,7 +7,7 @@
 #include <limits>
 #include <ranges>
 
-#include "fmloc/error.hpp"
+#include "fmloc/core.hpp"
 #include "io/names.hpp"
 
 namespace fmloc {

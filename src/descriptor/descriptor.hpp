@@ -5,7 +5,7 @@
 #include <string>
 #include <vector>
 
-#include "fmloc/landmark_filter.hpp"
+#include "fmloc/descriptor.hpp"
 
 namespace fmloc {
 

@@ -6,8 +6,7 @@
 #include <optional>
 #include <unordered_map>
 
-#include "fmloc/error.hpp"
-#include "fmloc/files.hpp"
+#include "fmloc/core.hpp"
 
 namespace fmloc {
 

@@ -1,10 +1,9 @@
-// Landmark files (fmloc/landmark_filter.hpp): a label list with the rule line.
+// Landmark files (fmloc/descriptor.hpp): a label list with the rule line.
 #include <fmt/format.h>
 
 #include "descriptor/label_list.hpp"
-#include "fmloc/error.hpp"
-#include "fmloc/files.hpp"
-#include "fmloc/landmark_filter.hpp"
+#include "fmloc/core.hpp"
+#include "fmloc/descriptor.hpp"
 #include "io/text.hpp"
 
 namespace fmloc {

@@ -6,7 +6,7 @@
 #include <numeric>
 
 #include "descriptor/scene_encoder.hpp"
-#include "fmloc/error.hpp"
+#include "fmloc/core.hpp"
 
 namespace fmloc {
 

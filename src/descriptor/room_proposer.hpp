@@ -10,7 +10,7 @@
 
 #include "descriptor/descriptor.hpp"
 #include "fmloc/clip.hpp"
-#include "fmloc/prompts.hpp"
+#include "fmloc/descriptor.hpp"
 
 namespace fmloc {
 

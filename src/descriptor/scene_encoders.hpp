@@ -1,7 +1,7 @@
 #pragma once
 // Vision-language models that are not CLIP folders, named by a prefix ("synthetic:" for the
 // synthetic world's simulated sensor) and registered by the library that provides them, so that
-// this library needs no knowledge of them (fmloc_sim's register_synthetic_models()).
+// this library needs no knowledge of them (fmloc_sim registers its simulated models).
 #include <functional>
 #include <memory>
 #include <string>

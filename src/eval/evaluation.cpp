@@ -1,4 +1,4 @@
-#include "fmloc/evaluation.hpp"
+#include "fmloc/metrics.hpp"
 
 #include <algorithm>
 #include <cmath>
@@ -9,7 +9,7 @@
 
 #include <fmt/format.h>
 
-#include "fmloc/error.hpp"
+#include "fmloc/core.hpp"
 #include "io/median.hpp"
 #include "io/quaternion.hpp"
 

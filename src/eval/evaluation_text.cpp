@@ -1,4 +1,4 @@
-#include "fmloc/evaluation.hpp"
+#include "fmloc/metrics.hpp"
 
 #include <algorithm>
 #include <cmath>

@@ -5,7 +5,7 @@
 #include <string>
 #include <vector>
 
-#include "fmloc/evaluation.hpp"
+#include "fmloc/metrics.hpp"
 #include "localize/results_file.hpp"
 #include "map/map_store.hpp"
 #include "fmloc/sequence.hpp"

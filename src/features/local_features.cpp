@@ -14,7 +14,7 @@
 #include <opencv2/features2d.hpp>
 #include <opencv2/imgproc.hpp>
 
-#include "fmloc/error.hpp"
+#include "fmloc/core.hpp"
 #include "image/decode.hpp"
 #include "image/preprocess.hpp"
 

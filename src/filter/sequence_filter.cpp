@@ -5,7 +5,7 @@
 #include <algorithm>
 #include <cmath>
 
-#include "fmloc/error.hpp"
+#include "fmloc/core.hpp"
 
 namespace fmloc {
 namespace {

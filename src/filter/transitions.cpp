@@ -9,7 +9,7 @@
 #include <tuple>
 #include <unordered_set>
 
-#include "fmloc/error.hpp"
+#include "fmloc/core.hpp"
 #include "io/median.hpp"
 
 namespace fmloc {

@@ -18,8 +18,7 @@
 #include <memory>
 #include <string_view>
 
-#include "fmloc/error.hpp"
-#include "fmloc/files.hpp"
+#include "fmloc/core.hpp"
 #include "hub/hub_names.hpp"
 #include "io/atomic_files.hpp"
 #include "io/http.hpp"

@@ -12,8 +12,7 @@
 #include <csetjmp>
 #include <cstring>
 
-#include "fmloc/error.hpp"
-#include "fmloc/files.hpp"
+#include "fmloc/core.hpp"
 
 namespace fmloc {
 namespace {

@@ -8,7 +8,7 @@
 #include <algorithm>
 #include <climits>
 
-#include "fmloc/error.hpp"
+#include "fmloc/core.hpp"
 #include "image/decode.hpp"
 
 namespace fmloc {

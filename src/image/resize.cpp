@@ -9,7 +9,7 @@
 #include <string>
 #include <vector>
 
-#include "fmloc/error.hpp"
+#include "fmloc/core.hpp"
 #include "io/cpu_features.hpp"
 
 // Pillow's x86-64 build rounds every product before adding it; a fused multiply-add (GCC's default

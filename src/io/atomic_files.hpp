@@ -11,7 +11,7 @@
 #include <cstring>
 #include <random>
 
-#include "fmloc/error.hpp"
+#include "fmloc/core.hpp"
 
 namespace fmloc {
 

@@ -6,7 +6,7 @@
 #include <charconv>
 #include <cmath>
 
-#include "fmloc/error.hpp"
+#include "fmloc/core.hpp"
 #include "io/text.hpp"
 
 namespace fmloc {

@@ -5,7 +5,7 @@
 #include <cstdlib>
 #include <vector>
 
-#include "fmloc/error.hpp"
+#include "fmloc/core.hpp"
 
 namespace fmloc {
 

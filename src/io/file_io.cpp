@@ -1,4 +1,4 @@
-#include "fmloc/files.hpp"
+#include "fmloc/core.hpp"
 
 #include <fcntl.h>
 #include <fmt/format.h>
@@ -10,7 +10,6 @@
 #include <cstring>
 #include <new>
 
-#include "fmloc/error.hpp"
 #include "io/atomic_files.hpp"
 #include "io/regular_file.hpp"
 #include "io/text.hpp"

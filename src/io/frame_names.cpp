@@ -2,7 +2,7 @@
 
 #include <fmt/format.h>
 
-#include "fmloc/error.hpp"
+#include "fmloc/core.hpp"
 #include "io/csv.hpp"
 
 namespace fmloc {

@@ -12,7 +12,7 @@
 #include <strings.h>
 #include <thread>
 
-#include "fmloc/error.hpp"
+#include "fmloc/core.hpp"
 
 namespace fmloc {
 namespace {

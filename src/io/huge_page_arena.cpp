@@ -8,7 +8,7 @@
 #include <cstring>
 #include <string>
 
-#include "fmloc/error.hpp"
+#include "fmloc/core.hpp"
 
 namespace fmloc {
 namespace {

@@ -4,9 +4,7 @@
 
 #include <algorithm>
 
-#include "fmloc/error.hpp"
-#include "fmloc/files.hpp"
-#include "fmloc/printable.hpp"
+#include "fmloc/core.hpp"
 #include "io/text.hpp"
 
 namespace fmloc {

@@ -2,7 +2,7 @@
 
 #include <fmt/format.h>
 
-#include "fmloc/error.hpp"
+#include "fmloc/core.hpp"
 
 namespace fmloc {
 namespace {

@@ -1,8 +1,8 @@
 #pragma once
-// The library's side of fmloc/log.hpp: a warning goes to the caller's callback, or nowhere.
+// The library's side of fmloc/core.hpp: a warning goes to the caller's callback, or nowhere.
 #include <string_view>
 
-#include "fmloc/log.hpp"
+#include "fmloc/core.hpp"
 
 namespace fmloc {
 

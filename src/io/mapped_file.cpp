@@ -9,7 +9,7 @@
 #include <cstring>
 #include <utility>
 
-#include "fmloc/error.hpp"
+#include "fmloc/core.hpp"
 #include "io/regular_file.hpp"
 
 namespace fmloc {

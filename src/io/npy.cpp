@@ -7,8 +7,7 @@
 #include <cstring>
 #include <string_view>
 
-#include "fmloc/error.hpp"
-#include "fmloc/files.hpp"
+#include "fmloc/core.hpp"
 #include "io/csv.hpp"
 
 namespace fmloc {

@@ -1,5 +1,5 @@
 #pragma once
-// Hamilton quaternions stored x, y, z, w (fmloc/pose.hpp), for converting other tools' poses and
+// Hamilton quaternions stored x, y, z, w (fmloc/core.hpp), for converting other tools' poses and
 // measuring rotation errors without a matrix library.
 #include <array>
 #include <cmath>

@@ -9,9 +9,8 @@
 #include <immintrin.h>
 #endif
 
-#include "fmloc/error.hpp"
+#include "fmloc/core.hpp"
 #include "io/json.hpp"
-#include "fmloc/files.hpp"
 
 namespace fmloc {
 namespace {

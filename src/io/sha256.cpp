@@ -6,7 +6,7 @@
 #include <array>
 #include <memory>
 
-#include "fmloc/error.hpp"
+#include "fmloc/core.hpp"
 #include "io/mapped_file.hpp"
 
 namespace fmloc {

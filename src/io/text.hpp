@@ -5,7 +5,7 @@
 #include <string>
 #include <string_view>
 
-#include "fmloc/printable.hpp"
+#include "fmloc/core.hpp"
 
 namespace fmloc {
 

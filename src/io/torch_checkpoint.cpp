@@ -11,8 +11,7 @@
 #include <map>
 #include <unordered_map>
 
-#include "fmloc/error.hpp"
-#include "fmloc/printable.hpp"
+#include "fmloc/core.hpp"
 #include "io/regular_file.hpp"
 #include "io/safetensors.hpp"
 #include "io/text.hpp"

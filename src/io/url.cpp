@@ -4,7 +4,7 @@
 
 #include <algorithm>
 
-#include "fmloc/error.hpp"
+#include "fmloc/core.hpp"
 
 namespace fmloc {
 namespace {

@@ -10,7 +10,7 @@
 #include <limits>
 #include <numeric>
 
-#include "fmloc/error.hpp"
+#include "fmloc/core.hpp"
 #include "match/matcher.hpp"
 
 namespace fmloc {

@@ -1,6 +1,6 @@
 #pragma once
 // Landmark learning (paper, section IV-C): localize the queries against the references with a set
-// of object labels, as the landmark filter of that set does (fmloc/landmark_filter.hpp), and find
+// of object labels, as the landmark filter of that set does (fmloc/descriptor.hpp), and find
 // the labels that matter. Two searches: the paper's leave-one-label-out study, which keeps the
 // labels whose removal raises the mean translation error by at least 0.1 m (Table III), and a
 // backward elimination, which removes labels from the full set while that lowers the error.

@@ -11,7 +11,7 @@
 #include <semaphore>
 #include <thread>
 
-#include "fmloc/error.hpp"
+#include "fmloc/core.hpp"
 #include "io/json.hpp"
 #include "io/text.hpp"
 #include "io/http.hpp"

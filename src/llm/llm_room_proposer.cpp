@@ -6,7 +6,7 @@
 
 #include <nlohmann/json.hpp>
 
-#include "fmloc/error.hpp"
+#include "fmloc/core.hpp"
 #include "io/log.hpp"
 #include "io/parallel.hpp"
 #include "llm/room_answers.hpp"

@@ -47,7 +47,7 @@ class LlmRoomProposer : public RoomProposer {
   // max_tokens 8 seed 0 stop [...]", and the fallback's identity when there is one.
   std::string identity() const override;
   // One request per prompt, up to options.http.max_in_flight at once. The rooms of a prompt whose
-  // answers name none come from the fallback, with a warning (fmloc/log.hpp), or are empty.
+  // answers name none come from the fallback, with a warning (fmloc/core.hpp), or are empty.
   std::vector<std::vector<std::string>> propose(std::span<const RoomRequest> requests) override;
 
  private:

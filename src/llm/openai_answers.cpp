@@ -7,7 +7,7 @@
 #include <cstdint>
 #include <utility>
 
-#include "fmloc/error.hpp"
+#include "fmloc/core.hpp"
 #include "io/json.hpp"
 
 namespace fmloc::openai {

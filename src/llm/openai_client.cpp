@@ -6,7 +6,7 @@
 #include <nlohmann/json.hpp>
 #include <utility>
 
-#include "fmloc/error.hpp"
+#include "fmloc/core.hpp"
 #include "io/parallel.hpp"
 #include "io/sha256.hpp"
 #include "llm/openai_answers.hpp"

@@ -7,7 +7,7 @@
 #include <mutex>
 #include <unordered_map>
 
-#include "fmloc/error.hpp"
+#include "fmloc/core.hpp"
 #include "image/image_input.hpp"
 #include "io/parallel.hpp"
 #include "match/score_matrix.hpp"

@@ -5,7 +5,7 @@
 #include <algorithm>
 #include <chrono>
 
-#include "fmloc/error.hpp"
+#include "fmloc/core.hpp"
 #include "map/map_labels.hpp"
 #include "map/room_proposers.hpp"
 

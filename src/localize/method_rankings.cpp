@@ -6,7 +6,7 @@
 #include <atomic>
 #include <mutex>
 
-#include "fmloc/error.hpp"
+#include "fmloc/core.hpp"
 #include "io/parallel.hpp"
 #include "io/names.hpp"
 

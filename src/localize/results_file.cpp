@@ -9,9 +9,8 @@
 #include <map>
 #include <optional>
 
-#include "fmloc/error.hpp"
+#include "fmloc/core.hpp"
 #include "io/csv.hpp"
-#include "fmloc/files.hpp"
 
 namespace fmloc {
 namespace {

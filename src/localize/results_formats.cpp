@@ -8,8 +8,7 @@
 #include <map>
 #include <string_view>
 
-#include "fmloc/error.hpp"
-#include "fmloc/files.hpp"
+#include "fmloc/core.hpp"
 #include "io/csv.hpp"
 #include "io/names.hpp"
 #include "io/quaternion.hpp"

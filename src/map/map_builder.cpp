@@ -10,7 +10,7 @@
 
 #include "descriptor/describer.hpp"
 #include "descriptor/label_list.hpp"
-#include "fmloc/error.hpp"
+#include "fmloc/core.hpp"
 #include "features/local_features.hpp"
 #include "io/data_files.hpp"
 #include "image/decode.hpp"

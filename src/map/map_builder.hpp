@@ -13,7 +13,7 @@
 #include "descriptor/scene_encoder.hpp"
 #include "llm/http_client.hpp"
 #include "map/map_store.hpp"
-#include "fmloc/map_build_profile.hpp"
+#include "fmloc/core.hpp"
 #include "fmloc/sequence.hpp"
 
 namespace fmloc {

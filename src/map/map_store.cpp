@@ -22,7 +22,7 @@
 #include <unordered_set>
 #include <utility>
 
-#include "fmloc/error.hpp"
+#include "fmloc/core.hpp"
 #include "io/json.hpp"
 #include "io/text.hpp"
 #include "io/regular_file.hpp"

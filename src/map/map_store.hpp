@@ -15,10 +15,10 @@
 #include <vector>
 
 #include "descriptor/frame_description.hpp"
-#include "fmloc/prompts.hpp"
+#include "fmloc/descriptor.hpp"
 #include "features/local_features.hpp"
 #include "fmloc/clip.hpp"
-#include "fmloc/pose.hpp"
+#include "fmloc/core.hpp"
 
 namespace fmloc {
 

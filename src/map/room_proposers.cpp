@@ -4,7 +4,7 @@
 
 #include <nlohmann/json.hpp>
 
-#include "fmloc/error.hpp"
+#include "fmloc/core.hpp"
 #include "io/json.hpp"
 #include "map/map_labels.hpp"
 

@@ -8,7 +8,7 @@
 #include <string>
 #include <string_view>
 
-#include "fmloc/error.hpp"
+#include "fmloc/core.hpp"
 
 struct sqlite3;
 struct sqlite3_stmt;

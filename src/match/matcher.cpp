@@ -7,7 +7,7 @@
 #include <functional>
 #include <numeric>
 
-#include "fmloc/error.hpp"
+#include "fmloc/core.hpp"
 
 namespace fmloc {
 namespace {

@@ -9,9 +9,8 @@
 #include <string_view>
 #include <unordered_set>
 
-#include "fmloc/error.hpp"
+#include "fmloc/core.hpp"
 #include "io/csv.hpp"
-#include "fmloc/files.hpp"
 #include "io/frame_names.hpp"
 #include "io/npy.hpp"
 

@@ -4,7 +4,7 @@
 #include <vector>
 
 #include "descriptor/descriptor.hpp"
-#include "fmloc/prompts.hpp"  // kDefaultRoomThreshold
+#include "fmloc/descriptor.hpp"  // kDefaultRoomThreshold
 
 namespace fmloc {
 

@@ -7,9 +7,8 @@
 #include <charconv>
 #include <cmath>
 
-#include "fmloc/error.hpp"
+#include "fmloc/core.hpp"
 #include "fmloc/patchnetvlad.hpp"
-#include "fmloc/printable.hpp"
 #include "io/ini.hpp"
 #include "io/names.hpp"
 #include "io/text.hpp"

@@ -5,9 +5,8 @@
 #include <mutex>
 #include <set>
 
-#include "fmloc/error.hpp"
+#include "fmloc/core.hpp"
 #include "fmloc/patchnetvlad.hpp"
-#include "fmloc/printable.hpp"
 #include "image/image_input.hpp"
 #include "io/npy.hpp"
 #include "io/parallel.hpp"

@@ -5,10 +5,8 @@
 #include <algorithm>
 #include <map>
 
-#include "fmloc/error.hpp"
-#include "fmloc/files.hpp"
+#include "fmloc/core.hpp"
 #include "fmloc/patchnetvlad.hpp"
-#include "fmloc/printable.hpp"
 #include "io/ini.hpp"
 
 namespace fmloc {

@@ -11,8 +11,7 @@
 
 #include <opencv2/calib3d.hpp>
 
-#include "fmloc/error.hpp"
-#include "fmloc/printable.hpp"
+#include "fmloc/core.hpp"
 #include "io/cpu_features.hpp"
 #include "io/parallel.hpp"
 

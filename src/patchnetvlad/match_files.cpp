@@ -5,8 +5,7 @@
 #include <chrono>
 #include <string>
 
-#include "fmloc/error.hpp"
-#include "fmloc/files.hpp"
+#include "fmloc/core.hpp"
 #include "fmloc/patchnetvlad.hpp"
 #include "io/csv.hpp"
 #include "io/npy.hpp"

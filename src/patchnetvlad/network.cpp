@@ -8,8 +8,7 @@
 #include <string>
 #include <unordered_map>
 
-#include "fmloc/error.hpp"
-#include "fmloc/printable.hpp"
+#include "fmloc/core.hpp"
 
 namespace fmloc {
 namespace {

@@ -4,7 +4,7 @@
 
 #include <stdexcept>
 
-#include "fmloc/printable.hpp"
+#include "fmloc/core.hpp"
 #include "image/preprocess.hpp"
 #include "image/resize.hpp"
 #include "io/log.hpp"

@@ -11,7 +11,7 @@
 #include <map>
 
 #include "eval/results_evaluation.hpp"
-#include "fmloc/error.hpp"
+#include "fmloc/core.hpp"
 
 namespace fmloc {
 namespace {

@@ -13,7 +13,7 @@
 #include <csetjmp>
 #include <cstdlib>
 
-#include "fmloc/error.hpp"
+#include "fmloc/core.hpp"
 #include "image/decode.hpp"
 #include "image/preprocess.hpp"
 

@@ -10,9 +10,8 @@
 #include <set>
 #include <system_error>
 
-#include "fmloc/error.hpp"
+#include "fmloc/core.hpp"
 #include "io/csv.hpp"
-#include "fmloc/files.hpp"
 #include "io/log.hpp"
 
 namespace fmloc {

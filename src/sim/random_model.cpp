@@ -5,7 +5,7 @@
 #include <nlohmann/json.hpp>
 
 #include "clip/clip_weights.hpp"
-#include "fmloc/files.hpp"
+#include "fmloc/core.hpp"
 #include "io/safetensors.hpp"
 
 namespace fmloc {

@@ -5,7 +5,7 @@
 #include <cstdint>
 #include <filesystem>
 
-#include "fmloc/clip_geometry.hpp"
+#include "fmloc/clip.hpp"
 
 namespace fmloc {
 

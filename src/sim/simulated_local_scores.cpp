@@ -6,7 +6,7 @@
 #include <cmath>
 #include <numbers>
 
-#include "fmloc/error.hpp"
+#include "fmloc/core.hpp"
 #include "sim/sim_hash.hpp"
 
 namespace fmloc {

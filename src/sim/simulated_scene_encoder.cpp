@@ -9,7 +9,7 @@
 #include <set>
 #include <system_error>
 
-#include "fmloc/error.hpp"
+#include "fmloc/core.hpp"
 #include "sim/sim_hash.hpp"
 #include "sim/simulated_local_scores.hpp"
 

@@ -31,7 +31,7 @@
 #include <vector>
 
 #include "descriptor/scene_encoder.hpp"
-#include "fmloc/synthetic.hpp"
+#include "sim/synthetic.hpp"
 #include "sim/synthetic_world.hpp"
 #include "sim/vision_language_sensor.hpp"
 

@@ -7,7 +7,7 @@
 #include <random>
 #include <utility>
 
-#include "fmloc/error.hpp"
+#include "fmloc/core.hpp"
 
 namespace fmloc {
 namespace {

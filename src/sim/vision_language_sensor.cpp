@@ -6,7 +6,7 @@
 #include <numbers>
 #include <string_view>
 
-#include "fmloc/error.hpp"
+#include "fmloc/core.hpp"
 #include "sim/sim_hash.hpp"
 
 namespace fmloc {

@@ -18,8 +18,7 @@
 #include <opencv2/imgproc.hpp>
 
 #include "fmloc/align.hpp"
-#include "fmloc/error.hpp"
-#include "fmloc/files.hpp"
+#include "fmloc/core.hpp"
 #include "fmloc/sequence.hpp"
 #include "test_support.hpp"
 

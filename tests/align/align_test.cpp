@@ -11,8 +11,8 @@
 #include <fmt/format.h>
 
 #include "fmloc/align.hpp"
-#include "fmloc/eval.hpp"
-#include "fmloc/files.hpp"
+#include "fmloc/evaluation.hpp"
+#include "fmloc/core.hpp"
 #include "fmloc/results.hpp"
 #include "fmloc/sequence.hpp"
 #include "sim/simulated_scene_encoder.hpp"

@@ -10,8 +10,8 @@
 #include <map>
 #include <thread>
 
-#include "fmloc/files.hpp"
-#include "fmloc/synthetic.hpp"
+#include "fmloc/core.hpp"
+#include "sim/synthetic.hpp"
 #include "image/decode.hpp"
 #include "test_support.hpp"
 
@@ -47,13 +47,20 @@ class Api : public testing::Test {
   test::TempDir dir_;
 };
 
+TEST_F(Api, QueriesOfAMapOfImagesNeedTheirImageFiles) {
+  const Map map = Map::open(map_file());
+  EXPECT_EQ(read_queries(map, dir_ / "ref").frames.size(), 3u);
+  fs::remove(dir_ / "ref" / "vpr_q1.jpg");
+  EXPECT_THROW(read_queries(map, dir_ / "ref"), Error);
+  EXPECT_THROW(read_queries(map, dir_ / "ref", {.require_image_files = false}), Error) << "the map decides";
+}
+
 TEST_F(Api, BuildsOpensAndLocalizes) {
   const Map map = Map::open(map_file());
   EXPECT_EQ(map.size(), 3u);
   EXPECT_EQ(map.labels().size(), 112u);
   EXPECT_EQ(map.frames()[1].name, "pillow_hopper.jpg");
   EXPECT_EQ(map.embeddings().rows, 3);
-  EXPECT_TRUE(map.reads_image_files());
   const Localizer localizer(map, {.top_n = 2});
   const Localization where = localizer.localize(query());
   ASSERT_TRUE(where.known());
@@ -373,13 +380,10 @@ TEST_F(Api, TheLibraryPrintsNothing) {
 
 TEST(ApiSynthetic, TheSyntheticWorldIsAModelLikeAnyOther) {
   test::TempDir dir;
-  register_synthetic_models();
   const SyntheticSequences world = write_synthetic_world(dir.path());
   build_map(world.reference, dir / "map.fmloc", {.model = kSyntheticModel, .labels = world.labels});
   const Map map = Map::open(dir / "map.fmloc");
-  EXPECT_FALSE(map.reads_image_files());
-  EXPECT_TRUE(map.info().synthetic);
-  const Sequence queries = read_sequence(world.query, {.require_image_files = false});
+  const Sequence queries = read_queries(map, world.query);  // poses.csv without image files
   const Localizer localizer(map, {.mode = MatchMode::Local});  // S_pat from the simulated local features
   const Localization first = localizer.localize(image_inputs(queries.frames).front());
   ASSERT_TRUE(first.known());

@@ -8,7 +8,7 @@
 #include <fstream>
 #include <thread>
 
-#include "fmloc/files.hpp"
+#include "fmloc/core.hpp"
 #include "fmloc/fmloc.hpp"
 #include "map/map_store.hpp"
 #include "test_support.hpp"

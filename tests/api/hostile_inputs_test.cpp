@@ -14,10 +14,10 @@
 
 #include "clip/model_config.hpp"
 #include "clip/tokenizer.hpp"
-#include "fmloc/eval.hpp"
-#include "fmloc/files.hpp"
+#include "fmloc/evaluation.hpp"
+#include "fmloc/core.hpp"
 #include "fmloc/fmloc.hpp"
-#include "fmloc/synthetic.hpp"
+#include "sim/synthetic.hpp"
 #include "image/decode.hpp"
 #include "io/data_files.hpp"
 #include "io/safetensors.hpp"

@@ -6,7 +6,7 @@
 
 #include <nlohmann/json.hpp>
 
-#include "fmloc/files.hpp"
+#include "fmloc/core.hpp"
 #include "io/safetensors.hpp"
 #include "test_support.hpp"
 

@@ -4,10 +4,9 @@
 
 #include <fmt/format.h>
 
-#include "fmloc/files.hpp"
-#include "fmloc/printable.hpp"
+#include "fmloc/core.hpp"
 #include "fmloc/sequence.hpp"
-#include "fmloc/synthetic.hpp"
+#include "sim/synthetic.hpp"
 #include "sim/simulated_scene_encoder.hpp"
 #include "test_support.hpp"
 

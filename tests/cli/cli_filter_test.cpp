@@ -9,7 +9,7 @@
 #include <cstdio>
 #include <map>
 
-#include "fmloc/eval.hpp"
+#include "fmloc/evaluation.hpp"
 #include "fmloc/fmloc.hpp"
 #include "fmloc/results.hpp"
 #include "fmloc/sequence.hpp"

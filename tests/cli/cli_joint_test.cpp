@@ -13,7 +13,7 @@
 #include <fmt/format.h>
 
 #include "image/decode.hpp"
-#include "fmloc/files.hpp"
+#include "fmloc/core.hpp"
 #include "io/npy.hpp"
 #include "localize/results_file.hpp"
 #include "fmloc/sequence.hpp"

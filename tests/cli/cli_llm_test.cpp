@@ -6,7 +6,7 @@
 #include <set>
 #include <sstream>
 
-#include "fmloc/files.hpp"
+#include "fmloc/core.hpp"
 #include "openai_test_server.hpp"
 #include "test_support.hpp"
 

@@ -8,7 +8,7 @@
 #include <sstream>
 
 #include "fmloc/align.hpp"
-#include "fmloc/eval.hpp"
+#include "fmloc/evaluation.hpp"
 #include "fmloc/hub.hpp"
 #include "fmloc/landmarks.hpp"
 #include "fmloc/options.hpp"

@@ -13,7 +13,7 @@
 
 #include <fmt/format.h>
 
-#include "fmloc/files.hpp"
+#include "fmloc/core.hpp"
 #include "fmloc/sequence.hpp"
 #include "io/sha256.hpp"
 #include "test_support.hpp"

@@ -8,7 +8,7 @@
 
 #include "clip/linear.hpp"
 #include "fmloc/clip.hpp"
-#include "fmloc/files.hpp"
+#include "fmloc/core.hpp"
 #include "io/safetensors.hpp"
 #include "map/sqlite.hpp"
 #include "test_support.hpp"

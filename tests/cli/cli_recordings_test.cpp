@@ -8,7 +8,7 @@
 
 #include <fmt/format.h>
 
-#include "fmloc/files.hpp"
+#include "fmloc/core.hpp"
 #include "localize/results_file.hpp"
 #include "test_support.hpp"
 

@@ -8,7 +8,7 @@
 
 #include "sim/random_model.hpp"
 #include "fmloc/clip.hpp"
-#include "fmloc/files.hpp"
+#include "fmloc/core.hpp"
 #include "io/safetensors.hpp"
 #include "test_support.hpp"
 

@@ -5,7 +5,7 @@
 #include <cmath>
 #include <nlohmann/json.hpp>
 
-#include "fmloc/files.hpp"
+#include "fmloc/core.hpp"
 #include "io/safetensors.hpp"
 #include "test_support.hpp"
 

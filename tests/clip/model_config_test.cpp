@@ -2,7 +2,7 @@
 
 #include <gtest/gtest.h>
 
-#include "fmloc/error.hpp"
+#include "fmloc/core.hpp"
 #include "test_support.hpp"
 
 namespace fmloc {

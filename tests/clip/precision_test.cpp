@@ -13,7 +13,7 @@
 #include "clip/linear.hpp"
 #include "fmloc/fmloc.hpp"
 #include "fmloc/clip.hpp"
-#include "fmloc/files.hpp"
+#include "fmloc/core.hpp"
 #include "test_support.hpp"
 
 namespace fmloc {

@@ -7,8 +7,7 @@
 #include <nlohmann/json.hpp>
 #include <thread>
 
-#include "fmloc/error.hpp"
-#include "fmloc/files.hpp"
+#include "fmloc/core.hpp"
 #include "io/safetensors.hpp"
 #include "test_support.hpp"
 

@@ -7,7 +7,7 @@
 #include <limits>
 #include <vector>
 
-#include "fmloc/error.hpp"
+#include "fmloc/core.hpp"
 
 namespace fmloc {
 namespace {

@@ -4,7 +4,7 @@
 
 #include <algorithm>
 
-#include "fmloc/files.hpp"
+#include "fmloc/core.hpp"
 #include "fmloc/landmarks.hpp"
 #include "test_support.hpp"
 

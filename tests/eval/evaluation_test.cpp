@@ -3,8 +3,8 @@
 #include <cmath>
 #include <nlohmann/json.hpp>
 
-#include "fmloc/evaluation.hpp"
-#include "fmloc/error.hpp"
+#include "fmloc/metrics.hpp"
+#include "fmloc/core.hpp"
 #include "test_support.hpp"
 
 namespace fmloc {

@@ -5,7 +5,7 @@
 #include <nlohmann/json.hpp>
 
 #include "eval/results_evaluation.hpp"
-#include "fmloc/evaluation.hpp"
+#include "fmloc/metrics.hpp"
 #include "fmloc/results.hpp"
 #include "test_support.hpp"
 

@@ -15,7 +15,7 @@
 #include <thread>
 #include <vector>
 
-#include "fmloc/error.hpp"
+#include "fmloc/core.hpp"
 #include "image/decode.hpp"
 #include "image/preprocess.hpp"
 #include "test_support.hpp"

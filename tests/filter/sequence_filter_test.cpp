@@ -9,7 +9,7 @@
 #include <random>
 
 #include "filter/transitions.hpp"
-#include "fmloc/error.hpp"
+#include "fmloc/core.hpp"
 #include "sim/synthetic_world.hpp"
 #include "test_support.hpp"
 

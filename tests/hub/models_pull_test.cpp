@@ -12,7 +12,7 @@
 #include "clip/model_files.hpp"
 #include "fmloc/hub.hpp"
 #include "hub_test_server.hpp"
-#include "fmloc/files.hpp"
+#include "fmloc/core.hpp"
 #include "io/sha256.hpp"
 #include "test_support.hpp"
 

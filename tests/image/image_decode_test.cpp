@@ -14,9 +14,8 @@
 #include <string>
 #include <vector>
 
-#include "fmloc/error.hpp"
+#include "fmloc/core.hpp"
 #include "image/preprocess.hpp"
-#include "fmloc/files.hpp"
 #include "test_support.hpp"
 
 namespace fmloc {

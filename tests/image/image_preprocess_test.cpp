@@ -12,7 +12,7 @@
 #include <string>
 #include <vector>
 
-#include "fmloc/error.hpp"
+#include "fmloc/core.hpp"
 #include "image/decode.hpp"
 #include "image/resize.hpp"
 #include "io/safetensors.hpp"

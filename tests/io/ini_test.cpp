@@ -3,7 +3,7 @@
 #include <fmt/format.h>
 #include <gtest/gtest.h>
 
-#include "fmloc/error.hpp"
+#include "fmloc/core.hpp"
 #include "test_support.hpp"
 
 namespace fmloc {

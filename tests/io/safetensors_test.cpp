@@ -6,7 +6,7 @@
 #include <cmath>
 #include <cstring>
 
-#include "fmloc/error.hpp"
+#include "fmloc/core.hpp"
 #include "test_support.hpp"
 
 namespace fmloc {

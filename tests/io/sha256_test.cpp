@@ -4,7 +4,7 @@
 
 #include <stop_token>
 
-#include "fmloc/error.hpp"
+#include "fmloc/core.hpp"
 #include "test_support.hpp"
 
 namespace fmloc {

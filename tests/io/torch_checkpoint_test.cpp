@@ -6,7 +6,7 @@
 #include <cstring>
 #include <filesystem>
 
-#include "fmloc/error.hpp"
+#include "fmloc/core.hpp"
 #include "test_support.hpp"
 
 namespace fmloc {

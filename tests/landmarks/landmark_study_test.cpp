@@ -10,7 +10,7 @@
 
 #include <fmt/format.h>
 
-#include "fmloc/error.hpp"
+#include "fmloc/core.hpp"
 #include "localize/map_matcher.hpp"
 
 namespace fmloc {

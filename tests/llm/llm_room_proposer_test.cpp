@@ -4,7 +4,7 @@
 #include <chrono>
 
 #include "descriptor/room_proposer.hpp"
-#include "fmloc/log.hpp"
+#include "fmloc/core.hpp"
 #include "llm/llm_room_proposer.hpp"
 #include "llm/object_answers.hpp"
 #include "llm/room_answers.hpp"

@@ -5,8 +5,7 @@
 #include <string>
 #include <vector>
 
-#include "fmloc/error.hpp"
-#include "fmloc/files.hpp"
+#include "fmloc/core.hpp"
 #include "test_support.hpp"
 
 namespace fmloc {

@@ -7,7 +7,7 @@
 #include <vector>
 
 #include "eval/results_evaluation.hpp"
-#include "fmloc/error.hpp"
+#include "fmloc/core.hpp"
 #include "fmloc/results.hpp"
 #include "test_support.hpp"
 

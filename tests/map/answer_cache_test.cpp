@@ -9,10 +9,9 @@
 #include <string>
 #include <vector>
 
-#include "fmloc/files.hpp"
+#include "fmloc/core.hpp"
 #include "fmloc/fmloc.hpp"
-#include "fmloc/log.hpp"
-#include "fmloc/synthetic.hpp"
+#include "sim/synthetic.hpp"
 #include "map/answer_cache.hpp"
 #include "sim/simulated_scene_encoder.hpp"
 #include "test_support.hpp"

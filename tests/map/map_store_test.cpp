@@ -19,8 +19,7 @@
 #include <thread>
 #include <vector>
 
-#include "fmloc/error.hpp"
-#include "fmloc/files.hpp"
+#include "fmloc/core.hpp"
 #include "map/answer_cache.hpp"
 #include "map/sqlite.hpp"
 #include "test_support.hpp"

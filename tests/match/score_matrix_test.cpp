@@ -10,7 +10,7 @@
 #include <tuple>
 #include <vector>
 
-#include "fmloc/error.hpp"
+#include "fmloc/core.hpp"
 #include "test_support.hpp"
 
 namespace fmloc {

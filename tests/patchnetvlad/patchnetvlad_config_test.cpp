@@ -2,8 +2,7 @@
 
 #include <filesystem>
 
-#include "fmloc/error.hpp"
-#include "fmloc/files.hpp"
+#include "fmloc/core.hpp"
 #include "fmloc/patchnetvlad.hpp"
 #include "test_support.hpp"
 

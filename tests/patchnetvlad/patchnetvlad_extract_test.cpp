@@ -11,7 +11,7 @@
 #include <string>
 #include <vector>
 
-#include "fmloc/log.hpp"
+#include "fmloc/core.hpp"
 #include "fmloc/patchnetvlad.hpp"
 #include "image/decode.hpp"
 #include "image/preprocess.hpp"

@@ -16,7 +16,7 @@
 #include <unordered_set>
 
 #include "image/decode.hpp"
-#include "fmloc/files.hpp"
+#include "fmloc/core.hpp"
 #include "localize/results_file.hpp"
 #include "map/map_store.hpp"
 #include "report/html_report.hpp"

@@ -7,7 +7,7 @@
 #include <fstream>
 #include <sstream>
 
-#include "fmloc/error.hpp"
+#include "fmloc/core.hpp"
 #include "test_support.hpp"
 
 namespace fmloc {

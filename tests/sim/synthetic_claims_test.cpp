@@ -15,7 +15,7 @@
 
 #include "descriptor/scene_encoders.hpp"
 #include "fmloc/landmarks.hpp"
-#include "fmloc/synthetic.hpp"
+#include "sim/synthetic.hpp"
 #include "sim/simulated_scene_encoder.hpp"
 #include "sim/synthetic_world.hpp"
 #include "test_support.hpp"

@@ -8,8 +8,8 @@
 #include <cstdio>
 #include <map>
 
-#include "fmloc/eval.hpp"
-#include "fmloc/synthetic.hpp"
+#include "fmloc/evaluation.hpp"
+#include "sim/synthetic.hpp"
 #include "test_support.hpp"
 
 namespace fmloc {

@@ -9,7 +9,7 @@
 #include <numbers>
 #include <set>
 
-#include "fmloc/error.hpp"
+#include "fmloc/core.hpp"
 #include "sim/vision_language_sensor.hpp"
 #include "test_support.hpp"
 

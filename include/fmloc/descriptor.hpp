@@ -1,7 +1,9 @@
 #pragma once
-// How a landmark list filters the object labels of descriptors (fmloc localize --landmark-rule and
-// --landmark-empty). The landmark study removes labels by the same rule, so that what it measures
-// for a label is what filtering without that label does.
+// The paper's descriptor of a frame: the prompts and sizes it is made with (the defaults of every
+// option that takes one, and of what a map records), and how a landmark list filters its object
+// labels (fmloc localize --landmark-rule and --landmark-empty). The landmark study (landmarks.hpp)
+// removes labels by the same rule, so that what it measures for a label is what filtering without
+// that label does.
 #include <filesystem>
 #include <string>
 #include <string_view>
@@ -10,6 +12,19 @@
 #include "fmloc/export.hpp"
 
 namespace fmloc {
+
+// CLIP's prompt for object and room labels: "{}" is the label.
+inline constexpr std::string_view kDefaultPrompt = "a photo of a {}";
+// What the room proposer is asked, filled literally: {l1} ... {l9} are the image's best object
+// labels, best first, and {objects} all of its top-k joined by ", ".
+inline constexpr std::string_view kDefaultRoomPrompt =
+    "I think I see a {l1}, {l2}, {l3}, {l4}, {l5} here. Therefore, this place is most probably a ";
+// The objects of a descriptor: its top-k labels.
+inline constexpr int kDefaultTopK = 5;
+// The room threshold θ of eq. 4: room embeddings less similar than this add nothing.
+inline constexpr double kDefaultRoomThreshold = 0.75;
+
+// ---- The landmark filter ------------------------------------------------------------------------
 
 enum class LandmarkRule {
   // The paper's filter: each top-k over every label keeps only its landmarks, scores unchanged;
@@ -36,7 +51,7 @@ FMLOC_API std::string_view landmark_empty_name(LandmarkEmpty empty);
 // Throws fmloc::Error for any other name.
 FMLOC_API LandmarkEmpty parse_landmark_empty(std::string_view name);
 
-// ---- Landmark files ----------------------------------------------------------------------------
+// ---- Landmark files -----------------------------------------------------------------------------
 
 // A label file (one label per line, # comments) whose header line "# landmark-rule: intersect"
 // (or restrict) records the rule the landmarks were learned with; a file without one (written by
