@@ -75,6 +75,7 @@ set(FMLOC_SOURCES
   src/map/room_embeddings.cpp src/map/room_proposers.cpp src/map/sqlite.cpp
   src/hub/hub_client.cpp src/hub/hub_names.cpp
   src/localize/local_score_sources.cpp src/localize/map_matcher.cpp src/localize/map_queries.cpp
+  src/localize/map_search.cpp
   src/localize/method_rankings.cpp src/localize/results_file.cpp src/localize/results_formats.cpp
   src/filter/sequence_filter.cpp src/filter/transitions.cpp
   src/patchnetvlad/match.cpp src/patchnetvlad/match_files.cpp
@@ -85,7 +86,7 @@ set(FMLOC_SOURCES
   src/eval/evaluation.cpp src/eval/evaluation_text.cpp src/eval/results_evaluation.cpp
   src/report/html_report.cpp src/report/thumbnail.cpp
   src/api/eval_api.cpp src/api/label_suggestions_api.cpp src/api/landmarks_api.cpp src/api/localizer.cpp src/api/map_api.cpp
-  src/api/models.cpp src/api/option_tables.cpp src/api/report_api.cpp src/api/version.cpp)
+  src/api/models.cpp src/api/option_tables.cpp src/api/report_api.cpp src/api/search_api.cpp src/api/version.cpp)
 # The library's objects, compiled once with hidden symbols: libfmloc exports only what a public
 # header declares FMLOC_API (fmloc/export.hpp; scripts/check-exports.py).
 add_library(fmloc_objects OBJECT ${FMLOC_SOURCES})
@@ -138,7 +139,7 @@ add_executable(fmloc_cli
   src/cli/align_command.cpp src/cli/bench_command.cpp src/cli/bench_localize.cpp src/cli/demo_command.cpp src/cli/embed_command.cpp src/cli/patchnetvlad_command.cpp src/cli/patchnetvlad_extract_command.cpp
   src/cli/eval_command.cpp src/cli/labels_command.cpp src/cli/landmarks_command.cpp src/cli/localize_command.cpp
   src/cli/map_command.cpp src/cli/models_command.cpp
-  src/cli/report_command.cpp src/cli/tokenize_command.cpp)
+  src/cli/report_command.cpp src/cli/search_command.cpp src/cli/tokenize_command.cpp)
 set_target_properties(fmloc_cli PROPERTIES OUTPUT_NAME fmloc)
 target_include_directories(fmloc_cli PRIVATE ${CMAKE_SOURCE_DIR}/src)
 target_link_libraries(fmloc_cli PRIVATE fmloc_internal fmloc_sim fmt::fmt tomlplusplus::tomlplusplus nlohmann_json::nlohmann_json)

@@ -16,7 +16,7 @@ add_executable(fmloc_tests
   llm/llm_client_test.cpp llm/llm_room_proposer_test.cpp
   map/answer_cache_test.cpp map/map_builder_test.cpp map/map_store_test.cpp
   hub/hub_names_test.cpp hub/models_pull_test.cpp
-  localize/results_file_test.cpp localize/results_formats_test.cpp
+  localize/map_search_test.cpp localize/results_file_test.cpp localize/results_formats_test.cpp
   filter/sequence_filter_test.cpp
   align/align_images_test.cpp align/align_test.cpp
   patchnetvlad/patchnetvlad_config_test.cpp patchnetvlad/patchnetvlad_extract_test.cpp
@@ -27,8 +27,9 @@ add_executable(fmloc_tests
   api/api_test.cpp api/faults_test.cpp api/hostile_inputs_test.cpp
   cli/cli_embed_test.cpp cli/cli_escapes_test.cpp cli/cli_filter_test.cpp cli/cli_joint_test.cpp cli/cli_llm_test.cpp
     cli/cli_options_test.cpp cli/cli_pipeline_test.cpp cli/cli_precision_test.cpp cli/cli_recordings_test.cpp
+    cli/cli_search_test.cpp
   sim/simulated_scene_encoder_test.cpp sim/synthetic_claims_test.cpp sim/synthetic_filter_test.cpp
-    sim/synthetic_world_test.cpp
+    sim/synthetic_search_test.cpp sim/synthetic_world_test.cpp
   test_support.cpp openai_test_server.cpp hub_test_server.cpp)
 target_include_directories(fmloc_tests PRIVATE ${CMAKE_SOURCE_DIR}/src ${CMAKE_CURRENT_SOURCE_DIR})
 # The image tests write PNG and JPEG files with libpng and libjpeg themselves, the local-feature

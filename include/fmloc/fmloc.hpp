@@ -27,6 +27,7 @@
 //
 // Errors are fmloc::Error with a one-line message naming the file, or the option as
 // Struct::field; fmloc::Cancelled when a progress callback asked to stop.
+#include <array>
 #include <cstdint>
 #include <filesystem>
 #include <functional>
@@ -175,6 +176,59 @@ FMLOC_API MapInfo map_info(const std::filesystem::path& map_file);
 // embedding and cosines, so that two maps with equal exports hold the same numbers.
 FMLOC_API void export_map(const std::filesystem::path& map_file, const std::filesystem::path& csv_file);
 
+// ---- Searching a map in words --------------------------------------------------------------------
+
+// Where is the coffee machine? Map::search and Localizer::search rank the map's frames by the CLIP
+// cosine of the prompt-filled text with each frame's stored image embedding, and its rooms by the
+// mean of their best frames' cosines (docs/guide.md has the measurements behind both).
+enum class SearchBy { Frame, Room };
+FMLOC_API std::string_view search_by_name(SearchBy by);  // "frame", "room"
+// Throws fmloc::Error for any other name.
+FMLOC_API SearchBy parse_search_by(std::string_view name);
+
+// How a text that is one of the map's object labels is scored: by its cosine alone, or fused with
+// the label score s(l) the map stores (the softmax over the label list) by the mean of the two
+// rank percentiles.
+enum class SearchLabelScores { Cosine, Fused };
+FMLOC_API std::string_view search_label_scores_name(SearchLabelScores scores);  // "cosine", "fused"
+FMLOC_API SearchLabelScores parse_search_label_scores(std::string_view name);
+
+struct FMLOC_API SearchOptions {
+  int top = 5;                         // results per text
+  SearchBy by = SearchBy::Frame;       // what is ranked
+  std::optional<std::string> prompt;   // {} is the text; default: the map's prompt
+  int room_frames = 3;                 // a room's score: the mean of its best this many frames' scores
+  SearchLabelScores label_scores = SearchLabelScores::Cosine;
+  // Throws fmloc::Error naming the first option out of range as Struct::field (options.hpp's table).
+  void check() const;
+};
+
+struct FMLOC_API FrameHit {
+  std::string name;          // the reference image's name, as in its poses.csv
+  std::optional<Pose> pose;
+  std::string room;          // the room fmloc found in it (what it shows); "" for none
+  double score;              // the cosine (fused: the mean rank percentile, 1 best)
+};
+
+struct FMLOC_API RoomHit {
+  std::string room;
+  double score;                            // the mean of its best frames' scores
+  std::vector<FrameHit> frames;            // those frames (SearchOptions::room_frames), best first
+  std::optional<std::array<double, 3>> centroid;  // the mean position of its posed frames
+};
+
+// One text's ranking, best first: frames (SearchBy::Frame) or rooms (SearchBy::Room).
+struct FMLOC_API SearchResult {
+  std::string text;
+  SearchBy by = SearchBy::Frame;
+  std::vector<FrameHit> frames;
+  std::vector<RoomHit> rooms;
+};
+
+// The results as fmloc search --json prints them (docs/formats.md): a JSON array with one object
+// per text, and a newline.
+FMLOC_API std::string search_json(std::span<const SearchResult> results);
+
 // A built map, loaded once and shared: copies of a Map and every Localizer made from it share one
 // copy of its frames and descriptors. Opening and localizing never write the map file, so a map in
 // a read-only folder works.
@@ -193,6 +247,9 @@ class FMLOC_API Map {
   MapInfo info() const;
   // Whether its model reads image files (a simulated sensor knows its frames by name).
   bool reads_image_files() const;
+  // Each text's ranking of the map's frames or rooms (see SearchOptions). Loads the map's model
+  // for the call; a Localizer keeps it loaded (Localizer::search).
+  std::vector<SearchResult> search(std::span<const std::string> texts, const SearchOptions& options = {}) const;
 
   struct Impl;  // opaque
 
@@ -318,6 +375,8 @@ class FMLOC_API Localizer {
   // Local and joint verify only each frame's candidates (local_candidates, or every reference with
   // local_scores): the others are NaN.
   Matrix scores(std::span<const ImageInput> frames) const;
+  // Each text's ranking of the map's frames or rooms, with the texts encoded by the loaded model.
+  std::vector<SearchResult> search(std::span<const std::string> texts, const SearchOptions& options = {}) const;
 
   const Map& map() const;
   const LocalizerOptions& options() const;

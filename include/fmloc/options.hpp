@@ -34,6 +34,7 @@ struct PatchNetVladExtractOptions;
 struct PatchNetVladMatchOptions;
 struct PullOptions;
 struct ReportOptions;
+struct SearchOptions;
 struct SequenceOptions;
 struct TrajectoryOptions;
 
@@ -110,6 +111,7 @@ template <> FMLOC_API const OptionTable<PatchNetVladExtractOptions>& option_tabl
 template <> FMLOC_API const OptionTable<PatchNetVladMatchOptions>& option_table();
 template <> FMLOC_API const OptionTable<PullOptions>& option_table();
 template <> FMLOC_API const OptionTable<ReportOptions>& option_table();
+template <> FMLOC_API const OptionTable<SearchOptions>& option_table();
 template <> FMLOC_API const OptionTable<SequenceOptions>& option_table();
 template <> FMLOC_API const OptionTable<TrajectoryOptions>& option_table();
 

@@ -19,6 +19,7 @@
 #include "fmloc/landmarks.hpp"
 #include "fmloc/patchnetvlad.hpp"
 #include "fmloc/report.hpp"
+#include "descriptor/label_list.hpp"
 
 namespace fmloc {
 
@@ -70,6 +71,9 @@ FMLOC_ENUM_NAMES(PlotPlane, plot_plane_name, parse_plot_plane, PlotPlane::XY, Pl
 FMLOC_ENUM_NAMES(ResultsFormat, results_format_name, parse_results_format, ResultsFormat::Auto, ResultsFormat::Fmloc,
                  ResultsFormat::Csv, ResultsFormat::PatchNetVlad, ResultsFormat::KapturePairs, ResultsFormat::HlocPairs,
                  ResultsFormat::HlocPoses, ResultsFormat::VprPreds)
+FMLOC_ENUM_NAMES(SearchBy, search_by_name, parse_search_by, SearchBy::Frame, SearchBy::Room)
+FMLOC_ENUM_NAMES(SearchLabelScores, search_label_scores_name, parse_search_label_scores, SearchLabelScores::Cosine,
+                 SearchLabelScores::Fused)
 #undef FMLOC_ENUM_NAMES
 
 template <class Enum>
@@ -579,6 +583,25 @@ const OptionTable<TrajectoryOptions>& option_table() {
 }
 
 template <>
+const OptionTable<SearchOptions>& option_table() {
+  static const OptionTable<SearchOptions> table{
+      "SearchOptions",
+      {
+          row("top", &SearchOptions::top, {.value = "N", .help = "results per text", .check = at_least(1)}),
+          row("by", &SearchOptions::by, {.value = "B", .help = "frame or room: what is ranked"}),
+          row("prompt", &SearchOptions::prompt,
+              {.value = "TEXT", .help = "CLIP prompt of the texts, {} is the text", .default_help = "the map's"}),
+          row("room_frames", &SearchOptions::room_frames,
+              {.value = "K", .help = "a room's score: the mean of its best K frames' scores", .check = at_least(1)}),
+          row("label_scores", &SearchOptions::label_scores,
+              {.value = "S",
+               .help = "a text that is one of the map's labels: cosine alone, or fused with the\n"
+                       "stored label score (the mean of the two rank percentiles)"}),
+      }};
+  return table;
+}
+
+template <>
 const OptionTable<EvalOptions>& option_table() {
   static const OptionTable<EvalOptions> table{
       "EvalOptions",
@@ -784,6 +807,7 @@ std::vector<std::pair<std::string, std::string>> option_flag_names() {
   add_flag_names<AddLabelsOptions>(names);
   add_flag_names<LocalizerOptions>(names);
   add_flag_names<TrajectoryOptions>(names);
+  add_flag_names<SearchOptions>(names);
   add_flag_names<CompareOptions>(names);
   add_flag_names<LandmarkOptions>(names);
   add_flag_names<LabelSuggestOptions>(names);
@@ -840,6 +864,17 @@ void TrajectoryOptions::check() const {
 }
 
 void CompareOptions::check() const { check_options(*this); }
+
+void SearchOptions::check() const {
+  if (search_by_name(by) == "?") throw Error("SearchOptions::by: not a SearchBy");
+  if (search_label_scores_name(label_scores) == "?") throw Error("SearchOptions::label_scores: not a SearchLabelScores");
+  check_options(*this);
+  if (prompt) try {
+      fill_prompt(*prompt, "");
+    } catch (const Error& e) {
+      throw Error(std::string("SearchOptions::prompt: ") + e.what());
+    }
+}
 
 void LandmarkOptions::check() const {
   check_options(*this);

@@ -50,6 +50,7 @@ constexpr Command kCommands[] = {
     {"map", "build a map from a reference sequence (build), inspect it (info, export), add labels", nullptr, nullptr,
      kMapCommands},
     {"localize", "match a query sequence against a map, write RESULTS.csv", run_localize, localize_help},
+    {"search", "rank a map's frames or rooms for a text: where is the coffee machine?", run_search, search_help},
     {"eval", "the paper's table: mean error and room detection per room, Recall@N", run_eval, eval_help},
     {"align", "move a query recording's poses into the reference recording's frame (image pairs)", run_align,
      align_help},

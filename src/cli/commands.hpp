@@ -39,6 +39,8 @@ int run_map_add_labels(const std::vector<std::string>& args);
 std::string map_add_labels_help();
 int run_localize(const std::vector<std::string>& args);
 std::string localize_help();
+int run_search(const std::vector<std::string>& args);
+std::string search_help();
 int run_eval(const std::vector<std::string>& args);
 std::string eval_help();
 int run_align(const std::vector<std::string>& args);

@@ -72,4 +72,9 @@ RoomEmbedding MapQueries::room_embedder() {
   };
 }
 
+Matrix MapQueries::encode_texts(std::span<const std::string> texts, std::string_view prompt_template) {
+  const std::lock_guard lock(mutex_);
+  return encoder_->encode_labels(texts, prompt_template);
+}
+
 }  // namespace fmloc

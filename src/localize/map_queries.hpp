@@ -9,6 +9,7 @@
 #include <optional>
 #include <span>
 #include <string>
+#include <string_view>
 #include <vector>
 
 #include "descriptor/describer.hpp"
@@ -47,6 +48,9 @@ class MapQueries {
   std::vector<float> room_embedding(const FrameDescription& description);
   // The same by label, for MapMatcher.
   RoomEmbedding room_embedder();
+  // One row per text: the encoder's embedding of prompt_template filled with it. Calls from several
+  // threads take turns with describe.
+  Matrix encode_texts(std::span<const std::string> texts, std::string_view prompt_template);
 
  private:
   std::shared_ptr<const LoadedMap> map_;
