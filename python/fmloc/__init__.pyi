@@ -3,7 +3,7 @@
 # "# </options>" are the options tables' keywords, written by python/stubgen.py from the module
 # (PYTHONPATH=build/python python3 python/stubgen.py python/fmloc/__init__.pyi); the rest is by hand.
 import os
-from typing import Callable, Dict, List, Literal, Optional, Sequence as Seq, Tuple, Union
+from typing import Callable, Dict, List, Literal, Optional, overload, Sequence as Seq, Tuple, Union
 
 import numpy as np
 import numpy.typing as npt
@@ -130,6 +130,14 @@ class Map:
     def info(self) -> Dict[str, object]: ...
     @property
     def reads_image_files(self) -> bool: ...
+    @overload
+    def search(self, texts: str, *, top: int = 5, by: Literal["frame", "room"] = "frame",
+               prompt: Optional[str] = None, room_frames: int = 3,
+               label_scores: Literal["cosine", "fused"] = "cosine") -> Dict[str, object]: ...
+    @overload
+    def search(self, texts: List[str], *, top: int = 5, by: Literal["frame", "room"] = "frame",
+               prompt: Optional[str] = None, room_frames: int = 3,
+               label_scores: Literal["cosine", "fused"] = "cosine") -> List[Dict[str, object]]: ...
 
 class Match:
     reference: str
@@ -167,6 +175,14 @@ class Localizer:
                        names: Optional[List[str]] = None) -> List[Localization]: ...
     def scores(self, frames: Union[Image, Images], format: Format = "RGB",
                names: Optional[List[str]] = None) -> npt.NDArray[np.float32]: ...
+    @overload
+    def search(self, texts: str, *, top: int = 5, by: Literal["frame", "room"] = "frame",
+               prompt: Optional[str] = None, room_frames: int = 3,
+               label_scores: Literal["cosine", "fused"] = "cosine") -> Dict[str, object]: ...
+    @overload
+    def search(self, texts: List[str], *, top: int = 5, by: Literal["frame", "room"] = "frame",
+               prompt: Optional[str] = None, room_frames: int = 3,
+               label_scores: Literal["cosine", "fused"] = "cosine") -> List[Dict[str, object]]: ...
     @property
     def map(self) -> Map: ...
 

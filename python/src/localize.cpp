@@ -118,6 +118,12 @@ Localizer may be used from several threads at once.)").c_str())
            py::arg("frames"), py::arg("format") = "RGB", py::arg("names") = py::none(),
            R"(The mode's score of every reference, in map order: float32 [N] for one frame, [F, N] for several.
 Local and joint verify only each frame's candidates; the other references are NaN.)")
+      .def("search",
+           [](const PythonLocalizer& l, const py::handle& texts, const py::kwargs& kwargs) {
+             return search([&](std::span<const std::string> t, const SearchOptions& o) { return l.localizer->search(t, o); },
+                           texts, kwargs);
+           },
+           py::arg("texts"), search_doc().c_str())
       .def_property_readonly("map", [](const PythonLocalizer& l) { return l.localizer->map(); });
 }
 

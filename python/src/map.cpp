@@ -106,6 +106,12 @@ void register_map(py::module_& m) {
            "float32 [N, D]: the reference images' CLIP embeddings, unit rows, in map order")
       .def("info", [](const Map& map) { return to_dict(without_gil([&] { return map.info(); })); })
       .def_property_readonly("reads_image_files", &Map::reads_image_files)
+      .def("search",
+           [](const Map& map, const py::handle& texts, const py::kwargs& kwargs) {
+             return search([&](std::span<const std::string> t, const SearchOptions& o) { return map.search(t, o); },
+                           texts, kwargs);
+           },
+           py::arg("texts"), (search_doc() + "\n\nLoads the map's model for the call; a Localizer keeps it loaded.").c_str())
       .def("__repr__", [](const Map& map) { return fmt::format("fmloc.Map('{}', {} frames)", map.file().string(), map.size()); });
 }
 

@@ -127,7 +127,7 @@ void register_options(py::module_& m) {
       table_entry<LabelSuggestOptions>(), table_entry<LandmarkOptions>(),  table_entry<LlmOptions>(),
       table_entry<LocalizerOptions>(), table_entry<MapBuildOptions>(),     table_entry<PatchNetVladExtractOptions>(), table_entry<PatchNetVladMatchOptions>(),
       table_entry<PullOptions>(),
-      table_entry<ReportOptions>(),    table_entry<SequenceOptions>(),     table_entry<TrajectoryOptions>(),
+      table_entry<ReportOptions>(),    table_entry<SearchOptions>(),       table_entry<SequenceOptions>(),     table_entry<TrajectoryOptions>(),
   };
   m.def("_options",
         [](const std::string& name) {

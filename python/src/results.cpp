@@ -1,5 +1,8 @@
 #include "results.hpp"
 
+#include "common.hpp"
+#include "options.hpp"
+
 #include <pybind11/stl.h>
 
 #include <cmath>
@@ -282,5 +285,30 @@ py::dict to_dict(const LandmarkTest& test) { return dict_of(test, kLandmarkTestK
 py::dict to_dict(const LandmarkStudyResult& study) { return dict_of(study, kStudyKeys); }
 py::dict to_dict(const Alignment& alignment) { return dict_of(alignment, kAlignmentKeys); }
 py::dict to_dict(const LabelSuggestions& suggestions) { return dict_of(suggestions, kSuggestionKeys); }
+
+const Keywords<SearchOptions>& search_keywords() {
+  static const Keywords<SearchOptions> keywords("search");
+  return keywords;
+}
+
+py::object search(const Search& searcher, const py::handle& texts, const py::kwargs& kwargs) {
+  const bool one = py::isinstance<py::str>(texts);
+  const std::vector<std::string> list = one ? std::vector{texts.cast<std::string>()} : texts.cast<std::vector<std::string>>();
+  const SearchOptions options = search_keywords().from(kwargs);
+  const std::vector<SearchResult> results = without_gil([&] { return searcher(list, options); });
+  // One JSON writer for the command line, a server and Python: the same fields, the same numbers.
+  const py::list out = py::module_::import("json").attr("loads")(search_json(results));
+  return one ? out[0] : py::object(out);
+}
+
+const std::string& search_doc() {
+  static const std::string doc = search_keywords().doc(
+      R"(Where is the coffee machine? Ranks the map's frames (by='frame') or rooms (by='room') for a text (str)
+or each of a list of texts, best first, by the CLIP cosine of the prompt-filled text with each frame's
+stored image embedding. Returns, per text, {text, by, frames: [{name, pose: {t, q} or None, room, score}]}
+or {text, by, rooms: [{room, score, frames: [...], centroid: [x, y, z] or None}]}: what
+`fmloc search --json` prints; a list of them for a list of texts.)");
+  return doc;
+}
 
 }  // namespace fmloc::python

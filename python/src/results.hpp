@@ -3,6 +3,7 @@
 #include <pybind11/numpy.h>
 #include <pybind11/pybind11.h>
 
+#include <functional>
 #include <optional>
 #include <span>
 #include <string>
@@ -40,5 +41,11 @@ py::dict to_dict(const LandmarkTest& test);
 py::dict to_dict(const LandmarkStudyResult& study);
 py::dict to_dict(const Alignment& alignment);
 py::dict to_dict(const LabelSuggestions& suggestions);
+// Map.search and Localizer.search: `texts` one str or a list of them, `kwargs` SearchOptions'
+// keywords; the results as `fmloc search --json` prints them, a dict per text (one dict for one str).
+using Search = std::function<std::vector<SearchResult>(std::span<const std::string>, const SearchOptions&)>;
+py::object search(const Search& searcher, const py::handle& texts, const py::kwargs& kwargs);
+// Their docstring, with the keywords.
+const std::string& search_doc();
 
 }  // namespace fmloc::python
