@@ -115,7 +115,18 @@ def add_labels(map: PathLike, labels: List[str], *,
 def map_info(map: PathLike) -> Dict[str, object]: ...
 def export_map(map: PathLike, out: PathLike) -> None: ...
 
-class Map:
+class _Search:
+    """Map.search and Localizer.search (one text: one dict; a list: a list of dicts)."""
+    @overload
+    def search(self, texts: str, *, top: int = 5, by: Literal["frame", "room"] = "frame",
+               prompt: Optional[str] = None, room_frames: int = 3,
+               label_scores: Literal["cosine", "fused"] = "cosine") -> Dict[str, object]: ...
+    @overload
+    def search(self, texts: List[str], *, top: int = 5, by: Literal["frame", "room"] = "frame",
+               prompt: Optional[str] = None, room_frames: int = 3,
+               label_scores: Literal["cosine", "fused"] = "cosine") -> List[Dict[str, object]]: ...
+
+class Map(_Search):
     def __init__(self, file: PathLike) -> None: ...
     def __len__(self) -> int: ...
     @property
@@ -130,14 +141,6 @@ class Map:
     def info(self) -> Dict[str, object]: ...
     @property
     def reads_image_files(self) -> bool: ...
-    @overload
-    def search(self, texts: str, *, top: int = 5, by: Literal["frame", "room"] = "frame",
-               prompt: Optional[str] = None, room_frames: int = 3,
-               label_scores: Literal["cosine", "fused"] = "cosine") -> Dict[str, object]: ...
-    @overload
-    def search(self, texts: List[str], *, top: int = 5, by: Literal["frame", "room"] = "frame",
-               prompt: Optional[str] = None, room_frames: int = 3,
-               label_scores: Literal["cosine", "fused"] = "cosine") -> List[Dict[str, object]]: ...
 
 class Match:
     reference: str
@@ -153,7 +156,7 @@ class Localization:
     matches: List[Match]
     known: bool
 
-class Localizer:
+class Localizer(_Search):
     def __init__(self, map: Union[Map, PathLike], *,
                  # <options Localizer>
                  top_n: int = 5, min_score: Optional[float] = None, top_k: Optional[int] = None,
@@ -175,14 +178,6 @@ class Localizer:
                        names: Optional[List[str]] = None) -> List[Localization]: ...
     def scores(self, frames: Union[Image, Images], format: Format = "RGB",
                names: Optional[List[str]] = None) -> npt.NDArray[np.float32]: ...
-    @overload
-    def search(self, texts: str, *, top: int = 5, by: Literal["frame", "room"] = "frame",
-               prompt: Optional[str] = None, room_frames: int = 3,
-               label_scores: Literal["cosine", "fused"] = "cosine") -> Dict[str, object]: ...
-    @overload
-    def search(self, texts: List[str], *, top: int = 5, by: Literal["frame", "room"] = "frame",
-               prompt: Optional[str] = None, room_frames: int = 3,
-               label_scores: Literal["cosine", "fused"] = "cosine") -> List[Dict[str, object]]: ...
     @property
     def map(self) -> Map: ...
 

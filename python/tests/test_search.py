@@ -44,3 +44,16 @@ def test_search_options_are_checked(synthetic_world):
         localizer.search("cup", by="floor")
     with pytest.raises(TypeError, match="topn"):
         localizer.search("cup", topn=3)
+
+
+def test_the_stubs_search_keywords_are_the_options_table():
+    """The stub's hand-written search signature (a method, which stubgen.py does not write) keeps
+    SearchOptions' keywords and defaults."""
+    import ast
+    import pathlib
+    stub = ast.parse((pathlib.Path(__file__).parents[1] / "fmloc" / "__init__.pyi").read_text())
+    mixin = next(n for n in stub.body if isinstance(n, ast.ClassDef) and n.name == "_Search")
+    for overload in mixin.body[1:]:
+        args = overload.args
+        stubbed = {a.arg: ast.literal_eval(d) for a, d in zip(args.kwonlyargs, args.kw_defaults)}
+        assert stubbed == {row[0]: row[1] for row in fmloc._fmloc._options("SearchOptions")}
