@@ -7,6 +7,7 @@
 
 #include <algorithm>
 #include <set>
+#include <thread>
 
 #include "fmloc/fmloc.hpp"
 #include "fmloc/synthetic.hpp"
@@ -129,6 +130,33 @@ TEST(SyntheticSearch, FramesAreTheOnesThatSeeTheObject) {
   // Map::search loads the model for the call and gives the same.
   const Map map = Map::open(floor.dir / "map.sqlite");
   EXPECT_EQ(search_json(map.search(text, {.top = 4})), search_json(results));
+}
+
+TEST(SyntheticSearch, SeveralThreadsSearchOneLocalizerBesideLocalizing) {
+  const Floor& floor = floor_map();
+  const std::vector<std::string> texts = {"whiteboard", "sink", "kitchen"};
+  const std::string expected = search_json(floor.localizer->search(texts, {.by = SearchBy::Room}));
+  std::vector<std::string> got(4);
+  std::vector<std::thread> threads;
+  for (std::size_t t = 0; t < got.size(); ++t)
+    threads.emplace_back([&, t] {
+      if (t == 0) floor.localizer->localize(ImageInput("ref_0001.png"));
+      got[t] = search_json(floor.localizer->search(texts, {.by = SearchBy::Room}));
+    });
+  for (std::thread& t : threads) t.join();
+  for (const std::string& g : got) EXPECT_EQ(g, expected);
+}
+
+TEST(SyntheticSearch, OptionsOutOfRangeNameTheField) {
+  const Floor& floor = floor_map();
+  const std::vector<std::string> text = {"sink"};
+  EXPECT_EQ(test::error_of([&] { floor.localizer->search(text, {.top = 0}); }),
+            "SearchOptions::top must be at least 1, not 0");
+  EXPECT_EQ(test::error_of([&] { floor.localizer->search(text, {.room_frames = 0}); }),
+            "SearchOptions::room_frames must be at least 1, not 0");
+  EXPECT_NE(test::error_of([&] { floor.localizer->search(text, {.prompt = "no placeholder"}); })
+                .find("SearchOptions::prompt: "),
+            std::string::npos);
 }
 
 // The measurements behind SearchOptions' defaults: the room aggregate (the mean of the best K
