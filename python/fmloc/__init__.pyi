@@ -3,7 +3,7 @@
 # "# </options>" are the options tables' keywords, written by python/stubgen.py from the module
 # (PYTHONPATH=build/python python3 python/stubgen.py python/fmloc/__init__.pyi); the rest is by hand.
 import os
-from typing import Callable, Dict, List, Literal, Optional, Sequence as Seq, Tuple, Union
+from typing import Callable, Dict, List, Literal, Optional, overload, Sequence as Seq, Tuple, Union
 
 import numpy as np
 import numpy.typing as npt
@@ -121,7 +121,18 @@ def add_labels(map: PathLike, labels: List[str], *,
 def map_info(map: PathLike) -> Dict[str, object]: ...
 def export_map(map: PathLike, out: PathLike) -> None: ...
 
-class Map:
+class _Search:
+    """Map.search and Localizer.search (one text: one dict; a list: a list of dicts)."""
+    @overload
+    def search(self, texts: str, *, top: int = 5, by: Literal["frame", "room"] = "frame",
+               prompt: Optional[str] = None, room_frames: int = 3,
+               label_scores: Literal["cosine", "fused"] = "cosine") -> Dict[str, object]: ...
+    @overload
+    def search(self, texts: List[str], *, top: int = 5, by: Literal["frame", "room"] = "frame",
+               prompt: Optional[str] = None, room_frames: int = 3,
+               label_scores: Literal["cosine", "fused"] = "cosine") -> List[Dict[str, object]]: ...
+
+class Map(_Search):
     def __init__(self, file: PathLike) -> None: ...
     def __len__(self) -> int: ...
     @property
@@ -149,7 +160,7 @@ class Localization:
     matches: List[Match]
     known: bool
 
-class Localizer:
+class Localizer(_Search):
     def __init__(self, map: Union[Map, PathLike], *,
                  # <options Localizer>
                  top_n: int = 5, min_score: Optional[float] = None, top_k: Optional[int] = None,
