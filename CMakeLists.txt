@@ -71,7 +71,7 @@ set(FMLOC_SOURCES
   src/match/joint_rule.cpp src/match/matcher.cpp src/match/score_matrix.cpp src/match/similarity.cpp
   src/llm/http_client.cpp src/llm/llm_room_proposer.cpp src/llm/object_answers.cpp src/llm/openai_answers.cpp
   src/llm/openai_client.cpp src/llm/room_answers.cpp
-  src/map/answer_cache.cpp src/map/map_builder.cpp src/map/map_labels.cpp src/map/map_store.cpp
+  src/map/answer_cache.cpp src/map/map_builder.cpp src/map/map_labels.cpp src/map/map_shards.cpp src/map/map_store.cpp
   src/map/room_embeddings.cpp src/map/room_proposers.cpp src/map/sqlite.cpp
   src/hub/hub_client.cpp src/hub/hub_names.cpp
   src/localize/local_score_sources.cpp src/localize/map_matcher.cpp src/localize/map_queries.cpp

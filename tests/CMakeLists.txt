@@ -14,7 +14,7 @@ add_executable(fmloc_tests
   descriptor/descriptor_test.cpp descriptor/label_list_test.cpp
   match/joint_rule_test.cpp match/matcher_test.cpp match/score_matrix_test.cpp match/similarity_test.cpp
   llm/llm_client_test.cpp llm/llm_room_proposer_test.cpp
-  map/answer_cache_test.cpp map/map_builder_test.cpp map/map_store_test.cpp
+  map/answer_cache_test.cpp map/map_builder_test.cpp map/map_shards_test.cpp map/map_store_test.cpp
   hub/hub_names_test.cpp hub/models_pull_test.cpp
   localize/results_file_test.cpp localize/results_formats_test.cpp
   filter/sequence_filter_test.cpp
@@ -26,7 +26,7 @@ add_executable(fmloc_tests
   report/report_test.cpp
   api/api_test.cpp api/faults_test.cpp api/hostile_inputs_test.cpp
   cli/cli_embed_test.cpp cli/cli_escapes_test.cpp cli/cli_filter_test.cpp cli/cli_joint_test.cpp cli/cli_llm_test.cpp
-    cli/cli_options_test.cpp cli/cli_pipeline_test.cpp cli/cli_precision_test.cpp cli/cli_recordings_test.cpp
+    cli/cli_options_test.cpp cli/cli_pipeline_test.cpp cli/cli_shards_test.cpp cli/cli_precision_test.cpp cli/cli_recordings_test.cpp
   sim/simulated_scene_encoder_test.cpp sim/synthetic_claims_test.cpp sim/synthetic_filter_test.cpp
     sim/synthetic_world_test.cpp
   test_support.cpp openai_test_server.cpp hub_test_server.cpp)

@@ -111,6 +111,10 @@ struct FMLOC_API MapBuildOptions {
   bool rebuild = false;                  // start over a map built with another model or settings
   bool skip_unmatched_tum_frames = false;  // drop TUM images without a pose within 20 ms (SequenceOptions)
   bool local_features = true;            // store ORB keypoints too, for local and joint matching
+  // "K/N": describe only shard K (0..N-1) of N into a map part for merge_maps, the frames split by
+  // a hash of their name; "auto": K and N from a Slurm job array's SLURM_ARRAY_TASK_* variables;
+  // "": the whole sequence.
+  std::string shard;
   ClipOptions engine;                    // threads, batch size, weight layout, image size limit, precision
   ProgressCallback on_progress;
   // Throws fmloc::Error naming the first option out of range as Struct::field (options.hpp's table).
@@ -133,6 +137,27 @@ struct FMLOC_API MapBuildSummary {
 // is refused unless options.rebuild.
 FMLOC_API MapBuildSummary build_map(const std::filesystem::path& sequence_dir, const std::filesystem::path& map_file,
                           const MapBuildOptions& options);
+
+struct FMLOC_API MapMergeOptions {
+  bool allow_missing = false;  // merge the parts given although some shards are missing
+  // Throws fmloc::Error naming the first option out of range as Struct::field (options.hpp's table).
+  void check() const;
+};
+
+struct FMLOC_API MapMergeSummary {
+  int parts = 0, shards = 0, frames = 0;
+  std::vector<int> missing_shards;  // merged without them (MapMergeOptions::allow_missing)
+};
+
+// Joins the map parts of a sharded build (MapBuildOptions::shard) into the map one build of the
+// whole sequence gives: the same `map export` and localization, when the rooms come from the
+// built-in proposer (rooms from a language model match only where the parts got the same answers).
+// Checks first that every part is finished and of one build (model, settings, labels, precision,
+// frame list, sequence options, local features) and that together they hold each frame once and
+// every shard (unless options.allow_missing); throws fmloc::Error naming what differs or is missing.
+// Writes map_file atomically (a temporary file beside it, renamed over it).
+FMLOC_API MapMergeSummary merge_maps(std::span<const std::filesystem::path> parts,
+                                     const std::filesystem::path& map_file, const MapMergeOptions& options = {});
 
 struct FMLOC_API AddLabelsOptions {
   std::optional<std::string> model;  // where the map's model is now, if it moved (the same model)

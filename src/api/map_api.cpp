@@ -15,6 +15,7 @@
 #include "localize/results_file.hpp"
 #include "map/map_builder.hpp"
 #include "map/map_labels.hpp"
+#include "map/map_shards.hpp"
 #include "map/room_embeddings.hpp"
 #include "map/room_proposers.hpp"
 
@@ -93,6 +94,7 @@ MapBuildSummary build_map(const std::filesystem::path& sequence_dir, const std::
   request.rebuild = options.rebuild;
   request.local_features = options.local_features;
   request.server_deadline_s = options.server_deadline_s;
+  const ShardChoice shard = parse_shard(options.shard, "MapBuildOptions::shard");
   const auto start = std::chrono::steady_clock::now();
   // Locked before the model loads, so that a second build refuses at once.
   MapWriterLock writer(map_file);
@@ -100,6 +102,9 @@ MapBuildSummary build_map(const std::filesystem::path& sequence_dir, const std::
   const double model_load_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   request.sequence = read_sequence(sequence_dir, {.skip_unmatched_tum_frames = options.skip_unmatched_tum_frames,
                                                  .require_image_files = encoder->reads_image_files()});
+  if (shard.count > 0)
+    request.settings.shard = take_shard(request.sequence, shard,
+                                        options.skip_unmatched_tum_frames ? "skip_unmatched_tum_frames" : "");
   const int image_folders = request.sequence.image_folders;
   const double read_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count() - model_load_s;
   MapBuildProgress done = build_map(request, std::move(writer), *encoder, [&](const MapBuildProgress& p) {
@@ -109,6 +114,13 @@ MapBuildSummary build_map(const std::filesystem::path& sequence_dir, const std::
   done.profile.setup_s += read_s;
   done.profile.total_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   return {done.total, done.encoded, done.total - done.encoded, done.featured, done.profile, image_folders};
+}
+
+MapMergeSummary merge_maps(std::span<const std::filesystem::path> parts, const std::filesystem::path& map_file,
+                           const MapMergeOptions& options) {
+  options.check();
+  MergedParts merged = merge_map_parts(parts, map_file, options.allow_missing);
+  return {merged.parts, merged.shards, merged.frames, std::move(merged.missing_shards)};
 }
 
 void add_labels(const std::filesystem::path& map_file, std::span<const std::string> labels,

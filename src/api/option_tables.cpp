@@ -436,9 +436,25 @@ const OptionTable<MapBuildOptions>& option_table() {
                    .help = "skip the ORB keypoints local and joint matching verify against (they are\n"
                            "extracted by default; the same build without this flag adds them later)",
                    .negated = true}),
+              row("shard", &MapBuildOptions::shard,
+                  {.value = "K/N",
+                   .help = "describe only shard K (0..N-1) of N, the frames split by a hash of their name, into\n"
+                           "a map part for fmloc map merge; auto: K and N from a Slurm job array",
+                   .default_help = "the whole sequence"}),
           },
           nested(&MapBuildOptions::engine, "engine.", "", ""),
       })};
+  return table;
+}
+
+template <>
+const OptionTable<MapMergeOptions>& option_table() {
+  static const OptionTable<MapMergeOptions> table{
+      "MapMergeOptions",
+      {
+          row("allow_missing", &MapMergeOptions::allow_missing,
+              {.help = "merge the parts given although some shards are missing"}),
+      }};
   return table;
 }
 
@@ -782,6 +798,7 @@ std::vector<std::pair<std::string, std::string>> option_flag_names() {
   std::vector<std::pair<std::string, std::string>> names;
   add_flag_names<MapBuildOptions>(names);
   add_flag_names<AddLabelsOptions>(names);
+  add_flag_names<MapMergeOptions>(names);
   add_flag_names<LocalizerOptions>(names);
   add_flag_names<TrajectoryOptions>(names);
   add_flag_names<CompareOptions>(names);
@@ -817,6 +834,8 @@ void MapBuildOptions::check() const {
 }
 
 void AddLabelsOptions::check() const { check_options(*this); }
+
+void MapMergeOptions::check() const { check_options(*this); }
 
 void LocalizerOptions::check() const {
   if (match_mode_name(mode) == "?") throw Error("LocalizerOptions::mode: not a MatchMode");

@@ -175,7 +175,7 @@ ClipOptions engine_options(const Args& args) {
 MapBuildOptions map_build_options(const Args& args) {
   MapBuildOptions o;
   apply(args, o, {"model", "prompt", "top_k", "room_prompt", "room_candidates", "theta", "llm.", "embeddings.",
-                  "server_deadline_s", "rebuild", "local_features", "skip_unmatched_tum_frames", "engine."});
+                  "server_deadline_s", "rebuild", "local_features", "skip_unmatched_tum_frames", "shard", "engine."});
   o.model = args.required("model");
   o.labels = args.last("labels") ? read_label_file(*args.last("labels")) : default_object_labels();
   for (const std::string& file : args.all("extra-labels")) o.labels = extend_labels(std::move(o.labels), read_label_file(file), file);

@@ -17,6 +17,8 @@ namespace {
 
 constexpr Command kMapCommands[] = {
     {"build", "describe a reference sequence into a map file (resumable)", run_map_build, map_build_help},
+    {"merge", "join the parts of a sharded map build (map build --shard) into one map", run_map_merge,
+     map_merge_help},
     {"info", "summarize a map", run_map_info, map_info_help},
     {"export", "write every descriptor as sorted CSV", run_map_export, map_export_help},
     {"add-labels", "add object labels to a map, encoding only the new label texts", run_map_add_labels,
@@ -47,7 +49,7 @@ constexpr Command kBenchCommands[] = {
 
 constexpr Command kCommands[] = {
     {"demo", "map, localize, evaluate and learn landmarks on the synthetic office floor", run_demo, demo_help},
-    {"map", "build a map from a reference sequence (build), inspect it (info, export), add labels", nullptr, nullptr,
+    {"map", "build a map from a reference sequence (build, merge), inspect it (info, export), add labels", nullptr, nullptr,
      kMapCommands},
     {"localize", "match a query sequence against a map, write RESULTS.csv", run_localize, localize_help},
     {"eval", "the paper's table: mean error and room detection per room, Recall@N", run_eval, eval_help},

@@ -15,12 +15,17 @@ Flags build_flags() {
   Flags flags;
   flags.own("sequence", "DIR", "the reference sequence")
       .own("out", "MAP", "the map file (created, or resumed)")
-      .rows<MapBuildOptions>({"rebuild", "local_features", "skip_unmatched_tum_frames"})
+      .rows<MapBuildOptions>({"rebuild", "local_features", "skip_unmatched_tum_frames", "shard"})
       .own("profile", "",
            "print where the time went to stdout: model load, label encoding, decoding,\n"
            "preprocessing, hashing, ORB, encoding, waits and writing, and the steady-state\n"
            "images/s (after model load and label encoding)");
   return descriptor_flags(engine_flags(flags, kModelOrSyntheticHelp));
+}
+
+Flags merge_flags() {
+  Flags flags;
+  return flags.own("out", "MAP", "the merged map (written atomically)").rows<MapMergeOptions>({"allow_missing"});
 }
 
 Flags add_labels_flags() {
@@ -141,6 +146,36 @@ int run_map_export(const std::vector<std::string>& argv) {
   if (print_help_if_asked(args, kExportHelp)) return 0;
   const std::string map_file = positional_map(args, kExportHelp);
   export_map(map_file, args.required("out"));
+  return 0;
+}
+
+std::string map_merge_help() {
+  return R"(usage: fmloc map merge --out MAP PART... [--allow-missing]
+
+Joins the map parts of a sharded build (map build --shard K/N, one per shard) into the map one
+build of the whole sequence gives: the same map export and localize output when the rooms come
+from the built-in proposer (rooms from a language model match only where the parts got the same
+answers). Every part must be finished and built with the same model, settings, labels, precision,
+sequence and sequence options; together they must hold every shard once. MAP is written
+atomically.
+
+options:
+)" + merge_flags().help();
+}
+
+int run_map_merge(const std::vector<std::string>& argv) {
+  const Args args("fmloc map merge", argv, merge_flags().specs());
+  if (print_help_if_asked(args, map_merge_help())) return 0;
+  if (args.positionals().empty()) throw Error("expected the map parts (see fmloc map merge --help)");
+  const std::string map_file = args.required("out");
+  MapMergeOptions options;
+  apply(args, options);
+  const std::vector<std::filesystem::path> parts(args.positionals().begin(), args.positionals().end());
+  const MapMergeSummary merged = merge_maps(parts, map_file, options);
+  std::string missing;
+  for (const int k : merged.missing_shards) missing += fmt::format("{}{}/{}", missing.empty() ? "" : ", ", k, merged.shards);
+  std::fprintf(stderr, "map merge: %s: %d frames from %d parts of %d shards%s\n", map_file.c_str(), merged.frames,
+               merged.parts, merged.shards, missing.empty() ? "" : (", without " + missing).c_str());
   return 0;
 }
 

@@ -18,6 +18,7 @@
 #include "io/prefetch.hpp"
 #include "io/sha256.hpp"
 #include "map/map_labels.hpp"
+#include "map/map_shards.hpp"
 #include "map/room_embeddings.hpp"
 #include "map/room_proposers.hpp"
 
@@ -163,6 +164,7 @@ std::string settings_mismatch(const MapSettings& stored, const MapSettings& want
   if (stored.room_candidates != wanted.room_candidates)
     return differs("MapBuildOptions::room_candidates", stored.room_candidates, wanted.room_candidates);
   if (stored.theta != wanted.theta) return differs("MapBuildOptions::theta", stored.theta, wanted.theta);
+  if (stored.shard != wanted.shard) return differs("MapBuildOptions::shard", shard_text(stored.shard), shard_text(wanted.shard));
   return "";
 }
 

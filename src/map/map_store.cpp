@@ -14,10 +14,12 @@
 #include <bit>
 #include <cerrno>
 #include <cmath>
+#include <cstdio>
 #include <cstring>
 #include <map>
 #include <mutex>
 #include <string_view>
+#include <type_traits>
 #include <unordered_map>
 #include <unordered_set>
 #include <utility>
@@ -96,13 +98,14 @@ std::string json_list(const Database& db, std::string_view what, const std::vect
   }
 }
 
-std::vector<std::string> parse_json_list(const Database& db, std::string_view what, const std::string& text) {
+template <typename T = std::string>
+std::vector<T> parse_json_list(const Database& db, std::string_view what, const std::string& text) {
   try {
-    return parse_json(text, std::string(what)).get<std::vector<std::string>>();
+    return parse_json(text, std::string(what)).get<std::vector<T>>();
   } catch (const nlohmann::json::exception&) {
   } catch (const Error&) {
   }
-  throw db.error(fmt::format("{} are not a JSON list of strings", what));
+  throw db.error(fmt::format("{} are not a JSON list of {}", what, std::is_same_v<T, std::string> ? "strings" : "integers"));
 }
 
 std::int64_t query_int(const Database& db, const char* sql) {
@@ -270,6 +273,24 @@ std::optional<MapSettings> read_settings(const Database& db) {
   settings.top_k = integer("top_k");
   settings.room_candidates = integer("room_candidates");
   settings.theta = real("theta");
+  if (values.contains("shard")) {
+    MapShard shard;
+    const std::string text_of_shard = text("shard");
+    char slash = 0;
+    if (std::sscanf(text_of_shard.c_str(), "%d%c%d", &shard.index, &slash, &shard.count) != 3 || slash != '/' ||
+        shard.count < 1 || shard.index < 0 || shard.index >= shard.count || fmt::format("{}/{}", shard.index, shard.count) != text_of_shard)
+      throw db.error(fmt::format("setting 'shard' is '{}', not K/N with 0 <= K < N", printable(text_of_shard)));
+    shard.frame_list_sha256 = text("shard_frame_list_sha256");
+    shard.sequence_frames = integer("shard_sequence_frames");
+    shard.sequence_options = text("shard_sequence_options");
+    shard.positions = parse_json_list<int>(db, "setting 'shard_positions'", text("shard_positions"));
+    for (std::size_t i = 0; i < shard.positions.size(); ++i)
+      if (shard.positions[i] < 0 || shard.positions[i] >= shard.sequence_frames ||
+          (i > 0 && shard.positions[i] <= shard.positions[i - 1]))
+        throw db.error(fmt::format("setting 'shard_positions': entry {} ({}) is not ascending within 0..{}", i,
+                                   shard.positions[i], shard.sequence_frames - 1));
+    settings.shard = std::move(shard);
+  }
   if (settings.embedding_dim <= 0) throw db.error(fmt::format("setting 'embedding_dim' is {}", settings.embedding_dim));
   return settings;
 }
@@ -302,6 +323,13 @@ void write_settings(Database& db, const MapSettings& settings) {
   integer("top_k", settings.top_k);
   integer("room_candidates", settings.room_candidates);
   real("theta", settings.theta);
+  if (const std::optional<MapShard>& shard = settings.shard) {  // only in map parts, so other maps stay as they were
+    text("shard", fmt::format("{}/{}", shard->index, shard->count));
+    text("shard_frame_list_sha256", shard->frame_list_sha256);
+    integer("shard_sequence_frames", shard->sequence_frames);
+    text("shard_sequence_options", shard->sequence_options);
+    text("shard_positions", nlohmann::json(shard->positions).dump());
+  }
 }
 
 MapSettings require_settings(const Database& db, std::string_view action) {

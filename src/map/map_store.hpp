@@ -22,6 +22,17 @@
 
 namespace fmloc {
 
+// The shard a map part holds (fmloc map build --shard K/N): its frames are those of the whole
+// sequence whose name hashes to index (map/map_shards.hpp), in sequence order.
+struct MapShard {
+  int index = 0, count = 1;
+  std::string frame_list_sha256;  // of the whole sequence's frame names, in order (frame_list_sha256)
+  int sequence_frames = 0;        // frames of the whole sequence
+  std::string sequence_options;   // what chose them (SequenceOptions), "" for the defaults
+  std::vector<int> positions;     // each frame's position in the whole sequence, ascending
+  bool operator==(const MapShard&) const = default;
+};
+
 // What makes the descriptors of a map comparable with each other and with a query's.
 struct MapSettings {
   std::string encoder_identity;       // SceneEncoder::identity()
@@ -40,6 +51,7 @@ struct MapSettings {
   int top_k = kDefaultTopK;
   int room_candidates = 0;
   double theta = kDefaultRoomThreshold;  // the default θ of localize
+  std::optional<MapShard> shard;  // a map part's; absent for a map of the whole sequence
   bool operator==(const MapSettings&) const = default;
 };
 
