@@ -4,7 +4,8 @@
 # exits 1, so that a missing package is named here instead of failing later in CMake.
 # Packages go in without their Recommends: what a -dev package's CMake or pkg-config files need
 # beyond its Depends is listed here (checked in a minimal Debian 12 root, ../shared/tools/fresh-debian).
-# With --fuzz it also installs what the fuzz targets need (fuzz/, scripts/fuzz.sh).
+# With --fuzz it also installs what the fuzz targets need (fuzz/, scripts/fuzz.sh); with --slurm
+# what CI's Slurm stage runs (scripts/slurm/ci-check.sh).
 set -euo pipefail
 packages=(
   build-essential cmake ninja-build pkg-config
@@ -30,6 +31,11 @@ if [ "${1:-}" = --fuzz ]; then
   packages+=(
     clang-14                  # the fuzz build's compiler
     libclang-rt-14-dev        # libFuzzer, AddressSanitizer and UBSan runtimes (only a Recommends of clang-14)
+  )
+fi
+if [ "${1:-}" = --slurm ]; then
+  packages+=(
+    slurm-wlm munge           # slurmctld, slurmd and the client commands; munged, mungekey
   )
 fi
 missing=()
