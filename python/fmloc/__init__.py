@@ -47,6 +47,7 @@ from ._fmloc import (
     learn_landmarks_from_map,
     map_info,
     match_patchnetvlad,
+    merge_maps,
     read_label_file,
     read_landmark_file,
     read_sequence,

@@ -100,8 +100,8 @@ def build_map(sequence: PathLike, out: PathLike, *, model: str,
               llm_model: str = "", llm_api: str = "completions", llm_samples: int = 5, llm_temperature: float = 0.7,
               embedding_url: str = "", embedding_model: str = "", server_deadline_s: float = 300.0,
               rebuild: bool = False, skip_unmatched_tum_frames: bool = False, local_features: bool = True,
-              layout: Literal["auto", "hf", "open_clip"] = "auto", threads: int = 0, batch_size: int = 16,
-              max_image_pixels: int = 89478485, precision: Literal["fp32", "bf16"] = "fp32",
+              shard: str = "", layout: Literal["auto", "hf", "open_clip"] = "auto", threads: int = 0,
+              batch_size: int = 16, max_image_pixels: int = 89478485, precision: Literal["fp32", "bf16"] = "fp32",
               # </options>
               progress: ProgressArg = None) -> Dict[str, object]: ...
 def add_labels(map: PathLike, labels: List[str], *,
@@ -114,6 +114,11 @@ def add_labels(map: PathLike, labels: List[str], *,
                ) -> None: ...
 def map_info(map: PathLike) -> Dict[str, object]: ...
 def export_map(map: PathLike, out: PathLike) -> None: ...
+def merge_maps(parts: List[PathLike], out: PathLike, *,
+               # <options merge_maps>
+               allow_missing: bool = False,
+               # </options>
+               ) -> Dict[str, object]: ...
 
 class Map:
     def __init__(self, file: PathLike) -> None: ...

@@ -1,4 +1,4 @@
-// Sequences and maps: reading sequence folders, building maps (MapBuildOptions), adding labels,
+// Sequences and maps: reading sequence folders, building maps (MapBuildOptions), merging map parts, adding labels,
 // map information and export, and fmloc.Map.
 #include <pybind11/stl.h>
 #include <pybind11/stl/filesystem.h>
@@ -79,6 +79,28 @@ Returns {frames, encoded, already_described, featured, profile}, profile being w
         },
         py::arg("map"), py::arg("labels"),
         add.doc("Adds labels to the map's object list (one transaction), encoding only the new label texts.").c_str());
+
+  const Keywords<MapMergeOptions> merge("merge_maps");
+  merge.record(m);
+  m.def("merge_maps",
+        [merge](const std::vector<py::handle>& part_files, const py::handle& out, const py::kwargs& kwargs) {
+          std::vector<std::filesystem::path> parts;
+          for (const py::handle& part : part_files) parts.push_back(as_path(part));
+          const Path file = as_path(out);
+          const MapMergeOptions o = merge.from(kwargs);
+          const MapMergeSummary merged = without_gil([&] { return merge_maps(parts, file, o); });
+          py::dict summary;
+          summary["parts"] = merged.parts;
+          summary["shards"] = merged.shards;
+          summary["frames"] = merged.frames;
+          summary["missing_shards"] = merged.missing_shards;
+          return summary;
+        },
+        py::arg("parts"), py::arg("out"),
+        merge.doc("Joins the map parts of a sharded build (build_map's shard) into the map one build of the whole\n"
+                  "sequence gives, written atomically; refuses parts of different builds, overlapping parts and\n"
+                  "missing shards (unless allow_missing). Returns {parts, shards, frames, missing_shards}.")
+            .c_str());
 }
 
 void register_map(py::module_& m) {

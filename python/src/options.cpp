@@ -125,7 +125,7 @@ void register_options(py::module_& m) {
       table_entry<AddLabelsOptions>(), table_entry<AlignOptions>(),        table_entry<ClipOptions>(),
       table_entry<CompareOptions>(),   table_entry<EmbeddingServerOptions>(), table_entry<EvalOptions>(),
       table_entry<LabelSuggestOptions>(), table_entry<LandmarkOptions>(),  table_entry<LlmOptions>(),
-      table_entry<LocalizerOptions>(), table_entry<MapBuildOptions>(),     table_entry<PatchNetVladExtractOptions>(), table_entry<PatchNetVladMatchOptions>(),
+      table_entry<LocalizerOptions>(), table_entry<MapBuildOptions>(),     table_entry<MapMergeOptions>(), table_entry<PatchNetVladExtractOptions>(), table_entry<PatchNetVladMatchOptions>(),
       table_entry<PullOptions>(),
       table_entry<ReportOptions>(),    table_entry<SequenceOptions>(),     table_entry<TrajectoryOptions>(),
   };

@@ -286,3 +286,19 @@ def test_align_estimates_a_scale_and_wants_intrinsics_for_image_pairs(synthetic_
     assert fmloc.align_trajectories(reference, scaled, pairs)["scale"] == 1
     with pytest.raises(fmloc.Error, match="intrinsics"):
         fmloc.align_trajectories(reference, scaled, [(query, ref) for query, ref, _ in pairs[:2]])
+
+
+def test_merged_shards_export_as_the_photo_map(photo_map, photo_sequences, clip_data, tmp_path):
+    """build_map(shard="K/N") parts merged by merge_maps export the bytes of one build."""
+    parts = [tmp_path / f"part{k}.fmloc" for k in range(3)]
+    for k, part in enumerate(parts):
+        fmloc.build_map(photo_sequences[0], part, model=str(clip_data / "tiny-a"), batch_size=3, shard=f"{k}/3")
+    merged = fmloc.merge_maps(parts, tmp_path / "merged.fmloc")
+    assert merged == {"parts": 3, "shards": 3, "frames": len(fmloc.Map(photo_map)), "missing_shards": []}
+    fmloc.export_map(tmp_path / "merged.fmloc", tmp_path / "merged.csv")
+    fmloc.export_map(photo_map, tmp_path / "whole.csv")
+    assert (tmp_path / "merged.csv").read_bytes() == (tmp_path / "whole.csv").read_bytes()
+    with pytest.raises(fmloc.Error, match="1 of the 3 shards is missing: 1/3"):
+        fmloc.merge_maps([parts[0], parts[2]], tmp_path / "partial.fmloc")
+    partial = fmloc.merge_maps([parts[0], parts[2]], tmp_path / "partial.fmloc", allow_missing=True)
+    assert partial["missing_shards"] == [1]
