@@ -151,6 +151,11 @@ TEST(CliShards, RefusesPartsThatDoNotMakeOneMap) {
   const fs::path copy = dir / "copy.sqlite";
   fs::copy_file(parts[1], copy);
   expect_refused(merge(out, {parts[0], parts[1], copy, parts[2]}), "are both shard 1/3");
+  // A shard record someone changed is refused, naming the setting.
+  test::set_map_setting(copy, "shard_positions", "[3, 1]");
+  expect_refused(merge(out, {parts[0], copy, parts[2]}), "setting 'shard_positions': entry 1 (1) is not ascending");
+  test::set_map_setting(copy, "shard", "4/3");
+  expect_refused(merge(out, {parts[0], copy, parts[2]}), "setting 'shard' is '4/3', not K/N with 0 <= K < N");
 
   // Mismatched settings, shard counts, sequences and sequence options.
   const fs::path other_top_k = dir / "top_k.sqlite";
