@@ -1,6 +1,7 @@
 // The map file (map/map_store.hpp): any bytes as a map someone shares, opened read-only and then
 // for writing, each followed by every read. What reads back must be consistent with the map's
-// settings: embeddings of embedding_dim values, one cosine per label, features for each frame.
+// settings: embeddings of embedding_dim values, one cosine per label, features for each frame, a
+// map part's shard record in range.
 #include <filesystem>
 #include <string>
 
@@ -14,6 +15,13 @@ using namespace fmloc;
 
 void read_everything(MapStore& store) {
   const std::optional<MapSettings> settings = store.settings();
+  if (settings && settings->shard) {  // a map part's record: a shard of its count, positions in order
+    const MapShard& shard = *settings->shard;
+    FUZZ_CHECK(shard.index >= 0 && shard.index < shard.count);
+    for (std::size_t i = 0; i < shard.positions.size(); ++i)
+      FUZZ_CHECK(shard.positions[i] >= 0 && shard.positions[i] < shard.sequence_frames &&
+                 (i == 0 || shard.positions[i] > shard.positions[i - 1]));
+  }
   const std::vector<MapLabel> labels = store.labels();
   for (const MapLabel& label : labels) FUZZ_CHECK(settings && label.embedding.size() == std::size_t(settings->embedding_dim));
   const std::vector<StoredFrame> frames = store.frames();
