@@ -133,15 +133,21 @@ add_library(fmloc_sim STATIC
 target_include_directories(fmloc_sim PRIVATE ${CMAKE_SOURCE_DIR}/src)
 target_link_libraries(fmloc_sim PUBLIC fmloc_internal PRIVATE nlohmann_json::nlohmann_json fmt::fmt)
 
+# fmloc serve's server (src/serve/): on the public API only, above it; the command line and the
+# tests link it.
+add_library(fmloc_serve STATIC src/serve/page.cpp src/serve/request.cpp src/serve/server.cpp)
+target_include_directories(fmloc_serve PUBLIC ${CMAKE_SOURCE_DIR}/src)
+target_link_libraries(fmloc_serve PUBLIC fmloc_internal PRIVATE nlohmann_json::nlohmann_json fmt::fmt PkgConfig::HTTPLIB)
+
 add_executable(fmloc_cli
   src/cli/main.cpp src/cli/args.cpp src/cli/commands.cpp src/cli/progress.cpp src/cli/command_options.cpp
   src/cli/align_command.cpp src/cli/bench_command.cpp src/cli/bench_localize.cpp src/cli/demo_command.cpp src/cli/embed_command.cpp src/cli/patchnetvlad_command.cpp src/cli/patchnetvlad_extract_command.cpp
   src/cli/eval_command.cpp src/cli/labels_command.cpp src/cli/landmarks_command.cpp src/cli/localize_command.cpp
   src/cli/map_command.cpp src/cli/models_command.cpp
-  src/cli/report_command.cpp src/cli/tokenize_command.cpp)
+  src/cli/report_command.cpp src/cli/serve_command.cpp src/cli/tokenize_command.cpp)
 set_target_properties(fmloc_cli PROPERTIES OUTPUT_NAME fmloc)
 target_include_directories(fmloc_cli PRIVATE ${CMAKE_SOURCE_DIR}/src)
-target_link_libraries(fmloc_cli PRIVATE fmloc_internal fmloc_sim fmt::fmt tomlplusplus::tomlplusplus nlohmann_json::nlohmann_json)
+target_link_libraries(fmloc_cli PRIVATE fmloc_serve fmloc_internal fmloc_sim fmt::fmt tomlplusplus::tomlplusplus nlohmann_json::nlohmann_json)
 
 # cmake --install: the command, the data it needs, and the library with its public headers for
 # find_package(fmloc) (target fmloc::fmloc). The command carries the library inside it.

@@ -6,7 +6,8 @@ headers of its own folder and of the layers its layer names, no others (the grap
 Public headers (include/fmloc/) belong to the layer that implements them and include only public
 headers of their layer or of those it uses. sim/ (library fmloc_sim) stands to the side: only the
 command line and the tests include it. The command line includes public headers and its own (cli/)
-only; `fmloc bench`, a developer tool, may include anything. Usage: scripts/check-layers.py [ROOT]
+only, and the server (serve/) through serve/server.hpp; serve/ includes public headers and its own
+only. `fmloc bench`, a developer tool, may include anything. Usage: scripts/check-layers.py [ROOT]
 """
 import pathlib
 import re
@@ -32,7 +33,8 @@ USES = {
     "report": ["io", "image", "sequence", "localize", "eval"],
     "api": ["io", "image", "clip", "sequence", "features", "descriptor", "match", "llm", "map", "hub", "localize",
             "filter", "align", "patchnetvlad", "landmarks", "eval", "report"],
-    "cli": [],  # public headers and cli/ only (below)
+    "serve": [],  # public headers and serve/ only, like the command line (below)
+    "cli": [],  # public headers, cli/ and serve/server.hpp only (below)
     "sim": ["io", "image", "clip", "sequence", "features", "descriptor"],
 }
 LAYERS = list(USES)
@@ -99,9 +101,11 @@ def main():
             if rel.startswith("include/") and not target.startswith("fmloc/"):
                 problems.append(f"{rel}: a public header includes the internal header {target}")
             elif source_layer == "cli" and rel not in DEVELOPER_TOOLS and not (
-                    target.startswith("fmloc/") or target.startswith("cli/")):
+                    target.startswith("fmloc/") or target.startswith("cli/") or target == "serve/server.hpp"):
                 problems.append(f"{rel}: the command line includes the internal header {target}; use the public API")
-            elif source_layer != "cli" and not allowed(source_layer, target_layer):
+            elif source_layer == "serve" and not (target.startswith("fmloc/") or target.startswith("serve/")):
+                problems.append(f"{rel}: the server includes the internal header {target}; use the public API")
+            elif source_layer not in ("cli", "serve") and not allowed(source_layer, target_layer):
                 problems.append(f"{rel}: layer {source_layer} includes {target} of layer {target_layer}, which it does not "
                                 f"use (scripts/check-layers.py USES)")
 

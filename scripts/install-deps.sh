@@ -16,7 +16,7 @@ packages=(
   nlohmann-json3-dev libfmt-dev
   libsqlite3-dev              # the map file
   libssl-dev                  # SHA-256 of images and model files (OpenSSL's libcrypto)
-  libcpp-httplib-dev          # language-model, embedding and Hugging Face hub servers over HTTP(S)
+  libcpp-httplib-dev          # language-model, embedding and Hugging Face hub servers over HTTP(S); fmloc serve
   libtomlplusplus-dev         # --config files
   libzip-dev                  # PyTorch checkpoints (zip archives): Patch-NetVLAD's models
   libopencv-dev               # ORB features, matching and RANSAC (the local-feature score)

@@ -24,6 +24,7 @@ add_executable(fmloc_tests
   landmarks/landmark_study_test.cpp
   eval/evaluation_test.cpp eval/pose_evaluation_test.cpp
   report/report_test.cpp
+  serve/serve_test.cpp
   api/api_test.cpp api/faults_test.cpp api/hostile_inputs_test.cpp
   cli/cli_embed_test.cpp cli/cli_escapes_test.cpp cli/cli_filter_test.cpp cli/cli_joint_test.cpp cli/cli_llm_test.cpp
     cli/cli_options_test.cpp cli/cli_pipeline_test.cpp cli/cli_precision_test.cpp cli/cli_recordings_test.cpp
@@ -35,7 +36,7 @@ target_include_directories(fmloc_tests PRIVATE ${CMAKE_SOURCE_DIR}/src ${CMAKE_C
 # tests transform photographs with OpenCV, the alignment tests render views of them (calib3d's
 # rotation vectors); the language-model tests serve the OpenAI API with
 # cpp-httplib; the checkpoint tests write zip archives with libzip.
-target_link_libraries(fmloc_tests PRIVATE fmloc_internal fmloc_sim OpenMP::OpenMP_CXX GTest::gtest GTest::gtest_main
+target_link_libraries(fmloc_tests PRIVATE fmloc_serve fmloc_internal fmloc_sim OpenMP::OpenMP_CXX GTest::gtest GTest::gtest_main
                       nlohmann_json::nlohmann_json PNG::PNG JPEG::JPEG ZLIB::ZLIB PkgConfig::HTTPLIB
                       fmt::fmt SQLite::SQLite3 PkgConfig::LIBZIP opencv_core opencv_imgproc opencv_imgcodecs opencv_calib3d)
 target_compile_definitions(fmloc_tests PRIVATE

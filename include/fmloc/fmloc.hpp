@@ -400,4 +400,25 @@ class FMLOC_API Trajectory {
   std::unique_ptr<Impl> impl_;
 };
 
+// ---- Serving -----------------------------------------------------------------------------------
+
+// fmloc serve: the HTTP service that localizes frames against one map (docs/serve.md).
+struct FMLOC_API ServeOptions {
+  std::string listen = "127.0.0.1:8470";  // host:port; port 0 picks a free one
+  // A file holding the token every route but /healthz needs; required beyond loopback.
+  std::filesystem::path token_file;
+  // The folder of the map's reference images: thumbnails are served for images inside it only.
+  std::filesystem::path image_folder;
+  int workers = 8;                 // threads answering connections
+  int queue = 16;                  // connections waiting for a worker; beyond them: 503
+  std::uint64_t max_body_bytes = 16ull << 20;
+  double read_timeout_s = 10, write_timeout_s = 10;
+  double trajectory_idle_s = 600;  // a trajectory without frames for this long is ended
+  int max_trajectories = 32;
+  int max_subscribers = 4;         // /v1/events streams, each holding a worker: below workers
+  int localizer_variants = 2;      // localizers for other query options, each with its model
+  // Throws fmloc::Error naming the first option out of range as Struct::field (options.hpp's table).
+  void check() const;
+};
+
 }  // namespace fmloc

@@ -35,6 +35,7 @@ struct PatchNetVladMatchOptions;
 struct PullOptions;
 struct ReportOptions;
 struct SequenceOptions;
+struct ServeOptions;
 struct TrajectoryOptions;
 
 // A value as a command line, a TOML file or Python gives it. std::monostate is "unset": an empty
@@ -111,6 +112,7 @@ template <> FMLOC_API const OptionTable<PatchNetVladMatchOptions>& option_table(
 template <> FMLOC_API const OptionTable<PullOptions>& option_table();
 template <> FMLOC_API const OptionTable<ReportOptions>& option_table();
 template <> FMLOC_API const OptionTable<SequenceOptions>& option_table();
+template <> FMLOC_API const OptionTable<ServeOptions>& option_table();
 template <> FMLOC_API const OptionTable<TrajectoryOptions>& option_table();
 
 [[noreturn]] FMLOC_API void throw_option_error(std::string_view table, std::string_view field, std::string_view why);

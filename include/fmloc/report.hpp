@@ -3,6 +3,7 @@
 // nothing loaded from anywhere else) with the per-room table of the evaluation, a plot of the
 // reference and query poses in the floor plane with each query joined to its match, and a gallery
 // of the queries beside their matched references, worst first, like the paper's Fig. 4.
+#include <cstdint>
 #include <filesystem>
 #include <functional>
 #include <optional>
@@ -51,5 +52,16 @@ struct FMLOC_API HtmlReport {
 // that exists but cannot be decoded.
 FMLOC_API HtmlReport html_report(const Map& map, std::span<const ResultRow> results, const Sequence& queries,
                        const std::string& results_source, const ReportOptions& options = {});
+
+// The rule for the images a page may show (report's, and fmloc serve's thumbnails): the file, its
+// symlinks resolved, lies inside one of the folders. A folder that is empty (""), missing or not a
+// folder holds nothing.
+FMLOC_API bool image_inside(const std::filesystem::path& file, std::span<const std::filesystem::path> folders);
+
+// A thumbnail as the page embeds it: the image (JPEG or PNG bytes) in RGB, `height` pixels high
+// with its aspect kept, as a baseline JPEG. Throws fmloc::Error starting with `name` for bytes
+// that do not decode or have more than max_pixels.
+FMLOC_API std::string thumbnail_jpeg(std::span<const std::uint8_t> encoded, const std::string& name,
+                                     int height = kThumbnailHeight, std::uint64_t max_pixels = 89478485);
 
 }  // namespace fmloc

@@ -767,6 +767,44 @@ const OptionTable<SequenceOptions>& option_table() {
   return table;
 }
 
+template <>
+const OptionTable<ServeOptions>& option_table() {
+  static const OptionTable<ServeOptions> table{
+      "ServeOptions",
+      {
+          row("listen", &ServeOptions::listen,
+              {.value = "HOST:PORT", .help = "where to listen (port 0: a free one); beyond loopback --token-file is required"}),
+          row("token_file", &ServeOptions::token_file,
+              {.value = "FILE", .help = "a file whose first line is the token every route but /healthz needs",
+               .default_help = "none, loopback only"}),
+          row("image_folder", &ServeOptions::image_folder,
+              {.flag = "reference", .value = "DIR",
+               .help = "the map's reference sequence: thumbnails show its images only", .default_help = "none"}),
+          row("workers", &ServeOptions::workers, {.value = "N", .help = "threads answering connections", .check = at_least(2)}),
+          row("queue", &ServeOptions::queue,
+              {.value = "N", .help = "connections waiting for a worker; beyond them 503 with Retry-After",
+               .check = at_least(0)}),
+          row("max_body_bytes", &ServeOptions::max_body_bytes,
+              {.flag = "max-body", .value = "BYTES", .help = "largest request body (413 beyond)", .check = at_least(1)}),
+          row("read_timeout_s", &ServeOptions::read_timeout_s,
+              {.flag = "read-timeout", .value = "S", .help = "seconds a client may take to send a request", .check = positive()}),
+          row("write_timeout_s", &ServeOptions::write_timeout_s,
+              {.flag = "write-timeout", .value = "S", .help = "seconds a client may take to read an answer", .check = positive()}),
+          row("trajectory_idle_s", &ServeOptions::trajectory_idle_s,
+              {.flag = "trajectory-idle-s", .value = "S", .help = "a trajectory without frames this long is ended",
+               .check = positive()}),
+          row("max_trajectories", &ServeOptions::max_trajectories,
+              {.value = "N", .help = "trajectories at once (503 beyond)", .check = at_least(1)}),
+          row("max_subscribers", &ServeOptions::max_subscribers,
+              {.value = "N", .help = "/v1/events streams at once, each holding a worker (below --workers)",
+               .check = at_least(0)}),
+          row("localizer_variants", &ServeOptions::localizer_variants,
+              {.value = "N", .help = "localizers kept for other query options or modes, each loading the model",
+               .check = at_least(1)}),
+      }};
+  return table;
+}
+
 namespace {
 
 template <class Options>
@@ -795,6 +833,7 @@ std::vector<std::pair<std::string, std::string>> option_flag_names() {
   add_flag_names<ReportOptions>(names);
   add_flag_names<SequenceOptions>(names);
   add_flag_names<PatchNetVladExtractOptions>(names);
+  add_flag_names<ServeOptions>(names);
   // Names that are not rows of their own: what the matrix or its rows are on the command line.
   names.emplace_back("LocalizerOptions::local_scores.query_names", "the query sequence's names");
   names.emplace_back("LocalizerOptions::local_scores.matrix", "--local-scores");
@@ -840,6 +879,13 @@ void TrajectoryOptions::check() const {
 }
 
 void CompareOptions::check() const { check_options(*this); }
+
+void ServeOptions::check() const {
+  check_options(*this);
+  if (max_subscribers >= workers)
+    throw_option_error("ServeOptions", "max_subscribers", fmt::format("must be below ServeOptions::workers ({}), not {}: each "
+                                                                     "stream holds a worker", workers, max_subscribers));
+}
 
 void LandmarkOptions::check() const {
   check_options(*this);

@@ -3,7 +3,9 @@
 
 #include "api/internal.hpp"
 #include "fmloc/report.hpp"
+#include "image/decode.hpp"
 #include "report/html_report.hpp"
+#include "report/thumbnail.hpp"
 #include "io/names.hpp"
 
 namespace fmloc {
@@ -25,6 +27,11 @@ HtmlReport html_report(const Map& map, std::span<const ResultRow> results, const
                        const std::string& results_source, const ReportOptions& options) {
   const Map::Impl& m = MapAccess::impl(map);
   return html_report(*m.loaded, results, queries, results_source, options, m.simulated);
+}
+
+std::string thumbnail_jpeg(std::span<const std::uint8_t> encoded, const std::string& name, int height,
+                           std::uint64_t max_pixels) {
+  return make_thumbnail(decode_image(encoded, name, max_pixels), height).jpeg;
 }
 
 }  // namespace fmloc

@@ -57,6 +57,7 @@ constexpr Command kCommands[] = {
      nullptr, nullptr, kPatchNetVladCommands},
     {"report", "an HTML page of a results file: the table, a trajectory plot, query/match thumbnails", run_report,
      report_help},
+    {"serve", "an HTTP service robots stream frames to, with a live page of where they are", run_serve, serve_help},
     {"landmarks", "learn which labels matter (leave-one-label-out or greedy), write a landmark list", nullptr, nullptr,
      kLandmarksCommands},
     {"labels", "suggest candidate object labels per room type from a language model", nullptr, nullptr,

@@ -47,6 +47,8 @@ int run_patchnetvlad_extract(const std::vector<std::string>& args);
 std::string patchnetvlad_extract_help();
 int run_patchnetvlad_match(const std::vector<std::string>& args);
 std::string patchnetvlad_match_help();
+int run_serve(const std::vector<std::string>& args);
+std::string serve_help();
 int run_report(const std::vector<std::string>& args);
 std::string report_help();
 int run_landmarks_learn(const std::vector<std::string>& args);

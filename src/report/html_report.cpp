@@ -307,22 +307,6 @@ std::string objects_text(std::span<const ObjectScore> objects, std::span<const M
   return text;
 }
 
-// Whether the file, its symlinks resolved, lies inside one of the folders. A folder that is empty
-// (""), missing or not a folder holds nothing: its canonical form would be "" or a parent, which
-// every path starts with.
-bool inside(const std::filesystem::path& file, std::span<const std::filesystem::path> folders) {
-  std::error_code ec;
-  const std::filesystem::path real = std::filesystem::weakly_canonical(file, ec);
-  if (ec) return false;
-  for (const std::filesystem::path& folder : folders) {
-    if (folder.empty() || !std::filesystem::is_directory(folder, ec)) continue;
-    const std::filesystem::path root = std::filesystem::canonical(folder, ec);
-    if (ec || root.empty()) continue;
-    if (std::ranges::mismatch(root, real).in1 == root.end()) return true;
-  }
-  return false;
-}
-
 // Each image of the gallery once: a thumbnail, or nothing for an image that is not on disk or
 // lies outside the folders the page may embed images of.
 class Thumbnails {
@@ -334,7 +318,7 @@ class Thumbnails {
       std::error_code ec;
       if (by_file_.contains(file)) continue;
       by_file_[file] = std::nullopt;
-      if (std::filesystem::is_regular_file(file, ec) && inside(file, folders)) present.push_back(file);
+      if (std::filesystem::is_regular_file(file, ec) && image_inside(file, folders)) present.push_back(file);
       else ++missing_;
     }
     const auto start = std::chrono::steady_clock::now();
@@ -506,6 +490,22 @@ HtmlReport html_report(const LoadedMap& map, std::span<const ResultRow> rows, co
     html += gallery_entry(map, *worst_first[i], static_cast<int>(i + 1), max_error, thumbnails, options.thumbnail_height);
   html += "</div>\n</body>\n</html>\n";
   return report;
+}
+
+// Whether the file, its symlinks resolved, lies inside one of the folders. A folder that is empty
+// (""), missing or not a folder holds nothing: its canonical form would be "" or a parent, which
+// every path starts with.
+bool image_inside(const std::filesystem::path& file, std::span<const std::filesystem::path> folders) {
+  std::error_code ec;
+  const std::filesystem::path real = std::filesystem::weakly_canonical(file, ec);
+  if (ec) return false;
+  for (const std::filesystem::path& folder : folders) {
+    if (folder.empty() || !std::filesystem::is_directory(folder, ec)) continue;
+    const std::filesystem::path root = std::filesystem::canonical(folder, ec);
+    if (ec || root.empty()) continue;
+    if (std::ranges::mismatch(root, real).in1 == root.end()) return true;
+  }
+  return false;
 }
 
 }  // namespace fmloc

@@ -1,0 +1,151 @@
+// fmloc serve's own request parsing (request.hpp).
+#include "serve/request.hpp"
+
+#include <fmt/format.h>
+
+#include <algorithm>
+#include <charconv>
+#include <nlohmann/json.hpp>
+#include <set>
+
+#include "fmloc/options.hpp"
+#include "fmloc/printable.hpp"
+
+namespace fmloc::serve {
+namespace {
+
+// A query parameter's text as the row's type takes it.
+OptionValue value_of_text(const OptionInfo& row, const std::string& text) {
+  switch (row.type) {
+    case OptionType::Integer: {
+      std::int64_t n = 0;
+      const auto [end, ec] = std::from_chars(text.data(), text.data() + text.size(), n);
+      if (ec != std::errc() || end != text.data() + text.size()) throw BadRequest("must be an integer");
+      return n;
+    }
+    case OptionType::Number: {
+      // from_chars for double: no locale, no leading '+' or spaces, whole text.
+      double x = 0;
+      const auto [end, ec] = std::from_chars(text.data(), text.data() + text.size(), x);
+      if (ec != std::errc() || end != text.data() + text.size()) throw BadRequest("must be a number");
+      return x;
+    }
+    case OptionType::Flag:
+      if (text == "true") return true;
+      if (text == "false") return false;
+      throw BadRequest("must be true or false");
+    default: return text;
+  }
+}
+
+// A JSON value as an OptionValue: null unsets.
+OptionValue value_of_json(const nlohmann::json& v) {
+  if (v.is_null()) return std::monostate{};
+  if (v.is_boolean()) return v.get<bool>();
+  if (v.is_number_integer()) return v.get<std::int64_t>();
+  if (v.is_number()) return v.get<double>();
+  if (v.is_string()) return v.get<std::string>();
+  throw BadRequest("must be a number, a text, true, false or null");
+}
+
+// Sets the row's field, naming it in the error for a value of the wrong type or out of range.
+template <class Options>
+void set_checked(const OptionRow<Options>& row, Options& options, const OptionValue& value, std::string_view what) {
+  try {
+    if (row.optional || !std::holds_alternative<std::monostate>(value)) row.set(options, value);
+    else throw Error("must not be null");
+    if (row.check)
+      if (const std::string why = row.check(row.get(options)); !why.empty()) throw Error(why);
+  } catch (const Error& e) {
+    throw BadRequest(fmt::format("{} {}: {}", what, row.field, printable(e.what())));
+  }
+}
+
+template <class Options>
+const OptionRow<Options>* row_named(std::string_view field) {
+  for (const auto& row : option_table<Options>().rows)
+    if (row.field == field) return &row;
+  return nullptr;
+}
+
+}  // namespace
+
+LocalizerOptions with_parameters(LocalizerOptions options, const Parameters& parameters) {
+  std::set<std::string> seen;
+  for (const auto& [name, text] : parameters) {
+    if (std::ranges::find(kLocalizeParameters, name) == std::end(kLocalizeParameters))
+      throw BadRequest(fmt::format("unknown parameter {} (allowed: {})", printable(name),
+                                   fmt::join(kLocalizeParameters, ", ")));
+    if (!seen.insert(name).second) throw BadRequest(fmt::format("parameter {} given twice", name));
+    const OptionRow<LocalizerOptions>& row = *row_named<LocalizerOptions>(name);
+    OptionValue value;
+    try {
+      value = value_of_text(row, text);
+    } catch (const BadRequest& e) {
+      throw BadRequest(fmt::format("parameter {}: {}, not '{}'", name, e.what(), printable(text)));
+    }
+    set_checked(row, options, value, "parameter");
+  }
+  if (options.mode == MatchMode::Joint)
+    throw BadRequest("parameter mode: joint normalizes over a trajectory's frames; POST /v1/trajectories");
+  return options;
+}
+
+TrajectoryRequest parse_trajectory_request(std::string_view body, MatchMode default_mode) {
+  TrajectoryRequest request{.mode = default_mode};
+  if (body.find_first_not_of(" \t\r\n") == std::string_view::npos) return request;
+  const nlohmann::json json = nlohmann::json::parse(body, nullptr, false);
+  if (json.is_discarded()) throw BadRequest("the body is not JSON");
+  if (!json.is_object()) throw BadRequest("the body must be a JSON object");
+  for (const auto& [key, value] : json.items()) {
+    if (key == "mode") {
+      if (!value.is_string()) throw BadRequest("field mode: must be a text");
+      try {
+        request.mode = parse_match_mode(value.get<std::string>());
+      } catch (const Error& e) {
+        throw BadRequest(fmt::format("field mode: {}", printable(e.what())));
+      }
+      continue;
+    }
+    const OptionRow<TrajectoryOptions>* row = row_named<TrajectoryOptions>(key);
+    if (!row) throw BadRequest(fmt::format("unknown field {} (allowed: mode, filter, filter_motion_m, filter_temperature)",
+                                           printable(key)));
+    OptionValue v;
+    try {
+      v = value_of_json(value);
+    } catch (const BadRequest& e) {
+      throw BadRequest(fmt::format("field {}: {}", key, e.what()));
+    }
+    set_checked(*row, request.options, v, "field");
+  }
+  return request;
+}
+
+std::optional<std::string> percent_decode(std::string_view segment) {
+  std::string out;
+  for (std::size_t i = 0; i < segment.size(); ++i) {
+    char c = segment[i];
+    if (c == '%') {
+      unsigned byte = 0;
+      if (i + 2 >= segment.size()) return std::nullopt;
+      const auto [end, ec] = std::from_chars(segment.data() + i + 1, segment.data() + i + 3, byte, 16);
+      if (ec != std::errc() || end != segment.data() + i + 3) return std::nullopt;
+      c = static_cast<char>(byte);
+      i += 2;
+    }
+    if (c == '\0') return std::nullopt;
+    out += c;
+  }
+  return out;
+}
+
+std::uint64_t parse_seq(std::string_view text) {
+  std::uint64_t seq = 0;
+  const auto [end, ec] = std::from_chars(text.data(), text.data() + text.size(), seq);
+  if (text.empty() || text.size() > 18 || ec != std::errc() || end != text.data() + text.size() ||
+      !std::ranges::all_of(text, [](char c) { return c >= '0' && c <= '9'; }))
+    throw BadRequest(fmt::format("parameter seq: must be a number of at most 18 digits, not '{}'", printable(text)));
+  return seq;
+}
+
+}  // namespace fmloc::serve
