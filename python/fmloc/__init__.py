@@ -16,8 +16,13 @@ releases the GIL, so Python threads localize in parallel.
 import ast
 import functools
 import inspect
+import json
+import os
 import sys
 import time
+import urllib.error
+import urllib.parse
+import urllib.request
 
 from . import _fmloc
 from ._fmloc import (
@@ -144,5 +149,105 @@ for _name in _fmloc._keywords:
     globals()[_name] = _with_signature(_name)
 del _name
 
+class Client:
+    """fmloc serve's client (docs/serve.md): frames go to the server, answers come back as the local
+    Localizer's types. url: "http://127.0.0.1:8470"; token: the server's --token-file line.
+
+        client = fmloc.Client("http://127.0.0.1:8470", token)
+        where = client.localize("frame.jpg", top_n=3)      # fmloc.Localization
+        with client.trajectory(filter="hmm") as path:
+            where = path.localize(jpeg_bytes, seq=0)
+
+    A frame is a path to a JPEG or PNG file or its bytes. A 503 (the server is full) is retried
+    after its Retry-After, up to `retries` times; other errors raise fmloc.Error with the server's
+    message.
+    """
+
+    def __init__(self, url, token=None, timeout=30.0, retries=5):
+        self.url = url.rstrip("/")
+        self.token = token
+        self.timeout = timeout
+        self.retries = retries
+
+    def _request(self, method, path, body=None, content_type=None, params=None):
+        target = self.url + path + ("?" + urllib.parse.urlencode(params) if params else "")
+        headers = {"Content-Type": content_type} if content_type else {}
+        if self.token:
+            headers["Authorization"] = "Bearer " + self.token
+        for attempt in range(self.retries + 1):
+            request = urllib.request.Request(target, data=body, method=method, headers=headers)
+            try:
+                with urllib.request.urlopen(request, timeout=self.timeout) as answer:
+                    data = answer.read()
+                    return json.loads(data) if data else None, data
+            except urllib.error.HTTPError as e:
+                text = e.read()
+                if e.code == 503 and attempt < self.retries:
+                    time.sleep(float(e.headers.get("Retry-After", "1")))
+                    continue
+                try:
+                    message = json.loads(text)["error"]
+                except (ValueError, KeyError, TypeError):
+                    message = text.decode("utf-8", "replace")
+                raise Error(f"{method} {path}: {e.code}: {message}") from None
+            except urllib.error.URLError as e:
+                raise Error(f"{method} {path}: cannot reach {self.url}: {e.reason}") from None
+
+    @staticmethod
+    def _frame(frame):
+        data = frame if isinstance(frame, (bytes, bytearray)) else open(os.fspath(frame), "rb").read()
+        kind = "image/png" if bytes(data[:8]) == b"\x89PNG\r\n\x1a\n" else "image/jpeg"
+        return bytes(data), kind
+
+    def localize(self, frame, **params):
+        """One frame on its own -> Localization. params: mode, top_n, min_score, top_k, theta,
+        landmark_rule, landmark_empty."""
+        body, kind = self._frame(frame)
+        _, raw = self._request("POST", "/v1/localize", body, kind, params)
+        return Localization._from_server(raw.decode())
+
+    def trajectory(self, filter="none", filter_motion_m=1.0, filter_temperature=None, mode=None):
+        """A trajectory on the server (TrajectoryOptions, mode) -> RemoteTrajectory."""
+        motion = None if filter_motion_m == "auto" else filter_motion_m  # as fmloc.Trajectory: the map's step
+        options = {"filter": filter, "filter_motion_m": motion, "filter_temperature": filter_temperature}
+        if mode is not None:
+            options["mode"] = mode
+        answer, _ = self._request("POST", "/v1/trajectories", json.dumps(options).encode(), "application/json")
+        return RemoteTrajectory(self, answer["id"])
+
+    def map(self):
+        """The map's frames, rooms and extent (GET /v1/map)."""
+        return self._request("GET", "/v1/map")[0]
+
+
+class RemoteTrajectory:
+    """A trajectory on an fmloc serve: localize(frame, seq) feeds the next frame (a repeated seq
+    returns the stored answer and does not feed the frame twice); close() ends it."""
+
+    def __init__(self, client, id):
+        self.client = client
+        self.id = id
+
+    def localize(self, frame, seq=None):
+        body, kind = self.client._frame(frame)
+        params = {"seq": seq} if seq is not None else None
+        _, raw = self.client._request("POST", f"/v1/trajectories/{self.id}/frames", body, kind, params)
+        return Localization._from_server(raw.decode())
+
+    def frames(self):
+        """Every answer so far, as Localizations."""
+        answer, _ = self.client._request("GET", f"/v1/trajectories/{self.id}")
+        return [Localization._from_server(json.dumps(f)) for f in answer["frames"]]
+
+    def close(self):
+        self.client._request("DELETE", f"/v1/trajectories/{self.id}")
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self.close()
+
+
 __all__ = [name for name in dir()
-           if not name.startswith("_") and name not in ("ast", "functools", "inspect", "sys", "time")]
+           if not name.startswith("_") and name not in ("ast", "functools", "inspect", "json", "os", "sys", "time", "urllib")]

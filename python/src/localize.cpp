@@ -5,6 +5,7 @@
 #include <pybind11/stl/filesystem.h>
 
 #include <fmt/format.h>
+#include <nlohmann/json.hpp>
 
 #include "common.hpp"
 #include "images.hpp"
@@ -46,6 +47,23 @@ void set_local_scores(LocalScoresOptions& o, const py::object& scores,
   o.matrix.assign(matrix.data(), matrix.data() + matrix.size());
 }
 
+// fmloc serve's answer (docs/serve.md) as the local Localizer gives it.
+Localization localization_from_server(const std::string& text) {
+  try {
+    const nlohmann::json a = nlohmann::json::parse(text);
+    Localization l{.room = a.at("room")};
+    for (const auto& o : a.at("objects")) l.objects.push_back({o.at("label"), o.at("score")});
+    for (const auto& m : a.at("matches")) {
+      std::optional<Pose> pose;
+      if (!m.at("pose").is_null()) pose = Pose{m["pose"].at("t"), m["pose"].at("q")};
+      l.matches.push_back({m.at("reference"), pose, m.at("score"), m.at("s_obj"), m.at("s_room")});
+    }
+    return l;
+  } catch (const nlohmann::json::exception& e) {
+    throw Error(fmt::format("the server's answer is not a localization: {}", e.what()));
+  }
+}
+
 void register_results(py::module_& m) {
   py::class_<ReferenceMatch>(m, "Match", "A matched reference frame.")
       .def_readonly("reference", &ReferenceMatch::reference, "the reference image's name")
@@ -68,6 +86,8 @@ void register_results(py::module_& m) {
                     "landmarks are given and left the descriptor no object (landmark_empty chose what matched)")
       .def_readonly("matches", &Localization::matches, "best first; empty when below min_score")
       .def_property_readonly("known", &Localization::known)
+      .def_static("_from_server", &localization_from_server,
+                  "A Localization from fmloc serve's JSON answer (fmloc.Client; docs/serve.md).")
       .def("__repr__", [](const Localization& l) {
         return l.known() ? fmt::format("Localization(room='{}', best='{}')", l.room, l.matches[0].reference)
                          : fmt::format("Localization(room='{}', unknown)", l.room);

@@ -9,7 +9,7 @@ std::string_view page_html() {
 <style>
 body { font-family: system-ui, sans-serif; margin: 1em; color: #222; display: flex; gap: 1.5em; flex-wrap: wrap; }
 svg { border: 1px solid #ddd; background: #fff; }
-#current { min-width: 18em; }
+#current { flex: 1 1 18em; min-width: 0; overflow-wrap: anywhere; }
 #current img { max-height: 160px; display: block; margin-bottom: 0.5em; }
 .muted { color: #666; }
 ul { padding-left: 1.2em; margin: 0.3em 0; }
@@ -53,7 +53,9 @@ async function loadMap() {
   if (!map.extent) { setText("status", "the map has no poses"); return; }
   const [x0, y0] = map.extent.min, [x1, y1] = map.extent.max, margin = 30;
   const scale = Math.min((640 - 2 * margin) / Math.max(x1 - x0, 1e-9), (480 - 2 * margin) / Math.max(y1 - y0, 1e-9));
-  project = t => [margin + (t[0] - x0) * scale, 480 - margin - (t[1] - y0) * scale];
+  // The extent centred in the plot, one scale for both axes (a corridor stays a line in the middle).
+  const ox = (640 - (x1 - x0) * scale) / 2, oy = (480 - (y1 - y0) * scale) / 2;
+  project = t => [ox + (t[0] - x0) * scale, 480 - oy - (t[1] - y0) * scale];
   for (const f of map.frames) {
     if (!f.pose) continue;
     const [x, y] = project(f.pose.t);

@@ -422,8 +422,9 @@ struct Server::Impl {
     const auto idle = std::chrono::duration<double>(options.trajectory_idle_s);
     const std::lock_guard lock(trajectories_mutex);
     std::erase_if(trajectories, [&](const auto& item) {
-      const std::lock_guard entry_lock(item.second->mutex);
-      return now - item.second->last_used > idle;
+      // One busy with a frame is in use, not idle (and waiting for it would stall every lookup).
+      const std::unique_lock entry_lock(item.second->mutex, std::try_to_lock);
+      return entry_lock.owns_lock() && now - item.second->last_used > idle;
     });
   }
 

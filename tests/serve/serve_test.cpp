@@ -330,6 +330,25 @@ TEST_F(ServeTest, ThumbnailsOnlyInsideTheReferenceFolder) {
   EXPECT_EQ(elsewhere.stop(), 0) << elsewhere.err();
 }
 
+TEST_F(ServeTest, IdleTrajectoriesExpire) {
+  test::TempDir own;
+  for (const char* f : {"map.fmloc", "token"}) fs::copy(dir() / f, own / f);
+  fs::create_directories(own / "ref");
+  ServeProcess process(own.path(), {"--trajectory-idle-s", "1"});
+  ASSERT_GT(process.port(), 0) << process.err();
+  auto c = process.client();
+  const std::string idle = new_trajectory(c, ""), busy = new_trajectory(c, "");
+  for (int i = 0; i < 5; ++i) {  // busy gets a frame every 0.5 s, idle none
+    std::this_thread::sleep_for(std::chrono::milliseconds(500));
+    post_frame(c, "/v1/trajectories/" + busy + "/frames", "vpr_q1.jpg");
+  }
+  expect_error(c.Get("/v1/trajectories/" + idle), 404, idle);
+  const auto kept = c.Get("/v1/trajectories/" + busy);
+  ASSERT_TRUE(kept);
+  EXPECT_EQ(kept->status, 200);
+  EXPECT_EQ(process.stop(), 0) << process.err();
+}
+
 TEST_F(ServeTest, MetricsCountRequestsByRouteAndStatus) {
   auto c = server().client();
   post_frame(c, "/v1/localize", "vpr_q1.jpg");
