@@ -5,7 +5,6 @@ import json
 import os
 import pathlib
 import re
-import signal
 import socket
 import struct
 import subprocess
@@ -17,37 +16,25 @@ import urllib.request
 import pytest
 
 import fmloc
-from conftest import CLI
+from conftest import CLI, run_cli
 
-TOKEN = "python-client-token"
+sys.path.insert(0, str(pathlib.Path(__file__).resolve().parents[2] / "bench"))
+from serve_load import TOKEN, Server  # noqa: E402
+
+
+def serving(folder, map_file):
+    """fmloc serve of the map, stopped (SIGTERM, exit 0 checked) when the generator closes."""
+    (folder / "token").write_text(TOKEN + "\n")
+    server = Server(str(CLI), folder, map_file)
+    try:
+        yield server.url
+    finally:
+        server.stop()
 
 
 @pytest.fixture(scope="module")
 def server(tmp_path_factory, photo_map):
-    folder = tmp_path_factory.mktemp("serve")
-    (folder / "token").write_text(TOKEN + "\n")
-    err = folder / "serve.err"
-    with open(err, "w") as err_file:
-        process = subprocess.Popen([str(CLI), "serve", "--map", str(photo_map), "--listen", "127.0.0.1:0",
-                                    "--token-file", str(folder / "token")], stderr=err_file)
-    try:
-        url = None
-        for _ in range(3000):
-            found = re.search(r"listening on (http://127\.0\.0\.1:\d+)/", err.read_text())
-            if found:
-                url = found.group(1)
-                break
-            assert process.poll() is None, err.read_text()
-            time.sleep(0.02)
-        assert url, err.read_text()
-        yield url
-    finally:
-        process.send_signal(signal.SIGTERM)
-        try:
-            assert process.wait(timeout=20) == 0, err.read_text()
-        except subprocess.TimeoutExpired:
-            process.kill()
-            raise
+    yield from serving(tmp_path_factory.mktemp("serve"), photo_map)
 
 
 def same(a, b):
@@ -220,6 +207,35 @@ def test_browser_page_draws_the_trajectory_and_the_room(server, photo_sequences,
                 pathlib.Path(os.environ["FMLOC_SERVE_SCREENSHOT"]).write_bytes(base64.b64decode(shot))
     finally:
         browser.close()
+
+
+def test_browser_page_escapes_text_of_the_map(tmp_path, clip_data):
+    """A map whose room names are markup: the page shows them as text, and no element or script
+    of theirs appears."""
+    if not CHROMIUM.exists():
+        pytest.skip("/usr/bin/chromium is missing")
+    hostile = '<img src=x onerror="document.title=1">&amp;'
+    reference = tmp_path / "reference"
+    reference.mkdir()
+    rows = ["image,tx,ty,tz,qx,qy,qz,qw,room"]
+    for i, photo in enumerate(["pillow_flower.jpg", "pillow_hopper.jpg"]):
+        (reference / photo).write_bytes((clip_data / "images" / photo).read_bytes())
+        rows.append(f'{photo},{i},0,0,0,0,0,1,"{hostile.replace(chr(34), chr(34) * 2)}"')
+    (reference / "poses.csv").write_text("\n".join(rows) + "\n")
+    run_cli("map", "build", "--model", clip_data / "tiny-a", "--sequence", reference, "--out", tmp_path / "m.fmloc")
+    for url in serving(tmp_path, tmp_path / "m.fmloc"):
+        browser = DevTools(f"{url}/?token={TOKEN}", tmp_path / "profile")
+        try:
+            for _ in range(200):
+                legend = browser.evaluate('document.getElementById("legend").textContent')
+                if legend:
+                    break
+                time.sleep(0.1)
+            assert legend == hostile
+            assert browser.evaluate("document.querySelectorAll('img').length") == 1  # the page's own
+            assert browser.evaluate("document.title") == "fmloc serve"
+        finally:
+            browser.close()
 
 
 def test_load_test_of_bench_passes():
