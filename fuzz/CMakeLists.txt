@@ -59,7 +59,8 @@ target_link_libraries(fmloc_parsers
 
 # One target per kind of input (fuzz/README.md); seeds in corpus/<target>/.
 set(FMLOC_FUZZ_TARGETS image_decode safetensors model_config tokenizer tables local_features llm_answers
-    hub_names map_store landmark_file image_view align_pairs printable results_formats torch_checkpoint ini)
+    hub_names map_store landmark_file image_view align_pairs printable results_formats torch_checkpoint ini
+    serve_request)
 foreach(target IN LISTS FMLOC_FUZZ_TARGETS)
   add_executable(fuzz_${target} ${target}_fuzz.cpp)
   target_link_libraries(fuzz_${target} PRIVATE fmloc_parsers)
@@ -68,3 +69,11 @@ target_link_libraries(fuzz_tokenizer PRIVATE ZLIB::ZLIB)
 target_link_libraries(fuzz_torch_checkpoint PRIVATE PkgConfig::LIBZIP)  # it writes the archives it reads
 # The tokenizer target encodes with CLIP's own vocabulary, as fmloc ships it.
 target_compile_definitions(fuzz_tokenizer PRIVATE FMLOC_FUZZ_BPE_FILE="${FMLOC_ROOT}/data/bpe_simple_vocab_16e6.txt.gz")
+# fmloc serve's request parsing reads the options tables (api/option_tables.cpp) and the enum names
+# beside them (api/localizer.cpp, localize/method_rankings.cpp), files that also hold functions of
+# layers this build leaves out: each function gets a section of its own and the link drops those
+# no target reaches.
+target_sources(fuzz_serve_request PRIVATE ${FMLOC_ROOT}/src/serve/request.cpp ${FMLOC_ROOT}/src/api/option_tables.cpp
+               ${FMLOC_ROOT}/src/api/localizer.cpp ${FMLOC_ROOT}/src/localize/method_rankings.cpp)
+target_compile_options(fuzz_serve_request PRIVATE -ffunction-sections -fdata-sections)
+target_link_options(fuzz_serve_request PRIVATE -Wl,--gc-sections)
