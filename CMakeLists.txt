@@ -135,7 +135,7 @@ target_link_libraries(fmloc_sim PUBLIC fmloc_internal PRIVATE nlohmann_json::nlo
 
 # fmloc serve's server (src/serve/): on the public API only, above it; the command line and the
 # tests link it.
-add_library(fmloc_serve STATIC src/serve/page.cpp src/serve/request.cpp src/serve/server.cpp)
+add_library(fmloc_serve STATIC src/serve/page.cpp src/serve/request.cpp src/serve/request_text.cpp src/serve/server.cpp)
 target_include_directories(fmloc_serve PUBLIC ${CMAKE_SOURCE_DIR}/src)
 target_link_libraries(fmloc_serve PUBLIC fmloc_internal PRIVATE nlohmann_json::nlohmann_json fmt::fmt PkgConfig::HTTPLIB)
 

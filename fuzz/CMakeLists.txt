@@ -69,11 +69,13 @@ target_link_libraries(fuzz_tokenizer PRIVATE ZLIB::ZLIB)
 target_link_libraries(fuzz_torch_checkpoint PRIVATE PkgConfig::LIBZIP)  # it writes the archives it reads
 # The tokenizer target encodes with CLIP's own vocabulary, as fmloc ships it.
 target_compile_definitions(fuzz_tokenizer PRIVATE FMLOC_FUZZ_BPE_FILE="${FMLOC_ROOT}/data/bpe_simple_vocab_16e6.txt.gz")
-# fmloc serve's request parsing reads the options tables (api/option_tables.cpp) and the enum names
-# beside them (api/localizer.cpp, localize/method_rankings.cpp), files that also hold functions of
-# layers this build leaves out: each function gets a section of its own and the link drops those
-# no target reaches.
-target_sources(fuzz_serve_request PRIVATE ${FMLOC_ROOT}/src/serve/request.cpp ${FMLOC_ROOT}/src/api/option_tables.cpp
-               ${FMLOC_ROOT}/src/api/localizer.cpp ${FMLOC_ROOT}/src/localize/method_rankings.cpp)
-target_compile_options(fuzz_serve_request PRIVATE -ffunction-sections -fdata-sections)
-target_link_options(fuzz_serve_request PRIVATE -Wl,--gc-sections)
+# fmloc serve's parsing of request text; fmloc/fmloc.hpp, which its header includes, includes the
+# version header the main build generates: the same one here, from the main project() line.
+target_sources(fuzz_serve_request PRIVATE ${FMLOC_ROOT}/src/serve/request_text.cpp)
+file(STRINGS ${FMLOC_ROOT}/CMakeLists.txt FMLOC_PROJECT_LINE REGEX "^project\\(fmloc VERSION")
+string(REGEX MATCH "([0-9]+)\\.([0-9]+)\\.([0-9]+)" PROJECT_VERSION "${FMLOC_PROJECT_LINE}")
+set(PROJECT_VERSION_MAJOR ${CMAKE_MATCH_1})
+set(PROJECT_VERSION_MINOR ${CMAKE_MATCH_2})
+set(PROJECT_VERSION_PATCH ${CMAKE_MATCH_3})
+configure_file(${FMLOC_ROOT}/cmake/version.hpp.in ${CMAKE_BINARY_DIR}/include/fmloc/version.hpp @ONLY)
+target_include_directories(fuzz_serve_request PRIVATE ${CMAKE_BINARY_DIR}/include)

@@ -1,9 +1,13 @@
-// fmloc serve's own request parsing (src/serve/request.hpp). The first byte picks what the rest is:
-//   q  a query string (name=value&...) for POST /v1/localize
-//   j  the JSON body of POST /v1/trajectories
-//   p  a percent-encoded path segment        s  a frame's seq
-// (another first byte picks by its value modulo 4). Refusals are BadRequest (an fmloc::Error); what
-// is accepted must pass the options' own check, and a decoded segment has no NUL.
+// fmloc serve's own parsing of request text (src/serve/request_text.cpp). The first byte picks
+// what the rest is:
+//   p  a percent-encoded path segment: decoded, it has no NUL, and encoding it back decodes the same
+//   s  a frame's seq: refused, or at most 18 digits whose value prints back as the text (no '+')
+//   v  a query parameter's value, the next byte picking the type (integer, number, flag, text):
+//      refused, or a value of that type (an integer's text only digits and a sign)
+// (another first byte picks by its value modulo 3). Refusals are BadRequest, an fmloc::Error. The
+// options tables that apply the values (request.cpp) are not in the fuzz build.
+#include <fmt/format.h>
+
 #include <string>
 
 #include "fuzz_support.hpp"
@@ -11,30 +15,42 @@
 
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
   if (size == 0) return 0;
-  const char kind = "qjps"[(data[0] == 'q' ? 0 : data[0] == 'j' ? 1 : data[0] == 'p' ? 2 : data[0] == 's' ? 3 : data[0] % 4)];
-  const std::string_view text = fmloc::fuzz::as_text(data + 1, size - 1);
+  const char kind = data[0] == 'p' || data[0] == 's' || data[0] == 'v' ? static_cast<char>(data[0]) : "psv"[data[0] % 3];
+  std::string_view text = fmloc::fuzz::as_text(data + 1, size - 1);
   return fmloc::fuzz::run([&] {
+    using namespace fmloc;
     using namespace fmloc::serve;
     switch (kind) {
-      case 'q': {
-        Parameters parameters;
-        for (std::size_t at = 0; at <= text.size();) {
-          std::size_t end = text.find('&', at);
-          if (end == std::string_view::npos) end = text.size();
-          const std::string_view pair = text.substr(at, end - at);
-          const std::size_t equals = pair.find('=');
-          parameters.emplace_back(std::string(pair.substr(0, equals)),
-                                  equals == std::string_view::npos ? "" : std::string(pair.substr(equals + 1)));
-          at = end + 1;
+      case 'p':
+        if (const auto decoded = percent_decode(text)) {
+          FUZZ_CHECK(decoded->find('\0') == std::string::npos);
+          std::string encoded;
+          for (const char c : *decoded) encoded += fmt::format("%{:02X}", static_cast<unsigned char>(c));
+          FUZZ_CHECK(percent_decode(encoded) == decoded);
         }
-        with_parameters({}, parameters).check();
+        break;
+      case 's': {
+        const std::uint64_t seq = parse_seq(text);
+        FUZZ_CHECK(text.size() <= 18 && std::to_string(seq) == std::string(text).erase(0, std::min(text.find_first_not_of('0'), text.size() - 1)));
         break;
       }
-      case 'j': parse_trajectory_request(text, fmloc::MatchMode::Semantic).options.check(); break;
-      case 'p':
-        if (const auto decoded = percent_decode(text)) FUZZ_CHECK(decoded->find('\0') == std::string::npos);
-        break;
-      default: FUZZ_CHECK(parse_seq(text) < 1'000'000'000'000'000'000ull);
+      default: {
+        if (text.empty()) return;
+        constexpr OptionType kTypes[] = {OptionType::Integer, OptionType::Number, OptionType::Flag, OptionType::Text};
+        const OptionType type = kTypes[static_cast<unsigned char>(text[0]) % 4];
+        const std::string value(text.substr(1));
+        const OptionValue v = value_of_text(type, value);
+        if (type == OptionType::Integer) {
+          FUZZ_CHECK(std::holds_alternative<std::int64_t>(v) && !value.empty() &&
+                     value.find_first_not_of("-0123456789") == std::string::npos);
+        } else if (type == OptionType::Number) {
+          FUZZ_CHECK(std::holds_alternative<double>(v));
+        } else if (type == OptionType::Flag) {
+          FUZZ_CHECK(std::get<bool>(v) == (value == "true"));
+        } else {
+          FUZZ_CHECK(std::get<std::string>(v) == value);
+        }
+      }
     }
   });
 }

@@ -4,7 +4,6 @@
 #include <fmt/format.h>
 
 #include <algorithm>
-#include <charconv>
 #include <nlohmann/json.hpp>
 #include <set>
 
@@ -13,30 +12,6 @@
 
 namespace fmloc::serve {
 namespace {
-
-// A query parameter's text as the row's type takes it.
-OptionValue value_of_text(const OptionInfo& row, const std::string& text) {
-  switch (row.type) {
-    case OptionType::Integer: {
-      std::int64_t n = 0;
-      const auto [end, ec] = std::from_chars(text.data(), text.data() + text.size(), n);
-      if (ec != std::errc() || end != text.data() + text.size()) throw BadRequest("must be an integer");
-      return n;
-    }
-    case OptionType::Number: {
-      // from_chars for double: no locale, no leading '+' or spaces, whole text.
-      double x = 0;
-      const auto [end, ec] = std::from_chars(text.data(), text.data() + text.size(), x);
-      if (ec != std::errc() || end != text.data() + text.size()) throw BadRequest("must be a number");
-      return x;
-    }
-    case OptionType::Flag:
-      if (text == "true") return true;
-      if (text == "false") return false;
-      throw BadRequest("must be true or false");
-    default: return text;
-  }
-}
 
 // A JSON value as an OptionValue: null unsets.
 OptionValue value_of_json(const nlohmann::json& v) {
@@ -80,7 +55,7 @@ LocalizerOptions with_parameters(LocalizerOptions options, const Parameters& par
     const OptionRow<LocalizerOptions>& row = *row_named<LocalizerOptions>(name);
     OptionValue value;
     try {
-      value = value_of_text(row, text);
+      value = value_of_text(row.type, text);
     } catch (const BadRequest& e) {
       throw BadRequest(fmt::format("parameter {}: {}, not '{}'", name, e.what(), printable(text)));
     }
@@ -119,33 +94,6 @@ TrajectoryRequest parse_trajectory_request(std::string_view body, MatchMode defa
     set_checked(*row, request.options, v, "field");
   }
   return request;
-}
-
-std::optional<std::string> percent_decode(std::string_view segment) {
-  std::string out;
-  for (std::size_t i = 0; i < segment.size(); ++i) {
-    char c = segment[i];
-    if (c == '%') {
-      unsigned byte = 0;
-      if (i + 2 >= segment.size()) return std::nullopt;
-      const auto [end, ec] = std::from_chars(segment.data() + i + 1, segment.data() + i + 3, byte, 16);
-      if (ec != std::errc() || end != segment.data() + i + 3) return std::nullopt;
-      c = static_cast<char>(byte);
-      i += 2;
-    }
-    if (c == '\0') return std::nullopt;
-    out += c;
-  }
-  return out;
-}
-
-std::uint64_t parse_seq(std::string_view text) {
-  std::uint64_t seq = 0;
-  const auto [end, ec] = std::from_chars(text.data(), text.data() + text.size(), seq);
-  if (text.empty() || text.size() > 18 || ec != std::errc() || end != text.data() + text.size() ||
-      !std::ranges::all_of(text, [](char c) { return c >= '0' && c <= '9'; }))
-    throw BadRequest(fmt::format("parameter seq: must be a number of at most 18 digits, not '{}'", printable(text)));
-  return seq;
 }
 
 }  // namespace fmloc::serve

@@ -13,6 +13,7 @@
 
 #include "fmloc/error.hpp"
 #include "fmloc/fmloc.hpp"
+#include "fmloc/options.hpp"
 
 namespace fmloc::serve {
 
@@ -39,6 +40,10 @@ struct TrajectoryRequest {
   MatchMode mode = MatchMode::Semantic;
 };
 TrajectoryRequest parse_trajectory_request(std::string_view body, MatchMode default_mode);
+
+// A query parameter's text as an option of the type takes it: the whole text, no spaces or '+'
+// (integers and numbers by std::from_chars), true or false; throws BadRequest "must be ...".
+OptionValue value_of_text(OptionType type, const std::string& text);
 
 // A path segment's %XX escapes decoded (%2F too: a frame's name may have folders); nullopt for a
 // bad escape or a NUL.
