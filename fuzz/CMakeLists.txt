@@ -59,7 +59,8 @@ target_link_libraries(fmloc_parsers
 
 # One target per kind of input (fuzz/README.md); seeds in corpus/<target>/.
 set(FMLOC_FUZZ_TARGETS image_decode safetensors model_config tokenizer tables local_features llm_answers
-    hub_names map_store landmark_file image_view align_pairs printable results_formats torch_checkpoint ini)
+    hub_names map_store landmark_file image_view align_pairs printable results_formats torch_checkpoint ini
+    serve_request)
 foreach(target IN LISTS FMLOC_FUZZ_TARGETS)
   add_executable(fuzz_${target} ${target}_fuzz.cpp)
   target_link_libraries(fuzz_${target} PRIVATE fmloc_parsers)
@@ -68,3 +69,13 @@ target_link_libraries(fuzz_tokenizer PRIVATE ZLIB::ZLIB)
 target_link_libraries(fuzz_torch_checkpoint PRIVATE PkgConfig::LIBZIP)  # it writes the archives it reads
 # The tokenizer target encodes with CLIP's own vocabulary, as fmloc ships it.
 target_compile_definitions(fuzz_tokenizer PRIVATE FMLOC_FUZZ_BPE_FILE="${FMLOC_ROOT}/data/bpe_simple_vocab_16e6.txt.gz")
+# fmloc serve's parsing of request text; fmloc/fmloc.hpp, which its header includes, includes the
+# version header the main build generates: the same one here, from the main project() line.
+target_sources(fuzz_serve_request PRIVATE ${FMLOC_ROOT}/src/serve/request_text.cpp)
+file(STRINGS ${FMLOC_ROOT}/CMakeLists.txt FMLOC_PROJECT_LINE REGEX "^project\\(fmloc VERSION")
+string(REGEX MATCH "([0-9]+)\\.([0-9]+)\\.([0-9]+)" PROJECT_VERSION "${FMLOC_PROJECT_LINE}")
+set(PROJECT_VERSION_MAJOR ${CMAKE_MATCH_1})
+set(PROJECT_VERSION_MINOR ${CMAKE_MATCH_2})
+set(PROJECT_VERSION_PATCH ${CMAKE_MATCH_3})
+configure_file(${FMLOC_ROOT}/cmake/version.hpp.in ${CMAKE_BINARY_DIR}/include/fmloc/version.hpp @ONLY)
+target_include_directories(fuzz_serve_request PRIVATE ${CMAKE_BINARY_DIR}/include)

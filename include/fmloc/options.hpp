@@ -37,6 +37,7 @@ struct PullOptions;
 struct ReportOptions;
 struct SearchOptions;
 struct SequenceOptions;
+struct ServeOptions;
 struct TrajectoryOptions;
 
 // A value as a command line, a TOML file or Python gives it. std::monostate is "unset": an empty
@@ -115,6 +116,7 @@ template <> FMLOC_API const OptionTable<PullOptions>& option_table();
 template <> FMLOC_API const OptionTable<ReportOptions>& option_table();
 template <> FMLOC_API const OptionTable<SearchOptions>& option_table();
 template <> FMLOC_API const OptionTable<SequenceOptions>& option_table();
+template <> FMLOC_API const OptionTable<ServeOptions>& option_table();
 template <> FMLOC_API const OptionTable<TrajectoryOptions>& option_table();
 
 [[noreturn]] FMLOC_API void throw_option_error(std::string_view table, std::string_view field, std::string_view why);
