@@ -85,7 +85,7 @@ set(FMLOC_SOURCES
   src/eval/evaluation.cpp src/eval/evaluation_text.cpp src/eval/results_evaluation.cpp
   src/report/html_report.cpp src/report/thumbnail.cpp
   src/api/eval_api.cpp src/api/label_suggestions_api.cpp src/api/landmarks_api.cpp src/api/localizer.cpp src/api/map_api.cpp
-  src/api/models.cpp src/api/option_tables.cpp src/api/report_api.cpp src/api/version.cpp)
+  src/api/models.cpp src/api/netvlad_api.cpp src/api/option_tables.cpp src/api/report_api.cpp src/api/version.cpp)
 # The library's objects, compiled once with hidden symbols: libfmloc exports only what a public
 # header declares FMLOC_API (fmloc/export.hpp; scripts/check-exports.py).
 add_library(fmloc_objects OBJECT ${FMLOC_SOURCES})

@@ -1,6 +1,7 @@
 // The map file (map/map_store.hpp): any bytes as a map someone shares, opened read-only and then
 // for writing, each followed by every read. What reads back must be consistent with the map's
-// settings: embeddings of embedding_dim values, one cosine per label, features for each frame.
+// settings: embeddings of embedding_dim values, one cosine per label, features for each frame,
+// patch descriptors of the size their header says.
 #include <filesystem>
 #include <string>
 
@@ -26,6 +27,17 @@ void read_everything(MapStore& store) {
     const auto features = store.local_features(extractor);
     FUZZ_CHECK(features.size() == frames.size());
   }
+  store.netvlad_model();
+  const auto netvlad = store.netvlad_descriptors();
+  FUZZ_CHECK(netvlad.size() == frames.size());
+  for (std::size_t f = 0; f < frames.size(); ++f) {
+    const std::optional<NetVladDescriptors> patches = store.patch_descriptors(static_cast<int>(f), 16);
+    if (!patches) continue;
+    std::size_t floats = 0;
+    for (const int n : patches->patches) floats += static_cast<std::size_t>(n) * 16;
+    FUZZ_CHECK(patches->data.size() == floats);
+  }
+  store.patch_descriptor_bytes();
   for (const MapLabel& label : store.room_labels())
     FUZZ_CHECK(settings && label.embedding.size() == std::size_t(settings->embedding_dim));
   for (const auto& [key, answer] : store.cached_answers()) FUZZ_CHECK(store.cached_answer(key) == answer);

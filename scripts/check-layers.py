@@ -23,7 +23,7 @@ USES = {
     "llm": ["io", "descriptor"],
     "map": ["io", "image", "clip", "sequence", "features", "descriptor", "llm"],
     "hub": ["io"],
-    "localize": ["io", "image", "features", "descriptor", "match", "map"],
+    "localize": ["io", "image", "features", "descriptor", "match", "map", "patchnetvlad"],
     "filter": ["io", "localize"],
     "align": ["io", "image", "sequence", "features"],
     "patchnetvlad": ["io", "image", "features"],

@@ -19,7 +19,7 @@ add_executable(fmloc_tests
   localize/results_file_test.cpp localize/results_formats_test.cpp
   filter/sequence_filter_test.cpp
   align/align_images_test.cpp align/align_test.cpp
-  patchnetvlad/patchnetvlad_config_test.cpp patchnetvlad/patchnetvlad_extract_test.cpp
+  api/netvlad_modes_test.cpp patchnetvlad/patchnetvlad_config_test.cpp patchnetvlad/patchnetvlad_extract_test.cpp
     patchnetvlad/patchnetvlad_image_list_test.cpp patchnetvlad/patchnetvlad_match_test.cpp
   landmarks/landmark_study_test.cpp
   eval/evaluation_test.cpp eval/pose_evaluation_test.cpp

@@ -41,13 +41,18 @@ struct FMLOC_API CompareOptions {
   // the queries are then localized in time order (time_order).
   std::vector<SequenceFilter> filters;
   std::optional<double> filter_motion_m = TrajectoryOptions{}.filter_motion_m;  // unset: the map's step
+  // The modes compared, in this order; empty: semantic, local, joint, clip-global, and netvlad and
+  // patchnetvlad when the map has NetVLAD descriptors (map build --netvlad).
+  std::vector<MatchMode> modes;
   // Throws fmloc::Error naming the first option out of range as Struct::field (options.hpp's table).
   void check() const;
 };
 
-// Localizes the queries once and evaluates every mode of MatchMode on them, in that order (named
-// by match_mode_name), then each filter's modes, with the localizer's options (its mode aside).
-// Local and joint need local scores: the map's local features or LocalizerOptions::local_scores.
+// Localizes the queries once and evaluates the modes on them, in that order (named by
+// match_mode_name), then each filter's modes, with the localizer's options (its mode aside).
+// Local and joint need local scores: the map's local features or LocalizerOptions::local_scores;
+// on a map with NetVLAD descriptors they take Patch-NetVLAD's unless LocalizerOptions::local_source
+// says otherwise (the paper's joint rule).
 FMLOC_API std::vector<MethodResult> compare_modes(const Localizer& localizer, const Sequence& queries,
                                         const CompareOptions& options = {});
 

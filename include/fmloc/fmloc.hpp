@@ -111,6 +111,11 @@ struct FMLOC_API MapBuildOptions {
   bool rebuild = false;                  // start over a map built with another model or settings
   bool skip_unmatched_tum_frames = false;  // drop TUM images without a pose within 20 ms (SequenceOptions)
   bool local_features = true;            // store ORB keypoints too, for local and joint matching
+  // A Patch-NetVLAD checkpoint (official format): store each frame's NetVLAD descriptor and its
+  // patch descriptors too, for the netvlad and patchnetvlad modes; the same build with it adds them
+  // to a map built without. Empty: none.
+  std::string netvlad;
+  std::string patchnetvlad_config = "speed";  // its configuration: a preset or an .ini file
   ClipOptions engine;                    // threads, batch size, weight layout, image size limit, precision
   ProgressCallback on_progress;
   // Throws fmloc::Error naming the first option out of range as Struct::field (options.hpp's table).
@@ -124,6 +129,7 @@ struct FMLOC_API MapBuildSummary {
   int featured = 0;          // frames given local features by this call
   MapBuildProfile profile;   // where this call's time went
   int image_folders = 0;     // a folder of images alone: the folders its images are in (Sequence)
+  int netvlad_described = 0; // frames given NetVLAD and patch descriptors by this call
 };
 
 // Describes every image of the sequence folder (poses.csv, TUM rgb.txt + groundtruth.txt, images
@@ -166,6 +172,10 @@ struct FMLOC_API MapInfo {
   std::string room_proposer, room_embeddings;
   double theta = 0;
   std::string local_feature_extractor;
+  // NetVLAD (map build --netvlad): the checkpoint and configuration, and the frames described.
+  std::string netvlad_checkpoint, netvlad_identity, patchnetvlad_config;
+  int with_netvlad = 0;
+  std::int64_t patch_descriptor_bytes = 0;  // of every frame together
   std::map<std::string, int> true_rooms, rooms_found;  // frames per room ("(none)": no room found)
 };
 FMLOC_API MapInfo map_info(const std::filesystem::path& map_file);
@@ -235,6 +245,19 @@ struct FMLOC_API LocalScoresOptions {
   bool given() const { return !file.empty() || !matrix.empty(); }
 };
 
+// Where local and joint matching take S_pat from.
+enum class LocalSource {
+  Orb,           // the map's ORB keypoints verified against the query's (the synthetic world: simulated)
+  PatchNetVlad,  // Patch-NetVLAD (the map's descriptors, map build --netvlad): I_p is its reranked
+                 // top-1 among NetVLAD's candidates, S_pat(i, r) = -sum_p w_p raw_p(i, r), its
+                 // weighted score before the per-query z-scores; computed for every reference the
+                 // joint rule compares, the semantic match included, candidate of NetVLAD or not
+  File,          // LocalizerOptions::local_scores
+};
+// "orb", "patchnetvlad", "file".
+FMLOC_API std::string_view local_source_name(LocalSource source);
+FMLOC_API LocalSource parse_local_source(std::string_view name);
+
 // The per-user answer cache (LocalizerOptions::answer_cache, LabelSuggestOptions::answer_cache of
 // the command line): $XDG_CACHE_HOME/fmloc/answers.sqlite, else ~/.cache/fmloc/answers.sqlite. A
 // relative XDG_CACHE_HOME is ignored with a warning (log callback), as the XDG spec says; empty
@@ -253,6 +276,13 @@ struct FMLOC_API LocalizerOptions {
   int local_candidates = 20;          // Local, Joint: references verified per frame, the top this
                                       // many by image-embedding cosine and by S_sem
   LocalScoresOptions local_scores;    // Local, Joint: S_pat from another program
+  // Local, Joint: where S_pat comes from; default: File with local_scores, else Orb.
+  std::optional<LocalSource> local_source;
+  // PatchNetVlad: NetVLAD candidates reranked per frame; default: the map's configuration's
+  // largest n_values_all (PatchNetVladConfig::candidates).
+  std::optional<int> patchnetvlad_candidates;
+  // Where the map's Patch-NetVLAD checkpoint is now, if it moved (the same file: its hash is checked).
+  std::optional<std::string> netvlad;
   std::optional<std::string> model;   // where the map's model is now, if it moved
   // The servers the map names (rooms from a language model, room embeddings) are asked only when
   // given here, in this run: the map may come from anyone, and requests carry the API key and the

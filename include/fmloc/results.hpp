@@ -33,8 +33,11 @@ enum class MatchMode {
                // best-match S_pat: of the frames so far (Localizer: the frame itself; Trajectory:
                // its frames up to this one; Trajectory::whole: all of them)
   ClipGlobal,  // the cosine of the CLIP image embeddings
+  NetVlad,     // NetVLAD retrieval (the map's descriptors, map build --netvlad): 1 - |q - r|^2 / 2
+  PatchNetVlad,  // Patch-NetVLAD: NetVLAD's candidates reranked as feature_match.py does; the
+                 // score is minus its normalized (z-scored) score, higher is better
 };
-// "semantic", "local", "joint", "clip-global".
+// "semantic", "local", "joint", "clip-global", "netvlad", "patchnetvlad".
 FMLOC_API std::string_view match_mode_name(MatchMode mode);
 // Throws fmloc::Error for any other name.
 FMLOC_API MatchMode parse_match_mode(std::string_view name);

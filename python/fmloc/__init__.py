@@ -60,6 +60,8 @@ from ._fmloc import (
 )
 
 MODES = ("semantic", "local", "joint", "clip-global")
+# The modes of a map built with netvlad=CHECKPOINT (its NetVLAD and patch descriptors).
+NETVLAD_MODES = ("netvlad", "patchnetvlad")
 
 
 class ProgressBar:

@@ -78,7 +78,7 @@ void register_localizer(py::module_& m) {
   const Keywords<LocalizerOptions> keywords("Localizer");
   keywords.record(m);
   py::class_<PythonLocalizer>(m, "Localizer", keywords.doc(R"(Localizes frames against a map (LocalizerOptions). mode: 'semantic',
-'local', 'joint' or 'clip-global'. local_scores: S_pat from another program, a CSV or .npy file or a float
+'local', 'joint', 'clip-global', 'netvlad' or 'patchnetvlad' (a map built with netvlad=CHECKPOINT). local_scores: S_pat from another program, a CSV or .npy file or a float
 array (queries, references) in the order of local_score_queries (or of the frames localized). One
 Localizer may be used from several threads at once.)").c_str())
       .def(py::init([keywords](const py::handle& map, const py::object& local_scores,

@@ -46,7 +46,20 @@ std::vector<MethodResult> compare_modes(const Localizer& localizer, const Sequen
   }
   std::vector<Frame> frames;
   for (const std::size_t q : order) frames.push_back(queries.frames[q]);
-  const Evidence evidence = l.gather(image_inputs(frames), 0, true);
+  const bool netvlad = MapStore::open(l.map.file(), MapStore::Mode::ReadOnly).netvlad_model().has_value();
+  std::vector<MatchMode> modes = options.modes;
+  if (modes.empty()) {
+    modes.assign(std::begin(kMethods), std::end(kMethods));
+    if (netvlad) modes.insert(modes.end(), {MatchMode::NetVlad, MatchMode::PatchNetVlad});
+  }
+  const bool local = std::ranges::any_of(modes, needs_local_scores);
+  const bool patch = std::ranges::find(modes, MatchMode::PatchNetVlad) != modes.end();
+  const Evidence evidence = l.gather(
+      image_inputs(frames), 0,
+      {.candidates = local,
+       .local = l.options.local_source || l.options.local_scores.given() || !netvlad ? std::nullopt : std::optional(LocalSource::PatchNetVlad),
+       .netvlad = patch || std::ranges::find(modes, MatchMode::NetVlad) != modes.end(),
+       .rerank = patch});
   RankingOptions ranking = l.ranking;
   ranking.top_n = options.top_n.value_or(std::max(ranking.top_n, std::ranges::max(options.eval.recall_ns)));
   const LocalNormalization normalization = options.online ? LocalNormalization::Online : LocalNormalization::Trajectory;
@@ -63,11 +76,11 @@ std::vector<MethodResult> compare_modes(const Localizer& localizer, const Sequen
     }
     methods.emplace_back(name, evaluate_results(references, rows, queries, name, options.eval));
   };
-  for (const MatchMode method : kMethods) add(std::string(match_mode_name(method)), l.rank(method, evidence, ranking, normalization, 0));
+  for (const MatchMode method : modes) add(std::string(match_mode_name(method)), l.rank(method, evidence, ranking, normalization, 0));
   for (const SequenceFilter filter : options.filters) {
     if (filter == SequenceFilter::None) continue;
     const std::shared_ptr<const TransitionGraph> graph = l.transitions(localizer.filter_motion(options.filter_motion_m));
-    for (const MatchMode method : kMethods) {
+    for (const MatchMode method : modes) {
       const std::vector<Belief> posteriors =
           l.posteriors(filter, {.temperature = emission_temperature(method)}, *graph,
                         l.filter_candidates(method, evidence, normalization, 0));

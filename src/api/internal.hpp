@@ -13,6 +13,7 @@
 #include "filter/sequence_filter.hpp"
 #include "filter/transitions.hpp"
 #include "fmloc/fmloc.hpp"
+#include "fmloc/patchnetvlad.hpp"
 #include "localize/local_score_sources.hpp"
 #include "localize/map_matcher.hpp"
 #include "localize/map_queries.hpp"
@@ -29,6 +30,47 @@ bool is_simulated_model(const std::string& model);
 std::unique_ptr<SceneEncoder> open_map_model(const LoadedMap& map, const std::optional<std::string>& model,
                                              const ClipOptions& options, bool allow_precision_mismatch,
                                              const char* owner);
+// ---- NetVLAD and Patch-NetVLAD (netvlad_api.cpp) -----------------------------------------------
+
+// The model map build --netvlad records: the checkpoint's hash, where it is, the configuration.
+NetVladModel netvlad_model_of(const std::string& checkpoint, const std::string& config_name,
+                              const PatchNetVladConfig& config);
+// What extracting a frame stores (map build --netvlad).
+NetVladDescriptors netvlad_descriptors_of(const PatchNetVladExtractor& extractor, const Frame& frame);
+
+// A map's NetVLAD descriptors for localizing: the NetVLAD ones read once, the patch descriptors of
+// each candidate read from the map file when a query needs them. Safe to call from several threads.
+class NetVladReferences {
+ public:
+  // The map's model, its checkpoint where it is now when `checkpoint` is given (LocalizerOptions::netvlad);
+  // a checkpoint whose hash is not the map's, or a map without NetVLAD descriptors on every
+  // frame, is an error naming the file.
+  NetVladReferences(const std::filesystem::path& map_file, const std::optional<std::string>& checkpoint,
+                    const ClipOptions& engine);
+  const PatchNetVladConfig& config() const { return config_; }
+  // The query's NetVLAD ranking of every reference (netvlad, netvlad_l2sq); with candidates > 0
+  // the top that many reranked by Patch-NetVLAD (scores, reranked) as match_patchnetvlad does.
+  PatchNetVladQueryMatch match(const PatchNetVladFeatures& query, int candidates) const;
+  // Patch-NetVLAD's scores of the query against some references, whatever their NetVLAD rank
+  // (normalized among them alone): the joint rule's S_pat of references outside the candidates.
+  std::vector<PatchNetVladScore> scores(const PatchNetVladFeatures& query, std::span<const int> references) const;
+  PatchNetVladFeatures extract(const ImageInput& frame) const;  // the query's features
+
+ private:
+  MapStore store_;
+  PatchNetVladConfig config_;
+  std::unique_ptr<PatchNetVladExtractor> extractor_;
+  std::vector<float> globals_;  // [references, num_pcs]
+  int references_ = 0;
+  int threads_ = 0;
+};
+
+// S_pat from Patch-NetVLAD for queries[i] with its match matches[i] (NetVladReferences::match with
+// candidates): listed and chosen as it reranks them; S_pat = -weighted of a candidate's score, and
+// of any other reference computed when asked.
+std::unique_ptr<LocalScores> patchnetvlad_scores(const NetVladReferences& references,
+                                                 std::vector<PatchNetVladFeatures> queries,
+                                                 std::span<const PatchNetVladQueryMatch> matches);
 
 struct Map::Impl {
   std::shared_ptr<const LoadedMap> loaded;
@@ -52,6 +94,7 @@ struct Evidence {
   std::vector<FrameDescription> descriptions;
   std::vector<std::vector<float>> rooms;
   std::vector<std::vector<JointCandidate>> candidates;  // empty when not gathered
+  std::vector<PatchNetVladQueryMatch> retrieved;        // netvlad, patchnetvlad: empty when not gathered
 
   Evidence frame(std::size_t i) const;  // frame i's alone
   void append(Evidence&& more);
@@ -64,6 +107,7 @@ struct Localizer::Impl {
   Map map;
   LocalizerOptions options;
   MatchMode method;
+  LocalSource source = LocalSource::Orb;  // of local and joint
   std::unique_ptr<MapQueries> queries;
   std::unique_ptr<MapMatcher> matcher;
   RankingOptions ranking;
@@ -71,12 +115,22 @@ struct Localizer::Impl {
 
   // Describes the frames (the first of them is the caller's frame `first`) and, with candidates,
   // computes their local scores and candidates; reports progress through options.on_progress.
-  Evidence gather(std::span<const ImageInput> frames, int first, bool candidates) const;
+  // S_pat from `local` (the localizer's own source, unless a comparison picks another). With
+  // netvlad, each frame's NetVLAD ranking too, and with rerank its Patch-NetVLAD reranking.
+  struct Gathered {
+    bool candidates = false;
+    std::optional<LocalSource> local;
+    bool netvlad = false, rerank = false;
+  };
+  Evidence gather(std::span<const ImageInput> frames, int first, const Gathered& what) const;
+  Evidence gather_for_mode(std::span<const ImageInput> frames, int first) const;  // what `method` needs
   // The rankings of the frames under a method; joint normalized as asked.
   std::vector<Ranking> rank(MatchMode method, const Evidence& evidence, const RankingOptions& ranking,
                             LocalNormalization normalization, double prior_local_max) const;
   Localization localization(const FrameDescription& description, const Ranking& ranking) const;
   const LocalScoreSource& local_scores() const;  // made on first use
+  const NetVladReferences& netvlad() const;       // made on first use
+  int patchnetvlad_candidates() const;            // the option, else the map's configuration's
 
   // Sequence filtering. The candidates of the frames as the filter reads them (kFilterCandidates
   // or more per frame, no minimum score); the map's transitions for a motion scale, made on first
@@ -94,6 +148,7 @@ struct Localizer::Impl {
  private:
   mutable std::mutex mutex_;
   mutable std::unique_ptr<LocalScoreSource> local_scores_;
+  mutable std::unique_ptr<NetVladReferences> netvlad_;
   mutable std::map<double, std::shared_ptr<const TransitionGraph>> transitions_;  // by motion scale
   mutable std::optional<double> motion_estimate_;
   std::vector<ReferencePlace> places() const;

@@ -28,7 +28,7 @@ std::vector<Pose> query_poses(const Sequence& queries) {
 }
 
 std::vector<FrameDescription> describe(const Localizer::Impl& l, const Sequence& queries) {
-  return l.gather(image_inputs(queries.frames), 0, false).descriptions;
+  return l.gather(image_inputs(queries.frames), 0, {}).descriptions;
 }
 
 void require_reference_poses(const LoadedMap& map) {

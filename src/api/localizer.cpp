@@ -27,6 +27,20 @@ LocalScoreOrder parse_local_score_order(std::string_view name) {
   return parse_name(name, {LocalScoreOrder::Higher, LocalScoreOrder::Lower}, local_score_order_name,
                     "local score order");
 }
+std::string_view local_source_name(LocalSource source) {
+  switch (source) {
+    case LocalSource::Orb: return "orb";
+    case LocalSource::PatchNetVlad: return "patchnetvlad";
+    case LocalSource::File: return "file";
+  }
+  return "?";
+}
+
+LocalSource parse_local_source(std::string_view name) {
+  return parse_name(name, {LocalSource::Orb, LocalSource::PatchNetVlad, LocalSource::File}, local_source_name,
+                    "local source");
+}
+
 namespace {
 
 // Progress of one step of a call, as the caller's callback takes it; false from it stops the call.
@@ -46,6 +60,16 @@ class StepProgress {
   Progress::Step step_;
   std::chrono::steady_clock::time_point start_;
 };
+
+LocalSource local_source_of(const LocalizerOptions& o) {
+  const bool file = o.local_scores.given();
+  const LocalSource source = o.local_source.value_or(file ? LocalSource::File : LocalSource::Orb);
+  if (file != (source == LocalSource::File))
+    throw Error(fmt::format("LocalizerOptions::local_source: {} {}", local_source_name(source),
+                            file ? "does not read LocalizerOptions::local_scores (give file, or no scores)"
+                                 : "needs LocalizerOptions::local_scores"));
+  return source;
+}
 
 MatchOptions match_options(const LoadedMap& map, const LocalizerOptions& o) {
   o.check();
@@ -115,6 +139,7 @@ Evidence Evidence::frame(std::size_t i) const {
   one.descriptions = {descriptions[i]};
   one.rooms = {rooms[i]};
   if (!candidates.empty()) one.candidates = {candidates[i]};
+  if (!retrieved.empty()) one.retrieved = {retrieved[i]};
   return one;
 }
 
@@ -122,6 +147,7 @@ void Evidence::append(Evidence&& more) {
   std::ranges::move(more.descriptions, std::back_inserter(descriptions));
   std::ranges::move(more.rooms, std::back_inserter(rooms));
   std::ranges::move(more.candidates, std::back_inserter(candidates));
+  std::ranges::move(more.retrieved, std::back_inserter(retrieved));
 }
 
 const LocalScoreSource& Localizer::Impl::local_scores() const {
@@ -139,7 +165,26 @@ const LocalScoreSource& Localizer::Impl::local_scores() const {
   return *local_scores_;
 }
 
-Evidence Localizer::Impl::gather(std::span<const ImageInput> frames, int first, bool candidates) const {
+Evidence Localizer::Impl::gather_for_mode(std::span<const ImageInput> frames, int first) const {
+  return gather(frames, first,
+                {.candidates = needs_local_scores(method),
+                 .netvlad = needs_netvlad(method),
+                 .rerank = method == MatchMode::PatchNetVlad});
+}
+
+const NetVladReferences& Localizer::Impl::netvlad() const {
+  const std::lock_guard lock(mutex_);
+  if (!netvlad_) netvlad_ = std::make_unique<NetVladReferences>(map.file(), options.netvlad, options.engine);
+  return *netvlad_;
+}
+
+int Localizer::Impl::patchnetvlad_candidates() const {
+  return options.patchnetvlad_candidates.value_or(netvlad().config().candidates());
+}
+
+Evidence Localizer::Impl::gather(std::span<const ImageInput> frames, int first, const Gathered& what) const {
+  const bool candidates = what.candidates, netvlad_ranking = what.netvlad, rerank = what.rerank;
+  const bool patch_scores = candidates && what.local.value_or(source) == LocalSource::PatchNetVlad;
   Evidence e;
   const StepProgress describing(options.on_progress, Progress::Step::Describe);
   e.descriptions = queries->describe(frames, [&](int done, int total, double) {
@@ -147,10 +192,24 @@ Evidence Localizer::Impl::gather(std::span<const ImageInput> frames, int first, 
     return true;
   });
   for (const FrameDescription& d : e.descriptions) e.rooms.push_back(queries->room_embedding(d));
-  if (candidates) {
-    const LocalScoreSource& source = local_scores();
+  // Each frame's Patch-NetVLAD features are extracted once, for its ranking and its S_pat.
+  std::vector<PatchNetVladFeatures> features;
+  if (netvlad_ranking || patch_scores) {
+    const NetVladReferences& references = netvlad();
+    const int reranked = rerank || patch_scores ? patchnetvlad_candidates() : 0;
     const StepProgress extracting(options.on_progress, Progress::Step::LocalFeatures);
-    const std::unique_ptr<LocalScores> scores = source.scores_for(frames, first, extracting);
+    for (std::size_t i = 0; i < frames.size(); ++i) {
+      PatchNetVladFeatures f = references.extract(frames[i]);
+      e.retrieved.push_back(references.match(f, reranked));
+      if (patch_scores) features.push_back(std::move(f));
+      extracting(static_cast<int>(i) + 1, static_cast<int>(frames.size()));
+    }
+  }
+  if (candidates) {
+    const StepProgress extracting(options.on_progress, Progress::Step::LocalFeatures);
+    const std::unique_ptr<LocalScores> scores = patch_scores
+                                                    ? patchnetvlad_scores(netvlad(), std::move(features), e.retrieved)
+                                                    : local_scores().scores_for(frames, first, extracting);
     const StepProgress verifying(options.on_progress, Progress::Step::Verify);
     e.candidates = joint_candidates(*matcher, e.descriptions, e.rooms, *scores, options.local_candidates, verifying);
   }
@@ -159,8 +218,10 @@ Evidence Localizer::Impl::gather(std::span<const ImageInput> frames, int first, 
 
 std::vector<Ranking> Localizer::Impl::rank(MatchMode m, const Evidence& evidence, const RankingOptions& r,
                                            LocalNormalization normalization, double prior_local_max) const {
-  std::vector<Ranking> rankings = rank_queries(m, *matcher, evidence.descriptions, evidence.rooms, evidence.candidates,
-                                               r, normalization, prior_local_max);
+  std::vector<Ranking> rankings =
+      needs_netvlad(m) ? netvlad_rankings(m, *matcher, evidence.descriptions, evidence.rooms, evidence.retrieved, r)
+                       : rank_queries(m, *matcher, evidence.descriptions, evidence.rooms, evidence.candidates, r,
+                                      normalization, prior_local_max);
   for (std::size_t q = 0; q < rankings.size(); ++q)
     if (matcher->refuses(evidence.descriptions[q])) rankings[q].clear();
   return rankings;
@@ -233,6 +294,7 @@ Localizer::Localizer(const Map& map, const LocalizerOptions& options) : impl_(st
   const MatchOptions match = match_options(*loaded, options);
   l.options = options;
   l.method = options.mode;
+  l.source = local_source_of(options);
   l.queries = std::make_unique<MapQueries>(loaded, open_map_model(*loaded, options.model, options.engine,
                                                                    options.allow_precision_mismatch, "LocalizerOptions"),
                                            open_answer_cache(options.answer_cache),
@@ -241,7 +303,9 @@ Localizer::Localizer(const Map& map, const LocalizerOptions& options) : impl_(st
   l.ranking = {.top_n = match.top_n, .min_score = match.min_score, .local_candidates = options.local_candidates};
   l.labels = label_texts(loaded->labels);
   // A score matrix that does not fit the map fails here, before any frame is described.
-  if (needs_local_scores(l.method)) l.local_scores();
+  if (needs_local_scores(l.method) && l.source != LocalSource::PatchNetVlad) l.local_scores();
+  if (needs_local_scores(l.method) && l.source == LocalSource::PatchNetVlad) l.netvlad();
+  if (needs_netvlad(l.method)) l.netvlad();  // as a map without descriptors or a moved checkpoint
 }
 
 Localizer::~Localizer() = default;
@@ -259,7 +323,7 @@ Localization Localizer::localize(const ImageInput& frame) const { return localiz
 
 std::vector<Localization> Localizer::localize(std::span<const ImageInput> frames) const {
   const Impl& l = *impl_;
-  const Evidence evidence = l.gather(frames, 0, needs_local_scores(l.method));
+  const Evidence evidence = l.gather_for_mode(frames, 0);
   std::vector<Localization> out;
   for (std::size_t i = 0; i < evidence.size(); ++i) {
     // Each frame on its own: the joint rule normalizes by its own best local match.
@@ -271,7 +335,7 @@ std::vector<Localization> Localizer::localize(std::span<const ImageInput> frames
 
 Matrix Localizer::scores(std::span<const ImageInput> frames) const {
   const Impl& l = *impl_;
-  const Evidence evidence = l.gather(frames, 0, needs_local_scores(l.method));
+  const Evidence evidence = l.gather_for_mode(frames, 0);
   const int references = static_cast<int>(l.map.size());
   RankingOptions every = l.ranking;
   every.top_n = references;
@@ -326,7 +390,7 @@ std::vector<Localization> Trajectory::localize(std::span<const ImageInput> frame
   Impl& t = *impl_;
   const std::lock_guard lock(t.calls);
   const Localizer::Impl& l = t.localizer;
-  Evidence fresh = l.gather(frames, static_cast<int>(t.evidence.size()), needs_local_scores(l.method));
+  Evidence fresh = l.gather_for_mode(frames, static_cast<int>(t.evidence.size()));
   std::vector<Ranking> rankings;
   if (!t.online) {
     rankings = l.rank(l.method, fresh, l.ranking, LocalNormalization::Online, t.local_max);

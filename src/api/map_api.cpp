@@ -97,6 +97,15 @@ MapBuildSummary build_map(const std::filesystem::path& sequence_dir, const std::
   // Locked before the model loads, so that a second build refuses at once.
   MapWriterLock writer(map_file);
   std::unique_ptr<SceneEncoder> encoder = open_model(options.model, options.engine);
+  std::shared_ptr<const PatchNetVladExtractor> netvlad;
+  if (!options.netvlad.empty()) {
+    const PatchNetVladConfig config = patchnetvlad_config(options.patchnetvlad_config);
+    netvlad = std::make_shared<const PatchNetVladExtractor>(
+        options.netvlad, config,
+        PatchNetVladExtractOptions{.threads = options.engine.threads, .max_image_pixels = options.engine.max_image_pixels});
+    request.netvlad = {netvlad_model_of(options.netvlad, options.patchnetvlad_config, config),
+                       [netvlad](const Frame& frame) { return netvlad_descriptors_of(*netvlad, frame); }};
+  }
   const double model_load_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   request.sequence = read_sequence(sequence_dir, {.skip_unmatched_tum_frames = options.skip_unmatched_tum_frames,
                                                  .require_image_files = encoder->reads_image_files()});
@@ -108,7 +117,8 @@ MapBuildSummary build_map(const std::filesystem::path& sequence_dir, const std::
   done.profile.model_load_s = model_load_s;
   done.profile.setup_s += read_s;
   done.profile.total_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
-  return {done.total, done.encoded, done.total - done.encoded, done.featured, done.profile, image_folders};
+  return {done.total,   done.encoded,  done.total - done.encoded, done.featured,
+          done.profile, image_folders, done.netvlad_described};
 }
 
 void add_labels(const std::filesystem::path& map_file, std::span<const std::string> labels,
@@ -165,6 +175,14 @@ MapInfo map_info(const std::filesystem::path& map_file) {
   info.local_feature_extractor = local_feature_identity(LocalFeatureOptions{});
   info.with_local_features = static_cast<int>(std::ranges::count_if(
       store.local_features(info.local_feature_extractor), [](const auto& f) { return f.has_value(); }));
+  if (const std::optional<NetVladModel> netvlad = store.netvlad_model()) {
+    info.netvlad_checkpoint = netvlad->checkpoint;
+    info.netvlad_identity = netvlad->identity;
+    info.patchnetvlad_config = netvlad->config_name;
+    info.with_netvlad = static_cast<int>(
+        std::ranges::count_if(store.netvlad_descriptors(), [](const auto& d) { return d.has_value(); }));
+    info.patch_descriptor_bytes = store.patch_descriptor_bytes();
+  }
   return info;
 }
 

@@ -56,7 +56,7 @@ FMLOC_ENUM_NAMES(WeightLayout, weight_layout_name, parse_weight_layout, WeightLa
                  WeightLayout::OpenClip)
 FMLOC_ENUM_NAMES(Precision, precision_name, parse_precision, Precision::Fp32, Precision::Bf16)
 FMLOC_ENUM_NAMES(MatchMode, match_mode_name, parse_match_mode, MatchMode::Semantic, MatchMode::Local, MatchMode::Joint,
-                 MatchMode::ClipGlobal)
+                 MatchMode::ClipGlobal, MatchMode::NetVlad, MatchMode::PatchNetVlad)
 FMLOC_ENUM_NAMES(LandmarkRule, landmark_rule_name, parse_landmark_rule, LandmarkRule::Intersect, LandmarkRule::Restrict)
 FMLOC_ENUM_NAMES(LandmarkEmpty, landmark_empty_name, parse_landmark_empty, LandmarkEmpty::Fallback, LandmarkEmpty::Room,
                  LandmarkEmpty::Unknown)
@@ -66,6 +66,8 @@ FMLOC_ENUM_NAMES(LandmarkSearch, landmark_search_name, parse_landmark_search, La
                  LandmarkSearch::Greedy)
 FMLOC_ENUM_NAMES(LocalScoreOrder, local_score_order_name, parse_local_score_order, LocalScoreOrder::Higher,
                  LocalScoreOrder::Lower)
+FMLOC_ENUM_NAMES(LocalSource, local_source_name, parse_local_source, LocalSource::Orb, LocalSource::PatchNetVlad,
+                 LocalSource::File)
 FMLOC_ENUM_NAMES(PlotPlane, plot_plane_name, parse_plot_plane, PlotPlane::XY, PlotPlane::XZ, PlotPlane::YZ)
 FMLOC_ENUM_NAMES(ResultsFormat, results_format_name, parse_results_format, ResultsFormat::Auto, ResultsFormat::Fmloc,
                  ResultsFormat::Csv, ResultsFormat::PatchNetVlad, ResultsFormat::KapturePairs, ResultsFormat::HlocPairs,
@@ -436,6 +438,13 @@ const OptionTable<MapBuildOptions>& option_table() {
                    .help = "skip the ORB keypoints local and joint matching verify against (they are\n"
                            "extracted by default; the same build without this flag adds them later)",
                    .negated = true}),
+              row("netvlad", &MapBuildOptions::netvlad,
+                  {.value = "CHECKPOINT",
+                   .help = "a Patch-NetVLAD checkpoint (official format): store each frame's NetVLAD and\n"
+                           "patch descriptors too, for --mode netvlad and patchnetvlad (the same build\n"
+                           "with it adds them to a map built without)"}),
+              row("patchnetvlad_config", &MapBuildOptions::patchnetvlad_config,
+                  {.value = "C", .help = "with --netvlad: performance, speed, storage or an .ini file"}),
           },
           nested(&MapBuildOptions::engine, "engine.", "", ""),
       })};
@@ -487,11 +496,23 @@ const OptionTable<LocalizerOptions>& option_table() {
                    .help = "a descriptor the landmarks leave without an object: fallback (the\n"
                            "unfiltered one), room (the room term alone) or unknown (the query\n"
                            "is unknown)"}),
-              row("mode", &LocalizerOptions::mode, {.value = "M", .help = "semantic, local, joint or clip-global"}),
+              row("mode", &LocalizerOptions::mode,
+                  {.value = "M", .help = "semantic, local, joint, clip-global, netvlad or patchnetvlad"}),
+              row("patchnetvlad_candidates", &LocalizerOptions::patchnetvlad_candidates,
+                  {.value = "N",
+                   .help = "patchnetvlad: NetVLAD candidates reranked per query",
+                   .default_help = "the map's configuration's largest n_values_all",
+                   .check = at_least(1)}),
               row("local_candidates", &LocalizerOptions::local_candidates,
                   {.value = "K",
                    .help = "references verified per query: top K by cosine and top K by S_sem",
                    .check = at_least(1)}),
+              row("local_source", &LocalizerOptions::local_source,
+                  {.value = "S",
+                   .help = "local, joint: where S_pat comes from: orb (the map's keypoints), patchnetvlad\n"
+                           "(the map's descriptors: I_p is its reranked top-1, S_pat its weighted score\n"
+                           "-sum w_p raw_p before the z-scores) or file (--local-scores)",
+                   .default_help = "file with --local-scores, else orb"}),
               row("local_scores.file", &LocalizerOptions::local_scores, &LocalScoresOptions::file,
                   {.flag = "local-scores",
                    .keyword = "-",
@@ -521,6 +542,8 @@ const OptionTable<LocalizerOptions>& option_table() {
           },
           {
               row("model", &LocalizerOptions::model, {.value = "DIR", .help = kMapsModel}),
+              row("netvlad", &LocalizerOptions::netvlad,
+                  {.value = "CHECKPOINT", .help = "where the map's Patch-NetVLAD checkpoint is now, if it moved"}),
               row("llm_url", &LocalizerOptions::llm_url,
                   {.value = "URL",
                    .help = "the map's language-model server, or where it is now: a server the map names is\n"
@@ -608,6 +631,12 @@ const OptionTable<CompareOptions>& option_table() {
               row("top_n", &CompareOptions::top_n,
                   {.flag = "-", .value = "N", .help = "matches kept per query", .default_help = "the localizer's",
                    .check = at_least(1)}),
+              row("modes", &CompareOptions::modes,
+                  {.flag = "compare-modes",
+                   .value = "M",
+                   .help = "a mode to compare (the rows, in order); repeatable",
+                   .default_help = "semantic, local, joint, clip-global; netvlad and patchnetvlad\n"
+                                   "when the map has NetVLAD descriptors"}),
               row("filters", &CompareOptions::filters,
                   {.flag = "filter", .value = "F", .help = "hmm or hmm-smooth: every mode once more, filtered; repeatable"}),
               row("filter_motion_m", &CompareOptions::filter_motion_m,

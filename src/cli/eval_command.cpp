@@ -89,7 +89,9 @@ pose recall at (0.25 m, 2 deg), (0.5 m, 5 deg) and (5 m, 10 deg); the first tabl
 the matched reference, stays the paper's.
 
 --compare localizes the query images itself with every method of fmloc localize --mode (semantic,
-local, joint, clip-global; see fmloc localize --help) and prints one table per room and one of
+local, joint, clip-global, and netvlad and patchnetvlad on a map with NetVLAD descriptors, where
+local and joint then take S_pat from Patch-NetVLAD; --compare-modes picks others; see fmloc
+localize --help) and prints one table per room and one of
 Recall@N with them side by side, plus a line for each --results file (NAME=FILE names it), so
 other methods' predictions compare with fmloc's. Writes compare.json to --out-dir. It takes
 localize's matching and model options; each --filter hmm or hmm-smooth (repeatable) adds every

@@ -45,12 +45,18 @@ the matched reference's: the query's position estimate. A query whose best score
                match wins when its S_sem + Ŝ_pat beats the local best match's, else the local one;
                ranks 2.. are the other candidates by S_sem + Ŝ_pat
   clip-global  the cosine of the CLIP image embeddings (the global-descriptor baseline)
-On the synthetic world S_pat comes from its simulated local features.
+  netvlad      NetVLAD retrieval by the map's descriptors (map build --netvlad); score 1 - d^2/2
+  patchnetvlad NetVLAD's top --patchnetvlad-candidates reranked as fmloc patchnetvlad match
+               does; score minus its normalized score (higher is better)
+On the synthetic world S_pat comes from its simulated local features. --local-source patchnetvlad
+takes it from Patch-NetVLAD (a map built with --netvlad): I_p is its reranked top-1 and
+S_pat = -sum_p w_p raw_p, its weighted score before the z-scores, for every reference compared.
 
 --filter hmm or hmm-smooth follows the robot along its path instead of matching each frame on its
 own: a hidden Markov model whose states are the map's references, with each frame's scores as
 likelihoods exp(score / tau) (tau = 0.5 for S_sem, 4 for inliers, 0.5 for S_sem + S_pat-hat,
-0.002 for the cosine, chosen on the synthetic floor; --filter-temperature sets another) and
+0.002 for the cosine, chosen on the synthetic floor; 0.02 for netvlad's and 0.5 for
+patchnetvlad's scores, set by their spread, not calibrated; --filter-temperature sets another) and
 transitions from the map's geometry (a Gaussian of sigma --filter-motion in the distance of
 reference poses; auto: the median step between consecutive references of the map), cut
 between rooms whose references are not within 1.5 m of each other, and a floor of 0.01 for a

@@ -95,7 +95,8 @@ int run_map_build(const std::vector<std::string>& argv) {
   if (print_help_if_asked(args, map_build_help())) return 0;
   const std::string map_file = args.required("out");
   const MapBuildSummary done = build_map(args.required("sequence"), map_file, map_build_options(args));
-  const std::string features = done.featured > 0 ? fmt::format(", local features for {}", done.featured) : "";
+  std::string features = done.featured > 0 ? fmt::format(", local features for {}", done.featured) : "";
+  if (done.netvlad_described > 0) features += fmt::format(", NetVLAD descriptors for {}", done.netvlad_described);
   // Said only where subfolders were read, so that a flat folder's line is as it was.
   if (done.image_folders > 1)
     std::fprintf(stderr, "map build: %d images in %d folders\n", done.frames, done.image_folders);
@@ -131,6 +132,13 @@ int run_map_info(const std::vector<std::string>& argv) {
   fmt::print("room embedding {}\n", printable(i.room_embeddings));
   fmt::print("theta          {}\n", i.theta);
   fmt::print("local features {} of {} frames ({})\n", i.with_local_features, i.frames, printable(i.local_feature_extractor));
+  // Only for a map built with --netvlad, so that other maps' info is as it was.
+  if (!i.netvlad_identity.empty()) {
+    fmt::print("netvlad        {} of {} frames, {} ({})\n               {}\n", i.with_netvlad, i.frames,
+               printable(i.patchnetvlad_config), printable(i.netvlad_checkpoint), printable(i.netvlad_identity));
+    fmt::print("patch storage  {:.2f} MB per frame ({:.2f} MB in all), float32, read per frame when matched\n",
+               i.with_netvlad > 0 ? i.patch_descriptor_bytes / 1e6 / i.with_netvlad : 0.0, i.patch_descriptor_bytes / 1e6);
+  }
   fmt::print("true rooms     {}\n", counts(i.true_rooms));
   fmt::print("rooms found    {}\n", counts(i.rooms_found));
   return 0;

@@ -24,6 +24,9 @@ class LocalScores {
   // is no candidate of local matching, and score() gives it 0.
   virtual bool scored(int /*query*/, int /*reference*/) const { return true; }
   virtual std::span<const int> listed(int /*query*/) const { return {}; }
+  // The reference the source itself ranks first for the query (Patch-NetVLAD's reranked top-1), or
+  // -1: the one with the highest score.
+  virtual int chosen(int /*query*/) const { return -1; }
 };
 
 // Verifies query features against reference features (features/local_features.hpp).

@@ -64,6 +64,11 @@ double emission_temperature(MatchMode method) {
     case MatchMode::Local: return 4;
     case MatchMode::Joint: return 0.5;
     case MatchMode::ClipGlobal: return 0.002;
+    // Not calibrated on the synthetic floor, which has no images: NetVLAD's 1 - d^2 / 2 spreads
+    // over about a tenth between near and far references of a real run (CLIP's cosine over a
+    // hundredth, hence 0.002 there), Patch-NetVLAD's z-scores over about 1 (as S_sem).
+    case MatchMode::NetVlad: return 0.02;
+    case MatchMode::PatchNetVlad: return 0.5;
   }
   throw Error("emission_temperature: not a method");
 }

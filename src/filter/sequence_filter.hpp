@@ -34,7 +34,7 @@ inline constexpr int kMaxTrackedStates = 4096;
 inline constexpr int kFilterCandidates = 64;
 
 // τ of each mode, in the units of its score: S_sem for semantic, inliers for local, S_sem + Ŝ_pat
-// for joint, the cosine for clip-global.
+// for joint, the cosine for clip-global, 1 - d^2 / 2 for netvlad, minus the z-score for patchnetvlad.
 double emission_temperature(MatchMode method);
 
 struct FilterParameters {

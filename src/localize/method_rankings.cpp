@@ -27,16 +27,50 @@ std::string_view match_mode_name(MatchMode method) {
     case MatchMode::Local: return "local";
     case MatchMode::Joint: return "joint";
     case MatchMode::ClipGlobal: return "clip-global";
+    case MatchMode::NetVlad: return "netvlad";
+    case MatchMode::PatchNetVlad: return "patchnetvlad";
   }
   return "?";
 }
 
 MatchMode parse_match_mode(std::string_view name) {
-  return parse_name(name, {MatchMode::Semantic, MatchMode::Local, MatchMode::Joint, MatchMode::ClipGlobal},
+  return parse_name(name, {MatchMode::Semantic, MatchMode::Local, MatchMode::Joint, MatchMode::ClipGlobal, MatchMode::NetVlad,
+                     MatchMode::PatchNetVlad},
                     match_mode_name, "match mode");
 }
 
 bool needs_local_scores(MatchMode method) { return method == MatchMode::Local || method == MatchMode::Joint; }
+
+bool needs_netvlad(MatchMode method) { return method == MatchMode::NetVlad || method == MatchMode::PatchNetVlad; }
+
+std::vector<Ranking> netvlad_rankings(MatchMode method, const MapMatcher& matcher,
+                                      std::span<const FrameDescription> queries,
+                                      std::span<const std::vector<float>> query_rooms,
+                                      std::span<const PatchNetVladQueryMatch> retrieved, const RankingOptions& options) {
+  if (retrieved.size() != queries.size())
+    throw Error(fmt::format("{} matching needs the map's NetVLAD descriptors (fmloc map build --netvlad)",
+                            match_mode_name(method)));
+  std::vector<Ranking> rankings(queries.size());
+  for (std::size_t i = 0; i < queries.size(); ++i) {
+    const PatchNetVladQueryMatch& m = retrieved[i];
+    const MapMatcher::PreparedQuery query = matcher.prepare(queries[i], query_rooms[i]);
+    Ranking ranking;
+    const auto add = [&](int reference, double score) {
+      ranking.push_back({reference, score, matcher.similarity(query, reference)});
+    };
+    if (method == MatchMode::NetVlad) {
+      for (std::size_t k = 0; k < m.netvlad.size() && k < static_cast<std::size_t>(options.top_n); ++k)
+        add(m.netvlad[k], 1.0 - 0.5 * static_cast<double>(m.netvlad_l2sq[k]));
+    } else {
+      for (const int position : patchnetvlad_order(m.scores)) {
+        if (ranking.size() == static_cast<std::size_t>(options.top_n)) break;
+        add(m.netvlad[position], -m.scores[position].normalized);
+      }
+    }
+    rankings[i] = finish(std::move(ranking), options);
+  }
+  return rankings;
+}
 
 std::vector<std::vector<JointCandidate>> joint_candidates(const MapMatcher& matcher,
                                                           std::span<const FrameDescription> queries,
@@ -60,7 +94,8 @@ std::vector<std::vector<JointCandidate>> joint_candidates(const MapMatcher& matc
     }
     const MapMatcher::PreparedQuery query = matcher.prepare(queries[i], query_rooms[i]);
     for (const int r : pool)
-      all[i].push_back({r, matcher.similarity(query, r).total, scores.score(i, r), scores.scored(i, r)});
+      all[i].push_back(
+          {r, matcher.similarity(query, r).total, scores.score(i, r), scores.scored(i, r), r == scores.chosen(i)});
     const int finished = ++done;
     if (on_progress) {
       const std::lock_guard lock(progress);

@@ -16,6 +16,7 @@
 
 #include "descriptor/frame_description.hpp"
 #include "features/local_scores.hpp"
+#include "fmloc/patchnetvlad.hpp"
 #include "fmloc/results.hpp"
 #include "localize/map_matcher.hpp"
 #include "match/joint_rule.hpp"
@@ -47,6 +48,16 @@ std::vector<std::vector<JointCandidate>> joint_candidates(const MapMatcher& matc
                                                           std::span<const std::vector<float>> query_rooms,
                                                           const LocalScores& scores, int local_candidates,
                                                           const std::function<void(int, int)>& on_progress = {});
+
+bool needs_netvlad(MatchMode method);  // netvlad, patchnetvlad
+
+// The queries' rankings under netvlad (every reference by NetVLAD distance, score 1 - d^2 / 2) or
+// patchnetvlad (the reranked candidates, score minus the normalized score) from each query's
+// Patch-NetVLAD match (retrieved[i] is queries[i]'s).
+std::vector<Ranking> netvlad_rankings(MatchMode method, const MapMatcher& matcher,
+                                      std::span<const FrameDescription> queries,
+                                      std::span<const std::vector<float>> query_rooms,
+                                      std::span<const PatchNetVladQueryMatch> retrieved, const RankingOptions& options);
 
 // The queries' rankings under a method. queries[i] and query_rooms[i] (its room's unit embedding,
 // empty for none) are query i's; candidates[i] its joint_candidates (only local and joint need

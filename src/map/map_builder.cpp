@@ -287,6 +287,19 @@ MapBuildProgress build_map(const MapBuildRequest& request, MapWriterLock writer,
       throw Cancelled(fmt::format("{}: the build stopped after {} of {} frames; run it again to resume",
                                   store.file().string(), progress.done, progress.total));
   }
+  if (request.netvlad) {
+    if (!encoder.reads_image_files())
+      throw Error(fmt::format("{}: NetVLAD descriptors need image files; this map's model reads none", store.file().string()));
+    // One frame per transaction: an interrupted build keeps what it extracted.
+    store.put_netvlad(request.netvlad->model, {});
+    const std::vector<std::optional<std::vector<float>>> described = store.netvlad_descriptors();
+    for (int f = 0; f < progress.total; ++f) {
+      if (described[f]) continue;
+      const std::pair<int, NetVladDescriptors> row{f, request.netvlad->extract(request.sequence.frames[f])};
+      store.put_netvlad(request.netvlad->model, std::span(&row, 1));
+      ++progress.netvlad_described;
+    }
+  }
   // With room embeddings from a server, those of the references' rooms are stored in the map
   // too, so that localizing needs the server only for rooms no reference has (and a map shared
   // without the server still localizes).

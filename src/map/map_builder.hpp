@@ -39,12 +39,19 @@ struct MapBuildRequest {
   // encoder that reads no image files (the simulator).
   bool local_features = true;
   double server_deadline_s = HttpOptions{}.deadline_s;  // per request to a language-model or embedding server
+  // NetVLAD and patch descriptors of each frame too, after the descriptions (map build --netvlad).
+  struct NetVlad {
+    NetVladModel model;
+    std::function<NetVladDescriptors(const Frame&)> extract;
+  };
+  std::optional<NetVlad> netvlad;
 };
 
 struct MapBuildProgress {
   int done = 0, total = 0;  // frames with a description (and local features, when asked for), of all
   int encoded = 0;          // frames described by this run
   int featured = 0;         // frames given local features by this run
+  int netvlad_described = 0;  // frames given NetVLAD descriptors by this run
   int processed = 0;        // frames this run described or gave local features, for the rate
   double seconds = 0;       // since this run started encoding
   MapBuildProfile profile;  // all but model_load_s, which is the caller's

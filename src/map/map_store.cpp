@@ -40,8 +40,11 @@ using sqlite::Transaction;
 constexpr std::int64_t kApplicationId = 0x464D4C4F;
 // PRAGMA user_version: the layout below. A change to it increments the version, and an fmloc that
 // knows an older one refuses the file instead of misreading it.
-// Version 2 added local_features; a version-1 map opened for writing gets the table.
-constexpr std::int64_t kFormatVersion = 2;
+// Version 2 added local_features; a version-1 map opened for writing gets the table. Version 3
+// added the NetVLAD tables; a map gets them, and version 3, when NetVLAD descriptors are first
+// stored, so that a map built without them stays one an fmloc of version 2 reads.
+constexpr std::int64_t kFormatVersion = 3;
+constexpr std::int64_t kCreatedVersion = 2;
 
 // A frame's local features (features/local_features.hpp), by frame name, with the identity of the
 // extractor that made them.
@@ -61,6 +64,13 @@ CREATE TABLE frames (
 CREATE TABLE room_labels (text TEXT PRIMARY KEY NOT NULL, embedding BLOB NOT NULL);
 CREATE TABLE answers (key TEXT PRIMARY KEY NOT NULL, answer TEXT NOT NULL);
 )sql" LOCAL_FEATURES_TABLE;
+
+// A frame's NetVLAD descriptor, and apart from it its patch descriptors (megabytes per frame), so
+// that neither opening a map nor its integrity check reads them: each frame's are read when
+// matching needs them, and checked then. The model is that of the settings' netvlad_* keys.
+constexpr const char* kNetVladSchema =
+    "CREATE TABLE netvlad (name TEXT PRIMARY KEY NOT NULL, model TEXT NOT NULL, global BLOB NOT NULL);"
+    "CREATE TABLE netvlad_patches (name TEXT PRIMARY KEY NOT NULL, patches BLOB NOT NULL);";
 
 static_assert(std::endian::native == std::endian::little, "float blobs are written in memory order");
 
@@ -127,9 +137,11 @@ std::string collapse_whitespace(std::string_view sql) {
 
 // The file's schema must be exactly the one a map of its version has: its tables as fmloc creates
 // them and their automatic indexes, nothing else (no view, trigger or table of someone else's).
-void check_schema_is_ours(const Database& db, std::int64_t version) {
-  std::map<std::string, std::string> expected;  // table -> its CREATE statement, whitespace collapsed
-  std::string_view schema = kSchema;
+// The tables of a map of this version: table -> its CREATE statement, whitespace collapsed.
+std::map<std::string, std::string> expected_tables(std::int64_t version) {
+  std::map<std::string, std::string> expected;
+  const std::string all = std::string(kSchema) + (version >= 3 ? kNetVladSchema : "");
+  std::string_view schema = all;
   while (!schema.empty()) {
     const std::size_t end = schema.find(';');
     const std::string statement = collapse_whitespace(schema.substr(0, end));
@@ -140,6 +152,11 @@ void check_schema_is_ours(const Database& db, std::int64_t version) {
     }
     schema.remove_prefix(end == std::string_view::npos ? schema.size() : end + 1);
   }
+  return expected;
+}
+
+void check_schema_is_ours(const Database& db, std::int64_t version) {
+  const std::map<std::string, std::string> expected = expected_tables(version);
   Statement select(db, "SELECT type, name, tbl_name, sql FROM sqlite_master");
   std::size_t tables = 0;
   while (select.step()) {
@@ -170,11 +187,25 @@ void check_positions(const Database& db, const char* table) {
 // Every page and index of the file as SQLite wrote them. Reads notice a damaged page only where
 // they touch it, and never an index that disagrees with its table: a lookup would miss a row the
 // table has (an answer the cache holds but cannot find; found by fuzz/map_store_fuzz.cpp). The
-// check reads the whole file once (about 0.5 s for a 250 MB map).
-void check_integrity(const Database& db) {
-  Statement check(db, "PRAGMA integrity_check(1)");
-  if (check.step() && check.column_text(0) != "ok")
-    throw db.error(fmt::format("the map is damaged ({}); rebuild it or use a copy", printable(check.column_text(0))));
+// check reads the whole file once (about 0.5 s for a 250 MB map). A map with patch descriptors is
+// checked table by table without them (they would make opening it read gigabytes); a damaged
+// patch descriptor fails when it is read.
+void check_integrity(const Database& db, std::int64_t version) {
+  std::vector<std::string> checks = {"PRAGMA integrity_check(1)"};
+  if (version >= 3) {
+    checks.clear();
+    for (const auto& [table, statement] : expected_tables(version))
+      if (table != "netvlad_patches") checks.push_back(fmt::format("PRAGMA integrity_check({})", table));
+  }
+  for (const std::string& sql : checks) {
+    Statement check(db, sql);
+    if (check.step() && check.column_text(0) != "ok")
+      throw db.error(fmt::format("the map is damaged ({}); rebuild it or use a copy", printable(check.column_text(0))));
+  }
+}
+
+bool has_netvlad_tables(const Database& db) {
+  return query_int(db, "SELECT count(*) FROM sqlite_master WHERE name = 'netvlad'") == 1;
 }
 
 // Makes sure the file is an fmloc map of a version this code reads; in a writable file that is
@@ -187,7 +218,7 @@ void check_or_create_schema(Database& db, bool writable) {
     if (!writable) throw db.error("an empty database, not an fmloc map");
     db.exec(kSchema);
     db.exec(
-        fmt::format("PRAGMA application_id = {}; PRAGMA user_version = {};", kApplicationId, kFormatVersion).c_str());
+        fmt::format("PRAGMA application_id = {}; PRAGMA user_version = {};", kApplicationId, kCreatedVersion).c_str());
   } else if (application_id != kApplicationId) {
     throw db.error(fmt::format("an SQLite database but not an fmloc map (application_id {:#x})", application_id));
   } else if (version > kFormatVersion) {
@@ -196,10 +227,10 @@ void check_or_create_schema(Database& db, bool writable) {
     throw db.error(fmt::format("map format version {} is not valid", version));
   } else {
     check_schema_is_ours(db, version);
-    check_integrity(db);
+    check_integrity(db, version);
     if (version == 1 && writable) {  // only a build migrates a map: a reader never writes
       db.exec(LOCAL_FEATURES_TABLE);
-      db.exec(fmt::format("PRAGMA user_version = {};", kFormatVersion).c_str());
+      db.exec("PRAGMA user_version = 2;");
     }
   }
   check_positions(db, "frames");
@@ -554,6 +585,7 @@ void MapStore::reset(const MapSettings& settings, std::span<const MapLabel> labe
   db.exec(
       "DELETE FROM frames; DELETE FROM labels; DELETE FROM room_labels; DELETE FROM answers; DELETE FROM settings; "
       "DELETE FROM local_features;");
+  if (has_netvlad_tables(db)) db.exec("DELETE FROM netvlad; DELETE FROM netvlad_patches;");
   write_settings(db, settings);
   Statement insert(db, "INSERT INTO labels (position, text, embedding) VALUES (?1, ?2, ?3)");
   for (std::size_t i = 0; i < labels.size(); ++i) {
@@ -672,6 +704,14 @@ void MapStore::sync_frames(std::span<const MapFrame> frames) {
     remove.run();
     remove_features.bind_text(1, name);
     remove_features.run();
+  }
+  if (has_netvlad_tables(db)) {
+    Statement remove_global(db, "DELETE FROM netvlad WHERE name = ?1");
+    Statement remove_patches(db, "DELETE FROM netvlad_patches WHERE name = ?1");
+    for (const std::string& name : gone) {
+      remove_global.bind_text(1, name).run();
+      remove_patches.bind_text(1, name).run();
+    }
   }
   // Moves the kept frames to negative positions, so that every new position is free.
   db.exec("UPDATE frames SET position = -1 - position");
@@ -821,6 +861,140 @@ void MapStore::put_local_features(const std::string& extractor,
     const std::string bytes = serialize_local_features(frame_features);
     upsert.bind_text(1, name).bind_text(2, extractor).bind_blob(3, std::as_bytes(std::span(bytes)));
     upsert.run();
+  }
+  transaction.commit();
+}
+
+namespace {
+
+constexpr const char* kNetVladKeys[] = {"netvlad_identity", "netvlad_checkpoint", "netvlad_config",
+                                        "netvlad_config_values"};
+
+// A patch blob: int32 patch sizes P, int32 patches per size, then float32 data.
+std::string patch_blob(const NetVladDescriptors& d) {
+  std::vector<std::int32_t> header = {static_cast<std::int32_t>(d.patches.size())};
+  header.insert(header.end(), d.patches.begin(), d.patches.end());
+  std::string bytes(header.size() * 4 + d.data.size() * 4, '\0');
+  std::memcpy(bytes.data(), header.data(), header.size() * 4);
+  if (!d.data.empty()) std::memcpy(bytes.data() + header.size() * 4, d.data.data(), d.data.size() * 4);
+  return bytes;
+}
+
+NetVladDescriptors parse_patch_blob(const Database& db, std::span<const std::byte> blob, int dim,
+                                    const std::string& what) {
+  auto int_at = [&](std::size_t i) {
+    std::int32_t v = 0;
+    std::memcpy(&v, blob.data() + 4 * i, 4);
+    return v;
+  };
+  const auto bad = [&](std::string_view why) { return db.error(fmt::format("{}: patch descriptors {}", what, why)); };
+  if (blob.size() < 4 || int_at(0) < 0 || int_at(0) > 64 || blob.size() < 4 * (1 + static_cast<std::size_t>(int_at(0))))
+    throw bad("have no valid header");
+  NetVladDescriptors d;
+  std::uint64_t floats = 0;
+  for (int p = 0; p < int_at(0); ++p) {
+    if (int_at(1 + p) < 0) throw bad("have a negative patch count");
+    d.patches.push_back(int_at(1 + p));
+    floats += static_cast<std::uint64_t>(d.patches.back()) * static_cast<std::uint64_t>(dim);
+  }
+  const std::size_t header = 4 * (1 + d.patches.size());
+  if (blob.size() - header != floats * 4)
+    throw bad(fmt::format("are {} bytes, their header says {}", blob.size(), header + floats * 4));
+  d.data = floats_of(db, blob.subspan(header), what);
+  return d;
+}
+
+}  // namespace
+
+std::optional<NetVladModel> MapStore::netvlad_model() const {
+  auto lock = impl_->lock();
+  Transaction transaction(impl_->db, Transaction::Kind::Read);
+  std::map<std::string, std::string> values;
+  Statement select(impl_->db, "SELECT key, value FROM settings WHERE key LIKE 'netvlad\\_%' ESCAPE '\\'");
+  while (select.step()) values[select.column_text(0)] = select.column_text(1);
+  transaction.commit();
+  if (values.empty()) return std::nullopt;
+  for (const char* key : kNetVladKeys)
+    if (!values.contains(key)) throw impl_->db.error(fmt::format("setting '{}' is missing", key));
+  return NetVladModel{values["netvlad_identity"], values["netvlad_checkpoint"], values["netvlad_config"],
+                      values["netvlad_config_values"]};
+}
+
+std::vector<std::optional<std::vector<float>>> MapStore::netvlad_descriptors() const {
+  const std::optional<NetVladModel> model = netvlad_model();
+  auto lock = impl_->lock();
+  const Database& db = impl_->db;
+  Transaction transaction(impl_->db, Transaction::Kind::Read);
+  std::vector<std::optional<std::vector<float>>> out(frame_count(db));
+  if (model && has_netvlad_tables(db)) {
+    Statement select(db, "SELECT f.position, f.name, n.global FROM frames f JOIN netvlad n ON n.name = f.name "
+                         "WHERE n.model = ?1");
+    select.bind_text(1, model->descriptor_identity());
+    while (select.step())
+      out.at(select.column_int(0)) =
+          floats_of(db, select.column_blob(2), frame_what(select.column_text(1)) + ": NetVLAD descriptor");
+  }
+  transaction.commit();
+  return out;
+}
+
+std::optional<NetVladDescriptors> MapStore::patch_descriptors(int frame, int dim) const {
+  auto lock = impl_->lock();
+  const Database& db = impl_->db;
+  if (!has_netvlad_tables(db)) return std::nullopt;
+  Statement select(db, "SELECT f.name, p.patches FROM frames f JOIN netvlad_patches p ON p.name = f.name "
+                       "WHERE f.position = ?1");
+  select.bind_int(1, frame);
+  if (!select.step()) return std::nullopt;
+  return parse_patch_blob(db, select.column_blob(1), dim, frame_what(select.column_text(0)));
+}
+
+std::int64_t MapStore::patch_descriptor_bytes() const {
+  auto lock = impl_->lock();
+  if (!has_netvlad_tables(impl_->db)) return 0;
+  return query_int(impl_->db, "SELECT coalesce(sum(length(patches)), 0) FROM netvlad_patches");
+}
+
+void MapStore::put_netvlad(const NetVladModel& model,
+                           std::span<const std::pair<int, NetVladDescriptors>> descriptors) {
+  auto lock = impl_->lock();
+  impl_->require_writable("store NetVLAD descriptors");
+  Database& db = impl_->db;
+  Transaction transaction(db, Transaction::Kind::Write);
+  if (!has_netvlad_tables(db)) {
+    db.exec(kNetVladSchema);
+    db.exec(fmt::format("PRAGMA user_version = {};", kFormatVersion).c_str());
+  }
+  const std::string identity = model.descriptor_identity();
+  {
+    Statement others(db, "SELECT name FROM netvlad WHERE model != ?1");
+    others.bind_text(1, identity);
+    std::vector<std::string> stale;
+    while (others.step()) stale.push_back(others.column_text(0));
+    Statement remove_global(db, "DELETE FROM netvlad WHERE name = ?1");
+    Statement remove_patches(db, "DELETE FROM netvlad_patches WHERE name = ?1");
+    for (const std::string& name : stale) {
+      remove_global.bind_text(1, name).run();
+      remove_patches.bind_text(1, name).run();
+    }
+  }
+  Statement setting(db, "INSERT OR REPLACE INTO settings (key, value) VALUES (?1, ?2)");
+  const std::string values[] = {model.identity, model.checkpoint, model.config_name, model.config_json};
+  for (std::size_t k = 0; k < std::size(kNetVladKeys); ++k) setting.bind_text(1, kNetVladKeys[k]).bind_text(2, values[k]).run();
+  Statement holds(db, "SELECT 1 FROM frames WHERE position = ?1 AND name = ?2 AND sha256 = ?3");
+  Statement global(db, "INSERT OR REPLACE INTO netvlad (name, model, global) VALUES (?1, ?2, ?3)");
+  Statement patches(db, "INSERT OR REPLACE INTO netvlad_patches (name, patches) VALUES (?1, ?2)");
+  for (const auto& [index, d] : descriptors) {
+    const auto& [name, sha256] = impl_->seen_at(index, "NetVLAD descriptors");
+    holds.bind_int(1, index).bind_text(2, name).bind_text(3, sha256);
+    if (!holds.step())
+      throw db.error(fmt::format("cannot store NetVLAD descriptors for frame '{}': the map no longer holds it with "
+                                 "the image it had (did another program change the map?)",
+                                 name));
+    holds.reset();
+    global.bind_text(1, name).bind_text(2, identity).bind_blob(3, float_bytes(d.global)).run();
+    const std::string bytes = patch_blob(d);
+    patches.bind_text(1, name).bind_blob(2, std::as_bytes(std::span(bytes))).run();
   }
   transaction.commit();
 }

@@ -6,6 +6,7 @@
 // for geometric verification), the object labels with their text
 // embeddings, and the text embeddings of the room labels. Writes are transactions, so a map killed
 // at any moment holds every frame finished before and nothing half-written.
+#include <cstdint>
 #include <filesystem>
 #include <map>
 #include <memory>
@@ -58,6 +59,26 @@ struct MapFrame {
   std::optional<Pose> pose;
   std::optional<std::string> true_room;
   bool operator==(const MapFrame&) const = default;
+};
+
+// The NetVLAD / Patch-NetVLAD model whose descriptors a map stores (map build --netvlad).
+struct NetVladModel {
+  std::string identity;     // "patchnetvlad sha256:<checkpoint file>": what makes descriptors comparable
+  std::string checkpoint;   // where the checkpoint was when the map was built
+  std::string config_name;  // the preset or .ini file named (--patchnetvlad-config)
+  std::string config_json;  // the configuration's values (patchnetvlad/config_json)
+  // What a frame's stored descriptors are tagged with: identity and configuration together.
+  std::string descriptor_identity() const { return identity + " " + config_json; }
+  bool operator==(const NetVladModel&) const = default;
+};
+
+// One frame's NetVLAD descriptor and its patch descriptors: per patch size, in the configuration's
+// order, `patches[p]` columns of `dim` rows (PatchFeatures' layout), one after the other in `data`.
+struct NetVladDescriptors {
+  std::vector<float> global;
+  std::vector<int> patches;
+  std::vector<float> data;
+  bool operator==(const NetVladDescriptors&) const = default;
 };
 
 struct StoredFrame {
@@ -132,6 +153,19 @@ class MapStore {
   std::vector<std::optional<LocalFeatures>> local_features(const std::string& extractor) const;
   // Stores features, each for frames()[index], replacing those of another extractor. One transaction.
   void put_local_features(const std::string& extractor, std::span<const std::pair<int, LocalFeatures>> features);
+
+  // The NetVLAD model the map's descriptors come from; absent for a map built without --netvlad.
+  std::optional<NetVladModel> netvlad_model() const;
+  // The NetVLAD descriptor of frames()[f] of that model, nullopt where it has none. The patch
+  // descriptors stay in the file: patch_descriptors reads one frame's when it is needed.
+  std::vector<std::optional<std::vector<float>>> netvlad_descriptors() const;
+  // Frame f's patch descriptors (global left empty), of `dim` rows; nullopt where it has none.
+  std::optional<NetVladDescriptors> patch_descriptors(int frame, int dim) const;
+  // Bytes of the frames' patch descriptors, summed over the frames that have them.
+  std::int64_t patch_descriptor_bytes() const;
+  // Records the model (a map of version 2 becomes version 3) and stores descriptors, each for
+  // frames()[index]; descriptors of another model are removed first. One transaction.
+  void put_netvlad(const NetVladModel& model, std::span<const std::pair<int, NetVladDescriptors>> descriptors);
 
   // Text embeddings of room labels (the proposer's vocabulary and every room chosen), by label.
   std::vector<MapLabel> room_labels() const;  // sorted by text

@@ -12,6 +12,7 @@ bool semantic_before(const JointCandidate& a, const JointCandidate& b) {
 }
 
 bool local_before(const JointCandidate& a, const JointCandidate& b) {
+  if (a.local_choice != b.local_choice) return a.local_choice;
   if (a.scored != b.scored) return a.scored;
   if (a.local != b.local) return a.local > b.local;
   if (a.semantic != b.semantic) return a.semantic > b.semantic;

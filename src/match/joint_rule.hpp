@@ -19,6 +19,9 @@ struct JointCandidate {
   // False for a pair that scores listing only candidates leave out: local is 0, and the pair is no
   // candidate of the local best match (local_best, local_rankings) while the joint rule ranks it.
   bool scored = true;
+  // True for the local best match the local-score source chose itself, whatever the scores:
+  // Patch-NetVLAD's reranked top-1, which it ranks by z-scores among its candidates, not by S_pat.
+  bool local_choice = false;
 };
 
 enum class LocalNormalization {
@@ -36,7 +39,7 @@ struct RankedCandidate {
 // reference. Candidates must not be empty.
 const JointCandidate& semantic_best(std::span<const JointCandidate> candidates);
 // The best candidate by local score; ties go to the higher semantic score, then the lower reference;
-// a scored candidate comes before every unscored one.
+// a scored candidate comes before every unscored one, and the source's local_choice before all.
 const JointCandidate& local_best(std::span<const JointCandidate> candidates);
 
 // Each query's scored candidates ranked by local score (the order of local_best), score = S_pat.

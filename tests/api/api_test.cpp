@@ -360,7 +360,7 @@ TEST_F(Api, ErrorsNameTheOptionOrTheFile) {
   const Localizer localizer(map);
   EXPECT_NE(test::error_of([&] { localizer.localize(dir_ / "nothing.jpg"); }).find("nothing.jpg"), std::string::npos);
   EXPECT_EQ(test::error_of([] { parse_match_mode("best"); }),
-            "'best' is not a match mode (semantic, local, joint or clip-global)");
+            "'best' is not a match mode (semantic, local, joint, clip-global, netvlad or patchnetvlad)");
 }
 
 // Warnings go to the caller's log callback; the library writes nothing to stderr itself.

@@ -241,7 +241,7 @@ TEST_F(SyntheticJoint, BadScoreFilesFailNamingThem) {
   fails({"--local-scores-order", "sideways"},
         "--local-scores-order: 'sideways' is not a local score order (higher or lower)");
   fails({"--local-scores-pairs", file("partial.csv").string()}, "--local-scores-pairs needs --local-scores");
-  fails({"--mode", "nearest"}, "--mode: 'nearest' is not a match mode (semantic, local, joint or clip-global)");
+  fails({"--mode", "nearest"}, "--mode: 'nearest' is not a match mode (semantic, local, joint, clip-global, netvlad or patchnetvlad)");
 }
 
 // A copy of the photograph as a robot might see it again: 80% of it, turned by 6 degrees, 25% darker.

@@ -414,10 +414,10 @@ TEST(MapStoreTest, RefusesFilesThatAreNotMaps) {
 TEST(MapStoreTest, RefusesANewerFormatVersion) {
   TempDir dir;
   SampleMap sample(dir / "map.sqlite");
-  run_sql(sample.file, "PRAGMA user_version = 3");
+  run_sql(sample.file, "PRAGMA user_version = 4");
   for (MapStore::Mode mode : {MapStore::Mode::ReadOnly, MapStore::Mode::ReadWrite}) {
     expect_mentions(error_of([&] { MapStore::open(sample.file, mode); }),
-                    sample.file.string() + ": map format version 3 is newer than this fmloc reads (2)");
+                    sample.file.string() + ": map format version 4 is newer than this fmloc reads (3)");
   }
 }
 
@@ -433,7 +433,8 @@ LocalFeatures make_features(int count, float seed) {
   return f;
 }
 
-long missing(const std::vector<std::optional<LocalFeatures>>& features) {
+template <class T>
+long missing(const std::vector<std::optional<T>>& features) {
   return std::ranges::count_if(features, [](const auto& f) { return !f.has_value(); });
 }
 
@@ -483,6 +484,44 @@ TEST(MapStoreTest, CorruptLocalFeaturesNameTheFrame) {
   run_sql(sample.file, "UPDATE local_features SET features = substr(features, 1, 30)");
   expect_mentions(error_of([&] { MapStore::open(sample.file, MapStore::Mode::ReadOnly).local_features("orb"); }),
                   sample.file.string() + ": frame 'c.png': local features");
+}
+
+TEST(MapStoreTest, NetVladDescriptorsMakeAMapVersionThreeAndItsPatchesAreReadPerFrame) {
+  TempDir dir;
+  SampleMap sample(dir / "map.sqlite");
+  const NetVladModel model{"patchnetvlad sha256:ab", "/m.pth.tar", "speed", "{}"};
+  const NetVladDescriptors d{{1, 2}, {2, 1}, {1, 2, 3, 4, 5, 6}};
+  {
+    MapStore store = MapStore::open(sample.file, MapStore::Mode::ReadWrite);
+    EXPECT_FALSE(store.netvlad_model());
+    EXPECT_FALSE(store.patch_descriptors(0, 2));
+    store.put_netvlad(model, std::vector<std::pair<int, NetVladDescriptors>>{{2, d}});
+  }
+  EXPECT_EQ(test::query_text(sample.file, "PRAGMA user_version"), "3");
+  const MapStore store = MapStore::open(sample.file, MapStore::Mode::ReadOnly);
+  EXPECT_EQ(store.netvlad_model(), model);
+  const auto globals = store.netvlad_descriptors();
+  EXPECT_EQ(missing(globals), 2);
+  EXPECT_EQ(globals[2], d.global);
+  EXPECT_EQ(store.patch_descriptors(2, 2), (NetVladDescriptors{{}, {2, 1}, {1, 2, 3, 4, 5, 6}}));
+  EXPECT_EQ(store.patch_descriptor_bytes(), 4 * 3 + 4 * 6);
+  expect_mentions(error_of([&] { store.patch_descriptors(2, 3); }),
+                  "frame 'c.png': patch descriptors are 36 bytes, their header says 48");
+  // Descriptors of another model replace them; a frame that goes takes its own along.
+  {
+    MapStore writer = MapStore::open(sample.file, MapStore::Mode::ReadWrite);
+    NetVladModel other = model;
+    other.identity = "patchnetvlad sha256:cd";
+    writer.put_netvlad(other, std::vector<std::pair<int, NetVladDescriptors>>{{0, d}});
+    EXPECT_EQ(missing(writer.netvlad_descriptors()), 2);
+    EXPECT_FALSE(writer.patch_descriptors(2, 2));
+    writer.sync_frames(std::vector<MapFrame>{sample.frames[1], sample.frames[2]});
+    EXPECT_EQ(writer.patch_descriptor_bytes(), 0);
+  }
+  // A version-3 schema without the NetVLAD tables is not a map's.
+  run_sql(sample.file, "DROP TABLE netvlad_patches");
+  EXPECT_NE(error_of([&] { MapStore::open(sample.file, MapStore::Mode::ReadOnly); }).find("not an fmloc map"),
+            std::string::npos);
 }
 
 TEST(MapStoreTest, AVersionOneMapGainsLocalFeaturesWhenOpenedForWriting) {

@@ -3,6 +3,8 @@
 
 #include <gtest/gtest.h>
 
+#include "patchnetvlad/match.hpp"
+
 namespace fmloc {
 namespace {
 
@@ -105,6 +107,57 @@ TEST(JointRule, APairWithoutAScoreIsNoLocalCandidateAndAddsNothingToTheJointSum)
   const std::vector<std::vector<JointCandidate>> unscored = {{{0, 0.3, 0, false}, {1, 0.6, 0, false}}};
   EXPECT_TRUE(local_rankings(unscored)[0].empty());
   EXPECT_EQ(joint_rankings(unscored, LocalNormalization::Trajectory)[0][0].candidate.reference, 1);
+}
+
+// With S_pat from Patch-NetVLAD (LocalSource::PatchNetVlad), I_p is its reranked top-1 and S_pat
+// its weighted score -sum_p w_p raw_p, before the z-scores it reranks by. Hand-made raw scores of
+// query 0 (weights 0.9 and 0.1; lower is better), its NetVLAD candidates 0, 1 and 2:
+//   size 0: -0.30 -0.31 -0.29   (z: 0, -1.2247, 1.2247)
+//   size 1: -0.90 -0.10  0.00   (z: -1.4069, 0.5793, 0.8276)
+// weighted: -0.36, -0.289, -0.261 (S_pat 0.36, 0.289, 0.261: reference 0 best), normalized:
+// -0.1407, -1.0443, 1.1850 (reference 1 best). Reference 3, the semantic match, is no candidate:
+// raw -0.20, -0.40 give S_pat 0.22.
+TEST(JointRule, WithPatchNetVladIpIsItsRerankedTopOneAndSpatItsWeightedScore) {
+  const std::vector<double> raw = {-0.30, -0.90, -0.31, -0.10, -0.29, 0.00};
+  const std::vector<double> weights = {0.9, 0.1};
+  const std::vector<double> normalized = normalised_scores(raw, 2, weights);
+  EXPECT_NEAR(normalized[0], -0.1407, 1e-4);
+  EXPECT_NEAR(normalized[1], -1.0443, 1e-4);
+  EXPECT_NEAR(normalized[2], 1.1850, 1e-4);
+  const auto s_pat = [&](double a, double b) { return -(weights[0] * a + weights[1] * b); };
+  const std::vector<JointCandidate> query0 = {{0, 0.9, s_pat(-0.30, -0.90)},
+                                              {1, 0.8, s_pat(-0.31, -0.10), true, true},
+                                              {2, 0.5, s_pat(-0.29, 0.00)},
+                                              {3, 1.0, s_pat(-0.20, -0.40)}};
+  EXPECT_EQ(local_best(query0).reference, 1);
+  // Query 0 alone (online): max = S_pat(0, p_0) = 0.289, Patch-NetVLAD's choice, not the 0.36 of
+  // reference 0. I_s = 3 scores 1.0 + 0.22 / 0.289 = 1.7612, I_p = 1 scores 0.8 + 1 = 1.8: I_p
+  // wins; the others follow by S_sem + Ŝ_pat (0: 0.9 + 0.36 / 0.289 = 2.1457, 3, 2: 1.4031).
+  const std::vector<std::vector<JointCandidate>> alone = {query0};
+  const auto online = joint_rankings(alone, LocalNormalization::Online);
+  EXPECT_EQ(references(online[0]), (std::vector<int>{1, 0, 3, 2}));
+  EXPECT_NEAR(online[0][0].score, 1.8, 1e-12);
+  EXPECT_NEAR(online[0][1].score, 0.9 + 0.36 / 0.289, 1e-12);
+  EXPECT_NEAR(best_local_max(alone), 0.289, 1e-12);
+  // Taking the largest S_pat as I_p instead (reference 0, max 0.36) would choose 0: 0.9 + 1 beats 1.0 + 0.22 / 0.36.
+  std::vector<std::vector<JointCandidate>> by_score = alone;
+  by_score[0][1].local_choice = false;
+  EXPECT_EQ(joint_rankings(by_score, LocalNormalization::Online)[0][0].candidate.reference, 0);
+
+  // Query 1: I_p = 2 (its choice, S_pat 0.5), I_s = 0 (S_sem 1.5, S_pat 0.1). Over the trajectory
+  // max = 0.5: query 0's I_s scores 1.0 + 0.44 = 1.44, I_p 0.8 + 0.578 = 1.378, so I_s wins; online
+  // query 0 keeps its decision and query 1 (max 0.5) takes I_s: 1.5 + 0.2 = 1.7 > 0.4 + 1.
+  const std::vector<std::vector<JointCandidate>> path = {query0, {{0, 1.5, 0.1}, {2, 0.4, 0.5, true, true}}};
+  const auto whole = joint_rankings(path, LocalNormalization::Trajectory);
+  EXPECT_EQ(whole[0][0].candidate.reference, 3);
+  EXPECT_NEAR(whole[0][0].score, 1.44, 1e-12);
+  const auto running = joint_rankings(path, LocalNormalization::Online);
+  EXPECT_EQ(running[0][0].candidate.reference, 1);
+  EXPECT_EQ(running[1][0].candidate.reference, 0);
+  EXPECT_NEAR(running[1][0].score, 1.7, 1e-12);
+  EXPECT_NEAR(best_local_max(path), 0.5, 1e-12);
+  // The local ranking puts Patch-NetVLAD's choice first too, then the others by S_pat.
+  EXPECT_EQ(references(local_rankings(alone)[0]), (std::vector<int>{1, 0, 2, 3}));
 }
 
 }  // namespace
