@@ -19,7 +19,7 @@ Images = Union[Seq[Image], npt.NDArray[np.uint8], "Sequence"]
 Format = Literal["RGB", "BGR", "RGBA", "GRAY"]
 Layout = Literal["auto", "hf", "open_clip"]
 Precision = Literal["fp32", "bf16"]
-Mode = Literal["semantic", "local", "joint", "clip-global"]
+Mode = Literal["semantic", "local", "joint", "clip-global", "netvlad", "patchnetvlad"]
 ProgressArg = Union[None, bool, Callable[["Progress"], Optional[bool]]]
 LandmarkRule = Literal["intersect", "restrict"]
 LandmarkEmpty = Literal["fallback", "room", "unknown"]
@@ -100,6 +100,7 @@ def build_map(sequence: PathLike, out: PathLike, *, model: str,
               llm_model: str = "", llm_api: str = "completions", llm_samples: int = 5, llm_temperature: float = 0.7,
               embedding_url: str = "", embedding_model: str = "", server_deadline_s: float = 300.0,
               rebuild: bool = False, skip_unmatched_tum_frames: bool = False, local_features: bool = True,
+              netvlad: str = "", patchnetvlad_config: str = "speed",
               layout: Literal["auto", "hf", "open_clip"] = "auto", threads: int = 0, batch_size: int = 16,
               max_image_pixels: int = 89478485, precision: Literal["fp32", "bf16"] = "fp32",
               # </options>
@@ -152,13 +153,15 @@ class Localizer:
                  theta: Optional[float] = None, landmarks: List[str] = [],
                  landmark_rule: Literal["intersect", "restrict"] = "intersect",
                  landmark_empty: Literal["fallback", "room", "unknown"] = "fallback",
-                 mode: Literal["semantic", "local", "joint", "clip-global"] = "semantic", local_candidates: int = 20,
+                 mode: Literal["semantic", "local", "joint", "clip-global", "netvlad", "patchnetvlad"] = "semantic",
+                 patchnetvlad_candidates: Optional[int] = None, local_candidates: int = 20,
+                 local_source: Optional[Literal["orb", "patchnetvlad", "file"]] = None,
                  local_scores_are_distances: bool = False, local_scores_order: Literal["higher", "lower"] = "higher",
-                 local_scores_pairs: PathLike = "", model: Optional[PathLike] = None, llm_url: Optional[str] = None,
-                 embedding_url: Optional[str] = None, server_deadline_s: float = 300.0, answer_cache: PathLike = "",
-                 allow_precision_mismatch: bool = False, layout: Literal["auto", "hf", "open_clip"] = "auto",
-                 threads: int = 0, batch_size: int = 16, max_image_pixels: int = 89478485,
-                 precision: Literal["fp32", "bf16"] = "fp32",
+                 local_scores_pairs: PathLike = "", model: Optional[PathLike] = None, netvlad: Optional[str] = None,
+                 llm_url: Optional[str] = None, embedding_url: Optional[str] = None, server_deadline_s: float = 300.0,
+                 answer_cache: PathLike = "", allow_precision_mismatch: bool = False,
+                 layout: Literal["auto", "hf", "open_clip"] = "auto", threads: int = 0, batch_size: int = 16,
+                 max_image_pixels: int = 89478485, precision: Literal["fp32", "bf16"] = "fp32",
                  # </options>
                  local_scores: Union[None, PathLike, npt.NDArray[np.float32]] = None,
                  local_score_queries: Optional[List[str]] = None, progress: ProgressArg = None) -> None: ...
@@ -199,6 +202,7 @@ def evaluate(map: Union[Map, PathLike], results: Results, sequence: Union[Sequen
 def compare_modes(localizer: Localizer, sequence: Union[Sequence, PathLike], *,
                   # <options compare_modes>
                   online: bool = False, top_n: Optional[int] = None,
+                  modes: List[Literal["semantic", "local", "joint", "clip-global", "netvlad", "patchnetvlad"]] = [],
                   filters: List[Literal["none", "hmm", "hmm-smooth"]] = [],
                   filter_motion_m: Optional[Union[float, Literal["auto"]]] = 1.0,
                   # </options>

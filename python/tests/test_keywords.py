@@ -81,7 +81,7 @@ def test_an_unknown_keyword_is_a_type_error_naming_it(synthetic_world):
     ("theta", "x", "theta: expects a number, not str"),
     ("local_scores_are_distances", 1, "local_scores_are_distances: expects True or False, not int"),
     ("landmarks", "chair", "landmarks: expects a list, not str"),
-    ("mode", "nearest", "mode must be 'semantic', 'local', 'joint' or 'clip-global', not 'nearest'"),
+    ("mode", "nearest", "mode must be 'semantic', 'local', 'joint', 'clip-global', 'netvlad' or 'patchnetvlad', not 'nearest'"),
     ("answer_cache", 3, "answer_cache: expects a str or os.PathLike, not int"),
     ("top_n", 0, "LocalizerOptions::top_n must be at least 1, not 0"),
 ])

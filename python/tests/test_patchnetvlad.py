@@ -63,3 +63,28 @@ def test_extractor_gives_the_official_features(tmp_path):
                                                                    "patchfeats_psize5_q_tokyo_crop.npy"]
     with pytest.raises(fmloc.Error, match="threads"):
         fmloc.PatchNetVladExtractor(DATA / "models" / "pnv_random_k16_WPCA128.pth.tar", config, threads=-1)
+
+
+def test_maps_with_netvlad_descriptors_localize_as_the_official_run(tmp_path):
+    """map build netvlad=CHECKPOINT, then the netvlad and patchnetvlad modes rank each query as the
+    official feature_match.py did (speed.ini, the random-weight checkpoint)."""
+    from conftest import CLIP_DATA
+    index = [DATA / p for p in lines("index_images.txt")]
+    ref = tmp_path / "ref"
+    ref.mkdir()
+    rows = ["image,tx,ty,tz,qx,qy,qz,qw"]
+    for x, image in enumerate(index):
+        (ref / image.name).write_bytes(image.read_bytes())
+        rows.append(f"{image.name},{x},0,0,0,0,0,1")
+    (ref / "poses.csv").write_text("\n".join(rows) + "\n")
+    config = str(DATA / "configs" / "speed.ini")
+    fmloc.build_map(ref, tmp_path / "m.fmloc", model=str(CLIP_DATA / "tiny-a"),
+                    netvlad=str(DATA / "models" / "pnv_random_k16_WPCA128.pth.tar"), patchnetvlad_config=config)
+    official = DATA / "reference" / "speed"
+    for mode, expected in (("netvlad", "netvlad_candidates.npy"), ("patchnetvlad", "patchnetvlad_ranking.npy")):
+        localizer = fmloc.Localizer(fmloc.Map(tmp_path / "m.fmloc"), mode=mode, top_n=4)
+        got = [[m.reference for m in localizer.localize(str(DATA / q)).matches] for q in lines("query_images.txt")]
+        assert got == [[index[r].name for r in row] for row in np.load(official / expected).tolist()], mode
+    with pytest.raises(fmloc.Error, match="local_source: file needs LocalizerOptions::local_scores"):
+        fmloc.Localizer(fmloc.Map(tmp_path / "m.fmloc"), mode="joint", local_source="file")
+    assert fmloc.NETVLAD_MODES == ("netvlad", "patchnetvlad")

@@ -634,9 +634,10 @@ const OptionTable<CompareOptions>& option_table() {
               row("modes", &CompareOptions::modes,
                   {.flag = "compare-modes",
                    .value = "M",
-                   .help = "a mode to compare (the rows, in order); repeatable",
-                   .default_help = "semantic, local, joint, clip-global; netvlad and patchnetvlad\n"
-                                   "when the map has NetVLAD descriptors"}),
+                   .help = "a mode to compare (the rows, in order); repeatable; by default semantic,\n"
+                           "local, joint, clip-global, and netvlad and patchnetvlad on a map with\n"
+                           "NetVLAD descriptors",
+                   .default_help = "every mode the map has"}),
               row("filters", &CompareOptions::filters,
                   {.flag = "filter", .value = "F", .help = "hmm or hmm-smooth: every mode once more, filtered; repeatable"}),
               row("filter_motion_m", &CompareOptions::filter_motion_m,

@@ -156,7 +156,7 @@ Flags& ranking_flags(Flags& flags) {
       .rows<LocalizerOptions>({"top_n", "min_score", "top_k", "theta", "landmarks", "landmark_rule", "landmark_empty",
                                "mode"})
       .rows<CompareOptions>({"online"})
-      .rows<LocalizerOptions>({"local_candidates", "local_scores."});
+      .rows<LocalizerOptions>({"local_candidates", "local_source", "local_scores.", "patchnetvlad_candidates", "netvlad"});
 }
 
 Flags& server_flags(Flags& flags) {
@@ -175,7 +175,8 @@ ClipOptions engine_options(const Args& args) {
 MapBuildOptions map_build_options(const Args& args) {
   MapBuildOptions o;
   apply(args, o, {"model", "prompt", "top_k", "room_prompt", "room_candidates", "theta", "llm.", "embeddings.",
-                  "server_deadline_s", "rebuild", "local_features", "skip_unmatched_tum_frames", "engine."});
+                  "server_deadline_s", "rebuild", "local_features", "skip_unmatched_tum_frames", "netvlad",
+                  "patchnetvlad_config", "engine."});
   o.model = args.required("model");
   o.labels = args.last("labels") ? read_label_file(*args.last("labels")) : default_object_labels();
   for (const std::string& file : args.all("extra-labels")) o.labels = extend_labels(std::move(o.labels), read_label_file(file), file);
@@ -187,7 +188,7 @@ MapBuildOptions map_build_options(const Args& args) {
 LocalizerOptions localizer_options(const Args& args, const std::string& command, const Sequence* queries) {
   LocalizerOptions o;
   apply(args, o, {"top_n", "min_score", "top_k", "theta", "landmark_empty", "mode", "local_candidates",
-                  "local_scores.", "model", "llm_url", "embedding_url", "server_deadline_s", "answer_cache",
+                  "local_source", "local_scores.", "patchnetvlad_candidates", "netvlad", "model", "llm_url", "embedding_url", "server_deadline_s", "answer_cache",
                   "allow_precision_mismatch", "engine."});
   // A landmark file carries the rule it was learned with, which --landmark-rule may only repeat.
   apply(args, o, {"landmark_rule"});

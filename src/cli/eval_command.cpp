@@ -28,7 +28,7 @@ Flags flags() {
       .rows<EvalOptions>()
       .rows<SequenceOptions>({"skip_unmatched_tum_frames"})
       .own("compare", "", "localize the queries with every mode and compare them (below)");
-  ranking_flags(flags).rows<CompareOptions>({"filters", "filter_motion_m"});
+  ranking_flags(flags).rows<CompareOptions>({"modes", "filters", "filter_motion_m"});
   return engine_flags(server_flags(flags), kMapsModelHelp, true);
 }
 
@@ -116,7 +116,7 @@ int run_eval(const std::vector<std::string>& argv) {
   if (args.flag("compare")) {
     const Localizer localizer(map, localizer_options(args, "eval", &queries));
     CompareOptions compare{.eval = options};
-    apply(args, compare, {"online", "filters", "filter_motion_m"});
+    apply(args, compare, {"online", "modes", "filters", "filter_motion_m"});
     if (args.last("top-n")) compare.top_n = localizer.options().top_n;
     std::vector<MethodResult> methods = compare_modes(localizer, queries, compare);
     for (const std::string& value : args.all("results")) {

@@ -15,7 +15,7 @@ Flags build_flags() {
   Flags flags;
   flags.own("sequence", "DIR", "the reference sequence")
       .own("out", "MAP", "the map file (created, or resumed)")
-      .rows<MapBuildOptions>({"rebuild", "local_features", "skip_unmatched_tum_frames"})
+      .rows<MapBuildOptions>({"rebuild", "local_features", "skip_unmatched_tum_frames", "netvlad", "patchnetvlad_config"})
       .own("profile", "",
            "print where the time went to stdout: model load, label encoding, decoding,\n"
            "preprocessing, hashing, ORB, encoding, waits and writing, and the steady-state\n"

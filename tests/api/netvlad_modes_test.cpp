@@ -60,6 +60,18 @@ class NetVladModes : public testing::Test {
     write_patchnetvlad_features(extractor, queries, dir_ / "query");
     return match_patchnetvlad(config, queries, index, dir_ / "query", dir_ / "index");
   }
+  // The query images with poses: each at its reference's place.
+  fs::path query_folder() const {
+    fs::create_directories(dir_ / "query");
+    std::string poses = "image,tx,ty,tz,qx,qy,qz,qw\n";
+    int x = 0;
+    for (const fs::path& image : image_list("query_images.txt")) {
+      test::copy_file(image, dir_ / "query" / image.filename());
+      poses += image.filename().string() + "," + std::to_string(x++) + ",0,0,0,0,0,1\n";
+    }
+    test::write_bytes(dir_ / "query" / "poses.csv", poses);
+    return dir_ / "query";
+  }
   fs::path map() const { return dir_ / "map.fmloc"; }
   test::TempDir dir_;
 };
@@ -178,15 +190,7 @@ TEST_F(NetVladModes, JointWithPatchNetVladTakesItsTopOneAndItsWeightedScoreOfEve
 
 TEST_F(NetVladModes, CompareGivesThePapersRowsOnAMapWithNetVladDescriptors) {
   build_map(dir_ / "ref", map(), options(true));
-  fs::create_directories(dir_ / "query");
-  std::string poses = "image,tx,ty,tz,qx,qy,qz,qw\n";
-  int x = 0;
-  for (const fs::path& image : image_list("query_images.txt")) {
-    test::copy_file(image, dir_ / "query" / image.filename());
-    poses += image.filename().string() + "," + std::to_string(x++) + ",0,0,0,0,0,1\n";
-  }
-  test::write_bytes(dir_ / "query" / "poses.csv", poses);
-  const Sequence queries = read_sequence(dir_ / "query");
+  const Sequence queries = read_sequence(query_folder());
   const Localizer localizer(Map::open(map()));
   std::vector<std::string> names;
   const std::vector<MethodResult> all = compare_modes(localizer, queries);
@@ -201,6 +205,25 @@ TEST_F(NetVladModes, CompareGivesThePapersRowsOnAMapWithNetVladDescriptors) {
   ASSERT_EQ(paper.size(), 4u);
   EXPECT_EQ(paper[1].first, "patchnetvlad");
   EXPECT_EQ(paper[3].first, "joint");
+}
+
+TEST_F(NetVladModes, TheCommandLineBuildsShowsAndComparesTheMap) {
+  const std::string model = (test::clip_testdata() / "tiny-a").string();
+  const auto built = test::run_cli({"map", "build", "--model", model, "--sequence", (dir_ / "ref").string(), "--out",
+                                    map().string(), "--netvlad", checkpoint().string(), "--patchnetvlad-config",
+                                    config_file()});
+  ASSERT_EQ(built.exit_code, 0) << built.err;
+  EXPECT_NE(built.err.find(", NetVLAD descriptors for 4\n"), std::string::npos) << built.err;
+  const auto info = test::run_cli({"map", "info", map().string()});
+  EXPECT_NE(info.out.find("netvlad        4 of 4 frames, " + config_file()), std::string::npos) << info.out;
+  EXPECT_NE(info.out.find("patch storage  0.15 MB per frame (0.60 MB in all), float32, read per frame when matched\n"),
+            std::string::npos)
+      << info.out;
+  const auto compared = test::run_cli({"eval", "--compare", "--map", map().string(), "--sequence",
+                                       query_folder().string(), "--out-dir", (dir_ / "eval").string()});
+  ASSERT_EQ(compared.exit_code, 0) << compared.err;
+  for (const char* row : {"| netvlad |", "| patchnetvlad |", "| semantic |", "| joint |"})
+    EXPECT_NE(compared.out.find(row), std::string::npos) << row << "\n" << compared.out;
 }
 
 }  // namespace
