@@ -57,7 +57,7 @@ FMLOC_ENUM_NAMES(WeightLayout, weight_layout_name, parse_weight_layout, WeightLa
                  WeightLayout::OpenClip)
 FMLOC_ENUM_NAMES(Precision, precision_name, parse_precision, Precision::Fp32, Precision::Bf16)
 FMLOC_ENUM_NAMES(MatchMode, match_mode_name, parse_match_mode, MatchMode::Semantic, MatchMode::Local, MatchMode::Joint,
-                 MatchMode::ClipGlobal)
+                 MatchMode::ClipGlobal, MatchMode::NetVlad, MatchMode::PatchNetVlad)
 FMLOC_ENUM_NAMES(LandmarkRule, landmark_rule_name, parse_landmark_rule, LandmarkRule::Intersect, LandmarkRule::Restrict)
 FMLOC_ENUM_NAMES(LandmarkEmpty, landmark_empty_name, parse_landmark_empty, LandmarkEmpty::Fallback, LandmarkEmpty::Room,
                  LandmarkEmpty::Unknown)
@@ -67,6 +67,8 @@ FMLOC_ENUM_NAMES(LandmarkSearch, landmark_search_name, parse_landmark_search, La
                  LandmarkSearch::Greedy)
 FMLOC_ENUM_NAMES(LocalScoreOrder, local_score_order_name, parse_local_score_order, LocalScoreOrder::Higher,
                  LocalScoreOrder::Lower)
+FMLOC_ENUM_NAMES(LocalSource, local_source_name, parse_local_source, LocalSource::Orb, LocalSource::PatchNetVlad,
+                 LocalSource::File)
 FMLOC_ENUM_NAMES(PlotPlane, plot_plane_name, parse_plot_plane, PlotPlane::XY, PlotPlane::XZ, PlotPlane::YZ)
 FMLOC_ENUM_NAMES(ResultsFormat, results_format_name, parse_results_format, ResultsFormat::Auto, ResultsFormat::Fmloc,
                  ResultsFormat::Csv, ResultsFormat::PatchNetVlad, ResultsFormat::KapturePairs, ResultsFormat::HlocPairs,
@@ -445,6 +447,13 @@ const OptionTable<MapBuildOptions>& option_table() {
                    .help = "describe only shard K (0..N-1) of N, the frames split by a hash of their name, into\n"
                            "a map part for fmloc map merge; auto: K and N from a Slurm job array",
                    .default_help = "the whole sequence"}),
+              row("netvlad", &MapBuildOptions::netvlad,
+                  {.value = "CHECKPOINT",
+                   .help = "a Patch-NetVLAD checkpoint (official format): store each frame's NetVLAD and\n"
+                           "patch descriptors too, for --mode netvlad and patchnetvlad (the same build\n"
+                           "with it adds them to a map built without)"}),
+              row("patchnetvlad_config", &MapBuildOptions::patchnetvlad_config,
+                  {.value = "C", .help = "with --netvlad: performance, speed, storage or an .ini file"}),
           },
           nested(&MapBuildOptions::engine, "engine.", "", ""),
       })};
@@ -507,11 +516,23 @@ const OptionTable<LocalizerOptions>& option_table() {
                    .help = "a descriptor the landmarks leave without an object: fallback (the\n"
                            "unfiltered one), room (the room term alone) or unknown (the query\n"
                            "is unknown)"}),
-              row("mode", &LocalizerOptions::mode, {.value = "M", .help = "semantic, local, joint or clip-global"}),
+              row("mode", &LocalizerOptions::mode,
+                  {.value = "M", .help = "semantic, local, joint, clip-global, netvlad or patchnetvlad"}),
+              row("patchnetvlad_candidates", &LocalizerOptions::patchnetvlad_candidates,
+                  {.value = "N",
+                   .help = "patchnetvlad: NetVLAD candidates reranked per query",
+                   .default_help = "the map's configuration's largest n_values_all",
+                   .check = at_least(1)}),
               row("local_candidates", &LocalizerOptions::local_candidates,
                   {.value = "K",
                    .help = "references verified per query: top K by cosine and top K by S_sem",
                    .check = at_least(1)}),
+              row("local_source", &LocalizerOptions::local_source,
+                  {.value = "S",
+                   .help = "local, joint: where S_pat comes from: orb (the map's keypoints), patchnetvlad\n"
+                           "(the map's descriptors: I_p is its reranked top-1, S_pat its weighted score\n"
+                           "-sum w_p raw_p before the z-scores) or file (--local-scores)",
+                   .default_help = "file with --local-scores, else orb"}),
               row("local_scores.file", &LocalizerOptions::local_scores, &LocalScoresOptions::file,
                   {.flag = "local-scores",
                    .keyword = "-",
@@ -541,6 +562,8 @@ const OptionTable<LocalizerOptions>& option_table() {
           },
           {
               row("model", &LocalizerOptions::model, {.value = "DIR", .help = kMapsModel}),
+              row("netvlad", &LocalizerOptions::netvlad,
+                  {.value = "CHECKPOINT", .help = "where the map's Patch-NetVLAD checkpoint is now, if it moved"}),
               row("llm_url", &LocalizerOptions::llm_url,
                   {.value = "URL",
                    .help = "the map's language-model server, or where it is now: a server the map names is\n"
@@ -647,6 +670,13 @@ const OptionTable<CompareOptions>& option_table() {
               row("top_n", &CompareOptions::top_n,
                   {.flag = "-", .value = "N", .help = "matches kept per query", .default_help = "the localizer's",
                    .check = at_least(1)}),
+              row("modes", &CompareOptions::modes,
+                  {.flag = "compare-modes",
+                   .value = "M",
+                   .help = "a mode to compare (the rows, in order); repeatable; by default semantic,\n"
+                           "local, joint, clip-global, and netvlad and patchnetvlad on a map with\n"
+                           "NetVLAD descriptors",
+                   .default_help = "every mode the map has"}),
               row("filters", &CompareOptions::filters,
                   {.flag = "filter", .value = "F", .help = "hmm or hmm-smooth: every mode once more, filtered; repeatable"}),
               row("filter_motion_m", &CompareOptions::filter_motion_m,

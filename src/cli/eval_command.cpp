@@ -27,7 +27,7 @@ Flags flags() {
       .rows<EvalOptions>()
       .rows<SequenceOptions>({"skip_unmatched_tum_frames"})
       .own("compare", "", "localize the queries with every mode and compare them (below)");
-  ranking_flags(flags).rows<CompareOptions>({"filters", "filter_motion_m"});
+  ranking_flags(flags).rows<CompareOptions>({"modes", "filters", "filter_motion_m"});
   return engine_flags(server_flags(flags), kMapsModelHelp, true);
 }
 
@@ -88,7 +88,9 @@ pose recall at (0.25 m, 2 deg), (0.5 m, 5 deg) and (5 m, 10 deg); the first tabl
 the matched reference, stays the paper's.
 
 --compare localizes the query images itself with every method of fmloc localize --mode (semantic,
-local, joint, clip-global; see fmloc localize --help) and prints one table per room and one of
+local, joint, clip-global, and netvlad and patchnetvlad on a map with NetVLAD descriptors, where
+local and joint then take S_pat from Patch-NetVLAD; --compare-modes picks others; see fmloc
+localize --help) and prints one table per room and one of
 Recall@N with them side by side, plus a line for each --results file (NAME=FILE names it), so
 other methods' predictions compare with fmloc's. Writes compare.json to --out-dir. It takes
 localize's matching and model options; each --filter hmm or hmm-smooth (repeatable) adds every
@@ -114,7 +116,7 @@ int run_eval(const std::vector<std::string>& argv) {
   if (args.flag("compare")) {
     const Localizer localizer(map, localizer_options(args, "eval", &queries));
     CompareOptions compare{.eval = options};
-    apply(args, compare, {"online", "filters", "filter_motion_m"});
+    apply(args, compare, {"online", "modes", "filters", "filter_motion_m"});
     if (args.last("top-n")) compare.top_n = localizer.options().top_n;
     std::vector<MethodResult> methods = compare_modes(localizer, queries, compare);
     for (const std::string& value : args.all("results")) {
