@@ -4,6 +4,7 @@
 #include <fmt/format.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <charconv>
 #include <map>
 #include <set>
@@ -64,6 +65,7 @@ struct Part {
   std::vector<MapLabel> labels;
   std::vector<MapFrame> frames;
   bool local_features = false;
+  std::optional<NetVladModel> netvlad;  // the model of its NetVLAD descriptors (map build --netvlad)
 };
 
 std::string labels_digest(const std::vector<MapLabel>& labels) {
@@ -99,13 +101,32 @@ std::vector<std::pair<const char*, std::string>> shared_fields(const Part& p) {
       {"shard count", fmt::format("{}", p.shard.count)},
       {"frame list", fmt::format("{} frames, sha256 {}", p.shard.sequence_frames, p.shard.frame_list_sha256)},
       {"sequence options", p.shard.sequence_options.empty() ? "the defaults" : p.shard.sequence_options},
-      {"local features", p.local_features ? local_feature_identity({}) : std::string("none")},
   };
+}
+
+// What a part's frames show of its build. A part without frames (a shard the hash gave none) shows
+// nothing, so it agrees with any.
+std::vector<std::pair<const char*, std::string>> frame_fields(const Part& p) {
+  if (p.frames.empty()) return {};
+  return {
+      {"local features", p.local_features ? local_feature_identity({}) : std::string("none")},
+      {"NetVLAD descriptors", p.netvlad ? p.netvlad->descriptor_identity() : std::string("none")},
+  };
+}
+
+// Throws naming the first field of `fields` that differs from `expected`'s (of the same names).
+void check_same_build(const Part& first, const std::vector<std::pair<const char*, std::string>>& expected,
+                      const Part& p, const std::vector<std::pair<const char*, std::string>>& fields) {
+  for (std::size_t i = 0; i < fields.size(); ++i)
+    if (fields[i].second != expected[i].second)
+      throw Error(fmt::format("map merge: the parts are not of one build: {} differs: {} has {}, {} has {}",
+                              fields[i].first, printable(first.file.string()), printable(expected[i].second),
+                              printable(p.file.string()), printable(fields[i].second)));
 }
 
 Part open_part(const fs::path& file) {
   const MapStore store = MapStore::open(file, MapStore::Mode::ReadOnly);
-  Part part{file, {}, {}, {}, {}, false};
+  Part part{file, {}, {}, {}, {}, false, store.netvlad_model()};
   const std::optional<MapSettings> settings = store.settings();
   if (!settings) throw Error(fmt::format("map merge: {}: the map was never built (run its fmloc map build)", file.string()));
   if (!settings->shard)
@@ -122,12 +143,16 @@ Part open_part(const fs::path& file) {
     part.frames.push_back(f.frame);
   }
   for (const auto& f : features) featured += f.has_value();
+  int with_netvlad = 0;
+  if (part.netvlad)
+    for (const auto& d : store.netvlad_descriptors()) with_netvlad += d.has_value();
   const int n = static_cast<int>(frames.size());
   const std::string shard = fmt::format("shard {}/{}", part.shard.index, part.shard.count);
-  if (described < n || (featured > 0 && featured < n))
-    throw Error(fmt::format("map merge: {}: {} is unfinished: {} of {} frames described, {} with local features "
+  if (described < n || (featured > 0 && featured < n) || (part.netvlad && with_netvlad < n))
+    throw Error(fmt::format("map merge: {}: {} is unfinished: {} of {} frames described, {} with local features{} "
                             "(run its map build again to finish it)",
-                            file.string(), shard, described, n, featured));
+                            file.string(), shard, described, n, featured,
+                            part.netvlad ? fmt::format(", {} with NetVLAD descriptors", with_netvlad) : ""));
   part.local_features = featured > 0;
   if (part.shard.positions.size() != frames.size())
     throw Error(fmt::format("map merge: {}: {} records {} sequence positions for its {} frames", file.string(), shard,
@@ -171,6 +196,18 @@ void write_merged(const fs::path& tmp, const std::vector<Part>& parts, const Fra
     }
     out.put_descriptions(descriptions);
     if (!local.empty()) out.put_local_features(extractor, local);
+    if (p.netvlad) {
+      // A frame at a time: its patch descriptors can be tens of MB (the performance preset).
+      const std::vector<std::optional<std::vector<float>>> globals = part.netvlad_descriptors();
+      for (std::size_t i = 0; i < globals.size(); ++i) {
+        std::optional<NetVladDescriptors> d =
+            part.patch_descriptors(static_cast<int>(i), static_cast<int>(globals[i]->size()));
+        if (!d) throw Error(fmt::format("map merge: {}: frame {} has no patch descriptors", p.file.string(), i));
+        d->global = *globals[i];
+        const std::pair<int, NetVladDescriptors> frame{merged_index.at(p.shard.positions[i]), std::move(*d)};
+        out.put_netvlad(*p.netvlad, {&frame, 1});
+      }
+    }
     out.put_room_labels(part.room_labels());  // the same text has the same embedding; the first part's stays
     for (const auto& [key, answer] : part.cached_answers()) out.put_cached_answer(key, answer);
   }
@@ -231,14 +268,11 @@ MergedParts merge_map_parts(std::span<const fs::path> files, const fs::path& out
   }
   const Part& first = parts.front();
   const auto first_fields = shared_fields(first);
+  const auto with_frames = std::ranges::find_if(parts, [](const Part& p) { return !p.frames.empty(); });
   std::map<int, const Part*> by_index;
   for (const Part& p : parts) {
-    const auto fields = shared_fields(p);
-    for (std::size_t i = 0; i < fields.size(); ++i)
-      if (fields[i].second != first_fields[i].second)
-        throw Error(fmt::format("map merge: the parts are not of one build: {} differs: {} has {}, {} has {}",
-                                fields[i].first, printable(first.file.string()), printable(first_fields[i].second),
-                                printable(p.file.string()), printable(fields[i].second)));
+    check_same_build(first, first_fields, p, shared_fields(p));
+    if (with_frames != parts.end()) check_same_build(*with_frames, frame_fields(*with_frames), p, frame_fields(p));
     const auto [at, added] = by_index.emplace(p.shard.index, &p);
     if (!added)
       throw Error(fmt::format("map merge: {} and {} are both shard {}/{}", at->second->file.string(), p.file.string(),

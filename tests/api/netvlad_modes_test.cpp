@@ -225,5 +225,41 @@ TEST_F(NetVladModes, TheCommandLineBuildsShowsAndComparesTheMap) {
     EXPECT_NE(compared.out.find(row), std::string::npos) << row << "\n" << compared.out;
 }
 
+
+TEST_F(NetVladModes, MapPartsMergeWithTheirDescriptorsIntoTheMapOfOneBuild) {
+  build_map(dir_ / "ref", map(), options(true));
+  std::vector<fs::path> parts;
+  for (const char* shard : {"0/2", "1/2"}) {
+    MapBuildOptions o = options(true);
+    o.shard = shard;
+    parts.push_back(dir_ / ("part" + std::to_string(parts.size()) + ".fmloc"));
+    build_map(dir_ / "ref", parts.back(), o);
+  }
+  // The name hash gives shard 1 none of the four frames: a part without frames merges all the same.
+  ASSERT_EQ(map_info(parts[1]).frames, 0);
+  const fs::path merged = dir_ / "merged.fmloc";
+  merge_maps(parts, merged);
+  EXPECT_EQ(map_info(merged).with_netvlad, 4);
+  EXPECT_EQ(map_info(merged).patch_descriptor_bytes, map_info(map()).patch_descriptor_bytes);
+  const Localizer one(Map::open(map()), {.top_n = 4, .mode = MatchMode::PatchNetVlad});
+  const Localizer parted(Map::open(merged), {.top_n = 4, .mode = MatchMode::PatchNetVlad});
+  for (const fs::path& query : image_list("query_images.txt")) {
+    const std::vector<ReferenceMatch> a = one.localize(query).matches, b = parted.localize(query).matches;
+    ASSERT_EQ(a.size(), b.size());
+    for (std::size_t i = 0; i < a.size(); ++i) {
+      EXPECT_EQ(a[i].reference, b[i].reference);
+      EXPECT_EQ(a[i].score, b[i].score);
+    }
+  }
+
+  // A part whose frames have no NetVLAD descriptors is not of the same build.
+  MapBuildOptions plain = options(false);
+  plain.shard = "0/2";
+  build_map(dir_ / "ref", dir_ / "plain.fmloc", plain);
+  const std::vector<fs::path> mixed = {dir_ / "plain.fmloc", parts[0]};
+  EXPECT_NE(test::error_of([&] { merge_maps(mixed, dir_ / "mixed.fmloc"); }).find("NetVLAD descriptors"),
+            std::string::npos);
+}
+
 }  // namespace
 }  // namespace fmloc
