@@ -27,19 +27,22 @@ std::vector<fs::path> image_list(const std::string& list) {
   return images;
 }
 
+// A sequence folder of the listed images, in the list's order, the i-th at x = i.
+void write_posed_folder(const fs::path& dir, const std::string& list) {
+  fs::create_directories(dir);
+  std::string poses = "image,tx,ty,tz,qx,qy,qz,qw\n";
+  int x = 0;
+  for (const fs::path& image : image_list(list)) {
+    test::copy_file(image, dir / image.filename());
+    poses += image.filename().string() + "," + std::to_string(x++) + ",0,0,0,0,0,1\n";
+  }
+  test::write_bytes(dir / "poses.csv", poses);
+}
+
 class NetVladModes : public testing::Test {
  protected:
-  void SetUp() override {
-    // The index images in index_images.txt's order, so that map order is the index rows'.
-    fs::create_directories(dir_ / "ref");
-    std::string poses = "image,tx,ty,tz,qx,qy,qz,qw\n";
-    int x = 0;
-    for (const fs::path& image : image_list("index_images.txt")) {
-      test::copy_file(image, dir_ / "ref" / image.filename());
-      poses += image.filename().string() + "," + std::to_string(x++) + ",0,0,0,0,0,1\n";
-    }
-    test::write_bytes(dir_ / "ref" / "poses.csv", poses);
-  }
+  // The index images in index_images.txt's order, so that map order is the index rows'.
+  void SetUp() override { write_posed_folder(dir_ / "ref", "index_images.txt"); }
   MapBuildOptions options(bool netvlad) const {
     MapBuildOptions o{.model = (test::clip_testdata() / "tiny-a").string()};
     if (netvlad) o.netvlad = checkpoint().string(), o.patchnetvlad_config = config_file();
@@ -61,14 +64,7 @@ class NetVladModes : public testing::Test {
   }
   // The query images with poses: each at its reference's place.
   fs::path query_folder() const {
-    fs::create_directories(dir_ / "query");
-    std::string poses = "image,tx,ty,tz,qx,qy,qz,qw\n";
-    int x = 0;
-    for (const fs::path& image : image_list("query_images.txt")) {
-      test::copy_file(image, dir_ / "query" / image.filename());
-      poses += image.filename().string() + "," + std::to_string(x++) + ",0,0,0,0,0,1\n";
-    }
-    test::write_bytes(dir_ / "query" / "poses.csv", poses);
+    write_posed_folder(dir_ / "query", "query_images.txt");
     return dir_ / "query";
   }
   fs::path map() const { return dir_ / "map.fmloc"; }
