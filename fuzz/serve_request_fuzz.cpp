@@ -4,7 +4,9 @@
 //   s  a frame's seq: refused, or at most 18 digits whose value prints back as the text (no '+')
 //   v  a query parameter's value, the next byte picking the type (integer, number, flag, text):
 //      refused, or a value of that type (an integer's text only digits and a sign)
-// (another first byte picks by its value modulo 3). Refusals are BadRequest, an fmloc::Error. The
+//   q  a search's text: refused, or the same text, of 1 to kMaxSearchText bytes, not only spaces,
+//      with no control character
+// (another first byte picks by its value modulo 4). Refusals are BadRequest, an fmloc::Error. The
 // options tables that apply the values (request.cpp) are not in the fuzz build.
 #include <fmt/format.h>
 
@@ -15,7 +17,9 @@
 
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
   if (size == 0) return 0;
-  const char kind = data[0] == 'p' || data[0] == 's' || data[0] == 'v' ? static_cast<char>(data[0]) : "psv"[data[0] % 3];
+  const char kind = std::string_view("psvq").find(static_cast<char>(data[0])) != std::string_view::npos
+                        ? static_cast<char>(data[0])
+                        : "psvq"[data[0] % 4];
   std::string_view text = fmloc::fuzz::as_text(data + 1, size - 1);
   return fmloc::fuzz::run([&] {
     using namespace fmloc;
@@ -32,6 +36,13 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
       case 's': {
         const std::uint64_t seq = parse_seq(text);
         FUZZ_CHECK(text.size() <= 18 && std::to_string(seq) == std::string(text).erase(0, std::min(text.find_first_not_of('0'), text.size() - 1)));
+        break;
+      }
+      case 'q': {
+        const std::string searched = search_text(text);
+        FUZZ_CHECK(searched == text && !searched.empty() && searched.size() <= kMaxSearchText &&
+                   searched.find_first_not_of(' ') != std::string::npos);
+        for (const char c : searched) FUZZ_CHECK(static_cast<unsigned char>(c) >= 0x20 && c != 0x7f);
         break;
       }
       default: {

@@ -159,6 +159,7 @@ class Client:
 
         client = fmloc.Client("http://127.0.0.1:8470", token)
         where = client.localize("frame.jpg", top_n=3)      # fmloc.Localization
+        kitchen = client.search("coffee machine", by="room")  # as Localizer.search
         with client.trajectory(filter="hmm") as path:
             where = path.localize(jpeg_bytes, seq=0)
 
@@ -222,6 +223,11 @@ class Client:
     def map(self):
         """The map's frames, rooms and extent (GET /v1/map)."""
         return self._request("GET", "/v1/map")[0]
+
+    def search(self, text, **params):
+        """One text's ranking of the map's frames or rooms (GET /v1/search): the dict
+        Localizer.search(text) returns. params: by, top, room_frames, label_scores."""
+        return self._request("GET", "/v1/search", params={"q": text, **params})[0]
 
 
 class RemoteTrajectory:

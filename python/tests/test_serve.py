@@ -67,6 +67,17 @@ def test_client_trajectory_is_the_online_filter(server, photo_map, photo_sequenc
         same(remote, local.localize(image))
 
 
+def test_client_searches_as_the_localizer(server, photo_map):
+    client = fmloc.Client(server, TOKEN)
+    local = fmloc.Localizer(fmloc.Map(photo_map))
+    assert client.search("a coffee machine", by="room", top=2) == local.search("a coffee machine", by="room", top=2)
+    assert client.search("pillow") == local.search("pillow")
+    with pytest.raises(fmloc.Error, match="400: parameter q: empty"):
+        client.search("  ")
+    with pytest.raises(fmloc.Error, match="400: unknown parameter prompt"):
+        client.search("sink", prompt="{}")
+
+
 def test_client_errors_carry_the_servers_message(server):
     with pytest.raises(fmloc.Error, match="401: wrong token"):
         fmloc.Client(server, "not-the-token").map()
@@ -199,6 +210,22 @@ def test_browser_page_draws_the_trajectory_and_the_room(server, photo_sequences,
             assert seen["room"] == answers[-1].room
             assert seen["objects"] == len(answers[-1].objects)
             assert seen["thumb"]
+            # A question typed into the search box: the frames it finds are ringed on the plan.
+            expected = [f["name"] for r in client.search("a coffee machine", by="room")["rooms"] for f in r["frames"]]
+            assert expected
+            browser.evaluate('document.getElementById("q").focus()')
+            browser.call("Input.insertText", text="a coffee machine")
+            browser.evaluate('document.querySelector("#search button").click()')
+            found = """JSON.stringify({rings: [...document.querySelectorAll("#found circle.hit")].map(c => c.dataset.frame),
+                hits: document.querySelectorAll("#hits li").length, text: document.getElementById("searched").textContent})"""
+            for _ in range(200):
+                hits = json.loads(browser.evaluate(found))
+                if hits["rings"]:
+                    break
+                time.sleep(0.1)
+            assert hits["rings"] == expected
+            assert hits["hits"] == len(client.map()["rooms"])
+            assert "a coffee machine" in hits["text"]
             if os.environ.get("FMLOC_SERVE_SCREENSHOT"):  # docs/serve.png: FMLOC_SERVE_SCREENSHOT=docs/serve.png
                 browser.call("Emulation.setDeviceMetricsOverride", width=1100, height=620, deviceScaleFactor=1,
                              mobile=False)
@@ -232,6 +259,18 @@ def test_browser_page_escapes_text_of_the_map(tmp_path, clip_data):
                     break
                 time.sleep(0.1)
             assert legend == hostile
+            # A search lists the rooms it finds, and the text typed, as text too.
+            browser.evaluate('document.getElementById("q").focus()')
+            browser.call("Input.insertText", text=hostile)
+            browser.evaluate('document.querySelector("#search button").click()')
+            for _ in range(200):
+                listed = browser.evaluate('document.getElementById("hits").textContent')
+                if listed:
+                    break
+                time.sleep(0.1)
+            assert listed.startswith(hostile)
+            assert hostile in browser.evaluate('document.getElementById("searched").textContent')
+            assert browser.evaluate("document.querySelectorAll('#found circle.hit').length") == 2
             assert browser.evaluate("document.querySelectorAll('img').length") == 1  # the page's own
             assert browser.evaluate("document.title") == "fmloc serve"
         finally:

@@ -15,10 +15,17 @@ svg { border: 1px solid #ddd; background: #fff; }
 ul { padding-left: 1.2em; margin: 0.3em 0; }
 #legend span { display: inline-block; margin-right: 0.8em; }
 #legend i { display: inline-block; width: 0.8em; height: 0.8em; border-radius: 50%; margin-right: 0.3em; }
+#search { margin: 0.5em 0; }
+#search input { width: 22em; }
+circle.hit { fill: none; stroke: #000; stroke-width: 2.5; }
 </style></head>
 <body>
 <div><h2>fmloc serve</h2><svg id="plan" width="640" height="480" viewBox="0 0 640 480"></svg>
-<div id="legend"></div><p class="muted" id="status">connecting...</p></div>
+<div id="legend"></div><p class="muted" id="status">connecting...</p>
+<form id="search"><input id="q" type="search" maxlength="1000" placeholder="where is ...? (a question in words)"
+aria-label="search the map in words"> <select id="by" aria-label="rank"><option value="room">rooms</option>
+<option value="frame">frames</option></select> <button>search</button></form>
+<p class="muted" id="searched"></p><ol id="hits"></ol></div>
 <div id="current"><h3>Current frame</h3><p class="muted" id="waiting">no frame yet</p>
 <img id="thumb" alt="" hidden><div>trajectory: <b id="trajectory"></b> frame <b id="frame"></b></div>
 <div>room: <b id="room"></b></div><div>match: <b id="match"></b></div>
@@ -31,6 +38,7 @@ const palette = ["#1f77b4", "#ff7f0e", "#2ca02c", "#d62728", "#9467bd", "#8c564b
 const pathColours = ["#0050d0", "#d00070", "#00a060", "#a06000"];
 let project = null;
 const paths = new Map();  // trajectory id -> {line, points, item}
+const found = el("g", {id: "found"});  // the rings around the frames a search found
 const thumb = document.getElementById("thumb");
 thumb.onerror = () => { thumb.hidden = true; };  // frames from before anyone watched have none
 function el(tag, attrs) {
@@ -65,7 +73,36 @@ async function loadMap() {
     c.append(title);
     plan.append(c);
   }
+  plan.append(found);
 }
+// The frames the question finds, ringed on the plan: with by=room, each room's best frames.
+async function search(event) {
+  event.preventDefault();
+  const q = document.getElementById("q").value, by = document.getElementById("by").value;
+  const answer = await (await fetch("/v1/search?" + new URLSearchParams({q, by}), {credentials: "same-origin"})).json();
+  found.replaceChildren();
+  document.getElementById("hits").replaceChildren();
+  if (answer.error) { setText("searched", answer.error); return; }
+  const hits = by === "room" ? answer.rooms.flatMap(r => r.frames) : answer.frames;
+  for (const f of hits) {
+    if (!f.pose || !project) continue;
+    const [x, y] = project(f.pose.t);
+    const ring = el("circle", {cx: x.toFixed(1), cy: y.toFixed(1), r: 7, class: "hit"});
+    ring.dataset.frame = f.name;
+    const title = el("title", {});
+    title.textContent = f.name + " (" + f.room + ") " + f.score.toFixed(3);
+    ring.append(title);
+    found.append(ring);
+  }
+  setText("searched", hits.length + " frames found for \u201c" + answer.text + "\u201d");
+  document.getElementById("hits").replaceChildren(...(by === "room" ? answer.rooms : answer.frames).map(h => {
+    const li = document.createElement("li");
+    li.textContent = (by === "room" ? h.room : h.name + " (" + h.room + ")") + " " + h.score.toFixed(3);
+    return li;
+  }));
+}
+document.getElementById("search").addEventListener("submit",
+    e => search(e).catch(err => setText("searched", "cannot search: " + err)));
 function onFrame(e) {
   document.getElementById("waiting").hidden = true;
   setText("trajectory", e.trajectory === null ? "(single frame)" : e.trajectory);
@@ -125,7 +162,14 @@ std::string_view openapi_json() {
         "matches": {"type": "array", "items": {"type": "object", "properties": {"reference": {"type": "string"}, "pose": {"$ref": "#/components/schemas/Pose"}, "score": {"type": "number"}, "s_obj": {"type": "number"}, "s_room": {"type": "number"}}}},
         "frame": {"type": "integer", "description": "trajectories: the frame's index"},
         "seq": {"type": "integer", "description": "trajectories: the seq given"},
-        "timings_ms": {"type": "object", "additionalProperties": {"type": "number"}}}}
+        "timings_ms": {"type": "object", "additionalProperties": {"type": "number"}}}},
+      "FrameHit": {"type": "object", "properties": {"name": {"type": "string"}, "pose": {"$ref": "#/components/schemas/Pose"}, "room": {"type": "string"}, "score": {"type": "number"}}},
+      "SearchResult": {"type": "object", "description": "fmloc search --json's object for the text (docs/formats.md): frames with by=frame, rooms with by=room", "properties": {
+        "text": {"type": "string"}, "by": {"type": "string", "enum": ["frame", "room"]},
+        "frames": {"type": "array", "items": {"$ref": "#/components/schemas/FrameHit"}},
+        "rooms": {"type": "array", "items": {"type": "object", "properties": {"room": {"type": "string"}, "score": {"type": "number"},
+          "frames": {"type": "array", "items": {"$ref": "#/components/schemas/FrameHit"}},
+          "centroid": {"type": "array", "nullable": true, "items": {"type": "number"}, "minItems": 3, "maxItems": 3}}}}}}
     },
     "responses": {
       "Error": {"description": "an error", "content": {"application/json": {"schema": {"$ref": "#/components/schemas/Error"}}}}
@@ -170,6 +214,16 @@ std::string_view openapi_json() {
     "/v1/trajectories/{id}/thumbnail": {"get": {"parameters": [{"name": "id", "in": "path", "required": true, "schema": {"type": "string"}}],
       "responses": {"200": {"description": "the last frame, while a viewer watches", "content": {"image/jpeg": {}}}, "404": {"$ref": "#/components/responses/Error"}}}},
     "/v1/map": {"get": {"responses": {"200": {"description": "frames (name, pose, room), rooms and the extent of the poses"}}}},
+    "/v1/search": {"get": {
+      "description": "The map's frames or rooms ranked by the CLIP cosine of the text, as fmloc search ranks them.",
+      "parameters": [
+        {"name": "q", "in": "query", "required": true, "schema": {"type": "string", "minLength": 1, "maxLength": 1000}, "description": "the text, one line"},
+        {"name": "by", "in": "query", "schema": {"type": "string", "enum": ["frame", "room"]}},
+        {"name": "top", "in": "query", "schema": {"type": "integer", "minimum": 1}},
+        {"name": "room_frames", "in": "query", "schema": {"type": "integer", "minimum": 1}},
+        {"name": "label_scores", "in": "query", "schema": {"type": "string", "enum": ["cosine", "fused"]}}],
+      "responses": {"200": {"description": "the ranking", "content": {"application/json": {"schema": {"$ref": "#/components/schemas/SearchResult"}}}},
+        "400": {"$ref": "#/components/responses/Error"}, "401": {"$ref": "#/components/responses/Error"}, "503": {"$ref": "#/components/responses/Error"}}}},
     "/v1/frames/{name}/thumbnail": {"get": {"parameters": [{"name": "name", "in": "path", "required": true, "schema": {"type": "string"}}],
       "responses": {"200": {"description": "a JPEG of a reference image inside the reference folder", "content": {"image/jpeg": {}}}, "404": {"$ref": "#/components/responses/Error"}}}},
     "/v1/events": {"get": {"responses": {"200": {"description": "Server-Sent Events: each localization as a Localization with trajectory and frame", "content": {"text/event-stream": {}}},

@@ -43,27 +43,52 @@ const OptionRow<Options>* row_named(std::string_view field) {
   return nullptr;
 }
 
+// Refuses a name not in the allow-list and a repeated one.
+void check_names(const Parameters& parameters, std::span<const std::string_view> allowed) {
+  std::set<std::string> seen;
+  for (const auto& [name, text] : parameters) {
+    if (std::ranges::find(allowed, name) == allowed.end())
+      throw BadRequest(fmt::format("unknown parameter {} (allowed: {})", printable(name), fmt::join(allowed, ", ")));
+    if (!seen.insert(name).second) throw BadRequest(fmt::format("parameter {} given twice", name));
+  }
+}
+
+// Sets the field the parameter names (a row of the options' table) from its text.
+template <class Options>
+void apply_parameter(Options& options, const std::string& name, const std::string& text) {
+  const OptionRow<Options>& row = *row_named<Options>(name);
+  OptionValue value;
+  try {
+    value = value_of_text(row.type, text);
+  } catch (const BadRequest& e) {
+    throw BadRequest(fmt::format("parameter {}: {}, not '{}'", name, e.what(), printable(text)));
+  }
+  set_checked(row, options, value, "parameter");
+}
+
 }  // namespace
 
 LocalizerOptions with_parameters(LocalizerOptions options, const Parameters& parameters) {
-  std::set<std::string> seen;
-  for (const auto& [name, text] : parameters) {
-    if (std::ranges::find(kLocalizeParameters, name) == std::end(kLocalizeParameters))
-      throw BadRequest(fmt::format("unknown parameter {} (allowed: {})", printable(name),
-                                   fmt::join(kLocalizeParameters, ", ")));
-    if (!seen.insert(name).second) throw BadRequest(fmt::format("parameter {} given twice", name));
-    const OptionRow<LocalizerOptions>& row = *row_named<LocalizerOptions>(name);
-    OptionValue value;
-    try {
-      value = value_of_text(row.type, text);
-    } catch (const BadRequest& e) {
-      throw BadRequest(fmt::format("parameter {}: {}, not '{}'", name, e.what(), printable(text)));
-    }
-    set_checked(row, options, value, "parameter");
-  }
+  check_names(parameters, kLocalizeParameters);
+  for (const auto& [name, text] : parameters) apply_parameter(options, name, text);
   if (options.mode == MatchMode::Joint)
     throw BadRequest("parameter mode: joint normalizes over a trajectory's frames; POST /v1/trajectories");
   return options;
+}
+
+SearchRequest parse_search_request(const Parameters& parameters) {
+  check_names(parameters, kSearchParameters);
+  SearchRequest request;
+  bool has_text = false;
+  for (const auto& [name, text] : parameters)
+    if (name == "q") {
+      request.text = search_text(text);
+      has_text = true;
+    } else {
+      apply_parameter(request.options, name, text);
+    }
+  if (!has_text) throw BadRequest("parameter q is missing: the text to search for");
+  return request;
 }
 
 TrajectoryRequest parse_trajectory_request(std::string_view body, MatchMode default_mode) {

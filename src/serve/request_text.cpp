@@ -1,5 +1,5 @@
 // fmloc serve's parsing of request text that needs no options table (request.hpp): parameter
-// values, percent-encoded segments, seq. Kept apart so that the fuzz build, which has no tables,
+// values, percent-encoded segments, seq, a search's text. Kept apart so that the fuzz build, which has no tables,
 // links it alone.
 #include <fmt/format.h>
 
@@ -59,6 +59,15 @@ std::uint64_t parse_seq(std::string_view text) {
       !std::ranges::all_of(text, [](char c) { return c >= '0' && c <= '9'; }))
     throw BadRequest(fmt::format("parameter seq: must be a number of at most 18 digits, not '{}'", printable(text)));
   return seq;
+}
+
+std::string search_text(std::string_view q) {
+  if (q.size() > kMaxSearchText)
+    throw BadRequest(fmt::format("parameter q: at most {} bytes, not {}", kMaxSearchText, q.size()));
+  if (std::ranges::any_of(q, [](char c) { return static_cast<unsigned char>(c) < 0x20 || c == 0x7f; }))
+    throw BadRequest(fmt::format("parameter q: a control character in '{}'", printable(q)));
+  if (q.find_first_not_of(' ') == std::string_view::npos) throw BadRequest("parameter q: empty; what is searched for?");
+  return std::string(q);
 }
 
 }  // namespace fmloc::serve

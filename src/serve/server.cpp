@@ -182,7 +182,7 @@ std::string route_of(const std::string& path) {
       {std::regex("/v1/frames/.+/thumbnail"), "/v1/frames/{name}/thumbnail"},
   };
   static const std::set<std::string> kFixed = {"/", "/healthz", "/metrics", "/v1/localize", "/v1/trajectories",
-                                               "/v1/map", "/v1/events", "/v1/openapi.json"};
+                                               "/v1/map", "/v1/search", "/v1/events", "/v1/openapi.json"};
   if (kFixed.contains(path)) return path;
   for (const auto& [pattern, name] : kRoutes)
     if (std::regex_match(path, pattern)) return name;
@@ -547,6 +547,13 @@ struct Server::Impl {
                  {"extent", posed ? json{{"min", low}, {"max", high}} : json(nullptr)}});
   }
 
+  // The text's ranking with the model the server loaded: search_json's object for it.
+  void search(const httplib::Request& req, httplib::Response& res) {
+    const SearchRequest wanted = parse_search_request(Parameters(req.params.begin(), req.params.end()));
+    const std::vector<SearchResult> results = default_localizer->search(std::span(&wanted.text, 1), wanted.options);
+    answer_json(res, 200, json::parse(search_json(results)).at(0));
+  }
+
   void frame_thumbnail(const httplib::Request& req, httplib::Response& res) {
     // The name from the target as sent: httplib's decoded path has lost which '/' were %2F.
     const std::string target = req.target.substr(0, req.target.find('?'));
@@ -664,6 +671,7 @@ struct Server::Impl {
     http.Get(R"(/v1/trajectories/([^/]+))", handle(&Impl::get_trajectory));
     http.Delete(R"(/v1/trajectories/([^/]+))", handle(&Impl::delete_trajectory));
     http.Get("/v1/map", handle(&Impl::get_map));
+    http.Get("/v1/search", handle(&Impl::search));
     http.Get(R"(/v1/frames/(.+)/thumbnail)", handle(&Impl::frame_thumbnail));
     http.Get("/v1/events", handle(&Impl::events));
     http.Get("/v1/openapi.json", [](const httplib::Request&, httplib::Response& res) {

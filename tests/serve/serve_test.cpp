@@ -310,9 +310,52 @@ TEST_F(ServeTest, MapThumbnailsAndDescription) {
   ASSERT_TRUE(openapi && openapi->status == 200);
   const json api = json::parse(openapi->body);
   for (const char* path : {"/healthz", "/v1/localize", "/v1/trajectories", "/v1/trajectories/{id}",
-                           "/v1/trajectories/{id}/frames", "/v1/map", "/v1/frames/{name}/thumbnail", "/v1/events",
+                           "/v1/trajectories/{id}/frames", "/v1/map", "/v1/search", "/v1/frames/{name}/thumbnail", "/v1/events",
                            "/metrics"})
     EXPECT_TRUE(api["paths"].contains(path)) << path;
+}
+
+TEST_F(ServeTest, SearchRanksAsTheLocalizer) {
+  const Localizer localizer(Map::open(dir() / "map.fmloc"));
+  auto c = server().client();
+  const auto expected = [&](const std::string& text, SearchOptions options) {
+    return json::parse(search_json(localizer.search(std::span(&text, 1), options)))[0];
+  };
+  const auto answer = [&](const std::string& query) {
+    const auto res = c.Get("/v1/search?" + query);
+    EXPECT_TRUE(res && res->status == 200) << query << ": " << (res ? res->body : "no answer");
+    EXPECT_EQ(res ? res->get_header_value("Content-Type") : "", "application/json");
+    return res ? json::parse(res->body) : json();
+  };
+  const json rooms = answer("q=a%20coffee%20machine&by=room&top=2");
+  EXPECT_EQ(rooms, expected("a coffee machine", {.top = 2, .by = SearchBy::Room}));
+  EXPECT_EQ(rooms["rooms"].size(), 2u);  // the map's two rooms, each with its best frames
+  EXPECT_FALSE(rooms["rooms"][0]["frames"].empty());
+  const json frames = answer("q=pillow&top=3");
+  EXPECT_EQ(frames, expected("pillow", {.top = 3}));
+  EXPECT_EQ(frames["by"], "frame");
+  EXPECT_EQ(frames["frames"].size(), 3u);
+  EXPECT_EQ(answer("q=sofa&by=room&room_frames=1&label_scores=fused"),
+            expected("sofa", {.by = SearchBy::Room, .room_frames = 1, .label_scores = SearchLabelScores::Fused}));
+  // Text that is not UTF-8 is searched as it is and answered as JSON (U+FFFD in its place).
+  EXPECT_EQ(answer("q=caf%E9")["text"], "caf\uFFFD");
+}
+
+TEST_F(ServeTest, SearchRefusesBadParameters) {
+  auto c = server().client();
+  expect_error(c.Get("/v1/search"), 400, "parameter q is missing");
+  expect_error(c.Get("/v1/search?by=room"), 400, "parameter q is missing");
+  expect_error(c.Get("/v1/search?q="), 400, "parameter q: empty");
+  expect_error(c.Get("/v1/search?q=%20%20"), 400, "parameter q: empty");
+  expect_error(c.Get("/v1/search?q=a%0Ab"), 400, "control character");
+  expect_error(c.Get("/v1/search?q=" + std::string(serve::kMaxSearchText + 1, 'x')), 400, "at most 1000 bytes");
+  expect_error(c.Get("/v1/search?q=sink&q=sofa"), 400, "twice");
+  expect_error(c.Get("/v1/search?q=sink&by=floor"), 400, "by");
+  expect_error(c.Get("/v1/search?q=sink&top=0"), 400, "top");
+  expect_error(c.Get("/v1/search?q=sink&top=3x"), 400, "top");
+  expect_error(c.Get("/v1/search?q=sink&prompt=%7B%7D"), 400, "unknown parameter prompt");
+  expect_error(c.Get("/v1/search?q=sink&model=/etc"), 400, "unknown parameter model");
+  expect_error(server().client(false).Get("/v1/search?q=sink"), 401, "token");
 }
 
 TEST_F(ServeTest, ThumbnailsOnlyInsideTheReferenceFolder) {
@@ -476,6 +519,16 @@ TEST(ServeRequest, ParametersFromTheAllowListOnly) {
   EXPECT_EQ(serve::parse_seq("42"), 42u);
   EXPECT_NE(test::error_of([] { serve::parse_seq("+1"); }), "(no error)");
   EXPECT_NE(test::error_of([] { serve::parse_seq("1234567890123456789"); }), "(no error)");
+  const serve::SearchRequest search =
+      serve::parse_search_request({{"by", "room"}, {"q", "the coffee machine"}, {"top", "2"}, {"room_frames", "4"}});
+  EXPECT_EQ(search.text, "the coffee machine");
+  EXPECT_EQ(search.options.by, SearchBy::Room);
+  EXPECT_EQ(search.options.top, 2);
+  EXPECT_EQ(search.options.room_frames, 4);
+  EXPECT_FALSE(search.options.prompt);
+  EXPECT_EQ(test::error_of([] { serve::parse_search_request({{"q", "x"}, {"prompt", "{}"}}); }).find("unknown parameter"), 0u);
+  EXPECT_EQ(serve::search_text(" sink "), " sink ");
+  EXPECT_NE(test::error_of([] { serve::search_text("a\tb"); }).find("control character"), std::string::npos);
   const serve::TrajectoryRequest r = serve::parse_trajectory_request(
       R"({"filter": "hmm-smooth", "filter_motion_m": null, "filter_temperature": 2, "mode": "local"})", MatchMode::Semantic);
   EXPECT_EQ(r.options.filter, SequenceFilter::HmmSmooth);
