@@ -211,7 +211,8 @@ def test_browser_page_draws_the_trajectory_and_the_room(server, photo_sequences,
             assert seen["objects"] == len(answers[-1].objects)
             assert seen["thumb"]
             # A question typed into the search box: the frames it finds are ringed on the plan.
-            expected = [f["name"] for r in client.search("a coffee machine", by="room")["rooms"] for f in r["frames"]]
+            answer = client.search("a coffee machine", by="room")
+            expected = [f["name"] for r in answer["rooms"] for f in r["frames"]]
             assert expected
             browser.evaluate('document.getElementById("q").focus()')
             browser.call("Input.insertText", text="a coffee machine")
@@ -224,7 +225,7 @@ def test_browser_page_draws_the_trajectory_and_the_room(server, photo_sequences,
                     break
                 time.sleep(0.1)
             assert hits["rings"] == expected
-            assert hits["hits"] == len(client.map()["rooms"])
+            assert hits["hits"] == len(answer["rooms"])
             assert "a coffee machine" in hits["text"]
             if os.environ.get("FMLOC_SERVE_SCREENSHOT"):  # docs/serve.png: FMLOC_SERVE_SCREENSHOT=docs/serve.png
                 browser.call("Emulation.setDeviceMetricsOverride", width=1100, height=620, deviceScaleFactor=1,
@@ -259,7 +260,8 @@ def test_browser_page_escapes_text_of_the_map(tmp_path, clip_data):
                     break
                 time.sleep(0.1)
             assert legend == hostile
-            # A search lists the rooms it finds, and the text typed, as text too.
+            # The text typed is shown as text too (the rooms found are those fmloc found in the
+            # frames, not these names).
             browser.evaluate('document.getElementById("q").focus()')
             browser.call("Input.insertText", text=hostile)
             browser.evaluate('document.querySelector("#search button").click()')
@@ -268,7 +270,6 @@ def test_browser_page_escapes_text_of_the_map(tmp_path, clip_data):
                 if listed:
                     break
                 time.sleep(0.1)
-            assert listed.startswith(hostile)
             assert hostile in browser.evaluate('document.getElementById("searched").textContent')
             assert browser.evaluate("document.querySelectorAll('#found circle.hit').length") == 2
             assert browser.evaluate("document.querySelectorAll('img').length") == 1  # the page's own
