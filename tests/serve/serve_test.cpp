@@ -453,22 +453,22 @@ TEST_F(ServeTest, EventsStreamEveryLocalizationAndAreCapped) {
 }
 
 TEST_F(ServeTest, FullQueueAnswers503AndRecovers) {
-  auto c = server().client();
-  // Event streams of earlier tests hold a worker until their next write fails (within a second).
-  for (int i = 0; i < 100; ++i) {
-    const auto metrics = c.Get("/metrics");
-    if (metrics && metrics->body.find("fmloc_event_subscribers 0\n") != std::string::npos) break;
-    std::this_thread::sleep_for(std::chrono::milliseconds(100));
-  }
-  // 4 workers and 2 waiting connections, each held by a body that never comes (read timeout 3 s).
+  // A server of its own, so that no connection or event stream of another test holds a worker.
+  test::TempDir own;
+  for (const char* f : {"map.fmloc", "token"}) fs::copy(dir() / f, own / f);
+  fs::create_directories(own / "ref");
+  ServeProcess process(own.path(), {"--workers", "2", "--queue", "1", "--max-subscribers", "1", "--read-timeout", "3"});
+  ASSERT_GT(process.port(), 0) << process.err();
+  auto c = process.client();
+  // 2 workers and 1 waiting connection, each held by a body that never comes (read timeout 3 s).
   std::vector<std::unique_ptr<RawConnection>> holders;
-  for (int i = 0; i < 6; ++i) {
-    holders.push_back(std::make_unique<RawConnection>(server().port()));
+  for (int i = 0; i < 3; ++i) {
+    holders.push_back(std::make_unique<RawConnection>(process.port()));
     holders.back()->send(fmt::format("POST /v1/localize HTTP/1.1\r\nHost: 127.0.0.1:{}\r\nAuthorization: Bearer {}\r\n"
                                      "Content-Type: image/jpeg\r\nContent-Length: 1000\r\n\r\nxx",
-                                     server().port(), kToken));
+                                     process.port(), kToken));
   }
-  std::this_thread::sleep_for(std::chrono::milliseconds(300));
+  std::this_thread::sleep_for(std::chrono::milliseconds(500));
   const auto refused = c.Get("/v1/map");
   expect_error(refused, 503, "busy");
   EXPECT_EQ(refused->get_header_value("Retry-After"), "1");
