@@ -69,6 +69,7 @@ struct FMLOC_API Progress {
     LocalFeatures,  // query frames' local features extracted (align: both recordings' images)
     Verify,         // query frames' candidates verified with local features (align: each query image
                     // checked against every reference image)
+    NetVlad,        // map build --netvlad: frames given NetVLAD and patch descriptors
   };
   Step step;
   int done = 0, total = 0;  // frames

@@ -30,7 +30,7 @@ class Error(RuntimeError): ...
 class Cancelled(Error): ...
 
 class Progress:
-    step: Literal["build", "describe", "local-features", "verify"]
+    step: Literal["build", "describe", "local-features", "verify", "netvlad"]
     done: int
     total: int
     processed: int

@@ -21,6 +21,7 @@ const char* step_name(Progress::Step step) {
     case Progress::Step::Describe: return "describe";
     case Progress::Step::LocalFeatures: return "local-features";
     case Progress::Step::Verify: return "verify";
+    case Progress::Step::NetVlad: return "netvlad";
   }
   return "?";
 }

@@ -117,7 +117,7 @@ MapBuildSummary build_map(const std::filesystem::path& sequence_dir, const std::
   const int image_folders = request.sequence.image_folders;
   const double read_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count() - model_load_s;
   MapBuildProgress done = build_map(request, std::move(writer), *encoder, [&](const MapBuildProgress& p) {
-    return !options.on_progress || options.on_progress({Progress::Step::Build, p.done, p.total, p.processed, p.seconds});
+    return !options.on_progress || options.on_progress({p.step, p.done, p.total, p.processed, p.seconds});
   });
   done.profile.model_load_s = model_load_s;
   done.profile.setup_s += read_s;

@@ -54,6 +54,7 @@ ProgressCallback progress_lines(const std::string& command) {
       case Progress::Step::Describe: line.images(command, p.done, p.total, p.processed, p.seconds); break;
       case Progress::Step::LocalFeatures: line.images("local features", p.done, p.total, p.processed, p.seconds); break;
       case Progress::Step::Verify: line.images(command + " verify", p.done, p.total, p.processed, p.seconds); break;
+      case Progress::Step::NetVlad: line.images(command + " NetVLAD", p.done, p.total, p.processed, p.seconds); break;
     }
     // The next call of the same step starts a new line.
     if (p.done >= p.total) lines->erase(p.step);

@@ -295,11 +295,22 @@ MapBuildProgress build_map(const MapBuildRequest& request, MapWriterLock writer,
     // One frame per transaction: an interrupted build keeps what it extracted.
     store.put_netvlad(request.netvlad->model, {});
     const std::vector<std::optional<std::vector<float>>> described = store.netvlad_descriptors();
+    MapBuildProgress step = progress;
+    step.step = Progress::Step::NetVlad;
+    step.done = static_cast<int>(std::ranges::count_if(described, [](const auto& d) { return d.has_value(); }));
+    step.processed = 0;
+    const auto netvlad_start = std::chrono::steady_clock::now();
     for (int f = 0; f < progress.total; ++f) {
       if (described[f]) continue;
       const std::pair<int, NetVladDescriptors> row{f, request.netvlad->extract(request.sequence.frames[f])};
       store.put_netvlad(request.netvlad->model, std::span(&row, 1));
       ++progress.netvlad_described;
+      ++step.done, ++step.processed;
+      step.seconds = seconds_since(netvlad_start);
+      if (on_progress && !on_progress(step) && step.done < step.total)
+        throw Cancelled(fmt::format("{}: the build stopped after NetVLAD descriptors of {} of {} frames; run it again "
+                                    "to resume",
+                                    store.file().string(), step.done, step.total));
     }
   }
   // With room embeddings from a server, those of the references' rooms are stored in the map

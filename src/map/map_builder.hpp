@@ -48,6 +48,9 @@ struct MapBuildRequest {
 };
 
 struct MapBuildProgress {
+  // Build: the descriptions and local features; then NetVlad, when asked for, with done the frames
+  // that have NetVLAD descriptors.
+  Progress::Step step = Progress::Step::Build;
   int done = 0, total = 0;  // frames with a description (and local features, when asked for), of all
   int encoded = 0;          // frames described by this run
   int featured = 0;         // frames given local features by this run

@@ -92,6 +92,23 @@ TEST_F(NetVladModes, ABuildWithoutTheFlagAddsNothingAndTheSameBuildWithItAddsThe
   EXPECT_EQ(test::query_text(map(), "PRAGMA user_version"), "3");
 }
 
+TEST_F(NetVladModes, TheNetVladStepReportsProgressStopsWhenAskedAndResumes) {
+  MapBuildOptions o = options(true);
+  std::vector<int> done;
+  o.on_progress = [&](const Progress& p) {
+    if (p.step != Progress::Step::NetVlad) return true;
+    EXPECT_EQ(p.total, 4);
+    done.push_back(p.done);
+    return p.done < 2;  // stop after the second frame's descriptors
+  };
+  EXPECT_THROW(build_map(dir_ / "ref", map(), o), Cancelled);
+  EXPECT_EQ(done, (std::vector<int>{1, 2}));
+  EXPECT_EQ(map_info(map()).with_netvlad, 2);
+  o.on_progress = {};
+  EXPECT_EQ(build_map(dir_ / "ref", map(), o).netvlad_described, 2);  // the other two
+  EXPECT_EQ(map_info(map()).with_netvlad, 4);
+}
+
 TEST_F(NetVladModes, RanksEachQueryAsPatchNetVladMatchDoes) {
   build_map(dir_ / "ref", map(), options(true));
   const std::vector<fs::path> index = image_list("index_images.txt"), queries = image_list("query_images.txt");
