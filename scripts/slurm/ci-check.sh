@@ -88,15 +88,7 @@ mkdir -p "$work/state" "$work/spool"
 for _ in $(seq 50); do [ -S "$work/munge.socket" ] && break; sleep 0.1; done
 setsid slurmctld -D -i 2>>"$work/slurmctld.log" &
 daemons+=($!)
-# slurmd needs the cgroup file system. A root without it (a chroot that bound /sys alone, as
-# ../shared/tools/fresh-debian does) gets one for slurmd only, in a mount namespace of its own that
-# ends with it (/sys made private there first: a chroot's / is no mount to change, and its /sys
-# shares the host's); a machine that has it is left as it is.
-slurmd_command=(slurmd -D)
-mountpoint -q /sys/fs/cgroup ||
-  slurmd_command=(unshare --mount --propagation unchanged sh -c \
-    'mount --make-rprivate /sys && mount -t cgroup2 none /sys/fs/cgroup && exec slurmd -D')
-setsid "${slurmd_command[@]}" 2>>"$work/slurmd.log" &
+setsid slurmd -D 2>>"$work/slurmd.log" &
 daemons+=($!)
 for _ in $(seq 150); do
   sinfo --noheader --states=idle --format=%n 2>/dev/null | grep -qx "$host" && break
