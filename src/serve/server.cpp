@@ -47,7 +47,7 @@ thread_local Clock::time_point t_started;
 // and the keep-alive count bound how long that holds up accepting).
 class BoundedPool : public httplib::TaskQueue {
  public:
-  BoundedPool(int workers, int queue) : capacity_(queue) {
+  BoundedPool(int workers, int queue) : workers_(workers), capacity_(queue) {
     for (int i = 0; i < workers; ++i) threads_.emplace_back([this] { work(); });
   }
   ~BoundedPool() override { shutdown(); }
@@ -55,7 +55,9 @@ class BoundedPool : public httplib::TaskQueue {
   void enqueue(std::function<void()> fn) override {
     {
       std::unique_lock lock(mutex_);
-      if (static_cast<int>(jobs_.size()) < capacity_ + idle_) {
+      // Counted by the connections held, not by idle threads: a worker that is still starting is
+      // not idle yet, and counting those sent connections to the accepting thread at start-up.
+      if (static_cast<int>(jobs_.size()) + running_ < workers_ + capacity_) {
         jobs_.push_back(std::move(fn));
         cv_.notify_one();
         return;
@@ -85,19 +87,20 @@ class BoundedPool : public httplib::TaskQueue {
       std::function<void()> fn;
       {
         std::unique_lock lock(mutex_);
-        ++idle_;
         cv_.wait(lock, [this] { return stopping_ || !jobs_.empty(); });
-        --idle_;
         if (jobs_.empty()) return;  // stopping, and every waiting connection answered
         fn = std::move(jobs_.front());
         jobs_.pop_front();
+        ++running_;
       }
       fn();
+      std::unique_lock lock(mutex_);
+      --running_;
     }
   }
 
-  const int capacity_;
-  int idle_ = 0;
+  const int workers_, capacity_;
+  int running_ = 0;
   bool stopping_ = false;
   std::mutex mutex_;
   std::condition_variable cv_;

@@ -124,7 +124,9 @@ class ServeTest : public ::testing::Test {
     ASSERT_GT(server_->port(), 0) << server_->err();
   }
   static void TearDownTestSuite() {
-    if (server_) EXPECT_EQ(server_->stop(), 0) << server_->err();
+    if (server_) {
+      EXPECT_EQ(server_->stop(), 0) << server_->err();
+    }
     delete server_;
     delete dir_;
   }
@@ -457,10 +459,11 @@ TEST_F(ServeTest, FullQueueAnswers503AndRecovers) {
   test::TempDir own;
   for (const char* f : {"map.fmloc", "token"}) fs::copy(dir() / f, own / f);
   fs::create_directories(own / "ref");
-  ServeProcess process(own.path(), {"--workers", "2", "--queue", "1", "--max-subscribers", "1", "--read-timeout", "3"});
+  ServeProcess process(own.path(), {"--workers", "2", "--queue", "1", "--max-subscribers", "1", "--read-timeout", "20"});
   ASSERT_GT(process.port(), 0) << process.err();
   auto c = process.client();
-  // 2 workers and 1 waiting connection, each held by a body that never comes (read timeout 3 s).
+  // 2 workers and 1 waiting connection, each held by a body that never comes (read timeout 20 s,
+  // longer than a loaded machine may take to get to the request below).
   std::vector<std::unique_ptr<RawConnection>> holders;
   for (int i = 0; i < 3; ++i) {
     holders.push_back(std::make_unique<RawConnection>(process.port()));
