@@ -44,8 +44,9 @@ constexpr std::int64_t kApplicationId = 0x464D4C4F;
 // knows an older one refuses the file instead of misreading it.
 // Version 2 added local_features; a version-1 map opened for writing gets the table. Version 3
 // added the NetVLAD tables; a map gets them, and version 3, when NetVLAD descriptors are first
-// stored, so that a map built without them stays one an fmloc of version 2 reads.
-constexpr std::int64_t kFormatVersion = 3;
+// stored, so that a map built without them stays one an fmloc of version 2 reads. Version 4 added
+// the derived table, which a map gets, with the NetVLAD tables, when derived data is first stored.
+constexpr std::int64_t kFormatVersion = 4;
 constexpr std::int64_t kCreatedVersion = 2;
 
 // A frame's local features (features/local_features.hpp), by frame name, with the identity of the
@@ -73,6 +74,13 @@ CREATE TABLE answers (key TEXT PRIMARY KEY NOT NULL, answer TEXT NOT NULL);
 constexpr const char* kNetVladSchema =
     "CREATE TABLE netvlad (name TEXT PRIMARY KEY NOT NULL, model TEXT NOT NULL, global BLOB NOT NULL);"
     "CREATE TABLE netvlad_patches (name TEXT PRIMARY KEY NOT NULL, patches BLOB NOT NULL);";
+
+// What is computed from the frames and kept so that opening the map need not compute it (a search
+// index, the sequence filter's transitions), under a key naming what and with which parameters, in
+// parts of at most kDerivedPart bytes (an SQLite blob holds at most 1 GB).
+constexpr const char* kDerivedSchema =
+    "CREATE TABLE derived (key TEXT NOT NULL, part INTEGER NOT NULL, data BLOB NOT NULL, PRIMARY KEY (key, part));";
+constexpr std::size_t kDerivedPart = std::size_t{1} << 28;
 
 static_assert(std::endian::native == std::endian::little, "float blobs are written in memory order");
 
@@ -143,7 +151,8 @@ std::string collapse_whitespace(std::string_view sql) {
 // The tables of a map of this version: table -> its CREATE statement, whitespace collapsed.
 std::map<std::string, std::string> expected_tables(std::int64_t version) {
   std::map<std::string, std::string> expected;
-  const std::string all = std::string(kSchema) + (version >= 3 ? kNetVladSchema : "");
+  const std::string all =
+      std::string(kSchema) + (version >= 3 ? kNetVladSchema : "") + (version >= 4 ? kDerivedSchema : "");
   std::string_view schema = all;
   while (!schema.empty()) {
     const std::size_t end = schema.find(';');
@@ -209,6 +218,23 @@ void check_integrity(const Database& db, std::int64_t version) {
 
 bool has_netvlad_tables(const Database& db) {
   return query_int(db, "SELECT count(*) FROM sqlite_master WHERE name = 'netvlad'") == 1;
+}
+
+bool has_derived_table(const Database& db) {
+  return query_int(db, "SELECT count(*) FROM sqlite_master WHERE name = 'derived'") == 1;
+}
+
+// Gives a map the tables of `version` it lacks, and that version where its own is older.
+void raise_version(Database& db, std::int64_t version) {
+  if (version >= 3 && !has_netvlad_tables(db)) db.exec(kNetVladSchema);
+  if (version >= 4 && !has_derived_table(db)) db.exec(kDerivedSchema);
+  if (query_int(db, "PRAGMA user_version") < version) db.exec(fmt::format("PRAGMA user_version = {};", version).c_str());
+}
+
+// Derived data never outlives a change of what it was computed from: a write of frames, labels,
+// descriptions or NetVLAD descriptors deletes all of it, so what a reader finds is current.
+void forget_derived(Database& db) {
+  if (has_derived_table(db)) db.exec("DELETE FROM derived;");
 }
 
 // Makes sure the file is an fmloc map of a version this code reads; in a writable file that is
@@ -383,6 +409,15 @@ std::vector<MapLabel> read_labels(const Database& db, const char* sql, std::stri
     labels.push_back(std::move(label));
   }
   return labels;
+}
+
+// Whether the row's pose and true_room columns, from `column` on, are the frame's.
+bool same_place(const Statement& row, int column, const MapFrame& frame) {
+  if (row.is_null(column) != !frame.pose) return false;
+  for (int i = 0; frame.pose && i < 7; ++i)
+    if (row.column_double(column + i) != (i < 3 ? frame.pose->t[i] : frame.pose->q[i - 3])) return false;
+  const int room = column + 7;
+  return row.is_null(room) ? !frame.true_room : frame.true_room && row.column_text(room) == *frame.true_room;
 }
 
 bool has_nan(const Pose& pose) {
@@ -614,6 +649,7 @@ void MapStore::reset(const MapSettings& settings, std::span<const MapLabel> labe
       "DELETE FROM frames; DELETE FROM labels; DELETE FROM room_labels; DELETE FROM answers; DELETE FROM settings; "
       "DELETE FROM local_features;");
   if (has_netvlad_tables(db)) db.exec("DELETE FROM netvlad; DELETE FROM netvlad_patches;");
+  forget_derived(db);
   write_settings(db, settings);
   Statement insert(db, "INSERT INTO labels (position, text, embedding) VALUES (?1, ?2, ?3)");
   for (std::size_t i = 0; i < labels.size(); ++i) {
@@ -646,6 +682,7 @@ void MapStore::append_labels(std::span<const MapLabel> labels, std::span<const s
     throw db.error(
         fmt::format("cannot append labels: {} rows of new cosines for {} frames", new_cosines.size(), frames));
   }
+  forget_derived(db);
 
   {
     Statement exists(db, "SELECT 1 FROM labels WHERE text = ?1");
@@ -712,19 +749,23 @@ void MapStore::sync_frames(std::span<const MapFrame> frames) {
   // A stored frame survives when it is wanted with the same image; any other goes, with its description.
   std::vector<std::string> gone;
   std::unordered_set<std::string> kept;
+  bool changed = false;  // any frame's position, pose or room
   {
-    Statement select(db, "SELECT name, path, sha256 FROM frames");
+    Statement select(db, "SELECT name, path, sha256, position, tx, ty, tz, qx, qy, qz, qw, true_room FROM frames");
     while (select.step()) {
       std::string name = select.column_text(0);
       auto it = wanted.find(name);
       if (it != wanted.end() && it->second->path == select.column_text(1) &&
           it->second->sha256 == select.column_text(2)) {
+        const MapFrame& frame = *it->second;
+        changed = changed || select.column_int(3) != &frame - frames.data() || !same_place(select, 4, frame);
         kept.insert(std::move(name));
       } else {
         gone.push_back(std::move(name));
       }
     }
   }
+  if (changed || !gone.empty() || kept.size() != frames.size()) forget_derived(db);
   Statement remove(db, "DELETE FROM frames WHERE name = ?1");
   Statement remove_features(db, "DELETE FROM local_features WHERE name = ?1");
   for (const std::string& name : gone) {
@@ -827,6 +868,7 @@ void MapStore::put_descriptions(std::span<const std::pair<int, FrameDescription>
   Transaction transaction(db, Transaction::Kind::Write);
   const MapSettings settings = require_settings(db, "store descriptions");
   const std::int64_t labels = label_count(db);
+  if (!descriptions.empty()) forget_derived(db);
   Statement update(db,
                    "UPDATE frames SET image_embedding = ?1, cosines = ?2, room = ?3, room_candidates = ?4 "
                    "WHERE position = ?5 AND name = ?6 AND sha256 = ?7");
@@ -989,10 +1031,8 @@ void MapStore::put_netvlad(const NetVladModel& model,
   impl_->require_writable("store NetVLAD descriptors");
   Database& db = impl_->db;
   Transaction transaction(db, Transaction::Kind::Write);
-  if (!has_netvlad_tables(db)) {
-    db.exec(kNetVladSchema);
-    db.exec(fmt::format("PRAGMA user_version = {};", kFormatVersion).c_str());
-  }
+  raise_version(db, 3);
+  forget_derived(db);
   const std::string identity = model.descriptor_identity();
   {
     Statement others(db, "SELECT name FROM netvlad WHERE model != ?1");
@@ -1074,6 +1114,43 @@ void MapStore::put_cached_answer(const std::string& key, const std::string& answ
   Statement insert(impl_->db, "INSERT OR REPLACE INTO answers (key, answer) VALUES (?1, ?2)");
   insert.bind_text(1, key).bind_text(2, answer);
   insert.run();  // one statement outside a transaction is a transaction of its own
+}
+
+std::optional<std::vector<std::byte>> MapStore::derived(const std::string& key) const {
+  auto lock = impl_->lock();
+  const Database& db = impl_->db;
+  if (!has_derived_table(db)) return std::nullopt;
+  Transaction transaction(impl_->db, Transaction::Kind::Read);
+  Statement select(db, "SELECT part, data FROM derived WHERE key = ?1 ORDER BY part");
+  select.bind_text(1, key);
+  std::optional<std::vector<std::byte>> data;
+  for (std::int64_t part = 0; select.step(); ++part) {
+    if (select.column_int(0) != part)
+      throw db.error(fmt::format("derived data '{}' lacks its part {}", printable(key), part));
+    const std::span<const std::byte> blob = select.column_blob(1);
+    if (!data) data.emplace();
+    data->insert(data->end(), blob.begin(), blob.end());
+  }
+  transaction.commit();
+  return data;
+}
+
+void MapStore::put_derived(const std::string& key, std::span<const std::byte> data) {
+  auto lock = impl_->lock();
+  impl_->require_writable("store derived data");
+  Database& db = impl_->db;
+  Transaction transaction(db, Transaction::Kind::Write);
+  raise_version(db, 4);
+  Statement remove(db, "DELETE FROM derived WHERE key = ?1");
+  remove.bind_text(1, key).run();
+  Statement insert(db, "INSERT INTO derived (key, part, data) VALUES (?1, ?2, ?3)");
+  std::int64_t part = 0;
+  do {
+    const std::span<const std::byte> piece = data.subspan(0, std::min(data.size(), kDerivedPart));
+    insert.bind_text(1, key).bind_int(2, part++).bind_blob(3, piece).run();
+    data = data.subspan(piece.size());
+  } while (!data.empty());
+  transaction.commit();
 }
 
 }  // namespace fmloc

@@ -6,6 +6,7 @@
 // for geometric verification), the object labels with their text
 // embeddings, and the text embeddings of the room labels. Writes are transactions, so a map killed
 // at any moment holds every frame finished before and nothing half-written.
+#include <cstddef>
 #include <cstdint>
 #include <filesystem>
 #include <map>
@@ -188,6 +189,14 @@ class MapStore {
   std::optional<std::string> cached_answer(const std::string& key) const;
   std::map<std::string, std::string> cached_answers() const;  // every one, by key
   void put_cached_answer(const std::string& key, const std::string& answer);
+
+  // Data computed from the map and kept with it so that opening it need not compute it again (a
+  // search index, the sequence filter's transitions), under a key naming what and with which
+  // parameters. Every write of frames, labels, descriptions or NetVLAD descriptors deletes all of
+  // it, so what is found is current. nullopt where none is stored under the key.
+  std::optional<std::vector<std::byte>> derived(const std::string& key) const;
+  // Stores data under the key, replacing what was there (a map becomes version 4). One transaction.
+  void put_derived(const std::string& key, std::span<const std::byte> data);
 
  private:
   struct Impl;

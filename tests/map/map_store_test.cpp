@@ -413,10 +413,10 @@ TEST(MapStoreTest, RefusesFilesThatAreNotMaps) {
 TEST(MapStoreTest, RefusesANewerFormatVersion) {
   TempDir dir;
   SampleMap sample(dir / "map.sqlite");
-  run_sql(sample.file, "PRAGMA user_version = 4");
+  run_sql(sample.file, "PRAGMA user_version = 5");
   for (MapStore::Mode mode : {MapStore::Mode::ReadOnly, MapStore::Mode::ReadWrite}) {
     expect_mentions(error_of([&] { MapStore::open(sample.file, mode); }),
-                    sample.file.string() + ": map format version 4 is newer than this fmloc reads (3)");
+                    sample.file.string() + ": map format version 5 is newer than this fmloc reads (4)");
   }
 }
 
@@ -521,6 +521,47 @@ TEST(MapStoreTest, NetVladDescriptorsMakeAMapVersionThreeAndItsPatchesAreReadPer
   run_sql(sample.file, "DROP TABLE netvlad_patches");
   EXPECT_NE(error_of([&] { MapStore::open(sample.file, MapStore::Mode::ReadOnly); }).find("not an fmloc map"),
             std::string::npos);
+}
+
+std::vector<std::byte> bytes_of(std::string_view text) {
+  const auto b = std::as_bytes(std::span(text));
+  return {b.begin(), b.end()};
+}
+
+TEST(MapStoreTest, DerivedDataMakesAMapVersionFourAndGoesWithAnyChangeOfWhatItCameFrom) {
+  TempDir dir;
+  SampleMap sample(dir / "map.sqlite");
+  MapStore store = MapStore::open(sample.file, MapStore::Mode::ReadWrite);
+  EXPECT_FALSE(store.derived("index"));
+  store.put_derived("index", bytes_of("abc"));
+  store.put_derived("empty", {});
+  EXPECT_EQ(test::query_text(sample.file, "PRAGMA user_version"), "4");
+  EXPECT_EQ(MapStore::open(sample.file, MapStore::Mode::ReadOnly).derived("index"), bytes_of("abc"));
+  EXPECT_EQ(store.derived("empty"), std::vector<std::byte>{});
+  store.put_derived("index", bytes_of("de"));
+  EXPECT_EQ(store.derived("index"), bytes_of("de"));
+  // The same frames again keep it; a moved frame, a new description or a new label takes it away.
+  store.sync_frames(sample.frames);
+  EXPECT_TRUE(store.derived("index"));
+  std::vector<MapFrame> moved = sample.frames;
+  moved[2].pose->t[0] += 1;
+  store.sync_frames(moved);
+  EXPECT_FALSE(store.derived("index"));
+  EXPECT_FALSE(store.derived("empty"));
+  const auto stays_until = [&](const std::function<void()>& write) {
+    store.put_derived("index", bytes_of("f"));
+    write();
+    EXPECT_FALSE(store.derived("index"));
+  };
+  stays_until([&] { store.sync_frames(std::vector<MapFrame>{sample.frames[1], sample.frames[0]}); });
+  stays_until([&] { store.put_descriptions(std::vector<std::pair<int, FrameDescription>>{{0, sample.description}}); });
+  stays_until([&] { store.append_labels(std::vector<MapLabel>{make_label("sofa", 6)}, std::vector<std::vector<float>>(2, {0.5f})); });
+  stays_until([&] { store.reset(make_settings(), sample.labels); });
+  // A part missing from the middle is one clear error.
+  store.put_derived("index", bytes_of("g"));
+  run_sql(sample.file, "UPDATE derived SET part = 1");
+  expect_mentions(error_of([&] { MapStore::open(sample.file, MapStore::Mode::ReadOnly).derived("index"); }),
+                  "derived data 'index' lacks its part 0");
 }
 
 TEST(MapStoreTest, AVersionOneMapGainsLocalFeaturesWhenOpenedForWriting) {
