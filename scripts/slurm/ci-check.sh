@@ -8,6 +8,25 @@
 # usage: scripts/slurm/ci-check.sh FMLOC   (the fmloc executable the jobs run); as root
 set -euo pipefail
 [ $# -eq 1 ] || { echo "usage: $0 FMLOC" >&2; exit 2; }
+# slurmd needs the cgroup file system, even with task/none. A chroot whose /sys is bound without
+# what is mounted below it (fresh-debian's) has none: there the check runs again in a mount
+# namespace of its own, with the machine's cgroup hierarchies (as PID 1 has them) mounted again.
+if ! mountpoint -q /sys/fs/cgroup && [ -z "${FMLOC_SLURM_CGROUPS:-}" ]; then
+  exec env FMLOC_SLURM_CGROUPS=mounted unshare --mount --propagation unchanged bash "$0" "$@"
+fi
+if [ "${FMLOC_SLURM_CGROUPS:-}" = mounted ]; then
+  mount --make-rprivate /sys
+  # PID 1's cgroup file systems: type, folder below /sys/fs/cgroup ("." for itself), options.
+  hierarchies=$(awk '{ split($0, halves, " - "); split(halves[2], fs, " "); dir = substr($5, 16) }
+                     $5 ~ "^/sys/fs/cgroup" && fs[1] ~ "^cgroup2?$" { print fs[1], (dir == "" ? "." : dir), fs[3] }' \
+                  /proc/1/mountinfo)
+  # cgroup v2 is /sys/fs/cgroup itself; v1's hierarchies are folders of a tmpfs there.
+  grep -q '^cgroup2 \. ' <<<"$hierarchies" || mount -t tmpfs -o mode=755 cgroup /sys/fs/cgroup
+  while read -r type dir options; do
+    mkdir -p "/sys/fs/cgroup/$dir"
+    mount -t "$type" -o "$options" "$type" "/sys/fs/cgroup/$dir"
+  done <<<"$hierarchies"
+fi
 fmloc=$(realpath "$1")
 repo=$(cd "$(dirname "$0")/../.." && pwd)
 clip=${FMLOC_SHARED_DIR:-$repo/../shared}/testdata/clip
