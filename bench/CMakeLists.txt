@@ -1,6 +1,6 @@
 find_package(benchmark REQUIRED)
 # Developer tools: they may use fmloc's internals.
-foreach(name filter_bench landmark_bench local_features_bench map_open_bench match_bench)
+foreach(name filter_bench landmark_bench local_features_bench map_open_bench match_bench vlad_pooling_bench)
   add_executable(${name} ${name}.cpp)
   target_include_directories(${name} PRIVATE ${CMAKE_SOURCE_DIR}/src)
   target_link_libraries(${name} PRIVATE fmloc_internal fmloc_sim benchmark::benchmark benchmark::benchmark_main)

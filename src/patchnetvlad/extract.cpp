@@ -24,6 +24,7 @@ struct PatchNetVladExtractor::Impl {
   Vgg16Encoder encoder{weights.encoder};
   PatchNetVladInput input;
   std::vector<float> conv5;
+  VladPooling pooling;
 };
 
 PatchNetVladExtractor::PatchNetVladExtractor(const std::filesystem::path& checkpoint, const PatchNetVladConfig& config,
@@ -56,8 +57,8 @@ PatchNetVladFeatures PatchNetVladExtractor::extract(const ImageInput& image) con
                          m.input);
   m.encoder.run(m.input.chw.data(), m.input.width, m.input.height, m.conv5);
   const bool patches = m.config.pooling == "patchnetvlad";
-  const VladOutputs vlad =
-      patchnetvlad_pool(m.weights, m.conv5, Vgg16Encoder::output_size(m.input.width), Vgg16Encoder::output_size(m.input.height),
+  const VladOutputs& vlad =
+      m.pooling.run(m.weights, m.conv5, Vgg16Encoder::output_size(m.input.width), Vgg16Encoder::output_size(m.input.height),
                         patches ? m.config.patch_sizes : std::vector<int>{}, m.config.strides);
   PatchNetVladFeatures features;
   features.global.resize(m.weights.num_pcs);

@@ -199,14 +199,15 @@ int patch_grid(int map_size, int patch_size, int stride) {
   return map_size < patch_size ? 0 : (map_size - patch_size) / stride + 1;
 }
 
-VladOutputs patchnetvlad_pool(const PatchNetVladWeights& weights, const std::vector<float>& conv5, int width, int height,
-                              const std::vector<int>& patch_sizes, const std::vector<int>& strides) {
+const VladOutputs& VladPooling::run(const PatchNetVladWeights& weights, const std::vector<float>& conv5, int width,
+                                    int height, const std::vector<int>& patch_sizes, const std::vector<int>& strides) {
   const int K = weights.clusters, C = weights.dim;
   const std::size_t N = std::size_t(width) * height, KC = std::size_t(K) * C;
   // x = F.normalize(conv5_3, dim=channels)
-  std::vector<float> x = conv5;
+  std::vector<float>& x = x_;
+  x = conv5;
   normalize_columns(x.data(), C, N);
-  VladOutputs out;
+  VladOutputs& out = out_;
   // soft_assign = softmax over clusters of the 1x1 conv
   std::vector<float>& a = out.soft_assign;
   a.resize(std::size_t(K) * N);
@@ -226,9 +227,11 @@ VladOutputs patchnetvlad_pool(const PatchNetVladWeights& weights, const std::vec
   const int W1 = width + 1;
   const std::size_t plane = std::size_t(height + 1) * W1;
   const bool local = !patch_sizes.empty();
-  std::vector<float> integral(local ? KC * plane : 0);
+  std::vector<float>& integral = integral_;
+  integral.resize(local ? KC * plane : 0);
   out.global.resize(KC);
-  std::vector<float> r(N);
+  std::vector<float>& r = residuals_;
+  r.resize(N);
   for (int k = 0; k < K; ++k)
     for (int c = 0; c < C; ++c) {
       const float centroid = weights.centroids[std::size_t(k) * C + c];
@@ -239,7 +242,9 @@ VladOutputs patchnetvlad_pool(const PatchNetVladWeights& weights, const std::vec
       out.global[std::size_t(k) * C + c] = static_cast<float>(sum);
       if (!local) continue;
       float* I = &integral[(std::size_t(k) * C + c) * plane];
+      std::fill_n(I, W1, 0.0f);  // the padding: the buffer may hold another image's values
       for (int i = 0; i < height; ++i) {
+        I[(i + 1) * W1] = 0;
         double row = 0;
         for (int j = 0; j < width; ++j) I[(i + 1) * W1 + j + 1] = static_cast<float>(row += r[std::size_t(i) * width + j]);
       }
@@ -250,11 +255,13 @@ VladOutputs patchnetvlad_pool(const PatchNetVladWeights& weights, const std::vec
     }
   normalize_vlad(out.global.data(), K, C, 1);
 
+  out.local.resize(patch_sizes.size());
   for (std::size_t s = 0; s < patch_sizes.size(); ++s) {
     const int P = patch_sizes[s], stride = strides[s];
     const int hout = patch_grid(height, P, stride), wout = patch_grid(width, P, stride);
     const std::size_t count = std::size_t(hout) * wout;
-    std::vector<float>& v = out.local.emplace_back(KC * count);
+    std::vector<float>& v = out.local[s];
+    v.resize(KC * count);
     const float area = static_cast<float>(P * P);
     // The depthwise 2x2 conv with weights [[1, -1], [-1, 1]] and dilation P, then / P².
     for (std::size_t kc = 0; kc < KC; ++kc) {

@@ -58,9 +58,18 @@ struct VladOutputs {
 };
 
 // PatchNetVLAD.forward on conv5_3 [dim, height, width]: the global VLAD and, for each patch size
-// and stride, the patch VLADs from the integral image of the residuals.
-VladOutputs patchnetvlad_pool(const PatchNetVladWeights& weights, const std::vector<float>& conv5, int width, int height,
-                              const std::vector<int>& patch_sizes, const std::vector<int>& strides);
+// and stride, the patch VLADs from the integral image of the residuals. It keeps its buffers from
+// one image to the next (about 0.5 GB for a 640 x 480 image: fresh memory is slow to touch).
+class VladPooling {
+ public:
+  // The outputs stay valid until the next run.
+  const VladOutputs& run(const PatchNetVladWeights& weights, const std::vector<float>& conv5, int width, int height,
+                         const std::vector<int>& patch_sizes, const std::vector<int>& strides);
+
+ private:
+  VladOutputs out_;
+  std::vector<float> x_, integral_, residuals_;
+};
 
 // Patches of one size and stride on a height x width map: (height - size) / stride + 1 rows, and so on.
 int patch_grid(int map_size, int patch_size, int stride);

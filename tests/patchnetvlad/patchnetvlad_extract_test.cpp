@@ -43,7 +43,6 @@ std::filesystem::path image_file(const std::string& name) {
   throw std::runtime_error("no image " + name);
 }
 
-std::vector<std::uint64_t> shape_of(const NpyFile& file) { return file.header().shape; }
 
 testing::AssertionResult same_bytes(const std::vector<std::uint8_t>& got, const std::filesystem::path& want_file) {
   const NpyFile want(want_file);
@@ -228,7 +227,8 @@ TEST(PatchNetVladNetwork, StepsMatchTheOfficialCode) {
       encoder.run(input.chw.data(), input.width, input.height, conv5);
       EXPECT_TRUE(close_to(conv5.data(), conv5.size(), debug.string() + ".conv5_3.npy", 1e-5));
       const int w = Vgg16Encoder::output_size(input.width), h = Vgg16Encoder::output_size(input.height);
-      const VladOutputs vlad = patchnetvlad_pool(weights, conv5, w, h, c.patch_sizes, c.strides);
+      VladPooling pooling;
+      const VladOutputs& vlad = pooling.run(weights, conv5, w, h, c.patch_sizes, c.strides);
       EXPECT_TRUE(close_to(vlad.soft_assign.data(), vlad.soft_assign.size(), debug.string() + ".soft_assign.npy", 1e-5));
       EXPECT_TRUE(close_to(vlad.global.data(), vlad.global.size(), debug.string() + ".vlad_global_prepca.npy", 1e-5));
       for (std::size_t s = 0; s < c.patch_sizes.size(); ++s) {
@@ -262,7 +262,8 @@ TEST(PatchNetVladNetwork, APatchOfTheWholeMapIsTheGlobalVlad) {
   const int width = 3, height = 3;
   std::vector<float> conv5(3 * width * height);
   for (std::size_t i = 0; i < conv5.size(); ++i) conv5[i] = std::cos(0.9f * float(i)) + 0.2f;
-  const VladOutputs v = patchnetvlad_pool(w, conv5, width, height, {3, 4, 2}, {1, 1, 1});
+  VladPooling pooling;
+  const VladOutputs v = pooling.run(w, conv5, width, height, {3, 4, 2}, {1, 1, 1});
   ASSERT_EQ(v.local.size(), 3u);
   ASSERT_EQ(v.local[0].size(), v.global.size());
   for (std::size_t i = 0; i < v.global.size(); ++i) EXPECT_NEAR(v.local[0][i], v.global[i], 1e-6) << i;
@@ -272,6 +273,14 @@ TEST(PatchNetVladNetwork, APatchOfTheWholeMapIsTheGlobalVlad) {
   wpca_project(w, v.global.data(), 1, y.data());
   EXPECT_NEAR(y[0] * y[0] + y[1] * y[1] + y[2] * y[2] + y[3] * y[3], 1.0, 1e-6);
   wpca_project(w, v.local[1].data(), 0, nullptr);  // no patches, nothing to project
+  // A pooling that ran on a larger map before gives the same bits as a new one.
+  std::vector<float> larger(3 * 5 * 4, 7.0f);
+  VladPooling used;
+  used.run(w, larger, 5, 4, {3, 4, 2}, {1, 1, 1});
+  const VladOutputs again = used.run(w, conv5, width, height, {3, 4, 2}, {1, 1, 1});
+  EXPECT_EQ(again.global, v.global);
+  EXPECT_EQ(again.local, v.local);
+  EXPECT_EQ(again.soft_assign, v.soft_assign);
 }
 
 // The checkpoint's PCA dimension is the configuration's num_pcs, or the extractor says which differ.
