@@ -105,7 +105,10 @@ const std::vector<Key<MapInfo>> kMapInfoKeys{
     key("top_k", &MapInfo::top_k), key("room_proposer", &MapInfo::room_proposer),
     key("room_embeddings", &MapInfo::room_embeddings), key("theta", &MapInfo::theta),
     key("local_feature_extractor", &MapInfo::local_feature_extractor), key("true_rooms", &MapInfo::true_rooms),
-    key("rooms_found", &MapInfo::rooms_found),
+    key("rooms_found", &MapInfo::rooms_found), named("precision", &MapInfo::precision, precision_name),
+    key("netvlad_checkpoint", &MapInfo::netvlad_checkpoint), key("netvlad_identity", &MapInfo::netvlad_identity),
+    key("patchnetvlad_config", &MapInfo::patchnetvlad_config), key("with_netvlad", &MapInfo::with_netvlad),
+    key("patch_descriptor_bytes", &MapInfo::patch_descriptor_bytes),
 };
 
 const std::vector<Key<LandmarkTest>> kLandmarkTestKeys{

@@ -80,6 +80,9 @@ def test_maps_with_netvlad_descriptors_localize_as_the_official_run(tmp_path):
     config = str(DATA / "configs" / "speed.ini")
     fmloc.build_map(ref, tmp_path / "m.fmloc", model=str(CLIP_DATA / "tiny-a"),
                     netvlad=str(DATA / "models" / "pnv_random_k16_WPCA128.pth.tar"), patchnetvlad_config=config)
+    info = fmloc.map_info(tmp_path / "m.fmloc")
+    assert info["with_netvlad"] == len(index) and info["patchnetvlad_config"] == config
+    assert info["netvlad_identity"].startswith("patchnetvlad sha256:") and info["patch_descriptor_bytes"] > 0
     official = DATA / "reference" / "speed"
     for mode, expected in (("netvlad", "netvlad_candidates.npy"), ("patchnetvlad", "patchnetvlad_ranking.npy")):
         localizer = fmloc.Localizer(fmloc.Map(tmp_path / "m.fmloc"), mode=mode, top_n=4)
