@@ -7,6 +7,7 @@
 # 3. That apt-get line, run as root, then leaves nothing missing, and the user's ./fmloc demo and
 #    scripts/test.sh pass; so do the install + find_package(fmloc) check and the README's Python
 #    install commands and example. (The tests run once, as the user: twice would only cost time.)
+# 4. As root, install-deps.sh --slurm and the Slurm check (scripts/slurm/ci-check.sh) pass too.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 [ "$(id -u)" = 0 ] || { echo "fresh-machine-check: run as root (in a fresh root)" >&2; exit 2; }
@@ -32,4 +33,6 @@ su u -c "bash scripts/install-deps.sh" ||
 timed su u -c "./fmloc demo && scripts/test.sh"
 timed su u -c scripts/test-install.sh
 timed su u -c scripts/readme-python-check.sh
+timed bash scripts/install-deps.sh --slurm
+timed timeout -k 30 300 bash scripts/slurm/ci-check.sh build/fmloc
 echo "fresh-machine-check: ok"
