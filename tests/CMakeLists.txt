@@ -25,7 +25,7 @@ add_executable(fmloc_tests
   eval/evaluation_test.cpp eval/pose_evaluation_test.cpp
   report/report_test.cpp
   serve/serve_test.cpp
-  api/api_test.cpp api/faults_test.cpp api/hostile_inputs_test.cpp
+  api/api_test.cpp api/faults_test.cpp api/hostile_inputs_test.cpp api/several_maps_test.cpp
   cli/cli_embed_test.cpp cli/cli_escapes_test.cpp cli/cli_filter_test.cpp cli/cli_joint_test.cpp cli/cli_llm_test.cpp
     cli/cli_options_test.cpp cli/cli_pipeline_test.cpp cli/cli_precision_test.cpp cli/cli_recordings_test.cpp
     cli/cli_search_test.cpp cli/cli_shards_test.cpp

@@ -374,6 +374,11 @@ struct FMLOC_API LocalizerOptions {
   // be created is a warning and the answers stay in memory. Empty: in memory, for this Localizer
   // only. The command line's is user_answer_cache().
   std::filesystem::path answer_cache;
+  // Several maps: where two join, for the sequence filter. A CSV file with the header
+  // map_a,frame_a,map_b,frame_b and a row per pair of reference frames (maps by file name,
+  // docs/formats.md); each pair gets a transition as if the two were neighbours. Empty: the
+  // filter never moves from one map to another (but by its uniform floor).
+  std::filesystem::path map_connections;
   ClipOptions engine;                 // threads, batch size, weight layout, image size limit, precision
   // A map records the precision it was built at; frames encoded at another one are refused unless
   // this is set (their embeddings differ from the map's by the precision's rounding).
@@ -393,6 +398,7 @@ struct FMLOC_API ReferenceMatch {
   std::optional<Pose> pose;         // its camera pose: the frame's position estimate
   double score;                     // what the mode ranks by
   double object_score, room_score;  // S_obj and S_room of the pair: S_sem = S_obj + S_room
+  std::string map;  // localizing against several maps: the reference's map, by its file name; else ""
 };
 
 struct FMLOC_API Localization {
@@ -413,6 +419,12 @@ class FMLOC_API Localizer {
   // Loads the map's model (options.model, if it moved) and prepares matching. Throws
   // fmloc::Error for options out of range, naming them as LocalizerOptions::field.
   explicit Localizer(const Map& map, const LocalizerOptions& options = {});
+  // Against several maps built with the same model and settings (floors, wings), ranked together
+  // as one map holding their references one after the other would rank them; each match names its
+  // map (ReferenceMatch::map). Maps of other builds are refused, naming what differs (as
+  // merge_maps names it), and so are two maps of one file name. The sequence filter moves between
+  // the references of one map only, unless LocalizerOptions::map_connections joins two.
+  explicit Localizer(std::span<const Map> maps, const LocalizerOptions& options = {});
   ~Localizer();
   Localizer(Localizer&&) noexcept;
   Localizer& operator=(Localizer&&) noexcept;
@@ -422,14 +434,16 @@ class FMLOC_API Localizer {
   // Several frames, encoded in batches, each on its own; one result per frame, in order.
   std::vector<Localization> localize(std::span<const ImageInput> frames) const;
   // The mode's score of every reference for each frame on its own, as localize ranks them (before
-  // top_n and min_score): [frames, map size], in map order, for fusing with other methods' scores.
+  // top_n and min_score): [frames, map size], in map order (several maps: their references one
+  // after the other), for fusing with other methods' scores.
   // Local and joint verify only each frame's candidates (local_candidates, or every reference with
   // local_scores): the others are NaN.
   Matrix scores(std::span<const ImageInput> frames) const;
   // Each text's ranking of the map's frames or rooms, with the texts encoded by the loaded model.
   std::vector<SearchResult> search(std::span<const std::string> texts, const SearchOptions& options = {}) const;
 
-  const Map& map() const;
+  const Map& map() const;  // the first of several maps
+  std::span<const Map> maps() const;
   const LocalizerOptions& options() const;
   // The motion scale of a filter (TrajectoryOptions::filter_motion_m): the value given, else the
   // map's own step, the median distance between consecutive references in map order (metres); 1

@@ -1,6 +1,7 @@
 #pragma once
 // RESULTS.csv, what `fmloc localize` writes and `fmloc eval` reads: one row per query and rank,
 //   query,rank,reference,score,s_obj,s_room,room,objects,tx,ty,tz,qx,qy,qz,qw
+// and, localized against several maps, a last column `map`: the reference's map, by file name.
 // `room` is the query's room label, `objects` its top-k as label:score;..., the pose that of the
 // matched reference (the position estimate). A query whose best score is below the minimum score
 // has one row with reference "unknown" and empty score and pose fields.
@@ -52,6 +53,7 @@ struct FMLOC_API ResultRow {
   std::string objects;  // label:score;...
   std::optional<Pose> pose;  // the matched reference's pose, not an estimate of the query's
   std::optional<Pose> estimate;  // a 6-DoF estimate of the query's pose (hloc-poses), camera-to-world
+  std::string map;  // localized against several maps: the reference's map (RESULTS.csv's last column); else ""
 };
 
 // Who wrote a results file (fmloc eval --results-format):

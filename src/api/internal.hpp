@@ -45,7 +45,8 @@ class NetVladReferences {
   // The map's model, its checkpoint where it is now when `checkpoint` is given (LocalizerOptions::netvlad);
   // a checkpoint whose hash is not the map's, or a map without NetVLAD descriptors on every
   // frame, is an error naming the file.
-  NetVladReferences(const std::filesystem::path& map_file, const std::optional<std::string>& checkpoint,
+  // Of several maps (join_maps), their references one after the other.
+  NetVladReferences(std::span<const std::filesystem::path> map_files, const std::optional<std::string>& checkpoint,
                     const ClipOptions& engine);
   const PatchNetVladConfig& config() const { return config_; }
   // The query's NetVLAD ranking of every reference (netvlad, netvlad_l2sq); with candidates > 0
@@ -57,7 +58,8 @@ class NetVladReferences {
   PatchNetVladFeatures extract(const ImageInput& frame) const;  // the query's features
 
  private:
-  MapStore store_;
+  std::vector<MapStore> stores_;
+  std::vector<int> first_;  // stores_[i] holds references first_[i]..first_[i + 1] - 1
   PatchNetVladConfig config_;
   std::unique_ptr<PatchNetVladExtractor> extractor_;
   std::vector<float> globals_;  // [references, num_pcs]
@@ -75,8 +77,10 @@ std::unique_ptr<LocalScores> patchnetvlad_scores(const NetVladReferences& refere
 struct Map::Impl {
   std::shared_ptr<const LoadedMap> loaded;
   bool simulated = false;
+  // Several maps joined (join_maps): the maps whose frames `loaded` holds one after the other.
+  std::vector<Map> parts;
 
-  // The stored local features, read from the file on first use and then shared.
+  // The stored local features (of every part), read from the file on first use and then shared.
   std::shared_ptr<const std::vector<LocalFeatures>> reference_features() const;
 
  private:
@@ -86,7 +90,17 @@ struct Map::Impl {
 
 struct MapAccess {
   static const Map::Impl& impl(const Map& map) { return *map.impl_; }
+  static Map make(std::shared_ptr<const Map::Impl> impl) { return Map(std::move(impl)); }
 };
+
+// Several maps of one build as the one a Localizer ranks (map_set.cpp): the frames of maps[0],
+// then maps[1]'s, and so on; maps[0]'s settings and labels, every map's room labels and stored
+// answers. Maps of other builds (map_shards.hpp's build_fields, and their NetVLAD descriptors) are
+// refused, naming the difference; so are two maps of one file name (results name maps by it).
+// One map is returned as it is.
+Map join_maps(std::span<const Map> maps);
+// The name results give a map's references: its file name.
+std::string map_name(const Map& map);
 
 // What localizing frames gathers about them: each one's description and unit room embedding, and
 // for local and joint matching its candidates with S_sem and S_pat.
@@ -102,9 +116,16 @@ struct Evidence {
 };
 
 struct Localizer::Impl {
-  explicit Impl(const Map& map) : map(map) {}
+  explicit Impl(std::span<const Map> maps) : maps(maps.begin(), maps.end()), map(join_maps(maps)) {}
 
-  Map map;
+  std::vector<Map> maps;  // as given
+  Map map;                // the maps joined: what is ranked
+  std::vector<int> first_reference;  // maps[i]'s references are first_reference[i]..first_reference[i + 1] - 1
+  std::vector<std::string> map_names;  // with several maps, each one's map_name
+  std::vector<TransitionGraph::Link> links;  // the maps' connections (LocalizerOptions::map_connections)
+  std::size_t map_of(int reference) const;   // the index into maps of a reference's map
+  // The connections file's pairs as links between references; errors name the file and line.
+  std::vector<TransitionGraph::Link> connections(const std::filesystem::path& file) const;
   LocalizerOptions options;
   MatchMode method;
   LocalSource source = LocalSource::Orb;  // of local and joint

@@ -11,7 +11,9 @@
 #include "io/log.hpp"
 #include "io/text.hpp"
 #include "map/map_labels.hpp"
+#include "io/csv.hpp"
 #include "io/names.hpp"
+#include "filter/map_connections.hpp"
 
 namespace fmloc {
 
@@ -127,6 +129,7 @@ std::vector<ResultRow> result_rows(std::string_view query, const Localization& l
     row.s_obj = m.object_score;
     row.s_room = m.room_score;
     row.pose = m.pose;
+    row.map = m.map;
     rows.push_back(row);
   }
   return rows;
@@ -174,7 +177,11 @@ Evidence Localizer::Impl::gather_for_mode(std::span<const ImageInput> frames, in
 
 const NetVladReferences& Localizer::Impl::netvlad() const {
   const std::lock_guard lock(mutex_);
-  if (!netvlad_) netvlad_ = std::make_unique<NetVladReferences>(map.file(), options.netvlad, options.engine);
+  if (!netvlad_) {
+    std::vector<std::filesystem::path> files;
+    for (const Map& m : maps) files.push_back(m.file());
+    netvlad_ = std::make_unique<NetVladReferences>(files, options.netvlad, options.engine);
+  }
   return *netvlad_;
 }
 
@@ -235,7 +242,8 @@ Localization Localizer::Impl::localization(const FrameDescription& description, 
   out.landmarks_left_none = objects.emptied;
   for (const RankedReference& m : ranking) {
     const MapFrame& reference = queries->map().frames[m.reference].frame;
-    out.matches.push_back({reference.name, reference.pose, m.score, m.semantic.object, m.semantic.room});
+    out.matches.push_back({reference.name, reference.pose, m.score, m.semantic.object, m.semantic.room,
+                           map_names.empty() ? "" : map_names[map_of(m.reference)]});
   }
   return out;
 }
@@ -259,8 +267,15 @@ std::vector<ReferencePlace> Localizer::Impl::places() const {
 std::shared_ptr<const TransitionGraph> Localizer::Impl::transitions(double motion_m) const {
   const std::lock_guard lock(mutex_);
   std::shared_ptr<const TransitionGraph>& graph = transitions_[motion_m];
-  if (!graph) graph = std::make_shared<const TransitionGraph>(TransitionGraph::of_places(places(), motion_m));
-  return graph;
+  if (graph) return graph;
+  if (maps.size() == 1) return graph = std::make_shared<const TransitionGraph>(TransitionGraph::of_places(places(), motion_m));
+  // Each map's own, joined where the connections say.
+  const std::vector<ReferencePlace> all = places();
+  std::vector<TransitionGraph> parts;
+  for (std::size_t m = 0; m < maps.size(); ++m)
+    parts.push_back(TransitionGraph::of_places(
+        std::span(all).subspan(first_reference[m], first_reference[m + 1] - first_reference[m]), motion_m));
+  return graph = std::make_shared<const TransitionGraph>(TransitionGraph::joined(parts, links));
 }
 
 double Localizer::Impl::motion_estimate() const {
@@ -288,8 +303,45 @@ Ranking Localizer::Impl::posterior_ranking(const FrameDescription& description, 
   return out;
 }
 
-Localizer::Localizer(const Map& map, const LocalizerOptions& options) : impl_(std::make_unique<Impl>(map)) {
+std::size_t Localizer::Impl::map_of(int reference) const {
+  return std::ranges::upper_bound(first_reference, reference) - first_reference.begin() - 1;
+}
+
+std::vector<TransitionGraph::Link> Localizer::Impl::connections(const std::filesystem::path& file) const {
+  if (file.empty()) return {};
+  if (maps.size() < 2)
+    throw Error(fmt::format("LocalizerOptions::map_connections: {} joins maps, but one map is given", file.string()));
+  std::map<std::string, std::size_t> map_of_name;
+  for (std::size_t m = 0; m < maps.size(); ++m) map_of_name[map_names[m]] = m;
+  std::vector<std::map<std::string, int>> reference_of_name(maps.size());
+  const std::vector<StoredFrame>& frames = queries->map().frames;
+  for (int r = 0; r < static_cast<int>(frames.size()); ++r) reference_of_name[map_of(r)][frames[r].frame.name] = r;
+  const auto reference = [&](const std::string& map, const std::string& frame, int line) {
+    const Location where{file, line};
+    const auto m = map_of_name.find(map);
+    if (m == map_of_name.end())
+      where.fail(fmt::format("no map is named {} (the maps are {})", as_quoted(map),
+                             printable(fmt::format("{}", fmt::join(map_names, ", ")))));
+    const auto r = reference_of_name[m->second].find(frame);
+    if (r == reference_of_name[m->second].end())
+      where.fail(fmt::format("{} has no reference frame {}", as_quoted(map), as_quoted(frame)));
+    return r->second;
+  };
+  std::vector<TransitionGraph::Link> out;
+  for (const MapConnection& c : read_map_connections(file))
+    out.push_back({reference(c.map_a, c.frame_a, c.line), reference(c.map_b, c.frame_b, c.line)});
+  return out;
+}
+
+Localizer::Localizer(const Map& map, const LocalizerOptions& options) : Localizer(std::span(&map, 1), options) {}
+
+Localizer::Localizer(std::span<const Map> maps, const LocalizerOptions& options) : impl_(std::make_unique<Impl>(maps)) {
   Impl& l = *impl_;
+  const Map& map = l.map;
+  l.first_reference.push_back(0);
+  for (const Map& m : maps) l.first_reference.push_back(l.first_reference.back() + static_cast<int>(m.size()));
+  if (maps.size() > 1)
+    for (const Map& m : maps) l.map_names.push_back(map_name(m));
   const std::shared_ptr<const LoadedMap>& loaded = MapAccess::impl(map).loaded;
   const MatchOptions match = match_options(*loaded, options);
   l.options = options;
@@ -306,13 +358,15 @@ Localizer::Localizer(const Map& map, const LocalizerOptions& options) : impl_(st
   if (needs_local_scores(l.method) && l.source != LocalSource::PatchNetVlad) l.local_scores();
   if (needs_local_scores(l.method) && l.source == LocalSource::PatchNetVlad) l.netvlad();
   if (needs_netvlad(l.method)) l.netvlad();  // as a map without descriptors or a moved checkpoint
+  l.links = l.connections(options.map_connections);
 }
 
 Localizer::~Localizer() = default;
 Localizer::Localizer(Localizer&&) noexcept = default;
 Localizer& Localizer::operator=(Localizer&&) noexcept = default;
 
-const Map& Localizer::map() const { return impl_->map; }
+const Map& Localizer::map() const { return impl_->maps.front(); }
+std::span<const Map> Localizer::maps() const { return impl_->maps; }
 const LocalizerOptions& Localizer::options() const { return impl_->options; }
 
 double Localizer::filter_motion(std::optional<double> filter_motion_m) const {

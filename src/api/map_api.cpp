@@ -229,8 +229,14 @@ void export_map(const std::filesystem::path& map_file, const std::filesystem::pa
 
 std::shared_ptr<const std::vector<LocalFeatures>> Map::Impl::reference_features() const {
   const std::lock_guard lock(mutex_);
-  if (!features_) features_ = load_reference_features(*loaded);
-  return features_;
+  if (features_) return features_;
+  if (parts.empty()) return features_ = load_reference_features(*loaded);
+  auto joined = std::make_shared<std::vector<LocalFeatures>>();
+  for (const Map& part : parts) {
+    const std::shared_ptr<const std::vector<LocalFeatures>> features = MapAccess::impl(part).reference_features();
+    joined->insert(joined->end(), features->begin(), features->end());
+  }
+  return features_ = std::move(joined);
 }
 
 Map::Map(std::shared_ptr<const Impl> impl) : impl_(std::move(impl)) {}

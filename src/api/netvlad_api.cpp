@@ -88,28 +88,35 @@ NetVladDescriptors netvlad_descriptors_of(const PatchNetVladExtractor& extractor
   return d;
 }
 
-NetVladReferences::NetVladReferences(const std::filesystem::path& map_file, const std::optional<std::string>& checkpoint,
-                                     const ClipOptions& engine)
-    : store_(MapStore::open(map_file, MapStore::Mode::ReadOnly)), threads_(engine.threads) {
-  const std::optional<NetVladModel> model = store_.netvlad_model();
-  if (!model)
-    throw Error(fmt::format("{}: the map has no NetVLAD descriptors (build it with fmloc map build --netvlad CHECKPOINT)",
-                            map_file.string()));
-  const std::string file = checkpoint.value_or(model->checkpoint);
-  if (checkpoint_identity(file) != model->identity)
-    throw Error(fmt::format("{}: the map's NetVLAD descriptors come from another checkpoint ({}); {} is {}",
-                            file, model->identity, checkpoint ? "it" : "the file the map names", checkpoint_identity(file)));
-  config_ = config_of(*model, map_file);
-  extractor_ = std::make_unique<PatchNetVladExtractor>(
-      file, config_, PatchNetVladExtractOptions{.threads = engine.threads, .max_image_pixels = engine.max_image_pixels});
-  const std::vector<std::optional<std::vector<float>>> globals = store_.netvlad_descriptors();
-  references_ = static_cast<int>(globals.size());
-  for (std::size_t f = 0; f < globals.size(); ++f) {
-    if (!globals[f] || globals[f]->size() != static_cast<std::size_t>(config_.num_pcs))
-      throw Error(fmt::format("{}: frame {} has {} NetVLAD descriptor (run fmloc map build --netvlad again)",
-                              map_file.string(), f, globals[f] ? "a malformed" : "no"));
-    globals_.insert(globals_.end(), globals[f]->begin(), globals[f]->end());
+NetVladReferences::NetVladReferences(std::span<const std::filesystem::path> map_files,
+                                     const std::optional<std::string>& checkpoint, const ClipOptions& engine)
+    : threads_(engine.threads) {
+  first_.push_back(0);
+  for (const std::filesystem::path& map_file : map_files) {
+    const MapStore& store = stores_.emplace_back(MapStore::open(map_file, MapStore::Mode::ReadOnly));
+    const std::optional<NetVladModel> model = store.netvlad_model();
+    if (!model)
+      throw Error(fmt::format("{}: the map has no NetVLAD descriptors (build it with fmloc map build --netvlad CHECKPOINT)",
+                              map_file.string()));
+    if (!extractor_) {  // the first map's model; the others have the same (join_maps)
+      const std::string file = checkpoint.value_or(model->checkpoint);
+      if (checkpoint_identity(file) != model->identity)
+        throw Error(fmt::format("{}: the map's NetVLAD descriptors come from another checkpoint ({}); {} is {}", file,
+                                model->identity, checkpoint ? "it" : "the file the map names", checkpoint_identity(file)));
+      config_ = config_of(*model, map_file);
+      extractor_ = std::make_unique<PatchNetVladExtractor>(
+          file, config_, PatchNetVladExtractOptions{.threads = engine.threads, .max_image_pixels = engine.max_image_pixels});
+    }
+    const std::vector<std::optional<std::vector<float>>> globals = store.netvlad_descriptors();
+    for (std::size_t f = 0; f < globals.size(); ++f) {
+      if (!globals[f] || globals[f]->size() != static_cast<std::size_t>(config_.num_pcs))
+        throw Error(fmt::format("{}: frame {} has {} NetVLAD descriptor (run fmloc map build --netvlad again)",
+                                map_file.string(), f, globals[f] ? "a malformed" : "no"));
+      globals_.insert(globals_.end(), globals[f]->begin(), globals[f]->end());
+    }
+    first_.push_back(first_.back() + static_cast<int>(globals.size()));
   }
+  references_ = first_.back();
 }
 
 PatchNetVladFeatures NetVladReferences::extract(const ImageInput& frame) const { return extractor_->extract(frame); }
@@ -124,8 +131,9 @@ std::vector<PatchNetVladScore> NetVladReferences::scores(const PatchNetVladFeatu
   std::vector<PatchFeatures> features;
   stored.reserve(references.size());
   for (const int r : references) {
-    std::optional<NetVladDescriptors> d = store_.patch_descriptors(r, dim);
-    if (!d) throw Error(fmt::format("{}: frame {} has no patch descriptors", store_.file().string(), r));
+    const std::size_t map = std::ranges::upper_bound(first_, r) - first_.begin() - 1;
+    std::optional<NetVladDescriptors> d = stores_.at(map).patch_descriptors(r - first_[map], dim);
+    if (!d) throw Error(fmt::format("{}: frame {} has no patch descriptors", stores_[map].file().string(), r - first_[map]));
     const std::vector<PatchFeatures> f = features_of(stored.emplace_back(std::move(*d)), dim);
     features.insert(features.end(), f.begin(), f.end());
   }

@@ -580,6 +580,10 @@ const OptionTable<LocalizerOptions>& option_table() {
                    .default_help = "$XDG_CACHE_HOME/fmloc/answers.sqlite, else ~/.cache/fmloc/answers.sqlite"}),
               row("allow_precision_mismatch", &LocalizerOptions::allow_precision_mismatch,
                   {.help = "encode at another --precision than the map was built at"}),
+              row("map_connections", &LocalizerOptions::map_connections,
+                  {.value = "FILE",
+                   .help = "several maps: where two join, a CSV of map_a,frame_a,map_b,frame_b (maps by\n"
+                           "file name); the filter moves between maps only at these pairs of frames"}),
           },
           nested(&LocalizerOptions::engine, "engine.", "", ""),
       })};

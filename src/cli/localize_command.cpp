@@ -12,21 +12,21 @@ namespace {
 
 Flags flags() {
   Flags flags;
-  flags.own("map", "MAP", "the map (fmloc map build)")
+  flags.own("map", "MAP", "the map (fmloc map build); repeated, several maps of one build ranked together")
       .own("sequence", "DIR", "the query images (poses are not needed)")
       .own("out", "FILE", "the results file (written atomically)")
       .rows<SequenceOptions>({"skip_unmatched_tum_frames"})
       .help_of("skip-unposed",
                "drop the TUM images without a ground-truth pose within 20 ms; without it they\n"
                "are localized all the same (either way listed once on stderr)");
-  ranking_flags(flags).rows<TrajectoryOptions>();
+  ranking_flags(flags).rows<TrajectoryOptions>().rows<LocalizerOptions>({"map_connections"});
   return engine_flags(server_flags(flags), kMapsModelHelp, true);
 }
 
 }  // namespace
 
 std::string localize_help() {
-  return R"(usage: fmloc localize --map MAP --sequence DIR --out RESULTS.csv [options]
+  return R"(usage: fmloc localize --map MAP [--map MAP ...] --sequence DIR --out RESULTS.csv [options]
 
 Describes every image of the query sequence with the model, labels and prompts recorded in the
 map and writes, per query, its best references with their scores:
@@ -64,6 +64,12 @@ robot carried elsewhere). Rank 1 is then the most probable reference, score
 its posterior, --min-score applies to it. Frames go in time order (TUM by timestamp, poses.csv by
 row, image folders by name); rows are written in the sequence's order.
 
+--map repeated localizes against several maps built with the same model and settings (floors,
+wings of a building): their references are ranked together, as in one map holding them all, and
+each row gains a last column `map`, the matched reference's map by its file name. Maps of another
+build are refused, naming what differs. The filter moves between the references of one map only,
+unless --map-connections names pairs of frames where two maps join (docs/formats.md).
+
 options:
 )" + flags().help();
 }
@@ -78,7 +84,10 @@ int run_localize(const std::vector<std::string>& argv) {
   if (args.flag("online") && filtering.filter == SequenceFilter::HmmSmooth)
     throw Error("--online and --filter hmm-smooth: smoothing decides every frame over the whole sequence; "
                 "--filter hmm is the online filter");
-  const Map map = Map::open(args.required("map"));
+  args.required("map");
+  std::vector<Map> maps;
+  for (const std::string& file : args.all("map")) maps.push_back(Map::open(file));
+  const Map& map = maps.front();
   const Sequence sequence = read_queries(args, map, args.required("sequence"), false);
   // Filtered, the frames go in time order; the rows keep the sequence's.
   std::vector<std::size_t> order(sequence.frames.size());
@@ -86,10 +95,13 @@ int run_localize(const std::vector<std::string>& argv) {
   if (filtered) order = filter_order(sequence);
   std::vector<Frame> frames;
   for (const std::size_t q : order) frames.push_back(sequence.frames[q]);
-  const Localizer localizer(map, localizer_options(args, "localize", &sequence));
+  LocalizerOptions localizing = localizer_options(args, "localize", &sequence);
+  apply(args, localizing, {"map_connections"});
+  const Localizer localizer(maps, localizing);
+  std::vector<Frame> references;
+  for (const Map& m : maps) std::ranges::move(m.frames(), std::back_inserter(references));
   Trajectory trajectory(localizer, filtering);
   if (filtered) {
-    const std::vector<Frame> references = map.frames();
     const bool posed = std::ranges::all_of(references, [](const Frame& f) { return f.pose.has_value(); });
     std::fprintf(stderr, "localize: filter motion %s %s per frame (%s)\n",
                  fmt::format("{:.3g}", trajectory.filter_motion()).c_str(), posed ? "m" : "references",
@@ -116,8 +128,9 @@ int run_localize(const std::vector<std::string>& argv) {
   if (!used.landmarks.empty())
     landmarks = fmt::format(", {} landmarks ({}) left {} queries without an object ({})", used.landmarks.size(),
                             landmark_rule_name(used.landmark_rule), emptied, landmark_empty_name(used.landmark_empty));
-  std::fprintf(stderr, "localize: %zu queries against %zu references (%s), %d unknown%s; wrote %s\n", results.size(),
-               map.size(), method.c_str(), unknown, landmarks.c_str(), out_file.c_str());
+  const std::string of_maps = maps.size() > 1 ? fmt::format(" of {} maps", maps.size()) : "";
+  std::fprintf(stderr, "localize: %zu queries against %zu references%s (%s), %d unknown%s; wrote %s\n", results.size(),
+               references.size(), of_maps.c_str(), method.c_str(), unknown, landmarks.c_str(), out_file.c_str());
   return 0;
 }
 

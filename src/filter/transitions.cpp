@@ -220,4 +220,41 @@ TransitionGraph TransitionGraph::of_weights(int states, std::span<const Weight> 
   return TransitionGraph(std::move(rows), {});
 }
 
+TransitionGraph TransitionGraph::joined(std::span<const TransitionGraph> parts, std::span<const Link> links) {
+  std::vector<std::vector<Transition>> rows;
+  std::vector<std::pair<std::string, std::string>> room_links;
+  for (const TransitionGraph& part : parts) {
+    const int offset = static_cast<int>(rows.size());
+    for (int i = 0; i < part.size(); ++i) {
+      std::vector<Transition>& row = rows.emplace_back();
+      for (const Transition& t : part.from(i)) row.push_back({offset + t.state, t.probability});
+    }
+    room_links.insert(room_links.end(), part.room_links().begin(), part.room_links().end());
+  }
+  const int n = static_cast<int>(rows.size());
+  if (n == 0) throw Error("no states to move between");
+  // A link weighs what the stronger of its two ends gives its likeliest other state: as if the two
+  // were neighbours.
+  const auto strongest = [&](int i) {
+    double best = 0;
+    for (const Transition& t : rows[i])
+      if (t.state != i) best = std::max(best, t.probability);
+    return best > 0 ? best : rows[i].front().probability;  // a state alone: its own
+  };
+  std::vector<std::pair<int, Transition>> added;
+  for (const Link& link : links) {
+    if (link.a < 0 || link.b < 0 || link.a >= n || link.b >= n)
+      throw Error(fmt::format("transition link ({}, {}) out of range", link.a, link.b));
+    if (link.a == link.b) continue;
+    const double weight = std::max(strongest(link.a), strongest(link.b));
+    added.push_back({link.a, {link.b, weight}});
+    added.push_back({link.b, {link.a, weight}});
+  }
+  for (auto& [from, t] : added) rows[from].push_back(t);
+  tidy(rows);
+  std::ranges::sort(room_links);
+  room_links.erase(std::unique(room_links.begin(), room_links.end()), room_links.end());
+  return TransitionGraph(std::move(rows), std::move(room_links));
+}
+
 }  // namespace fmloc

@@ -61,6 +61,15 @@ class TransitionGraph {
   };
   static TransitionGraph of_weights(int states, std::span<const Weight> weights);
 
+  // Several maps' graphs as one over their states one after the other (parts[0]'s first): no
+  // transition joins two parts but the links', each a transition between two states as strong as
+  // the stronger end's likeliest move (as if the two were neighbours), balanced again. Throws
+  // fmloc::Error for no states or a link out of range.
+  struct Link {
+    int a, b;
+  };
+  static TransitionGraph joined(std::span<const TransitionGraph> parts, std::span<const Link> links);
+
   int size() const { return static_cast<int>(row_begin_.size()) - 1; }
   // T(i, ·): the states i moves to, in increasing order, with their probabilities. T is symmetric,
   // so these are also the states that move to i.

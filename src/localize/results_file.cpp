@@ -17,6 +17,12 @@ namespace {
 
 constexpr std::string_view kHeader = "query,rank,reference,score,s_obj,s_room,room,objects,tx,ty,tz,qx,qy,qz,qw";
 constexpr std::size_t kFields = 15;
+// Localizing against several maps adds a last column: the reference's map.
+constexpr std::string_view kMapColumn = ",map";
+
+bool is_header_line(std::string_view line) {
+  return line == kHeader || (line.starts_with(kHeader) && line.substr(kHeader.size()) == kMapColumn);
+}
 
 int parse_rank(const std::string& text, const Location& where) {
   int rank = 0;
@@ -78,7 +84,7 @@ std::vector<ResultRow> read_predictions(std::span<const Record> records, const s
 }  // namespace
 
 bool is_results_header(std::span<const std::string> fields) {
-  return fmt::format("{}", fmt::join(fields, ",")) == kHeader;
+  return is_header_line(fmt::format("{}", fmt::join(fields, ",")));
 }
 
 std::string objects_field(std::span<const ObjectScore> objects, std::span<const std::string> labels) {
@@ -88,23 +94,25 @@ std::string objects_field(std::span<const ObjectScore> objects, std::span<const 
 }
 
 void write_results_csv(const std::filesystem::path& file, std::span<const ResultRow> rows) {
-  std::string out = std::string(kHeader) + '\n';
+  const bool maps = std::ranges::any_of(rows, [](const ResultRow& row) { return !row.map.empty(); });
+  std::string out = std::string(kHeader) + (maps ? std::string(kMapColumn) : "") + '\n';
   for (const ResultRow& row : rows) {
     out += fmt::format("{},{},{},", csv_field(row.query), row.rank, csv_field(row.reference.value_or(std::string(kUnknownReference))));
     out += row.reference ? fmt::format("{},{},{},", row.score, row.s_obj, row.s_room) : ",,,";
     out += fmt::format("{},{},", csv_field(row.room), csv_field(row.objects));
     if (row.pose)
-      out += fmt::format("{},{},{},{},{},{},{}\n", row.pose->t[0], row.pose->t[1], row.pose->t[2], row.pose->q[0],
+      out += fmt::format("{},{},{},{},{},{},{}", row.pose->t[0], row.pose->t[1], row.pose->t[2], row.pose->q[0],
                          row.pose->q[1], row.pose->q[2], row.pose->q[3]);
     else
-      out += ",,,,,,\n";
+      out += ",,,,,,";
+    out += (maps ? ',' + csv_field(row.map) : "") + '\n';
   }
   write_file_atomic(file, out);
 }
 
 bool is_results_csv(const std::filesystem::path& file) {
   const std::string text = read_file(file);
-  return text.substr(0, text.find_first_of("\r\n")) == kHeader;
+  return is_header_line(text.substr(0, text.find_first_of("\r\n")));
 }
 
 std::vector<ResultRow> read_results_csv(const std::filesystem::path& file) {
@@ -119,7 +127,8 @@ std::vector<ResultRow> read_results_csv(const std::filesystem::path& file) {
     const Record& record = records[r];
     const Location where{file, record.line};
     const std::vector<std::string>& f = record.fields;
-    if (f.size() != kFields) where.fail(fmt::format("{} fields, expected {}", f.size(), kFields));
+    const std::size_t fields = kFields + (records.front().fields.size() > kFields);
+    if (f.size() != fields) where.fail(fmt::format("{} fields, expected {}", f.size(), fields));
     ResultRow row;
     row.query = f[0];
     row.rank = parse_rank(f[1], where);
@@ -137,6 +146,7 @@ std::vector<ResultRow> read_results_csv(const std::filesystem::path& file) {
     }
     row.room = f[6];
     row.objects = f[7];
+    if (fields > kFields) row.map = f[kFields];
     rows.push_back(std::move(row));
   }
   return rows;

@@ -68,7 +68,7 @@ struct Part {
   std::optional<NetVladModel> netvlad;  // the model of its NetVLAD descriptors (map build --netvlad)
 };
 
-std::string labels_digest(const std::vector<MapLabel>& labels) {
+std::string labels_digest(std::span<const MapLabel> labels) {
   std::string all;
   for (const MapLabel& label : labels) {
     all += label.text;
@@ -78,9 +78,9 @@ std::string labels_digest(const std::vector<MapLabel>& labels) {
   return fmt::format("{} labels, sha256 {}", labels.size(), sha256_hex(all).substr(0, 16));
 }
 
-// What every part of one build shares, by name, as text.
-std::vector<std::pair<const char*, std::string>> shared_fields(const Part& p) {
-  const MapSettings& s = p.settings;
+}  // namespace
+
+BuildFields build_fields(const MapSettings& s, std::span<const MapLabel> labels) {
   std::string vocabulary;
   for (const std::string& room : s.room_vocabulary) vocabulary += room + '\0';
   return {
@@ -97,31 +97,42 @@ std::vector<std::pair<const char*, std::string>> shared_fields(const Part& p) {
       {"top_k", fmt::format("{}", s.top_k)},
       {"room candidates", fmt::format("{}", s.room_candidates)},
       {"theta", fmt::format("{}", s.theta)},
-      {"object labels", labels_digest(p.labels)},
-      {"shard count", fmt::format("{}", p.shard.count)},
-      {"frame list", fmt::format("{} frames, sha256 {}", p.shard.sequence_frames, p.shard.frame_list_sha256)},
-      {"sequence options", p.shard.sequence_options.empty() ? "the defaults" : p.shard.sequence_options},
+      {"object labels", labels_digest(labels)},
   };
+}
+
+std::pair<const char*, std::string> netvlad_field(const std::optional<NetVladModel>& netvlad) {
+  return {"NetVLAD descriptors", netvlad ? netvlad->descriptor_identity() : std::string("none")};
+}
+
+void check_same_build(std::string_view what, const fs::path& first, const BuildFields& expected, const fs::path& other,
+                      const BuildFields& fields) {
+  for (std::size_t i = 0; i < fields.size(); ++i)
+    if (fields[i].second != expected[i].second)
+      throw Error(fmt::format("{}: {} differs: {} has {}, {} has {}", what, fields[i].first, printable(first.string()),
+                              printable(expected[i].second), printable(other.string()), printable(fields[i].second)));
+}
+
+namespace {
+
+constexpr std::string_view kNotOneBuild = "map merge: the parts are not of one build";
+
+// What every part of one build shares, by name, as text.
+BuildFields shared_fields(const Part& p) {
+  BuildFields fields = build_fields(p.settings, p.labels);
+  fields.insert(fields.end(),
+                {{"shard count", fmt::format("{}", p.shard.count)},
+                 {"frame list", fmt::format("{} frames, sha256 {}", p.shard.sequence_frames, p.shard.frame_list_sha256)},
+                 {"sequence options", p.shard.sequence_options.empty() ? "the defaults" : p.shard.sequence_options}});
+  return fields;
 }
 
 // What a part's frames show of its build. A part without frames (a shard the hash gave none) shows
 // nothing, so it agrees with any.
-std::vector<std::pair<const char*, std::string>> frame_fields(const Part& p) {
+BuildFields frame_fields(const Part& p) {
   if (p.frames.empty()) return {};
-  return {
-      {"local features", p.local_features ? local_feature_identity({}) : std::string("none")},
-      {"NetVLAD descriptors", p.netvlad ? p.netvlad->descriptor_identity() : std::string("none")},
-  };
-}
-
-// Throws naming the first field of `fields` that differs from `expected`'s (of the same names).
-void check_same_build(const Part& first, const std::vector<std::pair<const char*, std::string>>& expected,
-                      const Part& p, const std::vector<std::pair<const char*, std::string>>& fields) {
-  for (std::size_t i = 0; i < fields.size(); ++i)
-    if (fields[i].second != expected[i].second)
-      throw Error(fmt::format("map merge: the parts are not of one build: {} differs: {} has {}, {} has {}",
-                              fields[i].first, printable(first.file.string()), printable(expected[i].second),
-                              printable(p.file.string()), printable(fields[i].second)));
+  return {{"local features", p.local_features ? local_feature_identity({}) : std::string("none")},
+          netvlad_field(p.netvlad)};
 }
 
 Part open_part(const fs::path& file) {
@@ -271,8 +282,9 @@ MergedParts merge_map_parts(std::span<const fs::path> files, const fs::path& out
   const auto with_frames = std::ranges::find_if(parts, [](const Part& p) { return !p.frames.empty(); });
   std::map<int, const Part*> by_index;
   for (const Part& p : parts) {
-    check_same_build(first, first_fields, p, shared_fields(p));
-    if (with_frames != parts.end()) check_same_build(*with_frames, frame_fields(*with_frames), p, frame_fields(p));
+    check_same_build(kNotOneBuild, first.file, first_fields, p.file, shared_fields(p));
+    if (with_frames != parts.end())
+      check_same_build(kNotOneBuild, with_frames->file, frame_fields(*with_frames), p.file, frame_fields(p));
     const auto [at, added] = by_index.emplace(p.shard.index, &p);
     if (!added)
       throw Error(fmt::format("map merge: {} and {} are both shard {}/{}", at->second->file.string(), p.file.string(),

@@ -9,6 +9,7 @@
 #include <span>
 #include <string>
 #include <string_view>
+#include <utility>
 #include <vector>
 
 #include "fmloc/sequence.hpp"
@@ -41,6 +42,17 @@ MapShard take_shard(Sequence& sequence, ShardChoice choice, std::string sequence
 
 // "the whole sequence", or "shard K/N of ..." for messages.
 std::string shard_text(const std::optional<MapShard>& shard);
+
+// What maps of one build agree on, by name, as text: the model identity, precision, prompts, room
+// proposer and vocabulary, room embeddings, top_k, theta and the object labels.
+using BuildFields = std::vector<std::pair<const char*, std::string>>;
+BuildFields build_fields(const MapSettings& settings, std::span<const MapLabel> labels);
+// Which NetVLAD descriptors a map's frames store (map build --netvlad), "none" for none.
+std::pair<const char*, std::string> netvlad_field(const std::optional<NetVladModel>& netvlad);
+// Throws "<what>: <field> differs: <first> has ..., <other> has ..." for the first field of
+// `fields` that differs from `expected`'s (of the same names).
+void check_same_build(std::string_view what, const std::filesystem::path& first, const BuildFields& expected,
+                      const std::filesystem::path& other, const BuildFields& fields);
 
 struct MergedParts {
   int parts = 0, shards = 0, frames = 0;
