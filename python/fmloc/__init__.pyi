@@ -158,6 +158,7 @@ class Match:
     score: float
     s_obj: float
     s_room: float
+    map: str
 
 class Localization:
     room: str
@@ -167,7 +168,7 @@ class Localization:
     known: bool
 
 class Localizer(_Search):
-    def __init__(self, map: Union[Map, PathLike], *,
+    def __init__(self, map: Union[Map, PathLike, List[Union[Map, PathLike]]], *,
                  # <options Localizer>
                  top_n: int = 5, min_score: Optional[float] = None, top_k: Optional[int] = None,
                  theta: Optional[float] = None, landmarks: List[str] = [],
@@ -179,7 +180,7 @@ class Localizer(_Search):
                  local_scores_are_distances: bool = False, local_scores_order: Literal["higher", "lower"] = "higher",
                  local_scores_pairs: PathLike = "", model: Optional[PathLike] = None, netvlad: Optional[str] = None,
                  llm_url: Optional[str] = None, embedding_url: Optional[str] = None, server_deadline_s: float = 300.0,
-                 answer_cache: PathLike = "", allow_precision_mismatch: bool = False,
+                 answer_cache: PathLike = "", allow_precision_mismatch: bool = False, map_connections: PathLike = "",
                  layout: Literal["auto", "hf", "open_clip"] = "auto", threads: int = 0, batch_size: int = 16,
                  max_image_pixels: int = 89478485, precision: Literal["fp32", "bf16"] = "fp32",
                  # </options>
@@ -192,6 +193,8 @@ class Localizer(_Search):
                names: Optional[List[str]] = None) -> npt.NDArray[np.float32]: ...
     @property
     def map(self) -> Map: ...
+    @property
+    def maps(self) -> List[Map]: ...
 
 class Trajectory:
     def __init__(self, localizer: Localizer, *,

@@ -72,6 +72,8 @@ void register_results(py::module_& m) {
       .def_readonly("score", &ReferenceMatch::score, "what the mode ranks by")
       .def_readonly("s_obj", &ReferenceMatch::object_score, "S_obj of the pair")
       .def_readonly("s_room", &ReferenceMatch::room_score, "S_room of the pair (S_sem = s_obj + s_room)")
+      .def_readonly("map", &ReferenceMatch::map,
+                    "localizing against several maps: the reference's map, by its file name; else ''")
       .def("__repr__", [](const ReferenceMatch& r) { return fmt::format("Match('{}', score={:.4f})", r.reference, r.score); });
   py::class_<Localization>(m, "Localization", "Where one frame is: its room, objects and best references.")
       .def_readonly("room", &Localization::room, "the frame's room label")
@@ -97,19 +99,27 @@ void register_results(py::module_& m) {
 void register_localizer(py::module_& m) {
   const Keywords<LocalizerOptions> keywords("Localizer");
   keywords.record(m);
-  py::class_<PythonLocalizer>(m, "Localizer", keywords.doc(R"(Localizes frames against a map (LocalizerOptions). mode: 'semantic',
+  py::class_<PythonLocalizer>(m, "Localizer", keywords.doc(R"(Localizes frames against a map (LocalizerOptions), or a list of maps of one build ranked together
+(each match names its map). mode: 'semantic',
 'local', 'joint', 'clip-global', 'netvlad' or 'patchnetvlad' (a map built with netvlad=CHECKPOINT). local_scores: S_pat from another program, a CSV or .npy file or a float
 array (queries, references) in the order of local_score_queries (or of the frames localized). One
 Localizer may be used from several threads at once.)").c_str())
       .def(py::init([keywords](const py::handle& map, const py::object& local_scores,
                                const std::optional<std::vector<std::string>>& local_score_queries, py::object progress,
                                const py::kwargs& kwargs) {
-             const Map opened = map_of(map);
+             // A map, or a list of maps of one build ranked together.
+             std::vector<Map> opened;
+             if (py::isinstance<py::list>(map) || py::isinstance<py::tuple>(map))
+               for (const py::handle& one : map) opened.push_back(map_of(one));
+             else
+               opened.push_back(map_of(map));
+             std::size_t references = 0;
+             for (const Map& one : opened) references += one.size();
              LocalizerOptions o = keywords.from(kwargs);
-             set_local_scores(o.local_scores, local_scores, local_score_queries, opened.size());
+             set_local_scores(o.local_scores, local_scores, local_score_queries, references);
              auto l = std::make_unique<PythonLocalizer>(PythonLocalizer{PythonProgress(std::move(progress)), nullptr});
              o.on_progress = l->progress.callback();
-             l->localizer = without_gil([&] { return std::make_unique<Localizer>(opened, o); });
+             l->localizer = without_gil([&] { return std::make_unique<Localizer>(std::span<const Map>(opened), o); });
              return l;
            }),
            py::arg("map"), py::kw_only(), py::arg("local_scores") = py::none(),
@@ -144,7 +154,14 @@ Local and joint verify only each frame's candidates; the other references are Na
                            texts, kwargs);
            },
            py::arg("texts"), search_doc().c_str())
-      .def_property_readonly("map", [](const PythonLocalizer& l) { return l.localizer->map(); });
+      .def_property_readonly("map", [](const PythonLocalizer& l) { return l.localizer->map(); }, "the (first) map")
+      .def_property_readonly(
+          "maps",
+          [](const PythonLocalizer& l) {
+            const std::span<const Map> maps = l.localizer->maps();
+            return std::vector<Map>(maps.begin(), maps.end());
+          },
+          "the maps, as given");
 }
 
 void register_trajectory(py::module_& m) {

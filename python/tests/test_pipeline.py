@@ -25,6 +25,25 @@ def localized_file(localizer, sequence, path, mode):
     return localized
 
 
+@pytest.mark.parametrize("mode", ["semantic", "joint"])
+def test_several_maps_localize_as_the_command_does(synthetic_world, tmp_path, mode):
+    world = synthetic_world
+    labels = fmloc.read_label_file(world / "labels.txt")
+    rows = (world / "reference" / "poses.csv").read_text().splitlines(keepends=True)
+    half = (len(rows) - 1) // 2
+    for name, part in (("a", rows[1:half + 1]), ("b", rows[half + 1:])):
+        (tmp_path / name).mkdir()
+        (tmp_path / name / "poses.csv").write_text(rows[0] + "".join(part))
+        fmloc.build_map(tmp_path / name, tmp_path / f"{name}.fmloc", model="synthetic:office-floor", labels=labels)
+    localizer = fmloc.Localizer([tmp_path / "a.fmloc", fmloc.Map(tmp_path / "b.fmloc")], mode=mode)
+    assert [m.file for m in localizer.maps] == [str(tmp_path / "a.fmloc"), str(tmp_path / "b.fmloc")]
+    localized = localized_file(localizer, world / "query", tmp_path / "python-results.csv", mode)
+    assert {m.map for l in localized for m in l.matches} == {"a.fmloc", "b.fmloc"}
+    run_cli("localize", "--map", tmp_path / "a.fmloc", "--map", tmp_path / "b.fmloc", "--sequence", world / "query",
+            "--mode", mode, "--out", tmp_path / "cli-results.csv")
+    assert (tmp_path / "python-results.csv").read_bytes() == (tmp_path / "cli-results.csv").read_bytes()
+
+
 @pytest.mark.parametrize("mode", fmloc.MODES)
 def test_the_synthetic_floor_localizes_as_the_command_does(synthetic_world, tmp_path, mode):
     world = synthetic_world
