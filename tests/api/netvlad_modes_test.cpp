@@ -274,5 +274,49 @@ TEST_F(NetVladModes, MapPartsMergeWithTheirDescriptorsIntoTheMapOfOneBuild) {
             std::string::npos);
 }
 
+// Two maps of the index images' halves rank as the map of all four, in the NetVLAD modes and the
+// joint rule with Patch-NetVLAD's S_pat; each match names its map.
+TEST_F(NetVladModes, SeveralMapsRankAsTheMapOfAllTheirFrames) {
+  build_map(dir_ / "ref", map(), options(true));
+  const std::vector<fs::path> index = image_list("index_images.txt");
+  for (int half = 0; half < 2; ++half) {
+    const fs::path folder = dir_ / ("half" + std::to_string(half));
+    fs::create_directories(folder);
+    std::string poses = "image,tx,ty,tz,qx,qy,qz,qw\n";
+    for (int i = 2 * half; i < 2 * half + 2; ++i) {
+      test::copy_file(index[i], folder / index[i].filename());
+      poses += index[i].filename().string() + "," + std::to_string(i) + ",0,0,0,0,0,1\n";
+    }
+    test::write_bytes(folder / "poses.csv", poses);
+    build_map(folder, dir_ / ("half" + std::to_string(half) + ".fmloc"), options(true));
+  }
+  const std::vector<Map> halves = {Map::open(dir_ / "half0.fmloc"), Map::open(dir_ / "half1.fmloc")};
+  const Map whole = Map::open(map());
+  const std::vector<fs::path> queries = image_list("query_images.txt");
+  std::vector<ImageInput> frames(queries.begin(), queries.end());
+  const LocalizerOptions modes[] = {{.top_n = 4, .mode = MatchMode::NetVlad},
+                                    {.top_n = 4, .mode = MatchMode::PatchNetVlad},
+                                    {.top_n = 4, .mode = MatchMode::Joint, .local_source = LocalSource::PatchNetVlad}};
+  for (const LocalizerOptions& o : modes) {
+    const Localizer several(halves, o), one(whole, o);
+    Trajectory a(several), b(one);
+    a.localize(frames);
+    b.localize(frames);
+    const std::vector<Localization> x = a.whole(), y = b.whole();
+    ASSERT_EQ(x.size(), y.size());
+    for (std::size_t q = 0; q < x.size(); ++q) {
+      ASSERT_EQ(x[q].matches.size(), y[q].matches.size());
+      ASSERT_FALSE(y[q].matches.empty());
+      for (std::size_t r = 0; r < y[q].matches.size(); ++r) {
+        const ReferenceMatch &m = x[q].matches[r], &n = y[q].matches[r];
+        EXPECT_EQ(m.reference, n.reference) << match_mode_name(o.mode) << " query " << q << " rank " << r;
+        EXPECT_EQ(m.score, n.score) << match_mode_name(o.mode) << " query " << q << " rank " << r;
+        const bool first_half = m.reference == index[0].filename() || m.reference == index[1].filename();
+        EXPECT_EQ(m.map, first_half ? "half0.fmloc" : "half1.fmloc");
+      }
+    }
+  }
+}
+
 }  // namespace
 }  // namespace fmloc

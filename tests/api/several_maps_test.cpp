@@ -104,7 +104,10 @@ TEST_F(SeveralMaps, RankAsOneMapHoldingTheirReferencesInEveryMode) {
     const Matrix a = several.scores(frames), b = single.scores(frames);
     ASSERT_EQ(a.data.size(), b.data.size());
     for (std::size_t i = 0; i < a.data.size(); ++i)
-      if (!std::isnan(b.data[i])) EXPECT_EQ(a.data[i], b.data[i]) << match_mode_name(mode) << " score " << i;
+      if (std::isnan(b.data[i]))
+        EXPECT_TRUE(std::isnan(a.data[i])) << match_mode_name(mode) << " score " << i;
+      else
+        EXPECT_EQ(a.data[i], b.data[i]) << match_mode_name(mode) << " score " << i;
   }
 }
 
