@@ -16,6 +16,7 @@
 #include <cmath>
 #include <cstdio>
 #include <cstring>
+#include <functional>
 #include <map>
 #include <mutex>
 #include <string_view>
@@ -187,23 +188,31 @@ void check_positions(const Database& db, const char* table) {
                                select.column_int(1), select.column_int(2)));
 }
 
-// Every page and index of the file as SQLite wrote them. Reads notice a damaged page only where
+// Every page and index of a table as SQLite wrote them. Reads notice a damaged page only where
 // they touch it, and never an index that disagrees with its table: a lookup would miss a row the
-// table has (an answer the cache holds but cannot find; found by fuzz/map_store_fuzz.cpp). The
-// check reads the whole file once (about 0.5 s for a 250 MB map). A map with patch descriptors is
-// checked table by table without them (they would make opening it read gigabytes); a damaged
-// patch descriptor fails when it is read.
-void check_integrity(const Database& db, std::int64_t version) {
-  std::vector<std::string> checks = {"PRAGMA integrity_check(1)"};
-  if (version >= 3) {
-    checks.clear();
+// table has (an answer the cache holds but cannot find; found by fuzz/map_store_fuzz.cpp).
+// table: a table's name, or "1" for the whole file.
+void check_table(const Database& db, std::string_view table) {
+  Statement check(db, fmt::format("PRAGMA integrity_check({})", table));
+  if (check.step() && check.column_text(0) != "ok")
+    throw db.error(fmt::format("the map is damaged ({}); rebuild it or use a copy", printable(check.column_text(0))));
+}
+
+// The tables a reader checks on open: the small ones. A writer checks every table but the patch
+// descriptors (gigabytes; a damaged one fails when it is read), reading the whole file once, so
+// that it never adds to a damaged map. A reader does not read the file an extra time: the frames
+// table is checked while frames() reads it (check_frame_index), the local features and NetVLAD
+// descriptors when they are read, and a damaged page fails the read that touches it.
+const char* const kCheckedOnOpen[] = {"settings", "labels", "room_labels", "answers"};
+
+void check_integrity(const Database& db, std::int64_t version, bool writable) {
+  if (!writable) {
+    for (const char* table : kCheckedOnOpen) check_table(db, table);
+  } else if (version < 3) {
+    check_table(db, "1");  // integrity_check(1): the whole file, up to its first problem
+  } else {
     for (const auto& [table, statement] : expected_tables(version))
-      if (table != "netvlad_patches") checks.push_back(fmt::format("PRAGMA integrity_check({})", table));
-  }
-  for (const std::string& sql : checks) {
-    Statement check(db, sql);
-    if (check.step() && check.column_text(0) != "ok")
-      throw db.error(fmt::format("the map is damaged ({}); rebuild it or use a copy", printable(check.column_text(0))));
+      if (table != "netvlad_patches") check_table(db, table);
   }
 }
 
@@ -230,7 +239,7 @@ void check_or_create_schema(Database& db, bool writable) {
     throw db.error(fmt::format("map format version {} is not valid", version));
   } else {
     check_schema_is_ours(db, version);
-    check_integrity(db, version);
+    check_integrity(db, version, writable);
     if (version == 1 && writable) {  // only a build migrates a map: a reader never writes
       db.exec(LOCAL_FEATURES_TABLE);
       db.exec("PRAGMA user_version = 2;");
@@ -546,15 +555,27 @@ MapStore& MapStore::operator=(MapStore&&) noexcept = default;
 
 namespace {
 
-// Refuses a map in WAL mode, or with a non-empty -wal file beside it, before SQLite opens it: a
-// reader of such a map creates MAP-wal and MAP-shm beside it (opening would write), and fails in
-// a folder it may not write. Also a FIFO or a device named as the map is refused here, not waited on.
-void refuse_wal(const std::filesystem::path& file) {
+// Refuses a truncated map, and a map in WAL mode or with a non-empty -wal file beside it, before
+// SQLite opens it: a reader of a WAL map creates MAP-wal and MAP-shm beside it (opening would
+// write), and fails in a folder it may not write. Also a FIFO or a device named as the map is refused here, not waited on.
+void refuse_truncated_or_wal(const std::filesystem::path& file) {
   std::uint64_t size = 0;
   const int fd = open_regular_file(file, size);
   unsigned char header[100] = {};
   const ssize_t n = ::pread(fd, header, sizeof header, 0);
   ::close(fd);
+  // Bytes 28..31: the pages of the file, valid when bytes 92..95 repeat the change counter (24..27);
+  // bytes 16 and 17 the page size (1 for 65536). A file cut short, by a copy that did not finish, say.
+  const auto u32 = [&](int at) {
+    return std::uint64_t{header[at]} << 24 | std::uint64_t{header[at + 1]} << 16 |
+           std::uint64_t{header[at + 2]} << 8 | header[at + 3];
+  };
+  const std::uint64_t page_size = std::uint64_t{header[16]} << 8 | header[17];
+  const std::uint64_t expected = (page_size == 1 ? 65536 : page_size) * u32(28);
+  if (n == static_cast<ssize_t>(sizeof header) && std::memcmp(header, "SQLite format 3", 16) == 0 &&
+      u32(92) == u32(24) && size < expected)
+    throw Error(fmt::format("{}: the map is truncated: it has {} bytes, its header says {}; rebuild it or use a copy",
+                            file.string(), size, expected));
   const std::string convert =
       fmt::format("convert it with: sqlite3 {} 'PRAGMA journal_mode=DELETE'", shell_word(file.string()));
   // Bytes 18 and 19 of an SQLite file: its write and read format versions, 2 for WAL.
@@ -576,7 +597,7 @@ MapStore MapStore::open(const std::filesystem::path& file, Mode mode) {
   if (mode == Mode::ReadWrite) return open(MapWriterLock(file));
   std::error_code ec;
   if (!std::filesystem::exists(file, ec)) throw Error(fmt::format("{}: no such map file", file.string()));
-  refuse_wal(file);
+  refuse_truncated_or_wal(file);
   // The store's own mutex already serializes calls; FULLMUTEX keeps the connection safe regardless.
   Database db(file, SQLITE_OPEN_FULLMUTEX | SQLITE_OPEN_READONLY);
   check_or_create_schema(db, false);
@@ -585,7 +606,7 @@ MapStore MapStore::open(const std::filesystem::path& file, Mode mode) {
 
 MapStore MapStore::open(MapWriterLock writer) {
   std::error_code ec;
-  if (std::filesystem::exists(writer.map(), ec)) refuse_wal(writer.map());
+  if (std::filesystem::exists(writer.map(), ec)) refuse_truncated_or_wal(writer.map());
   Database db(writer.map(), SQLITE_OPEN_FULLMUTEX | SQLITE_OPEN_READWRITE | SQLITE_OPEN_CREATE);
   db.exec("PRAGMA synchronous = FULL");  // a commit is on disk before it returns
   check_or_create_schema(db, true);
@@ -766,6 +787,62 @@ void MapStore::sync_frames(std::span<const MapFrame> frames) {
   impl_->remember(std::move(synced));
 }
 
+namespace {
+
+// Copies a blob of exactly `count` float32 values into `out`; false for a blob of another size.
+bool copy_floats(std::span<const std::byte> blob, std::size_t count, std::vector<float>& out) {
+  if (blob.size() != count * sizeof(float)) return false;
+  out.resize(count);
+  if (count > 0) std::memcpy(out.data(), blob.data(), blob.size());
+  return true;
+}
+
+// A JSON list of strings as put_descriptions writes them: without escapes or non-ASCII characters
+// it is parsed here (a million frames' candidates take seconds through the JSON parser), any
+// other by parse_json_list.
+std::vector<std::string> parse_room_candidates(const Database& db, const std::string& text,
+                                               const std::function<std::string()>& what) {
+  std::vector<std::string> out;
+  std::size_t at = 1;
+  bool plain = text.size() >= 2 && text.front() == '[' && text.back() == ']';
+  while (plain && at + 1 < text.size()) {
+    const std::size_t close = text[at] == '"' ? text.find('"', at + 1) : std::string::npos;
+    plain = close != std::string::npos && close + 1 < text.size() &&
+            (text[close + 1] == ',' ? close + 2 < text.size() - 1 : close + 2 == text.size()) &&
+            std::all_of(text.begin() + static_cast<std::ptrdiff_t>(at) + 1, text.begin() + static_cast<std::ptrdiff_t>(close),
+                        [](char c) { return c >= 0x20 && c < 0x7f && c != '\\'; });
+    if (plain) out.emplace_back(text, at + 1, close - at - 1);
+    at = close + 2;
+  }
+  return plain ? out : parse_json_list(db, what() + ": room candidates", text);
+}
+
+// The frames table's name index must hold exactly the table's names, each at its row: checked
+// here, where the table's names are in memory, by a scan of the index alone (a fraction of the
+// table), instead of PRAGMA integrity_check reading the table a second time.
+void check_frame_index(const Database& db, const std::vector<StoredFrame>& frames) {
+  Statement select(db, "SELECT position, name FROM frames INDEXED BY sqlite_autoindex_frames_1 ORDER BY name");
+  std::size_t entries = 0;
+  std::string previous, name;
+  while (select.step()) {
+    const std::int64_t position = select.column_int(0);
+    name = select.column_text(1);
+    if (position < 0 || position >= static_cast<std::int64_t>(frames.size()) ||
+        frames[static_cast<std::size_t>(position)].frame.name != name || (entries > 0 && name <= previous))
+      throw db.error(fmt::format("the map is damaged (index sqlite_autoindex_frames_1 disagrees with the frames table "
+                                 "at '{}'); rebuild it or use a copy",
+                                 printable(name)));
+    std::swap(previous, name);
+    ++entries;
+  }
+  if (entries != frames.size())
+    throw db.error(fmt::format("the map is damaged (index sqlite_autoindex_frames_1 holds {} of the {} frames); "
+                               "rebuild it or use a copy",
+                               entries, frames.size()));
+}
+
+}  // namespace
+
 std::vector<StoredFrame> MapStore::frames() const {
   auto lock = impl_->lock();
   const Database& db = impl_->db;
@@ -773,16 +850,18 @@ std::vector<StoredFrame> MapStore::frames() const {
   const std::optional<MapSettings> settings = read_settings(db);
   const std::int64_t labels = label_count(db);
   std::vector<StoredFrame> frames;
+  frames.reserve(static_cast<std::size_t>(frame_count(db)));
   Statement select(db,
                    "SELECT name, path, sha256, tx, ty, tz, qx, qy, qz, qw, true_room, "
                    "image_embedding, cosines, room, room_candidates FROM frames ORDER BY position");
   while (select.step()) {
-    StoredFrame stored;
+    StoredFrame& stored = frames.emplace_back();
     MapFrame& frame = stored.frame;
     frame.name = select.column_text(0);
     frame.path = select.column_text(1);
     frame.sha256 = select.column_text(2);
-    const std::string what = frame_what(frame.name);
+    // Messages are made only for an error: a million frames' would take seconds.
+    const auto what = [&] { return frame_what(frame.name); };
 
     int pose_nulls = 0;
     for (int c = 3; c < 10; ++c) pose_nulls += select.is_null(c);
@@ -791,32 +870,38 @@ std::vector<StoredFrame> MapStore::frames() const {
           Pose{{select.column_double(3), select.column_double(4), select.column_double(5)},
                {select.column_double(6), select.column_double(7), select.column_double(8), select.column_double(9)}};
     } else if (pose_nulls != 7) {
-      throw db.error(fmt::format("{}: the pose is incomplete", what));
+      throw db.error(fmt::format("{}: the pose is incomplete", what()));
     }
     if (!select.is_null(10)) frame.true_room = select.column_text(10);
 
     int description_nulls = 0;
     for (int c = 11; c < 15; ++c) description_nulls += select.is_null(c);
     if (description_nulls == 0) {
-      if (!settings) throw db.error(fmt::format("{} has a description, but the map has no settings", what));
-      FrameDescription description;
-      description.image_embedding = floats_of(db, select.column_blob(11), what + ": image embedding");
-      check_embedding_size(db, what + ": image embedding", description.image_embedding.size(), settings->embedding_dim);
-      description.cosines = floats_of(db, select.column_blob(12), what + ": cosines");
-      check_cosine_count(db, what, description.cosines.size(), labels);
+      if (!settings) throw db.error(fmt::format("{} has a description, but the map has no settings", what()));
+      FrameDescription& description = stored.description.emplace();
+      const std::span<const std::byte> embedding = select.column_blob(11), cosines = select.column_blob(12);
+      if (!copy_floats(embedding, static_cast<std::size_t>(settings->embedding_dim), description.image_embedding)) {
+        const std::string part = what() + ": image embedding";
+        check_embedding_size(db, part, floats_of(db, embedding, part).size(), settings->embedding_dim);
+      }
+      if (!copy_floats(cosines, static_cast<std::size_t>(labels), description.cosines))
+        check_cosine_count(db, what(), floats_of(db, cosines, what() + ": cosines").size(), labels);
       description.room = select.column_text(13);
-      description.room_candidates = parse_json_list(db, what + ": room candidates", select.column_text(14));
-      stored.description = std::move(description);
+      description.room_candidates = parse_room_candidates(db, select.column_text(14), what);
     } else if (description_nulls != 4) {
-      throw db.error(fmt::format("{}: the description is incomplete", what));
+      throw db.error(fmt::format("{}: the description is incomplete", what()));
     }
-    frames.push_back(std::move(stored));
   }
   check_positions(db, "frames");
+  check_frame_index(db, frames);
   transaction.commit();
-  std::vector<std::pair<std::string, std::string>> seen;
-  for (const StoredFrame& f : frames) seen.emplace_back(f.frame.name, f.frame.sha256);
-  impl_->remember(std::move(seen));
+  // A writer checks the frames its writes name against those last read; a reader never writes.
+  if (impl_->mode == Mode::ReadWrite) {
+    std::vector<std::pair<std::string, std::string>> seen;
+    seen.reserve(frames.size());
+    for (const StoredFrame& f : frames) seen.emplace_back(f.frame.name, f.frame.sha256);
+    impl_->remember(std::move(seen));
+  }
   return frames;
 }
 

@@ -149,6 +149,33 @@ TEST(HostileMap, AnIndexThatDisagreesWithItsTableIsOneClearError) {
   EXPECT_EQ(std::count(info.err.begin(), info.err.end(), '\n'), 1) << info.err;
 }
 
+// A reader does not run PRAGMA integrity_check over the frames table (it would read a million
+// frames twice): frames() compares the name index with the names it read.
+TEST(HostileMap, AFrameIndexThatDisagreesWithItsTableIsOneClearErrorOnOpen) {
+  const SyntheticMap base;
+  const fs::path map = base.dir / "frame-index.fmloc";
+  fs::copy_file(base.file, map);
+  std::string bytes = read_file(map);
+  // The name is in the table's row before the path ('/...'), at the end of the path, and in the
+  // index's entry, before the row id.
+  const std::string name = "ref_0007.png";
+  std::size_t entry = bytes.find(name);
+  while (entry != std::string::npos && (bytes[entry - 1] == '/' || bytes[entry + name.size()] == '/'))
+    entry = bytes.find(name, entry + 1);
+  ASSERT_NE(entry, std::string::npos);
+  bytes[entry + name.size() - 1] = 'x';  // the index now has "ref_0007.pnx", still in order
+  write_file_atomic(map, bytes);
+  EXPECT_EQ(error_of([&] { Map::open(map); }),
+            map.string() + ": the map is damaged (index sqlite_autoindex_frames_1 disagrees with the frames table at "
+                           "'ref_0007.pnx'); rebuild it or use a copy");
+  // A writer checks the whole file on open, as before.
+  EXPECT_TRUE(contains(error_of([&] { MapStore::open(map, MapStore::Mode::ReadWrite); }),
+                       "missing from index sqlite_autoindex_frames_1); rebuild it or use a copy"));
+  const auto exported = test::run_cli({"map", "export", map.string(), "--out", (base.dir / "out.csv").string()});
+  EXPECT_EQ(exported.exit_code, 1);
+  EXPECT_EQ(std::count(exported.err.begin(), exported.err.end(), '\n'), 1) << exported.err;
+}
+
 TEST(HostileMap, FramePositionsMustRunFromZeroWithoutGaps) {
   const SyntheticMap base;
   for (const char* sql : {"UPDATE frames SET position = 1000 WHERE position = 5",

@@ -1,5 +1,6 @@
 #include "map/map_store.hpp"
 
+#include <fmt/format.h>
 #include <gtest/gtest.h>
 #include <signal.h>
 #include <sqlite3.h>
@@ -548,12 +549,16 @@ TEST(MapStoreTest, RefusesATruncatedMap) {
   }
   const std::uintmax_t size = fs::file_size(file);
   ASSERT_GE(size, 3 * 4096u);
+  // Cut short of the pages its header counts, it is refused before SQLite reads it; cut inside the
+  // header, SQLite finds it malformed.
   for (std::uintmax_t cut : {size / 2, std::uintmax_t{60}}) {
     fs::resize_file(file, cut);
-    for (MapStore::Mode mode : {MapStore::Mode::ReadOnly, MapStore::Mode::ReadWrite}) {
-      expect_mentions(error_of([&] { MapStore::open(file, mode); }),
-                      file.string() + ": database disk image is malformed");
-    }
+    const std::string expected =
+        cut > 100 ? fmt::format("{}: the map is truncated: it has {} bytes, its header says {}; rebuild it or use a copy",
+                                file.string(), cut, size)
+                  : file.string() + ": database disk image is malformed";
+    for (MapStore::Mode mode : {MapStore::Mode::ReadOnly, MapStore::Mode::ReadWrite})
+      expect_mentions(error_of([&] { MapStore::open(file, mode); }), expected);
     EXPECT_EQ(fs::file_size(file), cut);
   }
 }
