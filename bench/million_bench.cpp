@@ -48,6 +48,14 @@ double seconds_since(std::chrono::steady_clock::time_point start) {
   return std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
 }
 
+// User and system time of this process: on a machine shared with other work, what wall time is not.
+double cpu_seconds() {
+  rusage usage{};
+  getrusage(RUSAGE_SELF, &usage);
+  const auto seconds = [](const timeval& t) { return static_cast<double>(t.tv_sec) + t.tv_usec / 1e6; };
+  return seconds(usage.ru_utime) + seconds(usage.ru_stime);
+}
+
 double peak_rss_mb() {
   rusage usage{};
   getrusage(RUSAGE_SELF, &usage);
@@ -177,13 +185,15 @@ double median(std::vector<double> values) {
 
 // Runs in a process of its own: Map::open's peak RSS is then its own.
 int measure(const fs::path& file, int queries) {
+  const double cpu_start = cpu_seconds();
   const auto start = std::chrono::steady_clock::now();
   const Map map = Map::open(file);
-  const double open_s = seconds_since(start), open_rss = peak_rss_mb();
+  const double open_s = seconds_since(start), open_cpu = cpu_seconds() - cpu_start, open_rss = peak_rss_mb();
   const LoadedMap& loaded = *MapAccess::impl(map).loaded;
   const double stored_mb =
       static_cast<double>(map.size()) * (loaded.settings.embedding_dim + loaded.labels.size()) * 4 / 1e6;
   print_rows({{"Map::open", open_s, "s", fmt::format("{} frames", map.size())},
+              {"  CPU time of the open", open_cpu, "s", "user + system"},
               {"  peak RSS after open", open_rss, "MB", fmt::format("{:.2f}x the stored embeddings and scores ({:.0f} MB)",
                                                                      open_rss / stored_mb, stored_mb)}});
 

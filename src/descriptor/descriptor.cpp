@@ -8,6 +8,7 @@
 #include <ranges>
 
 #include "fmloc/core.hpp"
+#include "io/best_k.hpp"
 #include "io/names.hpp"
 
 namespace fmloc {
@@ -40,32 +41,7 @@ class Softmax {
   double sum_ = 0;
 };
 
-// Collects the k best of the scores offered, in O(log k) per offer: a heap whose front is the
-// worst one kept.
-class BestK {
- public:
-  BestK(int k, std::size_t offers) : k_(std::min<std::size_t>(k, offers)) { heap_.reserve(k_); }
-
-  void offer(ObjectScore candidate) {
-    if (heap_.size() < k_) {
-      heap_.push_back(candidate);
-      std::ranges::push_heap(heap_, ranks_before);
-    } else if (k_ > 0 && ranks_before(candidate, heap_.front())) {
-      std::ranges::pop_heap(heap_, ranks_before);
-      heap_.back() = candidate;
-      std::ranges::push_heap(heap_, ranks_before);
-    }
-  }
-
-  std::vector<ObjectScore> best_first() && {
-    std::ranges::sort_heap(heap_, ranks_before);
-    return std::move(heap_);
-  }
-
- private:
-  std::size_t k_;
-  std::vector<ObjectScore> heap_;
-};
+using BestObjects = BestK<ObjectScore, bool (*)(const ObjectScore&, const ObjectScore&)>;
 
 }  // namespace
 
@@ -93,7 +69,7 @@ std::vector<float> label_scores(std::span<const float> cosines, float logit_scal
 
 std::vector<ObjectScore> top_k(std::span<const float> scores, int k) {
   check_k(k);
-  BestK best(k, scores.size());
+  BestObjects best(k, scores.size(), ranks_before);
   for (std::size_t l = 0; l < scores.size(); ++l) {
     if (!std::isfinite(scores[l])) throw Error(fmt::format("top-k labels: the score of label {} is not finite", l));
     best.offer({static_cast<int>(l), scores[l]});
@@ -119,7 +95,7 @@ std::vector<ObjectScore> top_k_active(std::span<const float> cosines, std::span<
   std::vector<float> active_cosines(active_labels.size());
   std::ranges::transform(active_labels, active_cosines.begin(), [&](int label) { return cosines[label]; });
   const Softmax softmax(active_cosines, logit_scale_exp);
-  BestK best(k, active_labels.size());
+  BestObjects best(k, active_labels.size(), ranks_before);
   for (const int label : active_labels) best.offer({label, softmax(cosines[label])});
   return std::move(best).best_first();
 }

@@ -202,7 +202,8 @@ void check_table(const Database& db, std::string_view table) {
 // descriptors (gigabytes; a damaged one fails when it is read), reading the whole file once, so
 // that it never adds to a damaged map. A reader does not read the file an extra time: the frames
 // table is checked while frames() reads it (check_frame_index), the local features and NetVLAD
-// descriptors when they are read, and a damaged page fails the read that touches it.
+// descriptors when local_features() and netvlad_descriptors() read them all, and a damaged page
+// fails the read that touches it.
 const char* const kCheckedOnOpen[] = {"settings", "labels", "room_labels", "answers"};
 
 void check_integrity(const Database& db, std::int64_t version, bool writable) {
@@ -940,6 +941,7 @@ std::vector<std::optional<LocalFeatures>> MapStore::local_features(const std::st
   std::vector<std::optional<LocalFeatures>> features(frame_count(db));
   // A version-1 map opened read-only has no such table: none of its frames has local features.
   if (query_int(db, "SELECT count(*) FROM sqlite_master WHERE name = 'local_features'") == 1) {
+    if (impl_->mode == Mode::ReadOnly) check_table(db, "local_features");  // a writer checked it on open
     Statement select(db,
                      "SELECT f.position, f.name, l.features FROM frames f JOIN local_features l ON l.name = f.name "
                      "WHERE l.extractor = ?1");
@@ -1040,6 +1042,7 @@ std::vector<std::optional<std::vector<float>>> MapStore::netvlad_descriptors() c
   Transaction transaction(impl_->db, Transaction::Kind::Read);
   std::vector<std::optional<std::vector<float>>> out(frame_count(db));
   if (model && has_netvlad_tables(db)) {
+    if (impl_->mode == Mode::ReadOnly) check_table(db, "netvlad");  // a writer checked it on open
     Statement select(db, "SELECT f.position, f.name, n.global FROM frames f JOIN netvlad n ON n.name = f.name "
                          "WHERE n.model = ?1");
     select.bind_text(1, model->descriptor_identity());

@@ -8,6 +8,7 @@
 #include <numeric>
 
 #include "fmloc/core.hpp"
+#include "io/best_k.hpp"
 
 namespace fmloc {
 namespace {
@@ -93,9 +94,13 @@ std::vector<Match> ReferenceIndex::top_n(const Descriptor& query, const RoomTabl
       room[g] = room_similarity(query_rooms.embeddings[query.room], group_embeddings_[g], theta_);
 
   // S_obj, added per reference in the order of the query's labels, as object_similarity does. Every
-  // ratio is positive, so a sum that is still 0 marks a reference no posting touched.
-  std::vector<double> object(size(), 0.0);
-  std::vector<int> touched;
+  // ratio is positive, so a sum that is still 0 marks a reference no posting touched. The sums live
+  // in a buffer of the thread's, all 0 between calls: a million references' would otherwise be
+  // allocated and cleared per query.
+  thread_local std::vector<double> object;
+  thread_local std::vector<int> touched;
+  if (object.size() < static_cast<std::size_t>(size())) object.resize(size(), 0.0);
+  touched.clear();
   const int label_count = static_cast<int>(posting_begin_.size()) - 1;
   for (const ObjectScore& q : query.objects) {
     if (q.label >= label_count) continue;
@@ -106,27 +111,26 @@ std::vector<Match> ReferenceIndex::top_n(const Descriptor& query, const RoomTabl
     }
   }
 
+  // The best `wanted` of the candidates, without sorting a million of them.
   const int wanted = std::min(n, size());
-  std::vector<Match> candidates;
-  candidates.reserve(std::min<std::size_t>(size(), touched.size() + room.size() * wanted));
-  for (const int r : touched) candidates.push_back(make_match(r, object[r], room[room_group_[r]]));
+  const auto better = [](const Match& a, const Match& b) {
+    return a.score.total > b.score.total || (a.score.total == b.score.total && a.reference < b.reference);
+  };
+  BestK<Match, decltype(better)> best(wanted, static_cast<std::size_t>(size()), better);
+  for (const int r : touched) best.offer(make_match(r, object[r], room[room_group_[r]]));
   // The untouched references of a group all score room[g]; only its first `wanted` can rank.
   for (int g = 0; g <= room_group_count(); ++g) {
     int taken = 0;
     for (int m = member_begin_[g]; m < member_begin_[g + 1] && taken < wanted; ++m) {
       const int r = group_members_[m];
       if (object[r] == 0) {
-        candidates.push_back(make_match(r, object[r], room[g]));
+        best.offer(make_match(r, 0.0, room[g]));
         ++taken;
       }
     }
   }
-
-  std::ranges::partial_sort(candidates, candidates.begin() + wanted, [](const Match& a, const Match& b) {
-    return a.score.total > b.score.total || (a.score.total == b.score.total && a.reference < b.reference);
-  });
-  candidates.resize(wanted);
-  return unless_unknown(std::move(candidates), min_score);
+  for (const int r : touched) object[r] = 0;
+  return unless_unknown(std::move(best).best_first(), min_score);
 }
 
 std::vector<Match> top_n_brute_force(std::span<const Descriptor> references, const Descriptor& query,
