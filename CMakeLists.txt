@@ -77,7 +77,7 @@ set(FMLOC_SOURCES
   src/localize/local_score_sources.cpp src/localize/map_matcher.cpp src/localize/map_queries.cpp
   src/localize/map_search.cpp
   src/localize/method_rankings.cpp src/localize/results_file.cpp src/localize/results_formats.cpp
-  src/filter/sequence_filter.cpp src/filter/transitions.cpp
+  src/filter/sequence_filter.cpp src/filter/transition_bytes.cpp src/filter/transitions.cpp
   src/patchnetvlad/match.cpp src/patchnetvlad/match_files.cpp
   src/align/align_pairs.cpp src/align/relative_pose.cpp src/align/rotations.cpp src/align/trajectory_alignment.cpp
   src/patchnetvlad/config.cpp src/patchnetvlad/extract.cpp src/patchnetvlad/image_list.cpp src/patchnetvlad/network.cpp
@@ -86,7 +86,7 @@ set(FMLOC_SOURCES
   src/eval/evaluation.cpp src/eval/evaluation_text.cpp src/eval/results_evaluation.cpp
   src/report/html_report.cpp src/report/thumbnail.cpp
   src/api/eval_api.cpp src/api/label_suggestions_api.cpp src/api/landmarks_api.cpp src/api/localizer.cpp src/api/map_api.cpp
-  src/api/models.cpp src/api/netvlad_api.cpp src/api/option_tables.cpp src/api/report_api.cpp src/api/search_api.cpp
+  src/api/models.cpp src/api/netvlad_api.cpp src/api/option_tables.cpp src/api/report_api.cpp src/api/search_api.cpp src/api/transitions_api.cpp
   src/api/version.cpp)
 # The library's objects, compiled once with hidden symbols: libfmloc exports only what a public
 # header declares FMLOC_API (fmloc/export.hpp; scripts/check-exports.py).

@@ -17,7 +17,7 @@ add_executable(fmloc_tests
   map/answer_cache_test.cpp map/map_builder_test.cpp map/map_shards_test.cpp map/map_store_test.cpp
   hub/hub_names_test.cpp hub/models_pull_test.cpp
   localize/map_search_test.cpp localize/results_file_test.cpp localize/results_formats_test.cpp
-  filter/sequence_filter_test.cpp
+  filter/sequence_filter_test.cpp filter/transition_bytes_test.cpp
   align/align_images_test.cpp align/align_test.cpp
   api/netvlad_modes_test.cpp patchnetvlad/patchnetvlad_config_test.cpp patchnetvlad/patchnetvlad_extract_test.cpp
     patchnetvlad/patchnetvlad_image_list_test.cpp patchnetvlad/patchnetvlad_match_test.cpp

@@ -18,6 +18,7 @@
 #include "localize/map_matcher.hpp"
 #include "localize/map_queries.hpp"
 #include "localize/method_rankings.hpp"
+#include "map/map_store.hpp"
 
 namespace fmloc {
 
@@ -101,6 +102,23 @@ struct Evidence {
   std::size_t size() const { return descriptions.size(); }
 };
 
+// ---- The sequence filter's transitions, kept with the map (transitions_api.cpp) ----------------
+
+// The places of a map's frames, in its order, as the filter's transitions read them.
+std::vector<ReferencePlace> reference_places(std::span<const StoredFrame> frames);
+// What MapStore::derived keeps the transitions of a motion scale under: the double's shortest
+// exact text, so that the motion a localizer picks finds them.
+std::string transitions_key(double motion_m);
+// Computes the transitions of the store's frames at the motion scale a trajectory of default
+// options uses (TrajectoryOptions::filter_motion_m; unset, the map's typical motion) and stores
+// them; returns that motion. Nothing for a map of no frames. map build and map merge call it at
+// their end.
+double store_transitions(MapStore& store);
+// The stored transitions of a motion scale, nullopt where there are none or they are not of
+// `references` states (the file changed since the map was loaded); a stored graph that is not one
+// is an fmloc::Error naming the map.
+std::optional<TransitionGraph> stored_transitions(const MapStore& store, double motion_m, std::size_t references);
+
 struct Localizer::Impl {
   explicit Impl(const Map& map) : map(map) {}
 
@@ -151,7 +169,6 @@ struct Localizer::Impl {
   mutable std::unique_ptr<NetVladReferences> netvlad_;
   mutable std::map<double, std::shared_ptr<const TransitionGraph>> transitions_;  // by motion scale
   mutable std::optional<double> motion_estimate_;
-  std::vector<ReferencePlace> places() const;
 };
 
 struct LocalizerAccess {

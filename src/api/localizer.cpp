@@ -249,23 +249,22 @@ std::vector<Ranking> Localizer::Impl::filter_candidates(MatchMode m, const Evide
   return rank(m, evidence, candidates, normalization, prior_local_max);
 }
 
-std::vector<ReferencePlace> Localizer::Impl::places() const {
-  std::vector<ReferencePlace> places;
-  for (const StoredFrame& f : queries->map().frames)
-    places.push_back({f.frame.pose ? std::optional(f.frame.pose->t) : std::nullopt, f.frame.true_room});
-  return places;
-}
-
 std::shared_ptr<const TransitionGraph> Localizer::Impl::transitions(double motion_m) const {
   const std::lock_guard lock(mutex_);
   std::shared_ptr<const TransitionGraph>& graph = transitions_[motion_m];
-  if (!graph) graph = std::make_shared<const TransitionGraph>(TransitionGraph::of_places(places(), motion_m));
+  if (graph) return graph;
+  // Those the map keeps for this motion scale (map build stores its typical motion's), else computed.
+  const std::vector<StoredFrame>& frames = queries->map().frames;
+  std::optional<TransitionGraph> stored =
+      stored_transitions(MapStore::open(map.file(), MapStore::Mode::ReadOnly), motion_m, frames.size());
+  graph = std::make_shared<const TransitionGraph>(stored ? std::move(*stored)
+                                                         : TransitionGraph::of_places(reference_places(frames), motion_m));
   return graph;
 }
 
 double Localizer::Impl::motion_estimate() const {
   const std::lock_guard lock(mutex_);
-  if (!motion_estimate_) motion_estimate_ = TransitionGraph::typical_motion(places());
+  if (!motion_estimate_) motion_estimate_ = TransitionGraph::typical_motion(reference_places(queries->map().frames));
   return *motion_estimate_;
 }
 

@@ -119,6 +119,10 @@ MapBuildSummary build_map(const std::filesystem::path& sequence_dir, const std::
   MapBuildProgress done = build_map(request, std::move(writer), *encoder, [&](const MapBuildProgress& p) {
     return !options.on_progress || options.on_progress({p.step, p.done, p.total, p.processed, p.seconds});
   });
+  {
+    MapStore store = MapStore::open(MapWriterLock(map_file));
+    store_transitions(store);
+  }
   done.profile.model_load_s = model_load_s;
   done.profile.setup_s += read_s;
   done.profile.total_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
@@ -130,6 +134,8 @@ MapMergeSummary merge_maps(std::span<const std::filesystem::path> parts, const s
                            const MapMergeOptions& options) {
   options.check();
   MergedParts merged = merge_map_parts(parts, map_file, options.allow_missing);
+  MapStore store = MapStore::open(MapWriterLock(map_file));
+  store_transitions(store);
   return {merged.parts, merged.shards, merged.frames, std::move(merged.missing_shards)};
 }
 

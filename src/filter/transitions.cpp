@@ -7,10 +7,12 @@
 #include <cstdint>
 #include <map>
 #include <tuple>
+#include <unordered_map>
 #include <unordered_set>
 
 #include "fmloc/core.hpp"
 #include "io/median.hpp"
+#include "io/parallel.hpp"
 
 namespace fmloc {
 namespace {
@@ -22,39 +24,55 @@ constexpr int kMaxBalancingRounds = 10'000;
 using Cell = std::tuple<std::int64_t, std::int64_t, std::int64_t>;
 
 // The positions bucketed into cubes of side `size`: the points within `size` of a point lie in
-// the 27 cubes around its own.
+// the 27 cubes around its own. A hash table finds a cube's points, which lie together (in point
+// order) with their positions beside them.
 class Grid {
  public:
   Grid(std::span<const std::array<double, 3>> points, double size) : points_(points), size_(size) {
-    entries_.reserve(points.size());
-    for (std::size_t i = 0; i < points.size(); ++i) entries_.push_back({cell_of(points[i]), static_cast<int>(i)});
-    std::ranges::sort(entries_);
+    std::vector<std::pair<Cell, int>> entries;
+    entries.reserve(points.size());
+    for (std::size_t i = 0; i < points.size(); ++i) entries.push_back({cell_of(points[i]), static_cast<int>(i)});
+    std::ranges::sort(entries);
+    cells_.reserve(entries.size());
+    for (std::size_t k = 0; k < entries.size(); ++k) {
+      if (k == 0 || entries[k].first != entries[k - 1].first) cells_.emplace(entries[k].first, Range{k, k});
+      ++cells_.at(entries[k].first).end;
+      point_.push_back(entries[k].second);
+      position_.push_back(points[entries[k].second]);
+    }
   }
 
-  // Calls visit(j, squared distance) for every point j != i within `size` of point i.
+  // Calls visit(j, squared distance) for every point j != i within `size` of point i, cube by
+  // cube (x, then y, then z), in point order within a cube.
   template <typename Visit>
   void near(int i, const Visit& visit) const {
     const auto [x, y, z] = cell_of(points_[i]);
     const double limit = size_ * size_;
+    const auto& p = points_[i];
     for (std::int64_t dx = -1; dx <= 1; ++dx)
       for (std::int64_t dy = -1; dy <= 1; ++dy)
         for (std::int64_t dz = -1; dz <= 1; ++dz) {
-          const Cell cell{x + dx, y + dy, z + dz};
-          for (auto it = std::ranges::lower_bound(entries_, Entry{cell, -1}); it != entries_.end() && it->cell == cell; ++it) {
-            if (it->point == i) continue;
-            const auto& p = points_[i];
-            const auto& q = points_[it->point];
+          const auto cell = cells_.find(Cell{x + dx, y + dy, z + dz});
+          if (cell == cells_.end()) continue;
+          for (std::size_t k = cell->second.begin; k < cell->second.end; ++k) {
+            if (point_[k] == i) continue;
+            const auto& q = position_[k];
             const double d2 = (p[0] - q[0]) * (p[0] - q[0]) + (p[1] - q[1]) * (p[1] - q[1]) + (p[2] - q[2]) * (p[2] - q[2]);
-            if (d2 <= limit) visit(it->point, d2);
+            if (d2 <= limit) visit(point_[k], d2);
           }
         }
   }
 
  private:
-  struct Entry {
-    Cell cell;
-    int point;
-    auto operator<=>(const Entry&) const = default;
+  struct Range {
+    std::size_t begin, end;
+  };
+  struct CellHash {
+    std::size_t operator()(const Cell& c) const {
+      const auto [x, y, z] = c;
+      return std::hash<std::uint64_t>{}((std::uint64_t(x) * 0x9E3779B97F4A7C15ull) ^ (std::uint64_t(y) * 0xC2B2AE3D27D4EB4Full) ^
+                                        (std::uint64_t(z) * 0x165667B19E3779F9ull));
+    }
   };
   Cell cell_of(const std::array<double, 3>& p) const {
     return {static_cast<std::int64_t>(std::floor(p[0] / size_)), static_cast<std::int64_t>(std::floor(p[1] / size_)),
@@ -63,7 +81,9 @@ class Grid {
 
   std::span<const std::array<double, 3>> points_;
   double size_;
-  std::vector<Entry> entries_;
+  std::unordered_map<Cell, Range, CellHash> cells_;
+  std::vector<int> point_;                        // by cube, then point
+  std::vector<std::array<double, 3>> position_;  // point_'s
 };
 
 // Which rooms may follow one another: the same room, rooms linked by nearby references, or a
@@ -115,13 +135,12 @@ void add_symmetric(std::vector<std::vector<Transition>>& rows, int i, int j, dou
   rows[j].push_back({i, weight});
 }
 
-// Each row sorted by state, a pair listed twice (found from both ends) kept once.
-void tidy(std::vector<std::vector<Transition>>& rows) {
-  for (std::vector<Transition>& row : rows) {
-    std::ranges::sort(row, {}, &Transition::state);
-    row.erase(std::unique(row.begin(), row.end(), [](const Transition& a, const Transition& b) { return a.state == b.state; }),
-              row.end());
-  }
+// Sorts a row by state and keeps a state listed twice (a pair found from both ends, with the same
+// weight: d² is symmetric) once; returns the row's new end.
+template <typename Iterator>
+Iterator tidy(Iterator first, Iterator last) {
+  std::sort(first, last, [](const Transition& a, const Transition& b) { return a.state < b.state; });
+  return std::unique(first, last, [](const Transition& a, const Transition& b) { return a.state == b.state; });
 }
 
 void check_motion(double motion_m) {
@@ -129,31 +148,57 @@ void check_motion(double motion_m) {
     throw Error(fmt::format("the motion scale must be a positive number of metres per frame, not {}", motion_m));
 }
 
+// The rows' loops run in blocks of this many rows on OpenMP's threads: each row's arithmetic is
+// the same whichever thread does it, so the graph is too.
+constexpr int kBlockRows = 1 << 14;
+template <typename Task>
+void for_row_blocks(int n, const Task& task) {
+  parallel_for((n + kBlockRows - 1) / kBlockRows, [&](int b) { task(b, b * kBlockRows, std::min(n, (b + 1) * kBlockRows)); });
+}
+
 }  // namespace
 
-TransitionGraph::TransitionGraph(std::vector<std::vector<Transition>> rows,
+TransitionGraph::TransitionGraph(const std::vector<std::vector<Transition>>& rows,
                                  std::vector<std::pair<std::string, std::string>> links)
     : room_links_(std::move(links)) {
-  // Symmetric Sinkhorn-Knopp (Knight 2008): d <- sqrt(d / (W d)) until d_i (W d)_i = 1 for all i.
-  const int n = static_cast<int>(rows.size());
-  std::vector<double> d(n, 1.0), wd(n);
-  for (int round = 0; round < kMaxBalancingRounds; ++round) {
-    double worst = 0;
-    for (int i = 0; i < n; ++i) {
-      double sum = 0;
-      for (const Transition& t : rows[i]) sum += t.probability * d[t.state];
-      wd[i] = sum;
-      worst = std::max(worst, std::abs(d[i] * sum - 1));
-    }
-    if (worst <= kBalanceTolerance) break;
-    for (int i = 0; i < n; ++i) d[i] = std::sqrt(d[i] / wd[i]);
-  }
-  row_begin_.reserve(n + 1);
   row_begin_.push_back(0);
-  for (int i = 0; i < n; ++i) {
-    for (const Transition& t : rows[i]) transitions_.push_back({t.state, d[i] * t.probability * d[t.state]});
+  for (const std::vector<Transition>& row : rows) {
+    std::vector<Transition> tidied = row;
+    tidied.erase(tidy(tidied.begin(), tidied.end()), tidied.end());
+    transitions_.insert(transitions_.end(), tidied.begin(), tidied.end());
     row_begin_.push_back(transitions_.size());
   }
+  balance();
+}
+
+TransitionGraph::TransitionGraph(std::vector<std::size_t> row_begin, std::vector<Transition> transitions,
+                                 std::vector<std::pair<std::string, std::string>> links)
+    : row_begin_(std::move(row_begin)), transitions_(std::move(transitions)), room_links_(std::move(links)) {
+  balance();
+}
+
+void TransitionGraph::balance() {
+  // Symmetric Sinkhorn-Knopp (Knight 2008): d <- sqrt(d / (W d)) until d_i (W d)_i = 1 for all i.
+  const int n = size();
+  std::vector<double> d(n, 1.0), wd(n), worst((n + kBlockRows - 1) / kBlockRows);
+  for (int round = 0; round < kMaxBalancingRounds; ++round) {
+    for_row_blocks(n, [&](int block, int first, int last) {
+      worst[block] = 0;
+      for (int i = first; i < last; ++i) {
+        double sum = 0;
+        for (const Transition& t : from(i)) sum += t.probability * d[t.state];
+        wd[i] = sum;
+        worst[block] = std::max(worst[block], std::abs(d[i] * sum - 1));
+      }
+    });
+    if (*std::ranges::max_element(worst) <= kBalanceTolerance) break;
+    for (int i = 0; i < n; ++i) d[i] = std::sqrt(d[i] / wd[i]);
+  }
+  for_row_blocks(n, [&](int, int first, int last) {
+    for (int i = first; i < last; ++i)
+      for (std::size_t k = row_begin_[i]; k < row_begin_[i + 1]; ++k)
+        transitions_[k].probability = d[i] * transitions_[k].probability * d[transitions_[k].state];
+  });
 }
 
 TransitionGraph TransitionGraph::of_places(std::span<const ReferencePlace> places, double motion_m) {
@@ -161,35 +206,71 @@ TransitionGraph TransitionGraph::of_places(std::span<const ReferencePlace> place
   if (places.empty()) throw Error("no reference frames to move between");
   const int n = static_cast<int>(places.size());
   const double two_variance = 2 * motion_m * motion_m;
-  std::vector<std::vector<Transition>> rows(n);
-  for (int i = 0; i < n; ++i) rows[i].push_back({i, 1.0});
 
   const bool posed = std::ranges::all_of(places, [](const ReferencePlace& p) { return p.position.has_value(); });
   if (!posed) {
     // Along the map's order: |i - j| references, as far as the radius and the neighbour count allow.
+    std::vector<std::vector<Transition>> rows(n);
+    for (int i = 0; i < n; ++i) rows[i].push_back({i, 1.0});
     const int reach = std::clamp(static_cast<int>(kTransitionRadius * motion_m), 1, kTransitionNeighbours / 2);
     for (int i = 0; i < n; ++i)
       for (int j = i + 1; j <= std::min(n - 1, i + reach); ++j) add_symmetric(rows, i, j, std::exp(-double(j - i) * (j - i) / two_variance));
-    tidy(rows);
-    return TransitionGraph(std::move(rows), {});
+    return TransitionGraph(rows, {});
   }
 
   std::vector<std::array<double, 3>> positions;
+  positions.reserve(n);
   for (const ReferencePlace& p : places) positions.push_back(*p.position);
   const RoomGraph rooms(places, positions);
   const Grid grid(positions, kTransitionRadius * motion_m);
-  std::vector<std::pair<double, int>> near;
+  // Each reference's kTransitionNeighbours nearest that its room joins, with their weights:
+  // chosen[i * K + k] for k < count[i].
+  constexpr int K = kTransitionNeighbours;
+  std::vector<Transition> chosen(std::size_t(n) * K);
+  std::vector<int> count(n, 0);
+  for_row_blocks(n, [&](int, int first, int last) {
+    std::vector<std::pair<double, int>> near;
+    for (int i = first; i < last; ++i) {
+      near.clear();
+      grid.near(i, [&](int j, double d2) {
+        if (rooms.joins(i, j)) near.emplace_back(d2, j);
+      });
+      // The K nearest, by distance and then state: the pairs differ, so they are one set.
+      const auto end = near.begin() + std::min<std::size_t>(near.size(), K);
+      std::nth_element(near.begin(), end, near.end());
+      for (auto it = near.begin(); it != end; ++it) chosen[std::size_t(i) * K + count[i]++] = {it->second, std::exp(-it->first / two_variance)};
+    }
+  });
+  // The symmetric rows: a reference itself, those it chose and those that chose it.
+  std::vector<std::size_t> begin(n + 1, 0);
   for (int i = 0; i < n; ++i) {
-    near.clear();
-    grid.near(i, [&](int j, double d2) {
-      if (rooms.joins(i, j)) near.emplace_back(d2, j);
-    });
-    const auto end = near.begin() + std::min<std::size_t>(near.size(), kTransitionNeighbours);
-    std::partial_sort(near.begin(), end, near.end());
-    for (auto it = near.begin(); it != end; ++it) add_symmetric(rows, i, it->second, std::exp(-it->first / two_variance));
+    begin[i + 1] += 1 + count[i];
+    for (int k = 0; k < count[i]; ++k) ++begin[chosen[std::size_t(i) * K + k].state + 1];
   }
-  tidy(rows);
-  return TransitionGraph(std::move(rows), rooms.links());
+  for (int i = 0; i < n; ++i) begin[i + 1] += begin[i];
+  std::vector<Transition> all(begin[n]);
+  std::vector<std::size_t> next(begin.begin(), begin.end() - 1);
+  for (int i = 0; i < n; ++i) all[next[i]++] = {i, 1.0};
+  for (int i = 0; i < n; ++i)
+    for (int k = 0; k < count[i]; ++k) {
+      const Transition& c = chosen[std::size_t(i) * K + k];
+      all[next[i]++] = c;
+      all[next[c.state]++] = {i, c.probability};
+    }
+  chosen = {};
+  std::vector<std::size_t> end(n);
+  for_row_blocks(n, [&](int, int first, int last) {
+    for (int i = first; i < last; ++i) end[i] = tidy(all.begin() + begin[i], all.begin() + begin[i + 1]) - all.begin();
+  });
+  // Rows moved down over the duplicates they dropped.
+  std::vector<std::size_t> row_begin{0};
+  for (int i = 0; i < n; ++i) {
+    std::copy(all.begin() + begin[i], all.begin() + end[i], all.begin() + row_begin.back());
+    row_begin.push_back(row_begin.back() + end[i] - begin[i]);
+  }
+  all.resize(row_begin.back());
+  all.shrink_to_fit();
+  return TransitionGraph(std::move(row_begin), std::move(all), rooms.links());
 }
 
 double TransitionGraph::typical_motion(std::span<const ReferencePlace> places) {
@@ -216,8 +297,7 @@ TransitionGraph TransitionGraph::of_weights(int states, std::span<const Weight> 
   }
   for (int i = 0; i < states; ++i)
     if (std::ranges::find(rows[i], i, &Transition::state) == rows[i].end()) rows[i].push_back({i, 1.0});
-  tidy(rows);
-  return TransitionGraph(std::move(rows), {});
+  return TransitionGraph(rows, {});
 }
 
 }  // namespace fmloc

@@ -17,9 +17,11 @@
 // uniform belief stays uniform and a place is not favoured because many references crowd around it.
 // That is also what lets the filter treat the states it does not track as one uniform background.
 #include <array>
+#include <cstddef>
 #include <optional>
 #include <span>
 #include <string>
+#include <string_view>
 #include <vector>
 
 namespace fmloc {
@@ -38,6 +40,7 @@ struct ReferencePlace {
 struct Transition {
   int state;
   double probability;
+  bool operator==(const Transition&) const = default;
 };
 
 // A symmetric, doubly stochastic sparse matrix T over the states (the references), by rows.
@@ -71,9 +74,23 @@ class TransitionGraph {
   // The room graph's links: pairs of room names, each once, the smaller name first (with poses and rooms only).
   const std::vector<std::pair<std::string, std::string>>& room_links() const { return room_links_; }
 
+  // The graph as bytes (filter/transition_bytes.cpp, docs/formats.md), so that a map can keep it,
+  // and back: of_bytes checks everything (sizes, states in range and rows sorted, T symmetric,
+  // probabilities finite with rows summing to 1, room links sorted) and throws fmloc::Error
+  // starting with `what` for bytes that are not such a graph.
+  std::vector<std::byte> bytes() const;
+  static TransitionGraph of_bytes(std::span<const std::byte> bytes, std::string_view what);
+  bool operator==(const TransitionGraph&) const = default;
+
  private:
-  // rows[i]: (j, w) with w = w(j, i) > 0, i itself included; made doubly stochastic.
-  TransitionGraph(std::vector<std::vector<Transition>> rows, std::vector<std::pair<std::string, std::string>> links);
+  // rows[i]: (j, w) with w = w(j, i) > 0, i itself included, in any order, a state listed twice
+  // with the same weight; made doubly stochastic.
+  TransitionGraph(const std::vector<std::vector<Transition>>& rows, std::vector<std::pair<std::string, std::string>> links);
+  // The same as CSR arrays, each row sorted by state, each state once.
+  TransitionGraph(std::vector<std::size_t> row_begin, std::vector<Transition> transitions,
+                  std::vector<std::pair<std::string, std::string>> links);
+  TransitionGraph() = default;
+  void balance();  // D W D, W the transitions as given
 
   std::vector<std::size_t> row_begin_;
   std::vector<Transition> transitions_;

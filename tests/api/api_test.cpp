@@ -10,6 +10,7 @@
 #include <map>
 #include <thread>
 
+#include "api/internal.hpp"
 #include "fmloc/core.hpp"
 #include "sim/synthetic.hpp"
 #include "image/decode.hpp"
@@ -210,6 +211,74 @@ TEST_F(Api, SeveralThreadsFeedingOneTrajectoryTakeTurns) {
   for (std::thread& t : threads) t.join();
   EXPECT_EQ(shared.size(), 4 * frames.size());
   EXPECT_EQ(shared.whole().size(), 4 * frames.size());
+}
+
+// The sequence filter's transitions kept with the map (api/transitions_api.cpp): map build stores
+// those of the default motion scale, a localizer uses them, a change of the map drops them, and a
+// corrupt one is one clear error naming the map.
+std::string default_transitions_key() { return transitions_key(*TrajectoryOptions{}.filter_motion_m); }
+
+// A filtered path (forward and smoothed) of a few frames, as reference names and scores.
+std::vector<std::pair<std::string, double>> filtered_path(const fs::path& map_file) {
+  const Map map = Map::open(map_file);
+  const Localizer localizer(map, {.top_n = 3});
+  std::vector<std::pair<std::string, double>> out;
+  for (const SequenceFilter filter : {SequenceFilter::Hmm, SequenceFilter::HmmSmooth}) {
+    Trajectory path(localizer, {.filter = filter});
+    for (const char* image : {"pillow_hopper_gray.jpg", "pillow_flower.jpg", "vpr_q3_portrait.jpg"}) path.localize(photo(image));
+    for (const Localization& l : path.whole())
+      for (const ReferenceMatch& m : l.matches) out.emplace_back(m.reference, m.score);
+  }
+  return out;
+}
+
+TEST_F(Api, StoredTransitionsAreTheGraphALocalizerComputes) {
+  const MapStore store = MapStore::open(map_file(), MapStore::Mode::ReadOnly);
+  const std::optional<std::vector<std::byte>> stored = store.derived(default_transitions_key());
+  ASSERT_TRUE(stored);
+  const std::vector<ReferencePlace> places = reference_places(store.frames());
+  EXPECT_EQ(*stored, TransitionGraph::of_places(places, *TrajectoryOptions{}.filter_motion_m).bytes()) << "bit for bit";
+  EXPECT_FALSE(store.derived(transitions_key(0.7))) << "one motion scale only";
+}
+
+TEST_F(Api, StoredTransitionsGiveTheFilterResultsOfTheComputedGraph) {
+  const auto with_stored = filtered_path(map_file());
+  ASSERT_FALSE(with_stored.empty());
+  {
+    // A frame moved and moved back: the same frames, the stored graph gone.
+    MapStore store = MapStore::open(map_file(), MapStore::Mode::ReadWrite);
+    std::vector<MapFrame> frames;
+    for (const StoredFrame& f : store.frames()) frames.push_back(f.frame);
+    std::vector<MapFrame> moved = frames;
+    moved[0].pose->t[1] += 1;
+    store.sync_frames(moved);
+    EXPECT_FALSE(store.derived(default_transitions_key())) << "a change of the map drops it";
+    store.sync_frames(frames);
+    ASSERT_FALSE(store.derived(default_transitions_key()));
+  }
+  EXPECT_EQ(filtered_path(map_file()), with_stored);
+  {
+    MapStore store = MapStore::open(map_file(), MapStore::Mode::ReadWrite);
+    EXPECT_EQ(store_transitions(store), *TrajectoryOptions{}.filter_motion_m);
+    ASSERT_TRUE(store.derived(default_transitions_key()));
+  }
+  EXPECT_EQ(filtered_path(map_file()), with_stored);
+}
+
+TEST_F(Api, StoredTransitionsCorruptAreAnErrorNamingTheMap) {
+  std::vector<std::byte> bytes = *MapStore::open(map_file(), MapStore::Mode::ReadOnly).derived(default_transitions_key());
+  bytes.back() ^= std::byte{0x40};  // the last probability's exponent: the last row no longer sums to 1
+  MapStore::open(map_file(), MapStore::Mode::ReadWrite).put_derived(default_transitions_key(), bytes);
+  const Map map = Map::open(map_file());
+  const Localizer localizer(map);
+  EXPECT_NO_THROW(Trajectory(localizer, {.filter = SequenceFilter::Hmm, .filter_motion_m = 0.7})) << "another motion: computed";
+  try {
+    Trajectory path(localizer, {.filter = SequenceFilter::Hmm});
+    ADD_FAILURE() << "a corrupt graph was used";
+  } catch (const Error& e) {
+    EXPECT_EQ(std::string(e.what()).rfind(map_file().string() + ": derived '" + default_transitions_key() + "': not a transition graph: row 2", 0), 0u)
+        << e.what();
+  }
 }
 
 TEST_F(Api, JointModeFollowsThePapersRule) {
