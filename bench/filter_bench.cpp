@@ -1,5 +1,6 @@
 // Sequence filtering (fmloc localize --filter hmm) against maps of 100,000 and 1,000,000
-// references, one thread: the transition precompute; per frame the forward update alone, the
+// references: the transition precompute (on OpenMP's threads) and parsing the graph a map keeps;
+// on one thread, per frame the forward update alone, the
 // semantic emission scoring (the reference index's kFilterCandidates best, with their S_sem) and
 // the forward update together, and the smoother. The references lie along a robot's path (a random
 // walk, 0.5 m per frame, in a 500 m square, rooms of 10 m x 10 m cells) over floors of 100,000
@@ -90,6 +91,14 @@ void BM_TransitionPrecompute(benchmark::State& state) {
   state.counters["transitions"] = double(transitions);
 }
 BENCHMARK(BM_TransitionPrecompute)->Arg(100'000)->Arg(1'000'000)->Unit(benchmark::kMillisecond)->Iterations(1);
+
+// What a localizer does with the graph a map keeps: parse (and check) its bytes.
+void BM_TransitionParse(benchmark::State& state) {
+  const std::vector<std::byte> bytes = filter_map(static_cast<int>(state.range(0))).graph->bytes();
+  for (auto _ : state) benchmark::DoNotOptimize(TransitionGraph::of_bytes(bytes, "bench").size());
+  state.counters["bytes"] = double(bytes.size());
+}
+BENCHMARK(BM_TransitionParse)->Arg(100'000)->Arg(1'000'000)->Unit(benchmark::kMillisecond)->Iterations(1);
 
 // One frame: the forward update of given candidates.
 void BM_FilterUpdate(benchmark::State& state) {
