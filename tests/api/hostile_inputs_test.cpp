@@ -181,7 +181,10 @@ TEST(HostileMap, OneWriterAtATimeAndWritesLandOnTheFrameTheyWereFor) {
 
 TEST(HostileMap, ReadingNeverMigratesAVersionOneMap) {
   const SyntheticMap base;
-  test::run_sql(base.file, "DROP TABLE local_features; PRAGMA user_version = 1;");
+  // A built map is version 4 (it keeps its transitions); version 1 had none of the later tables.
+  test::run_sql(base.file,
+                "DROP TABLE local_features; DROP TABLE netvlad; DROP TABLE netvlad_patches; DROP TABLE derived; "
+                "PRAGMA user_version = 1;");
   const std::string before = read_file(base.file);
   const Localizer localizer(Map::open(base.file));
   const Sequence queries = read_sequence(base.world.query, {.require_image_files = false});

@@ -74,7 +74,8 @@ class NetVladModes : public testing::Test {
 TEST_F(NetVladModes, ABuildWithoutTheFlagAddsNothingAndTheSameBuildWithItAddsTheDescriptors) {
   build_map(dir_ / "ref", map(), options(false));
   EXPECT_TRUE(map_info(map()).netvlad_identity.empty());
-  EXPECT_EQ(test::query_text(map(), "PRAGMA user_version"), "2");  // an fmloc of version 2 still reads it
+  // Version 4, as every built map: it keeps the filter's transitions (the derived table).
+  EXPECT_EQ(test::query_text(map(), "PRAGMA user_version"), "4");
   EXPECT_NE(test::error_of([&] { Localizer(Map::open(map()), {.mode = MatchMode::NetVlad}); })
                 .find("the map has no NetVLAD descriptors"),
             std::string::npos);
@@ -89,7 +90,7 @@ TEST_F(NetVladModes, ABuildWithoutTheFlagAddsNothingAndTheSameBuildWithItAddsThe
   EXPECT_EQ(info.netvlad_identity.rfind("patchnetvlad sha256:", 0), 0u);
   // 400x300 gives a 25 x 18 conv5_3 grid, 21 x 14 patches of size 5: a header of 2 int32, 128 x 294 floats.
   EXPECT_EQ(info.patch_descriptor_bytes, 4 * (2 + 128 * 294) * 4);
-  EXPECT_EQ(test::query_text(map(), "PRAGMA user_version"), "3");
+  EXPECT_EQ(test::query_text(map(), "PRAGMA user_version"), "4");
 }
 
 TEST_F(NetVladModes, TheNetVladStepReportsProgressStopsWhenAskedAndResumes) {
