@@ -257,30 +257,28 @@ std::vector<Ranking> Localizer::Impl::filter_candidates(MatchMode m, const Evide
   return rank(m, evidence, candidates, normalization, prior_local_max);
 }
 
-std::vector<ReferencePlace> Localizer::Impl::places() const {
-  std::vector<ReferencePlace> places;
-  for (const StoredFrame& f : queries->map().frames)
-    places.push_back({f.frame.pose ? std::optional(f.frame.pose->t) : std::nullopt, f.frame.true_room});
-  return places;
-}
-
 std::shared_ptr<const TransitionGraph> Localizer::Impl::transitions(double motion_m) const {
   const std::lock_guard lock(mutex_);
   std::shared_ptr<const TransitionGraph>& graph = transitions_[motion_m];
   if (graph) return graph;
-  if (maps.size() == 1) return graph = std::make_shared<const TransitionGraph>(TransitionGraph::of_places(places(), motion_m));
-  // Each map's own, joined where the connections say.
-  const std::vector<ReferencePlace> all = places();
+  // Each map's own: those it keeps for this motion scale (map build stores them), else computed;
+  // several maps' joined where the connections say.
+  const std::vector<StoredFrame>& frames = queries->map().frames;
   std::vector<TransitionGraph> parts;
-  for (std::size_t m = 0; m < maps.size(); ++m)
-    parts.push_back(TransitionGraph::of_places(
-        std::span(all).subspan(first_reference[m], first_reference[m + 1] - first_reference[m]), motion_m));
-  return graph = std::make_shared<const TransitionGraph>(TransitionGraph::joined(parts, links));
+  for (std::size_t m = 0; m < maps.size(); ++m) {
+    const auto own = std::span(frames).subspan(first_reference[m], first_reference[m + 1] - first_reference[m]);
+    std::optional<TransitionGraph> stored =
+        stored_transitions(MapStore::open(maps[m].file(), MapStore::Mode::ReadOnly), motion_m, own.size());
+    parts.push_back(stored ? std::move(*stored) : TransitionGraph::of_places(reference_places(own), motion_m));
+  }
+  graph = std::make_shared<const TransitionGraph>(maps.size() == 1 ? std::move(parts[0])
+                                                                   : TransitionGraph::joined(parts, links));
+  return graph;
 }
 
 double Localizer::Impl::motion_estimate() const {
   const std::lock_guard lock(mutex_);
-  if (!motion_estimate_) motion_estimate_ = TransitionGraph::typical_motion(places());
+  if (!motion_estimate_) motion_estimate_ = TransitionGraph::typical_motion(reference_places(queries->map().frames));
   return *motion_estimate_;
 }
 
