@@ -40,6 +40,9 @@ find_package(OpenCV 4 REQUIRED COMPONENTS core imgproc features2d calib3d)
 # oneDNN (its OpenMP build): matmul kernels with prepacked weights, chosen for the CPU at run time;
 # inside our own OpenMP loops it runs single-threaded, so the two share one thread pool.
 find_package(dnnl CONFIG REQUIRED)
+# FAISS (Debian's libfaiss-dev, a static archive): k-means and nearest centroids of the global
+# index (src/index/).
+find_package(faiss REQUIRED)
 
 # Designated initializers of option structs leave the rest at their defaults on purpose.
 add_compile_options(-Wall -Wextra -Wno-unused-parameter -Wno-missing-field-initializers)
@@ -74,7 +77,8 @@ set(FMLOC_SOURCES
   src/map/answer_cache.cpp src/map/map_builder.cpp src/map/map_labels.cpp src/map/map_shards.cpp src/map/map_store.cpp
   src/map/room_embeddings.cpp src/map/room_proposers.cpp src/map/sqlite.cpp
   src/hub/hub_client.cpp src/hub/hub_names.cpp
-  src/localize/local_score_sources.cpp src/localize/map_matcher.cpp src/localize/map_queries.cpp
+  src/index/ivf_index.cpp src/index/ivf_search.cpp
+  src/localize/global_index.cpp src/localize/local_score_sources.cpp src/localize/map_matcher.cpp src/localize/map_queries.cpp
   src/localize/map_search.cpp
   src/localize/method_rankings.cpp src/localize/results_file.cpp src/localize/results_formats.cpp
   src/filter/sequence_filter.cpp src/filter/transitions.cpp
@@ -85,7 +89,7 @@ set(FMLOC_SOURCES
   src/landmarks/landmark_study.cpp
   src/eval/evaluation.cpp src/eval/evaluation_text.cpp src/eval/results_evaluation.cpp
   src/report/html_report.cpp src/report/thumbnail.cpp
-  src/api/eval_api.cpp src/api/label_suggestions_api.cpp src/api/landmarks_api.cpp src/api/localizer.cpp src/api/map_api.cpp
+  src/api/eval_api.cpp src/api/index_api.cpp src/api/label_suggestions_api.cpp src/api/landmarks_api.cpp src/api/localizer.cpp src/api/map_api.cpp
   src/api/models.cpp src/api/netvlad_api.cpp src/api/option_tables.cpp src/api/report_api.cpp src/api/search_api.cpp
   src/api/version.cpp)
 # The library's objects, compiled once with hidden symbols: libfmloc exports only what a public
@@ -97,13 +101,15 @@ target_include_directories(fmloc_objects PUBLIC ${CMAKE_SOURCE_DIR}/include ${CM
                                          PRIVATE ${CMAKE_SOURCE_DIR}/src)
 set(FMLOC_DEPENDENCIES OpenMP::OpenMP_CXX DNNL::dnnl JPEG::JPEG PNG::PNG ZLIB::ZLIB PkgConfig::PCRE2
     nlohmann_json::nlohmann_json fmt::fmt SQLite::SQLite3 OpenSSL::Crypto PkgConfig::HTTPLIB PkgConfig::LIBZIP
-    opencv_core opencv_imgproc opencv_features2d opencv_calib3d)
+    opencv_core opencv_imgproc opencv_features2d opencv_calib3d faiss)
 target_link_libraries(fmloc_objects PRIVATE ${FMLOC_DEPENDENCIES})
 target_precompile_headers(fmloc_objects PRIVATE <nlohmann/json.hpp> <filesystem> <string> <vector> <span>)
 
 # fmloc::fmloc, the installed library: its public API only.
 if(FMLOC_SHARED)
   add_library(fmloc SHARED $<TARGET_OBJECTS:fmloc_objects>)
+  # FAISS comes as a static archive with default visibility: keep its symbols out of our exports.
+  target_link_options(fmloc PRIVATE -Wl,--exclude-libs,libfaiss.a)
 else()
   add_library(fmloc STATIC $<TARGET_OBJECTS:fmloc_objects>)
 endif()

@@ -5,3 +5,7 @@ foreach(name filter_bench landmark_bench local_features_bench map_open_bench mat
   target_include_directories(${name} PRIVATE ${CMAKE_SOURCE_DIR}/src)
   target_link_libraries(${name} PRIVATE fmloc_internal fmloc_sim benchmark::benchmark benchmark::benchmark_main)
 endforeach()
+# Global retrieval with FAISS: a program of its own (recall against exact search, not a timing loop).
+add_executable(global_index_bench global_index_bench.cpp)
+target_include_directories(global_index_bench PRIVATE ${CMAKE_SOURCE_DIR}/src)
+target_link_libraries(global_index_bench PRIVATE fmloc_internal fmt::fmt)

@@ -49,7 +49,7 @@ add_library(fmloc_parsers STATIC
   ${FMLOC_ROOT}/src/match/score_matrix.cpp
   ${FMLOC_ROOT}/src/llm/openai_answers.cpp ${FMLOC_ROOT}/src/llm/room_answers.cpp
   ${FMLOC_ROOT}/src/map/map_store.cpp ${FMLOC_ROOT}/src/map/sqlite.cpp
-  ${FMLOC_ROOT}/src/hub/hub_names.cpp ${FMLOC_ROOT}/src/patchnetvlad/config.cpp
+  ${FMLOC_ROOT}/src/hub/hub_names.cpp ${FMLOC_ROOT}/src/index/ivf_index.cpp ${FMLOC_ROOT}/src/patchnetvlad/config.cpp
   ${FMLOC_ROOT}/src/localize/results_file.cpp ${FMLOC_ROOT}/src/localize/results_formats.cpp)
 target_include_directories(fmloc_parsers PUBLIC ${FMLOC_ROOT}/include ${FMLOC_ROOT}/src)
 target_link_libraries(fmloc_parsers
@@ -60,7 +60,7 @@ target_link_libraries(fmloc_parsers
 # One target per kind of input (fuzz/README.md); seeds in corpus/<target>/.
 set(FMLOC_FUZZ_TARGETS image_decode safetensors model_config tokenizer tables local_features llm_answers
     hub_names map_store landmark_file image_view align_pairs printable results_formats torch_checkpoint ini
-    serve_request)
+    serve_request global_index)
 foreach(target IN LISTS FMLOC_FUZZ_TARGETS)
   add_executable(fuzz_${target} ${target}_fuzz.cpp)
   target_link_libraries(fuzz_${target} PRIVATE fmloc_parsers)

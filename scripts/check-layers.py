@@ -25,14 +25,15 @@ USES = {
     "llm": ["io", "descriptor"],
     "map": ["io", "image", "clip", "sequence", "features", "descriptor", "llm"],
     "hub": ["io"],
-    "localize": ["io", "image", "features", "descriptor", "match", "map", "patchnetvlad"],
+    "index": ["io"],
+    "localize": ["io", "image", "features", "descriptor", "match", "map", "index", "patchnetvlad"],
     "filter": ["io", "localize"],
     "align": ["io", "image", "sequence", "features"],
     "patchnetvlad": ["io", "image", "features"],
     "landmarks": ["io", "descriptor", "match"],
     "eval": ["io", "sequence", "map", "localize"],
     "report": ["io", "image", "sequence", "localize", "eval"],
-    "api": ["io", "image", "clip", "sequence", "features", "descriptor", "match", "llm", "map", "hub", "localize",
+    "api": ["io", "image", "clip", "sequence", "features", "descriptor", "match", "llm", "map", "hub", "index", "localize",
             "filter", "align", "patchnetvlad", "landmarks", "eval", "report"],
     "serve": [],  # public headers and serve/ only, like the command line (below)
     "cli": [],  # public headers, cli/ and serve/server.hpp only (below)

@@ -14,7 +14,7 @@ if [ "${1:-}" = -t ]; then
   seconds=$2
   shift 2
 fi
-all=(image_decode safetensors model_config tokenizer tables local_features llm_answers hub_names map_store landmark_file image_view align_pairs printable results_formats torch_checkpoint ini serve_request)
+all=(image_decode safetensors model_config tokenizer tables local_features llm_answers hub_names map_store landmark_file image_view align_pairs printable results_formats torch_checkpoint ini serve_request global_index)
 targets=("$@")
 [ ${#targets[@]} -eq 0 ] && targets=("${all[@]}")
 for t in "${targets[@]}"; do

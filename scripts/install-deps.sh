@@ -16,6 +16,7 @@ packages=(
   libpcre2-dev                # Unicode \p{L} / \p{N} classes for the CLIP tokenizer
   nlohmann-json3-dev libfmt-dev
   libsqlite3-dev              # the map file
+  libfaiss-dev                # FAISS (static, with BLAS): k-means and nearest centroids of a map's global index
   libssl-dev                  # SHA-256 of images and model files (OpenSSL's libcrypto)
   libcpp-httplib-dev          # language-model, embedding and Hugging Face hub servers over HTTP(S); fmloc serve
   libtomlplusplus-dev         # --config files

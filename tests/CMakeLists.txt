@@ -16,6 +16,7 @@ add_executable(fmloc_tests
   llm/llm_client_test.cpp llm/llm_room_proposer_test.cpp
   map/answer_cache_test.cpp map/map_builder_test.cpp map/map_shards_test.cpp map/map_store_test.cpp
   hub/hub_names_test.cpp hub/models_pull_test.cpp
+  index/ivf_index_test.cpp
   localize/map_search_test.cpp localize/results_file_test.cpp localize/results_formats_test.cpp
   filter/sequence_filter_test.cpp
   align/align_images_test.cpp align/align_test.cpp
@@ -25,7 +26,7 @@ add_executable(fmloc_tests
   eval/evaluation_test.cpp eval/pose_evaluation_test.cpp
   report/report_test.cpp
   serve/serve_test.cpp
-  api/api_test.cpp api/faults_test.cpp api/hostile_inputs_test.cpp
+  api/api_test.cpp api/faults_test.cpp api/global_index_test.cpp api/hostile_inputs_test.cpp
   cli/cli_embed_test.cpp cli/cli_escapes_test.cpp cli/cli_filter_test.cpp cli/cli_joint_test.cpp cli/cli_llm_test.cpp
     cli/cli_options_test.cpp cli/cli_pipeline_test.cpp cli/cli_precision_test.cpp cli/cli_recordings_test.cpp
     cli/cli_search_test.cpp cli/cli_shards_test.cpp

@@ -90,6 +90,37 @@ struct FMLOC_API EmbeddingServerOptions {
   std::string model;
 };
 
+// How the clip-global ranking and the local and joint candidates find a query's references of the
+// most similar image embedding (docs/guide.md, "Large maps"): over every reference, or through
+// the map's stored inverted-file index (index_map), whose candidates are then ranked exactly.
+enum class GlobalIndexKind {
+  Auto,   // the stored index on maps of exact_below references or more, else every reference
+  Exact,  // every reference
+  Ivf,    // the stored index, whatever the map's size (an error where the map has none)
+};
+// "auto", "exact", "ivf".
+FMLOC_API std::string_view global_index_kind_name(GlobalIndexKind kind);
+FMLOC_API GlobalIndexKind parse_global_index_kind(std::string_view name);
+
+struct FMLOC_API GlobalIndexOptions {
+  GlobalIndexKind kind = GlobalIndexKind::Auto;
+  int exact_below = 50000;  // Auto: smaller maps are searched exactly (and map build, merge index larger ones)
+  int nprobe = 32;          // lists searched per query (FAISS's IndexIVF default: 1)
+  int nlist = 0;            // building: lists; 0: sqrt(references) (FAISS's guide: 4-16 sqrt(N))
+  // Throws fmloc::Error naming the first option out of range as Struct::field (options.hpp's table).
+  void check() const;
+};
+
+struct FMLOC_API MapIndexSummary {
+  int references = 0, lists = 0;
+  std::size_t bytes = 0;  // stored
+};
+
+// Builds the global index over the map's reference image embeddings (FAISS's k-means on a sample,
+// then each reference's list) and stores it in the map, replacing one there. It stays until the
+// map's frames, labels or descriptions change (the map's derived data).
+FMLOC_API MapIndexSummary index_map(const std::filesystem::path& map_file, const GlobalIndexOptions& options = {});
+
 struct FMLOC_API MapBuildOptions {
   std::string model;                // a CLIP model folder or a pulled hub repository id
   std::vector<std::string> labels;  // the object list; empty: default_object_labels()
@@ -106,6 +137,7 @@ struct FMLOC_API MapBuildOptions {
   double server_deadline_s = kDefaultServerDeadline;  // seconds per request to those servers
   bool rebuild = false;                  // start over a map built with another model or settings
   bool skip_unmatched_tum_frames = false;  // drop TUM images without a pose within 20 ms (SequenceOptions)
+  GlobalIndexOptions index;              // a finished map of index.exact_below frames or more is indexed
   bool local_features = true;            // store ORB keypoints too, for local and joint matching
   // "K/N": describe only shard K (0..N-1) of N into a map part for merge_maps, the frames split by
   // a hash of their name; "auto": K and N from a Slurm job array's SLURM_ARRAY_TASK_* variables;
@@ -142,6 +174,7 @@ FMLOC_API MapBuildSummary build_map(const std::filesystem::path& sequence_dir, c
 
 struct FMLOC_API MapMergeOptions {
   bool allow_missing = false;  // merge the parts given although some shards are missing
+  GlobalIndexOptions index;    // a merged map of index.exact_below frames or more is indexed
   // Throws fmloc::Error naming the first option out of range as Struct::field (options.hpp's table).
   void check() const;
 };
@@ -353,6 +386,7 @@ struct FMLOC_API LocalizerOptions {
   MatchMode mode = MatchMode::Semantic;
   int local_candidates = 20;          // Local, Joint: references verified per frame, the top this
                                       // many by image-embedding cosine and by S_sem
+  GlobalIndexOptions index;           // ClipGlobal, Local, Joint: how the image-embedding top is found
   LocalScoresOptions local_scores;    // Local, Joint: S_pat from another program
   // Local, Joint: where S_pat comes from; default: File with local_scores, else Orb.
   std::optional<LocalSource> local_source;

@@ -30,6 +30,16 @@ bool is_simulated_model(const std::string& model);
 std::unique_ptr<SceneEncoder> open_map_model(const LoadedMap& map, const std::optional<std::string>& model,
                                              const ClipOptions& options, bool allow_precision_mismatch,
                                              const char* owner);
+// ---- The global index (index_api.cpp) ------------------------------------------------------------
+
+// How a localizer with these options searches the map by image embedding: the map's stored index
+// where the options and the map's size call for it, else exactly (and, for Auto on a map over the
+// threshold without an index, one line on the log naming fmloc map index).
+GlobalSearch global_search(const LoadedMap& map, const GlobalIndexOptions& options);
+// What map build and map merge do at their end: index a map of options.exact_below frames or
+// more that has no index yet.
+void index_if_large(const std::filesystem::path& map_file, int frames, const GlobalIndexOptions& options);
+
 // ---- NetVLAD and Patch-NetVLAD (netvlad_api.cpp) -----------------------------------------------
 
 // The model map build --netvlad records: the checkpoint's hash, where it is, the configuration.

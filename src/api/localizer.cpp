@@ -299,7 +299,10 @@ Localizer::Localizer(const Map& map, const LocalizerOptions& options) : impl_(st
                                                                    options.allow_precision_mismatch, "LocalizerOptions"),
                                            open_answer_cache(options.answer_cache),
                                            MapServers{options.llm_url, options.embedding_url, options.server_deadline_s});
-  l.matcher = std::make_unique<MapMatcher>(*loaded, match, l.queries->room_embedder());
+  // Only the modes that rank by image embedding read the map's global index.
+  const bool by_embedding = l.method == MatchMode::ClipGlobal || needs_local_scores(l.method);
+  l.matcher = std::make_unique<MapMatcher>(*loaded, match, l.queries->room_embedder(),
+                                           by_embedding ? global_search(*loaded, options.index) : GlobalSearch{});
   l.ranking = {.top_n = match.top_n, .min_score = match.min_score, .local_candidates = options.local_candidates};
   l.labels = label_texts(loaded->labels);
   // A score matrix that does not fit the map fails here, before any frame is described.

@@ -121,6 +121,7 @@ MapBuildSummary build_map(const std::filesystem::path& sequence_dir, const std::
   });
   done.profile.model_load_s = model_load_s;
   done.profile.setup_s += read_s;
+  if (shard.count == 0 && done.done == done.total) index_if_large(map_file, done.total, options.index);
   done.profile.total_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   return {done.total,   done.encoded,  done.total - done.encoded, done.featured,
           done.profile, image_folders, done.netvlad_described};
@@ -130,6 +131,7 @@ MapMergeSummary merge_maps(std::span<const std::filesystem::path> parts, const s
                            const MapMergeOptions& options) {
   options.check();
   MergedParts merged = merge_map_parts(parts, map_file, options.allow_missing);
+  index_if_large(map_file, merged.frames, options.index);
   return {merged.parts, merged.shards, merged.frames, std::move(merged.missing_shards)};
 }
 

@@ -73,6 +73,8 @@ FMLOC_ENUM_NAMES(PlotPlane, plot_plane_name, parse_plot_plane, PlotPlane::XY, Pl
 FMLOC_ENUM_NAMES(ResultsFormat, results_format_name, parse_results_format, ResultsFormat::Auto, ResultsFormat::Fmloc,
                  ResultsFormat::Csv, ResultsFormat::PatchNetVlad, ResultsFormat::KapturePairs, ResultsFormat::HlocPairs,
                  ResultsFormat::HlocPoses, ResultsFormat::VprPreds)
+FMLOC_ENUM_NAMES(GlobalIndexKind, global_index_kind_name, parse_global_index_kind, GlobalIndexKind::Auto,
+                 GlobalIndexKind::Exact, GlobalIndexKind::Ivf)
 FMLOC_ENUM_NAMES(SearchBy, search_by_name, parse_search_by, SearchBy::Frame, SearchBy::Room)
 FMLOC_ENUM_NAMES(SearchLabelScores, search_label_scores_name, parse_search_label_scores, SearchLabelScores::Cosine,
                  SearchLabelScores::Fused)
@@ -455,8 +457,41 @@ const OptionTable<MapBuildOptions>& option_table() {
               row("patchnetvlad_config", &MapBuildOptions::patchnetvlad_config,
                   {.value = "C", .help = "with --netvlad: performance, speed, storage or an .ini file"}),
           },
+          nested(&MapBuildOptions::index, "index.", "", "index_"),
           nested(&MapBuildOptions::engine, "engine.", "", ""),
       })};
+  return table;
+}
+
+template <>
+const OptionTable<GlobalIndexOptions>& option_table() {
+  static const OptionTable<GlobalIndexOptions> table{
+      "GlobalIndexOptions",
+      {
+          row("kind", &GlobalIndexOptions::kind,
+              {.flag = "index",
+               .value = "K",
+               .help = "auto, exact or ivf: how the image-embedding top (clip-global, local and joint\n"
+                       "candidates) is found: every reference, or the map's stored index (fmloc map\n"
+                       "index); auto: the index from --index-exact-below references on"}),
+          row("exact_below", &GlobalIndexOptions::exact_below,
+              {.flag = "index-exact-below",
+               .value = "N",
+               .help = "maps of fewer references are searched exactly (and are not indexed by map\n"
+                       "build and merge)",
+               .check = at_least(1)}),
+          row("nprobe", &GlobalIndexOptions::nprobe,
+              {.flag = "index-nprobe",
+               .value = "N",
+               .help = "index lists searched per query (FAISS's default: 1)",
+               .check = at_least(1)}),
+          row("nlist", &GlobalIndexOptions::nlist,
+              {.flag = "index-nlist",
+               .value = "N",
+               .help = "lists of an index built (FAISS's guide: 4 to 16 sqrt(references))",
+               .default_help = "0: sqrt(references)",
+               .check = at_least(0)}),
+      }};
   return table;
 }
 
@@ -464,10 +499,13 @@ template <>
 const OptionTable<MapMergeOptions>& option_table() {
   static const OptionTable<MapMergeOptions> table{
       "MapMergeOptions",
-      {
-          row("allow_missing", &MapMergeOptions::allow_missing,
-              {.help = "merge the parts given although some shards are missing"}),
-      }};
+      join<MapMergeOptions>({
+          {
+              row("allow_missing", &MapMergeOptions::allow_missing,
+                  {.help = "merge the parts given although some shards are missing"}),
+          },
+          nested(&MapMergeOptions::index, "index.", "", "index_"),
+      })};
   return table;
 }
 
@@ -581,6 +619,7 @@ const OptionTable<LocalizerOptions>& option_table() {
               row("allow_precision_mismatch", &LocalizerOptions::allow_precision_mismatch,
                   {.help = "encode at another --precision than the map was built at"}),
           },
+          nested(&LocalizerOptions::index, "index.", "", "index_"),
           nested(&LocalizerOptions::engine, "engine.", "", ""),
       })};
   return table;
@@ -901,6 +940,7 @@ std::vector<std::pair<std::string, std::string>> option_flag_names() {
   add_flag_names<PullOptions>(names);
   add_flag_names<ClipOptions>(names);
   add_flag_names<EvalOptions>(names);
+  add_flag_names<GlobalIndexOptions>(names);
   add_flag_names<ReportOptions>(names);
   add_flag_names<SequenceOptions>(names);
   add_flag_names<PatchNetVladExtractOptions>(names);
@@ -917,6 +957,8 @@ std::vector<std::pair<std::string, std::string>> option_flag_names() {
 // ---- Checks beyond a row's own ------------------------------------------------------------------
 
 void ClipOptions::check() const { check_options(*this); }
+
+void GlobalIndexOptions::check() const { check_options(*this); }
 
 void PatchNetVladExtractOptions::check() const { check_options(*this); }
 

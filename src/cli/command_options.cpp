@@ -156,7 +156,8 @@ Flags& ranking_flags(Flags& flags) {
       .rows<LocalizerOptions>({"top_n", "min_score", "top_k", "theta", "landmarks", "landmark_rule", "landmark_empty",
                                "mode"})
       .rows<CompareOptions>({"online"})
-      .rows<LocalizerOptions>({"local_candidates", "local_source", "local_scores.", "patchnetvlad_candidates", "netvlad"});
+      .rows<LocalizerOptions>({"local_candidates", "local_source", "local_scores.", "patchnetvlad_candidates", "netvlad",
+                               "index.kind", "index.exact_below", "index.nprobe"});
 }
 
 Flags& server_flags(Flags& flags) {

@@ -19,6 +19,7 @@ constexpr Command kMapCommands[] = {
     {"build", "describe a reference sequence into a map file (resumable)", run_map_build, map_build_help},
     {"merge", "join the parts of a sharded map build (map build --shard) into one map", run_map_merge,
      map_merge_help},
+    {"index", "store a global index of a map's image embeddings, for large maps", run_map_index, map_index_help},
     {"info", "summarize a map", run_map_info, map_info_help},
     {"export", "write every descriptor as sorted CSV", run_map_export, map_export_help},
     {"add-labels", "add object labels to a map, encoding only the new label texts", run_map_add_labels,

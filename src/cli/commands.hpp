@@ -37,6 +37,8 @@ int run_map_export(const std::vector<std::string>& args);
 std::string map_export_help();
 int run_map_merge(const std::vector<std::string>& args);
 std::string map_merge_help();
+int run_map_index(const std::vector<std::string>& args);
+std::string map_index_help();
 int run_map_add_labels(const std::vector<std::string>& args);
 std::string map_add_labels_help();
 int run_localize(const std::vector<std::string>& args);

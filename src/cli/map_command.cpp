@@ -1,4 +1,4 @@
-// fmloc map build | info | export | add-labels: the reference map file.
+// fmloc map build | merge | index | info | export | add-labels: the reference map file.
 #include <fmt/format.h>
 
 #include <cstdio>
@@ -16,7 +16,7 @@ Flags build_flags() {
   flags.own("sequence", "DIR", "the reference sequence")
       .own("out", "MAP", "the map file (created, or resumed)")
       .rows<MapBuildOptions>({"rebuild", "local_features", "skip_unmatched_tum_frames", "shard", "netvlad",
-                              "patchnetvlad_config"})
+                              "patchnetvlad_config", "index.exact_below", "index.nlist"})
       .own("profile", "",
            "print where the time went to stdout: model load, label encoding, decoding,\n"
            "preprocessing, hashing, ORB, encoding, waits and writing, and the steady-state\n"
@@ -26,7 +26,13 @@ Flags build_flags() {
 
 Flags merge_flags() {
   Flags flags;
-  return flags.own("out", "MAP", "the merged map (written atomically)").rows<MapMergeOptions>({"allow_missing"});
+  return flags.own("out", "MAP", "the merged map (written atomically)")
+      .rows<MapMergeOptions>({"allow_missing", "index.exact_below", "index.nlist"});
+}
+
+Flags index_flags() {
+  Flags flags;
+  return flags.rows<GlobalIndexOptions>({"nlist"});
 }
 
 Flags add_labels_flags() {
@@ -83,6 +89,31 @@ options:
 }
 
 std::string map_info_help() { return kInfoHelp; }
+
+std::string map_index_help() {
+  return R"(usage: fmloc map index MAP [--index-nlist N]
+
+Builds the map's global index over its reference image embeddings and stores it in the map,
+replacing one there: an inverted file (FAISS's k-means on a sample, then each reference's list),
+which localize's clip-global ranking and local and joint candidates search on maps of
+--index-exact-below references or more (map build and merge index such maps themselves). Any
+change of the map's frames, labels or descriptions deletes it.
+
+options:
+)" + index_flags().help();
+}
+
+int run_map_index(const std::vector<std::string>& argv) {
+  const Args args("fmloc map index", argv, index_flags().specs());
+  if (print_help_if_asked(args, map_index_help())) return 0;
+  const std::string map_file = positional_map(args, map_index_help());
+  GlobalIndexOptions options;
+  apply(args, options);
+  const MapIndexSummary index = index_map(map_file, options);
+  std::fprintf(stderr, "map index: %s: %d references in %d lists, %.1f MB stored\n", printable(map_file).c_str(),
+               index.references, index.lists, index.bytes / 1e6);
+  return 0;
+}
 std::string map_export_help() { return kExportHelp; }
 
 std::string map_add_labels_help() {

@@ -5,6 +5,7 @@
 #include <algorithm>
 
 #include "descriptor/embedding_math.hpp"
+#include "localize/global_index.hpp"
 #include "fmloc/core.hpp"
 
 namespace fmloc {
@@ -78,21 +79,28 @@ Descriptor descriptor_of(const FrameDescription& description, float logit_scale_
   return {filtered_objects(description, logit_scale_exp, options).matched, room};
 }
 
-MapMatcher::MapMatcher(const LoadedMap& map, MatchOptions options, const RoomEmbedding& room_embedding)
+MapMatcher::MapMatcher(const LoadedMap& map, MatchOptions options, const RoomEmbedding& room_embedding,
+                       GlobalSearch global)
     : options_(std::move(options)),
       logit_scale_exp_(map.settings.logit_scale_exp),
       rooms_(room_table(map, room_embedding)),
       references_(reference_descriptors(map, options_, rooms_, emptied_references_)),
-      index_(references_, rooms_, options_.theta) {
-  unit_embeddings_.reserve(map.frames.size());
-  for (const StoredFrame& frame : map.frames) unit_embeddings_.push_back(unit_vector(frame.description->image_embedding));
-}
+      index_(references_, rooms_, options_.theta),
+      unit_embeddings_(unit_image_embeddings(map)),
+      global_(std::move(global)) {}
 
 std::vector<std::pair<int, double>> MapMatcher::global_top(const FrameDescription& query, int n) const {
   const std::vector<float> q = unit_vector(query.image_embedding);
   std::vector<std::pair<int, double>> scored;
-  scored.reserve(unit_embeddings_.size());
-  for (std::size_t r = 0; r < unit_embeddings_.size(); ++r) scored.emplace_back(static_cast<int>(r), dot(q, unit_embeddings_[r]));
+  if (global_.index) {
+    std::vector<std::int64_t> candidates;
+    global_.index->probe(q.data(), 1, global_.nprobe, std::span(&candidates, 1));
+    scored.reserve(candidates.size());
+    for (const std::int64_t r : candidates) scored.emplace_back(static_cast<int>(r), dot(q, unit_embeddings_[r]));
+  } else {
+    scored.reserve(unit_embeddings_.size());
+    for (std::size_t r = 0; r < unit_embeddings_.size(); ++r) scored.emplace_back(static_cast<int>(r), dot(q, unit_embeddings_[r]));
+  }
   const auto better = [](const auto& a, const auto& b) { return a.second != b.second ? a.second > b.second : a.first < b.first; };
   const auto end = scored.begin() + std::min<std::size_t>(std::max(n, 0), scored.size());
   std::partial_sort(scored.begin(), end, scored.end(), better);

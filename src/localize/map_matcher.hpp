@@ -4,12 +4,14 @@
 #include <filesystem>
 #include <functional>
 #include <map>
+#include <memory>
 #include <optional>
 #include <span>
 #include <string>
 #include <vector>
 
 #include "descriptor/frame_description.hpp"
+#include "index/ivf_index.hpp"
 #include "map/map_store.hpp"
 #include "match/matcher.hpp"
 
@@ -61,9 +63,17 @@ Descriptor descriptor_of(const FrameDescription& description, float logit_scale_
 // e(room) of eq. 4 for a room label (map/room_embeddings.hpp).
 using RoomEmbedding = std::function<std::vector<float>(const std::string& room)>;
 
+// How global_top searches: every reference, or (with an index) the members of the index's nprobe
+// lists nearest the query, either way ranked by their exact cosine.
+struct GlobalSearch {
+  std::shared_ptr<const IvfIndex> index;  // over the references' unit image embeddings
+  int nprobe = 0;
+};
+
 class MapMatcher {
  public:
-  MapMatcher(const LoadedMap& map, MatchOptions options, const RoomEmbedding& room_embedding);
+  MapMatcher(const LoadedMap& map, MatchOptions options, const RoomEmbedding& room_embedding,
+             GlobalSearch global = {});
 
   // The query's best references; empty when it is unknown (best score below min_score). The
   // query's room embedding comes from its room label (room_embedding: its unit embedding, empty
@@ -88,7 +98,8 @@ class MapMatcher {
   // How many references the landmark filter left without an object.
   int emptied_references() const { return emptied_references_; }
   // The n references whose image embeddings have the highest cosine with the query's, best first
-  // (equal cosines in reference order): the CLIP global-descriptor ranking.
+  // (equal cosines in reference order): the CLIP global-descriptor ranking. With an index, the
+  // best of the references it proposes, fewer than n where it proposes fewer.
   std::vector<std::pair<int, double>> global_top(const FrameDescription& query, int n) const;
   const MatchOptions& options() const { return options_; }
   int size() const { return static_cast<int>(references_.size()); }  // references
@@ -101,6 +112,7 @@ class MapMatcher {
   int emptied_references_ = 0;
   ReferenceIndex index_;
   std::vector<std::vector<float>> unit_embeddings_;  // the references' image embeddings, normalized
+  GlobalSearch global_;
 };
 
 // The label ids of `landmarks` in the map's list; a landmark that is not a map label is an error
