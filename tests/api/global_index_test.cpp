@@ -99,6 +99,23 @@ TEST(GlobalIndex, StaysAcrossOpeningAndGoesWithAChangeOfTheMap) {
             floor.map_file.string() + ": the map has no global index (run fmloc map index)");
 }
 
+TEST(GlobalIndex, MapIndexCommandStoresOneThatLocalizeUses) {
+  const Floor floor;
+  const test::CommandResult indexed = test::run_cli({"map", "index", floor.map_file.string(), "--index-nlist", "4"});
+  ASSERT_EQ(indexed.exit_code, 0) << indexed.err;
+  EXPECT_NE(indexed.err.find(floor.map_file.string() + ": "), std::string::npos) << indexed.err;
+  EXPECT_NE(indexed.err.find(" references in 4 lists, "), std::string::npos) << indexed.err;
+  const MapInfo info = Map::open(floor.map_file).info();
+  EXPECT_EQ(IvfIndex::parse(*MapStore::open(floor.map_file, MapStore::Mode::ReadOnly).derived(kClipIndexKey),
+                            info.frames, info.embedding_dim, IndexMetric::InnerProduct, "")
+                .nlist(),
+            4);
+  EXPECT_EQ(floor.localize(MatchMode::ClipGlobal, {.kind = GlobalIndexKind::Ivf}).size(), floor.queries.size());
+  const test::CommandResult bad = test::run_cli({"map", "index", floor.map_file.string(), "--index-nlist", "-1"});
+  EXPECT_EQ(bad.exit_code, 1);
+  EXPECT_EQ(bad.err, "fmloc map: error: --index-nlist must be at least 0, not -1\n");
+}
+
 TEST(GlobalIndex, ABrokenStoredIndexIsOneErrorNamingTheMap) {
   const Floor floor;
   index_map(floor.map_file, {.nlist = 4});
