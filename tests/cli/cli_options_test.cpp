@@ -151,7 +151,7 @@ TEST(CliOptions, OneCommandTableDrivesHelpAndDispatch) {
   EXPECT_NE(help_of({"help"}).find("fmloc help --markdown"), std::string::npos);
   const test::CommandResult unknown = run_cli({"map", "rebuild"});
   EXPECT_EQ(unknown.exit_code, 1);
-  EXPECT_NE(unknown.err.find("unknown subcommand 'rebuild' (build, merge, info, export or add-labels)"), std::string::npos)
+  EXPECT_NE(unknown.err.find("unknown subcommand 'rebuild' (build, merge, index, info, export or add-labels)"), std::string::npos)
       << unknown.err;
   EXPECT_EQ(run_cli({"frobnicate"}).exit_code, 2);
 }
