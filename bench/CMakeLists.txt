@@ -9,3 +9,7 @@ endforeach()
 add_executable(million_bench million_bench.cpp)
 target_include_directories(million_bench PRIVATE ${CMAKE_SOURCE_DIR}/src)
 target_link_libraries(million_bench PRIVATE fmloc_internal fmloc_sim)
+# Global retrieval with FAISS: a program of its own (recall against exact search, not a timing loop).
+add_executable(global_index_bench global_index_bench.cpp)
+target_include_directories(global_index_bench PRIVATE ${CMAKE_SOURCE_DIR}/src)
+target_link_libraries(global_index_bench PRIVATE fmloc_internal fmt::fmt)

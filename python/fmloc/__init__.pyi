@@ -107,8 +107,10 @@ def build_map(sequence: PathLike, out: PathLike, *, model: str,
               embedding_url: str = "", embedding_model: str = "", server_deadline_s: float = 300.0,
               rebuild: bool = False, skip_unmatched_tum_frames: bool = False, local_features: bool = True,
               shard: str = "", netvlad: str = "", patchnetvlad_config: str = "speed",
-              layout: Literal["auto", "hf", "open_clip"] = "auto", threads: int = 0, batch_size: int = 16,
-              max_image_pixels: int = 89478485, precision: Literal["fp32", "bf16"] = "fp32",
+              index_kind: Literal["auto", "exact", "ivf"] = "auto", index_exact_below: int = 50000,
+              index_nprobe: int = 32, index_nlist: int = 0, layout: Literal["auto", "hf", "open_clip"] = "auto",
+              threads: int = 0, batch_size: int = 16, max_image_pixels: int = 89478485,
+              precision: Literal["fp32", "bf16"] = "fp32",
               # </options>
               progress: ProgressArg = None) -> Dict[str, object]: ...
 def add_labels(map: PathLike, labels: List[str], *,
@@ -123,7 +125,8 @@ def map_info(map: PathLike) -> Dict[str, object]: ...
 def export_map(map: PathLike, out: PathLike) -> None: ...
 def merge_maps(parts: List[PathLike], out: PathLike, *,
                # <options merge_maps>
-               allow_missing: bool = False,
+               allow_missing: bool = False, index_kind: Literal["auto", "exact", "ivf"] = "auto",
+               index_exact_below: int = 50000, index_nprobe: int = 32, index_nlist: int = 0,
                # </options>
                ) -> Dict[str, object]: ...
 
@@ -181,8 +184,10 @@ class Localizer(_Search):
                  local_scores_pairs: PathLike = "", model: Optional[PathLike] = None, netvlad: Optional[str] = None,
                  llm_url: Optional[str] = None, embedding_url: Optional[str] = None, server_deadline_s: float = 300.0,
                  answer_cache: PathLike = "", allow_precision_mismatch: bool = False, map_connections: PathLike = "",
-                 layout: Literal["auto", "hf", "open_clip"] = "auto", threads: int = 0, batch_size: int = 16,
-                 max_image_pixels: int = 89478485, precision: Literal["fp32", "bf16"] = "fp32",
+                 index_kind: Literal["auto", "exact", "ivf"] = "auto", index_exact_below: int = 50000,
+                 index_nprobe: int = 32, index_nlist: int = 0, layout: Literal["auto", "hf", "open_clip"] = "auto",
+                 threads: int = 0, batch_size: int = 16, max_image_pixels: int = 89478485,
+                 precision: Literal["fp32", "bf16"] = "fp32",
                  # </options>
                  local_scores: Union[None, PathLike, npt.NDArray[np.float32]] = None,
                  local_score_queries: Optional[List[str]] = None, progress: ProgressArg = None) -> None: ...

@@ -115,6 +115,24 @@ Returns {frames, encoded, already_described, featured, profile}, profile being w
                   "sequence gives, written atomically; refuses parts of different builds, overlapping parts and\n"
                   "missing shards (unless allow_missing). Returns {parts, shards, frames, missing_shards}.")
             .c_str());
+
+  const Keywords<GlobalIndexOptions> index("index_map", {"kind", "exact_below", "nprobe"});  // as fmloc map index
+  index.record(m);
+  m.def("index_map",
+        [index](const py::handle& map_file, const py::kwargs& kwargs) {
+          const Path file = as_path(map_file);
+          const GlobalIndexOptions o = index.from(kwargs);
+          const MapIndexSummary indexed = without_gil([&] { return index_map(file, o); });
+          py::dict summary;
+          summary["references"] = indexed.references;
+          summary["lists"] = indexed.lists;
+          summary["bytes"] = indexed.bytes;
+          return summary;
+        },
+        py::arg("map"),
+        index.doc("What `fmloc map index` does: builds the map's global index over its reference image embeddings\n"
+                  "and stores it, with the sequence filter's transitions. Returns {references, lists, bytes}.")
+            .c_str());
 }
 
 void register_map(py::module_& m) {

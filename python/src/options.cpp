@@ -124,7 +124,7 @@ void register_options(py::module_& m) {
   static const std::map<std::string, std::function<py::list()>> tables{
       table_entry<AddLabelsOptions>(), table_entry<AlignOptions>(),        table_entry<ClipOptions>(),
       table_entry<CompareOptions>(),   table_entry<EmbeddingServerOptions>(), table_entry<EvalOptions>(),
-      table_entry<LabelSuggestOptions>(), table_entry<LandmarkOptions>(),  table_entry<LlmOptions>(),
+      table_entry<GlobalIndexOptions>(), table_entry<LabelSuggestOptions>(), table_entry<LandmarkOptions>(),  table_entry<LlmOptions>(),
       table_entry<LocalizerOptions>(), table_entry<MapBuildOptions>(),     table_entry<MapMergeOptions>(), table_entry<PatchNetVladExtractOptions>(), table_entry<PatchNetVladMatchOptions>(),
       table_entry<PullOptions>(),
       table_entry<ReportOptions>(),    table_entry<SearchOptions>(),       table_entry<SequenceOptions>(),     table_entry<TrajectoryOptions>(),

@@ -321,3 +321,20 @@ def test_merged_shards_export_as_the_photo_map(photo_map, photo_sequences, clip_
         fmloc.merge_maps([parts[0], parts[2]], tmp_path / "partial.fmloc")
     partial = fmloc.merge_maps([parts[0], parts[2]], tmp_path / "partial.fmloc", allow_missing=True)
     assert partial["missing_shards"] == [1]
+
+
+def test_an_indexed_map_localizes_through_its_index_as_the_command_does(synthetic_world, tmp_path):
+    """index_map stores the global index; index_kind="ivf" then uses it, as fmloc localize --index ivf."""
+    world = synthetic_world
+    indexed = tmp_path / "indexed.fmloc"
+    indexed.write_bytes((world / "map.sqlite").read_bytes())
+    summary = fmloc.index_map(indexed, nlist=4)
+    assert summary["references"] == len(fmloc.Map(indexed)) and summary["lists"] == 4 and summary["bytes"] > 0
+    queries = fmloc.read_sequence(world / "query", require_image_files=False)
+    localizer = fmloc.Localizer(indexed, mode="clip-global", index_kind="ivf", index_nprobe=4)
+    fmloc.write_results_csv(tmp_path / "python.csv", dict(zip(queries.frames.names, localizer.localize_batch(queries))))
+    run_cli("localize", "--map", indexed, "--sequence", world / "query", "--mode", "clip-global", "--index", "ivf",
+            "--index-nprobe", "4", "--out", tmp_path / "cli.csv")
+    assert (tmp_path / "python.csv").read_bytes() == (tmp_path / "cli.csv").read_bytes()
+    with pytest.raises(TypeError, match="nprobe"):
+        fmloc.index_map(indexed, nprobe=2)

@@ -31,6 +31,16 @@ bool is_simulated_model(const std::string& model);
 std::unique_ptr<SceneEncoder> open_map_model(const LoadedMap& map, const std::optional<std::string>& model,
                                              const ClipOptions& options, bool allow_precision_mismatch,
                                              const char* owner);
+// ---- The global index (index_api.cpp) ------------------------------------------------------------
+
+// How a localizer with these options searches the map by image embedding: the map's stored index
+// where the options and the map's size call for it, else exactly (and, for Auto on a map over the
+// threshold without an index, one line on the log naming fmloc map index).
+GlobalSearch global_search(const LoadedMap& map, const GlobalIndexOptions& options);
+// What map build and map merge do at their end: a map of options.exact_below frames or more gets
+// the filter's transitions and (unless kind is exact) the global index, where it has none yet.
+void index_if_large(const std::filesystem::path& map_file, int frames, const GlobalIndexOptions& options);
+
 // ---- NetVLAD and Patch-NetVLAD (netvlad_api.cpp) -----------------------------------------------
 
 // The model map build --netvlad records: the checkpoint's hash, where it is, the configuration.
@@ -124,10 +134,9 @@ std::vector<ReferencePlace> reference_places(std::span<const StoredFrame> frames
 // exact text, so that the motion a localizer picks finds them.
 std::string transitions_key(double motion_m);
 // Computes the transitions of the store's frames at the motion scale a trajectory of default
-// options uses (TrajectoryOptions::filter_motion_m; unset, the map's typical motion) and stores
-// them; returns that motion. Nothing for a map of no frames. map build and map merge call it at
-// their end.
-double store_transitions(MapStore& store);
+// options uses (TrajectoryOptions::filter_motion_m) and stores them, unless they are there or the
+// map has no frames (index_map and index_if_large call it).
+void store_transitions(MapStore& store);
 // The stored transitions of a motion scale, nullopt where there are none or they are not of
 // `references` states (the file changed since the map was loaded); a stored graph that is not one
 // is an fmloc::Error naming the map.

@@ -15,14 +15,12 @@ std::vector<ReferencePlace> reference_places(std::span<const StoredFrame> frames
 
 std::string transitions_key(double motion_m) { return fmt::format("transitions motion={}", motion_m); }
 
-double store_transitions(MapStore& store) {
+void store_transitions(MapStore& store) {
+  // The motion scale a trajectory of default options filters with: a number (auto is not stored).
+  const std::optional<double> motion_m = TrajectoryOptions{}.filter_motion_m;
+  if (!motion_m || store.has_derived(transitions_key(*motion_m))) return;
   const std::vector<ReferencePlace> places = reference_places(store.frames());
-  if (places.empty()) return 1;
-  // The motion scale a trajectory of default options filters with (a number, or the map's step).
-  const std::optional<double> given = TrajectoryOptions{}.filter_motion_m;
-  const double motion_m = given ? *given : TransitionGraph::typical_motion(places);
-  store.put_derived(transitions_key(motion_m), TransitionGraph::of_places(places, motion_m).bytes());
-  return motion_m;
+  if (!places.empty()) store.put_derived(transitions_key(*motion_m), TransitionGraph::of_places(places, *motion_m).bytes());
 }
 
 std::optional<TransitionGraph> stored_transitions(const MapStore& store, double motion_m, std::size_t references) {

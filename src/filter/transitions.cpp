@@ -331,7 +331,6 @@ TransitionGraph TransitionGraph::joined(std::span<const TransitionGraph> parts, 
     added.push_back({link.b, {link.a, weight}});
   }
   for (auto& [from, t] : added) rows[from].push_back(t);
-  tidy(rows);
   std::ranges::sort(room_links);
   room_links.erase(std::unique(room_links.begin(), room_links.end()), room_links.end());
   return TransitionGraph(std::move(rows), std::move(room_links));

@@ -1223,6 +1223,15 @@ std::optional<std::vector<std::byte>> MapStore::derived(const std::string& key) 
   return data;
 }
 
+bool MapStore::has_derived(const std::string& key) const {
+  auto lock = impl_->lock();
+  const Database& db = impl_->db;
+  if (!has_derived_table(db)) return false;
+  Statement select(db, "SELECT 1 FROM derived WHERE key = ?1 AND part = 0");
+  select.bind_text(1, key);
+  return select.step();
+}
+
 void MapStore::put_derived(const std::string& key, std::span<const std::byte> data) {
   auto lock = impl_->lock();
   impl_->require_writable("store derived data");

@@ -195,6 +195,7 @@ class MapStore {
   // parameters. Every write of frames, labels, descriptions or NetVLAD descriptors deletes all of
   // it, so what is found is current. nullopt where none is stored under the key.
   std::optional<std::vector<std::byte>> derived(const std::string& key) const;
+  bool has_derived(const std::string& key) const;  // without reading it
   // Stores data under the key, replacing what was there (a map becomes version 4). One transaction.
   void put_derived(const std::string& key, std::span<const std::byte> data);
 

@@ -233,6 +233,10 @@ std::vector<std::pair<std::string, double>> filtered_path(const fs::path& map_fi
 }
 
 TEST_F(Api, StoredTransitionsAreTheGraphALocalizerComputes) {
+  EXPECT_FALSE(MapStore::open(map_file(), MapStore::Mode::ReadOnly).has_derived(default_transitions_key()))
+      << "a map of fewer than index.exact_below frames keeps none";
+  // The build again (it finds every frame done) with a threshold the map passes: it stores them.
+  build_map(dir_ / "ref", map_file(), {.model = model(), .index = {.exact_below = 3}});
   const MapStore store = MapStore::open(map_file(), MapStore::Mode::ReadOnly);
   const std::optional<std::vector<std::byte>> stored = store.derived(default_transitions_key());
   ASSERT_TRUE(stored);
@@ -242,6 +246,7 @@ TEST_F(Api, StoredTransitionsAreTheGraphALocalizerComputes) {
 }
 
 TEST_F(Api, StoredTransitionsGiveTheFilterResultsOfTheComputedGraph) {
+  index_map(map_file());  // the index and the transitions
   const auto with_stored = filtered_path(map_file());
   ASSERT_FALSE(with_stored.empty());
   {
@@ -259,13 +264,14 @@ TEST_F(Api, StoredTransitionsGiveTheFilterResultsOfTheComputedGraph) {
   EXPECT_EQ(filtered_path(map_file()), with_stored);
   {
     MapStore store = MapStore::open(map_file(), MapStore::Mode::ReadWrite);
-    EXPECT_EQ(store_transitions(store), *TrajectoryOptions{}.filter_motion_m);
+    store_transitions(store);
     ASSERT_TRUE(store.derived(default_transitions_key()));
   }
   EXPECT_EQ(filtered_path(map_file()), with_stored);
 }
 
 TEST_F(Api, StoredTransitionsCorruptAreAnErrorNamingTheMap) {
+  index_map(map_file());
   std::vector<std::byte> bytes = *MapStore::open(map_file(), MapStore::Mode::ReadOnly).derived(default_transitions_key());
   bytes.back() ^= std::byte{0x40};  // the last probability's exponent: the last row no longer sums to 1
   MapStore::open(map_file(), MapStore::Mode::ReadWrite).put_derived(default_transitions_key(), bytes);
