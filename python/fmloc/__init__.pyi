@@ -129,6 +129,11 @@ def merge_maps(parts: List[PathLike], out: PathLike, *,
                index_exact_below: int = 50000, index_nprobe: int = 32, index_nlist: int = 0,
                # </options>
                ) -> Dict[str, object]: ...
+def index_map(map: PathLike, *,
+              # <options index_map>
+              nlist: int = 0,
+              # </options>
+              ) -> Dict[str, object]: ...
 
 class _Search:
     """Map.search and Localizer.search (one text: one dict; a list: a list of dicts)."""
