@@ -29,7 +29,7 @@ MapIndexSummary index_map(const std::filesystem::path& map_file, const GlobalInd
   const std::vector<std::byte> bytes = index.serialize();
   MapStore store = MapStore::open(map_file, MapStore::Mode::ReadWrite);
   store.put_derived(kClipIndexKey, bytes);
-  store_transitions(store);
+  store_transitions(store, map.frames);
   return {static_cast<int>(map.frames.size()), index.nlist(), bytes.size()};
 }
 
@@ -38,10 +38,9 @@ void index_if_large(const std::filesystem::path& map_file, int frames, const Glo
   // What is there is current: any change of the frames deletes it (a resumed build that wrote nothing).
   {
     MapStore store = MapStore::open(map_file, MapStore::Mode::ReadWrite);
-    store_transitions(store);
-    if (options.kind == GlobalIndexKind::Exact || store.has_derived(kClipIndexKey)) return;
+    if (options.kind == GlobalIndexKind::Exact || store.has_derived(kClipIndexKey)) return store_transitions(store);
   }
-  index_map(map_file, options);
+  index_map(map_file, options);  // the index, and the transitions from the frames it loads once
 }
 
 GlobalSearch global_search(const LoadedMap& map, const GlobalIndexOptions& options) {

@@ -135,8 +135,9 @@ std::vector<ReferencePlace> reference_places(std::span<const StoredFrame> frames
 std::string transitions_key(double motion_m);
 // Computes the transitions of the store's frames at the motion scale a trajectory of default
 // options uses (TrajectoryOptions::filter_motion_m) and stores them, unless they are there or the
-// map has no frames (index_map and index_if_large call it).
-void store_transitions(MapStore& store);
+// map has no frames (index_map and index_if_large call it). frames: the store's, where the caller
+// has read them already (at a million frames, reading them again costs seconds); empty: read here.
+void store_transitions(MapStore& store, std::span<const StoredFrame> frames = {});
 // The stored transitions of a motion scale, nullopt where there are none or they are not of
 // `references` states (the file changed since the map was loaded); a stored graph that is not one
 // is an fmloc::Error naming the map.

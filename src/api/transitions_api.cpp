@@ -15,11 +15,13 @@ std::vector<ReferencePlace> reference_places(std::span<const StoredFrame> frames
 
 std::string transitions_key(double motion_m) { return fmt::format("transitions motion={}", motion_m); }
 
-void store_transitions(MapStore& store) {
+void store_transitions(MapStore& store, std::span<const StoredFrame> frames) {
   // The motion scale a trajectory of default options filters with: a number (auto is not stored).
   const std::optional<double> motion_m = TrajectoryOptions{}.filter_motion_m;
   if (!motion_m || store.has_derived(transitions_key(*motion_m))) return;
-  const std::vector<ReferencePlace> places = reference_places(store.frames());
+  std::vector<StoredFrame> read;
+  if (frames.empty()) frames = read = store.frames();
+  const std::vector<ReferencePlace> places = reference_places(frames);
   if (!places.empty()) store.put_derived(transitions_key(*motion_m), TransitionGraph::of_places(places, *motion_m).bytes());
 }
 
